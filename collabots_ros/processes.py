@@ -1,0 +1,161 @@
+"""Child processes of a swarm run: isolated DDS environment, start, watch, and a stop that always ends them.
+
+PLATFORM.md: under load some rclpy processes ignore SIGINT and SIGTERM during shutdown, so stopping
+escalates SIGINT -> SIGTERM -> SIGKILL, per process group, and checks that nothing is left.
+No rclpy import: the launcher and the test harness use this before any node exists.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+DOMAIN_MIN, DOMAIN_MAX = 1, 101  # ROS_DOMAIN_ID range that stays clear of other port ranges
+
+
+def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for a child that only discovers peers on this host, in its own DDS domain."""
+    if not DOMAIN_MIN <= domain_id <= DOMAIN_MAX + 100:
+        raise ValueError(f"domain id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {domain_id})")
+    env = dict(os.environ if base is None else base)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
+    env.pop("ROS_DISCOVERY_SERVER", None)
+    return env
+
+
+class DomainLease:
+    """Hold a ROS_DOMAIN_ID no other collabots run on this machine holds (an flock per id)."""
+
+    def __init__(self, preferred: int | None = None):
+        self.domain_id: int | None = None
+        self._fh: IO | None = None
+        self._preferred = preferred
+
+    def __enter__(self) -> "DomainLease":
+        order = list(range(DOMAIN_MIN, DOMAIN_MAX + 1))
+        start = self._preferred if self._preferred is not None else os.getpid() % len(order)
+        order = order[start % len(order):] + order[:start % len(order)]
+        lockdir = Path(tempfile.gettempdir())
+        for d in order:
+            fh = open(lockdir / f"collabots-domain-{d}.lock", "w")
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.domain_id, self._fh = d, fh
+            return self
+        raise RuntimeError("no free ROS_DOMAIN_ID in 1..101 (every one is held by another run)")
+
+    def __exit__(self, *exc) -> None:
+        if self._fh:
+            fcntl.flock(self._fh, fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+
+@dataclass
+class Child:
+    name: str
+    cmd: list[str]
+    proc: subprocess.Popen
+    log_path: Path | None
+    started: float = field(default_factory=time.monotonic)
+    expected_exit: bool = False  # set when we asked it to stop
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def log_tail(self, n: int = 20) -> str:
+        if self.log_path is None or not self.log_path.exists():
+            return ""
+        return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
+
+
+class ProcessGroup:
+    """Start children in their own sessions; stop all of them for sure."""
+
+    def __init__(self, log_dir: Path | None = None):
+        self.children: list[Child] = []
+        self.log_dir = Path(log_dir) if log_dir else None
+        if self.log_dir:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+
+    def start(self, name: str, cmd: list[str], env: dict[str, str] | None = None,
+              capture: bool = True) -> Child:
+        log_path = (self.log_dir / f"{name}.log") if (self.log_dir and capture) else None
+        out = open(log_path, "w") if log_path else (subprocess.DEVNULL if capture else None)
+        try:
+            proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=out,
+                                    stderr=subprocess.STDOUT if capture else None,
+                                    start_new_session=True)
+        finally:
+            if log_path:
+                out.close()
+        child = Child(name, cmd, proc, log_path)
+        self.children.append(child)
+        return child
+
+    def unexpected_exits(self) -> list[Child]:
+        return [c for c in self.children if not c.alive() and not c.expected_exit]
+
+    def alive(self) -> list[Child]:
+        return [c for c in self.children if c.alive()]
+
+    def stop(self, child: Child, sigint_wait: float = 3.0, sigterm_wait: float = 2.0) -> int | None:
+        self._stop([child], sigint_wait, sigterm_wait)
+        return child.proc.returncode
+
+    def stop_all(self, sigint_wait: float = 4.0, sigterm_wait: float = 2.0) -> None:
+        self._stop(list(self.children), sigint_wait, sigterm_wait)
+
+    def _stop(self, children: list[Child], sigint_wait: float, sigterm_wait: float) -> None:
+        for c in children:
+            c.expected_exit = True
+        for sig, wait in ((signal.SIGINT, sigint_wait), (signal.SIGTERM, sigterm_wait),
+                          (signal.SIGKILL, 5.0)):
+            live = [c for c in children if c.alive()]
+            if not live:
+                break
+            for c in live:
+                _signal_group(c.proc, sig)
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(c.alive() for c in live):
+                time.sleep(0.05)
+        for c in children:
+            # the process may be gone while its group (a re-exec'd child) is not
+            _signal_group(c.proc, signal.SIGKILL)
+            try:
+                c.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+
+    def __enter__(self) -> "ProcessGroup":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop_all()
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def python_cmd(module: str, *args: str) -> list[str]:
+    """Run one of our modules with the current interpreter (what the console script would do)."""
+    return [sys.executable, "-m", module, *args]
