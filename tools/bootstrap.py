@@ -215,13 +215,15 @@ def install_ament_layout() -> None:
     if lib.exists():
         shutil.rmtree(lib)
     lib.mkdir(parents=True)
+    # the same programs in lib/<pkg>/ (ros2 run) and bin/ (console scripts: pip's editable install
+    # follows setup.cfg's install_scripts for colcon, so bin/ is written here)
     for line in out.stdout.strip().splitlines():
         name, target = line.split()
         module, func = target.split(":")
-        exe = lib / name
-        exe.write_text(f"#!{venv_python()}\n# ros2 run {PACKAGE} {name}\nimport sys\n"
-                       f"from {module} import {func}\nsys.exit({func}())\n")
-        exe.chmod(0o755)
+        for exe in (lib / name, VENV / "bin" / name):
+            exe.write_text(f"#!{venv_python()}\n# ros2 run {PACKAGE} {name}\nimport sys\n"
+                           f"from {module} import {func}\nsys.exit({func}())\n")
+            exe.chmod(0o755)
 
 
 def main(argv: list[str] | None = None) -> int:

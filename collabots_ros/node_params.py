@@ -1,0 +1,67 @@
+"""Node parameters declared once: name, default, range and description in one table per node.
+
+`declare_all` turns a table into rclpy declarations with descriptors (so `ros2 param describe` shows the
+range) and converts rclpy's range/type exceptions into one ParameterError line for the user.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+
+
+class ParameterError(ValueError):
+    """A parameter value the node cannot run with."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any
+    lo: float | int | None
+    hi: float | int | None
+    description: str
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(name=self.name, description=self.description)
+        if self.lo is None or isinstance(self.default, (bool, str)):
+            return d
+        if isinstance(self.default, int):
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi),
+                                                         step=0.0)]
+        return d
+
+
+def declare_all(node, specs: list[ParamSpec]) -> dict[str, Any]:
+    values: dict[str, Any] = {}
+    for s in specs:
+        try:
+            p = node.declare_parameter(s.name, s.default, s.descriptor())
+        except InvalidParameterValueException as e:
+            raise ParameterError(f"{s.name}: value out of range [{s.lo}, {s.hi}] ({_short(e)})") from None
+        except (InvalidParameterTypeException, ParameterException) as e:
+            raise ParameterError(f"{s.name}: expected {type(s.default).__name__} ({_short(e)})") from None
+        v = p.value
+        if isinstance(s.default, float) and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        values[s.name] = v
+    return values
+
+
+def _short(e: Exception) -> str:
+    return " ".join(str(e).split())[:160]
+
+
+def defaults_yaml(node_name: str, specs: list[ParamSpec]) -> str:
+    """The ROS 2 params-file text of a table's defaults (config/ files are checked against it)."""
+    lines = [f"{node_name}:", "  ros__parameters:"]
+    for s in specs:
+        v = s.default
+        text = ("true" if v else "false") if isinstance(v, bool) else repr(v)
+        lines.append(f"    {s.name}: {text}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,311 @@
+"""The robot node: one robot's brain. It sees its own sensors and odometry and what neighbours within
+comm_range told it, runs the subsumption controller, and drives its body through cmd_vel.
+
+    ros2 run collabots_ros robot --ros-args -p robot_id:=3 -r __ns:=/robot_3 --params-file config/robot.yaml
+
+Subscriptions to the swarm topics carry a DDS content filter on the sender position (collabots_ros.
+neighbourhood); every message is then checked for exact distance and validity, and counted.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import fields
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.subscription_content_filter_options import ContentFilterOptions
+
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Illuminance, LaserScan
+from std_msgs.msg import Bool
+
+from collabots_ros.behaviour.controller import Controller
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
+from collabots_ros.neighbourhood import (FILTER_EXPRESSION, FilterBox, Limits, Neighbourhood,
+                                         check_chirp, check_deposit, check_state)
+from collabots_ros.node_params import ParamSpec, declare_all, ParameterError
+
+SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
+# pose is a stream (latest wins); chirps and deposits are events, delivered reliably
+POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+
+ROBOT_PARAMS: list[ParamSpec] = [
+    ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),
+    ParamSpec("seed", 0, 0, 2**31 - 1, "seed of this robot's randomness (combined with robot_id)"),
+    ParamSpec("comm_range", 1.5, 0.05, 100.0, "m; the robot hears only senders within this distance"),
+    ParamSpec("filter_margin", 0.5, 0.01, 100.0,
+              "m; the content-filter box is comm_range + margin and re-set after moving this far"),
+    ParamSpec("content_filter", True, None, None,
+              "use DDS content filters on sender position (false: receiver-side distance check only)"),
+    ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
+    ParamSpec("state_rate", 5.0, 0.1, 100.0, "Hz; RobotState on /swarm/pose"),
+    ParamSpec("status_rate", 1.0, 0.1, 10.0, "Hz; RobotStatus counters on <ns>/status"),
+    ParamSpec("max_robot_id", 1023, 0, 100000, "ids above this are rejected as unknown"),
+    ParamSpec("position_limit", 1000.0, 1.0, 1e6, "m; positions beyond this are rejected as absurd"),
+]
+
+# every behaviour parameter is a node parameter of the same name (defaults: BehaviourParams)
+BEHAVIOUR_PARAMS: list[ParamSpec] = [
+    ParamSpec(f.name, (-1.0 if f.default is None else f.default), -1.0 if f.default is None else 0,
+              1e6 if not isinstance(f.default, int) or isinstance(f.default, bool) else 1000,
+              "behaviour parameter (docs/behaviour.md)" + ("; -1 = derived" if f.default is None else ""))
+    for f in fields(BehaviourParams)
+]
+
+
+def quat_to_yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class RobotNode(Node):
+    def __init__(self) -> None:
+        super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)])
+        p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
+        self.robot_id = int(p["robot_id"])
+        bp = {f.name: p[f.name] for f in fields(BehaviourParams)}
+        if bp["perimeter_radius"] is not None and bp["perimeter_radius"] < 0:
+            bp["perimeter_radius"] = None
+        try:
+            self.behaviour = BehaviourParams(**bp).validate()
+        except ValueError as e:
+            raise ParameterError(str(e)) from None
+        self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
+        self.use_filter = bool(p["content_filter"])
+        self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
+        self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
+        rng = np.random.default_rng([int(p["seed"]), self.robot_id])
+        self.controller = Controller(self.robot_id, self.behaviour, rng)
+        expected_ns = f"/robot_{self.robot_id}"
+        if self.get_namespace() != expected_ns:
+            self.get_logger().warn(f"namespace is {self.get_namespace()!r}; the world drives robot "
+                                   f"{self.robot_id} on {expected_ns}")
+
+        # own sensors (published by the world node in this namespace)
+        self.odom: Odometry | None = None
+        self.scan: LaserScan | None = None
+        self.light = 0.0
+        self.on_target = False
+        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(LaserScan, "proximity", self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Illuminance, "light", self._on_light, qos_profile_sensor_data)
+        self.create_subscription(Bool, "ground", self._on_ground, qos_profile_sensor_data)
+
+        self.cmd_pub = self.create_publisher(Twist, "cmd_vel", 10)
+        self.status_pub = self.create_publisher(RobotStatus, "status", 10)
+        self.pose_pub = self.create_publisher(RobotState, SWARM_POSE, POSE_QOS)
+        self.chirp_pub = self.create_publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
+        self.deposit_pub = self.create_publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
+        self.swarm_subs: list = []  # created once the first odometry gives the filter its centre
+
+        self.neighbours: dict[int, Neighbour] = {}
+        self.chirps: list[ChirpHeard] = []
+        self.last_action = None
+        self.create_timer(1.0 / float(p["control_rate"]), self._control)
+        self.create_timer(1.0 / float(p["state_rate"]), self._publish_state)
+        self.create_timer(1.0 / float(p["status_rate"]), self._publish_status)
+        self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
+                               f"content filter {'on' if self.use_filter else 'off'}")
+
+    # --- sensors -------------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        self.odom = msg
+        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return
+        if not self.swarm_subs:
+            self._subscribe_swarm(x, y)
+        elif self.use_filter and self.box.needs_update(x, y):
+            params = self.box.recentre(x, y)
+            for sub in self.swarm_subs:
+                sub.set_content_filter(FILTER_EXPRESSION, params)
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        self.scan = msg
+
+    def _on_light(self, msg: Illuminance) -> None:
+        self.light = msg.illuminance if math.isfinite(msg.illuminance) else 0.0
+
+    def _on_ground(self, msg: Bool) -> None:
+        self.on_target = bool(msg.data)
+
+    def _subscribe_swarm(self, x: float, y: float) -> None:
+        opts = None
+        params = self.box.recentre(x, y)
+        if self.use_filter:
+            opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=params)
+        for typ, topic, cb, qos in ((RobotState, SWARM_POSE, self._on_state, POSE_QOS),
+                                    (Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
+                                    (PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)):
+            sub = self.create_subscription(typ, topic, cb, qos, content_filter_options=opts)
+            if self.use_filter and not sub.is_cft_enabled:
+                self.get_logger().warn(f"content filter not enabled on {topic}; distance check only")
+            self.swarm_subs.append(sub)
+
+    # --- neighbours ----------------------------------------------------------------------------
+    def _own_xy(self) -> tuple[float, float]:
+        pos = self.odom.pose.pose.position
+        return pos.x, pos.y
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_state(self, m: RobotState) -> None:
+        if m.robot_id == self.robot_id:
+            return
+        why = check_state(m.robot_id, m.x, m.y, m.velocity.linear.x, m.velocity.linear.y,
+                          m.velocity.angular.z, m.fitness, m.best_x, m.best_y, m.best_fitness, self.limits)
+        if why:
+            self.hood.reject(why)
+            return
+        if not self.hood.in_range(m.robot_id, m.x, m.y, *self._own_xy(), self._now()):
+            return
+        target_ok = m.target_known and math.isfinite(m.target_x) and math.isfinite(m.target_y)
+        self.neighbours[m.robot_id] = Neighbour(
+            robot_id=m.robot_id, x=m.x, y=m.y, vx=m.velocity.linear.x, vy=m.velocity.linear.y,
+            layer=m.layer, stamp=self._now(), fitness=m.best_fitness, best_x=m.best_x, best_y=m.best_y,
+            on_target=m.on_target, perimeter_angle=m.perimeter_angle if math.isfinite(m.perimeter_angle)
+            else math.nan, target_x=m.target_x if target_ok else math.nan,
+            target_y=m.target_y if target_ok else math.nan)
+
+    def _on_chirp(self, m: Chirp) -> None:
+        if m.sender_id == self.robot_id:
+            return
+        why = check_chirp(m.sender_id, m.origin_id, m.x, m.y, m.target.x, m.target.y, m.target_radius,
+                          m.strength, self.limits)
+        if why:
+            self.hood.reject(why)
+            return
+        if not self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now()):
+            return
+        self.chirps.append(ChirpHeard(sender=m.sender_id, origin=m.origin_id, kind=m.kind, x=m.x, y=m.y,
+                                      target_x=m.target.x, target_y=m.target.y,
+                                      target_radius=m.target_radius, strength=m.strength, hops=m.hops,
+                                      seq=m.seq, stamp=self._now()))
+
+    def _on_deposit(self, m: PheromoneDeposit) -> None:
+        if m.sender_id == self.robot_id:
+            return
+        why = check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
+                            n_places=self.limits.max_path_len * 64, lim=self.limits)
+        if why:
+            self.hood.reject(why)
+            return
+        self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now())
+
+    # --- control -------------------------------------------------------------------------------
+    def _perception(self) -> Perception:
+        o = self.odom
+        pos, tw = o.pose.pose.position, o.twist.twist
+        if self.scan is not None and self.scan.ranges:
+            ranges = np.asarray(self.scan.ranges, dtype=float)
+            angles = self.scan.angle_min + self.scan.angle_increment * np.arange(len(ranges))
+            range_max = float(self.scan.range_max)
+            ranges = np.where(np.isfinite(ranges), ranges, range_max)
+        else:
+            ranges, angles, range_max = np.zeros(0), np.zeros(0), 1.0
+        now = self._now()
+        chirps, self.chirps = self.chirps, []
+        return Perception(t=now, x=pos.x, y=pos.y, yaw=quat_to_yaw(o.pose.pose.orientation),
+                          vx=tw.linear.x, vy=tw.linear.y, omega=tw.angular.z, ranges=ranges,
+                          ray_angles=angles, range_max=range_max, light=self.light,
+                          on_target=self.on_target, neighbours=dict(self.neighbours), chirps=chirps)
+
+    def _control(self) -> None:
+        if self.odom is None:
+            return
+        now = self._now()
+        stale = [i for i, n in self.neighbours.items() if now - n.stamp > 4 * self.behaviour.neighbour_ttl]
+        for i in stale:
+            del self.neighbours[i]
+        action = self.controller.step(self._perception())
+        self.last_action = action
+        cmd = Twist()
+        cmd.linear.x, cmd.angular.z = float(action.v), float(action.omega)
+        self.cmd_pub.publish(cmd)
+        x, y = self._own_xy()
+        for c in action.chirps:
+            msg = Chirp(sender_id=self.robot_id, x=x, y=y, origin_id=int(c.origin), seq=int(c.seq),
+                        kind=int(c.kind), target_radius=float(c.target_radius),
+                        strength=float(min(max(c.strength, 0.0), 1.0)), hops=int(min(c.hops, 255)))
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = "world"
+            msg.target.x, msg.target.y = float(c.target_x), float(c.target_y)
+            self.chirp_pub.publish(msg)
+
+    def _publish_state(self) -> None:
+        if self.odom is None:
+            return
+        o = self.odom
+        m = RobotState(robot_id=self.robot_id, x=o.pose.pose.position.x, y=o.pose.pose.position.y)
+        m.header.stamp = o.header.stamp
+        m.header.frame_id = "world"
+        m.pose = o.pose.pose
+        m.velocity = o.twist.twist
+        m.fitness = float(self.light)
+        m.on_target = self.on_target
+        a = self.last_action
+        st = a.state if a is not None else {}
+        m.layer = int(a.layer) if a is not None else RobotState.LAYER_WANDER
+        m.best_x = float(st.get("best_x", math.nan))
+        m.best_y = float(st.get("best_y", math.nan))
+        m.best_fitness = float(st.get("fitness", math.nan))
+        tx, ty = float(st.get("target_x", math.nan)), float(st.get("target_y", math.nan))
+        m.target_known = math.isfinite(tx) and math.isfinite(ty)
+        m.target_x, m.target_y = (tx, ty) if m.target_known else (0.0, 0.0)
+        m.target_radius = float(st.get("target_radius", 0.0) or 0.0)
+        m.perimeter_angle = float(st.get("perimeter_angle", math.nan))
+        m.heading_vote = math.nan
+        self.pose_pub.publish(m)
+
+    def _publish_status(self) -> None:
+        h = self.hood
+        m = RobotStatus(robot_id=self.robot_id, delivered=h.delivered, out_of_range=h.out_of_range,
+                        rejected=h.rejected, filter_updates=self.box.updates,
+                        neighbours=h.recent(self._now()), heard=sorted(h.heard))
+        m.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(m)
+
+    def summary(self) -> str:
+        h = self.hood
+        reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
+        return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
+                f"rejected {h.rejected} ({reasons}), filter updates {self.box.updates}, "
+                f"heard {sorted(h.heard)}")
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RobotNode()
+        rclpy.spin(node)
+    except ParameterError as e:
+        print(f"robot: invalid parameter: {e}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            print(node.summary(), file=sys.stderr, flush=True)
+            try:
+                node.cmd_pub.publish(Twist())  # leave the body stopped
+            except Exception:  # noqa: BLE001 - the context may already be gone at shutdown
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
