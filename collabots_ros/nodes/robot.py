@@ -14,6 +14,7 @@ from dataclasses import fields
 
 import numpy as np
 import rclpy
+import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -69,8 +70,8 @@ def quat_to_yaw(q) -> float:
 
 
 class RobotNode(Node):
-    def __init__(self) -> None:
-        super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)], **node_kwargs)
         p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
         self.robot_id = int(p["robot_id"])
         bp = {f.name: p[f.name] for f in fields(BehaviourParams)}
@@ -284,19 +285,49 @@ class RobotNode(Node):
                 f"heard {sorted(h.heard)}")
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
+def split_group_args(argv: list[str]) -> tuple[list[int] | None, list[str]]:
+    """`robot --ids 3,4,5 --ros-args ...`: several robot nodes in one process (one DDS participant).
+
+    Each node gets its own robot_id and namespace; every other ROS argument applies to all of them.
+    """
+    if "--ids" not in argv:
+        return None, argv
+    k = argv.index("--ids")
+    if k + 1 >= len(argv):
+        raise ParameterError("--ids needs a comma-separated list of robot ids")
     try:
-        node = RobotNode()
-        rclpy.spin(node)
+        ids = [int(v) for v in argv[k + 1].split(",") if v != ""]
+    except ValueError:
+        raise ParameterError(f"--ids: not a list of integers: {argv[k + 1]!r}") from None
+    if not ids or len(set(ids)) != len(ids) or min(ids) < 0:
+        raise ParameterError(f"--ids: need distinct non-negative ids (got {argv[k + 1]!r})")
+    return ids, argv[:k] + argv[k + 2:]
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    nodes: list[RobotNode] = []
+    try:
+        ids, argv = split_group_args(argv)
+        rclpy.init(args=argv)
+        executor = rclpy.executors.SingleThreadedExecutor()
+        if ids is None:
+            nodes.append(RobotNode())
+        else:
+            own = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+            for i in ids:
+                cli = ["--ros-args", *own, "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}"]
+                nodes.append(RobotNode(cli_args=cli, use_global_arguments=False))
+        for n in nodes:
+            executor.add_node(n)
+        executor.spin()
     except ParameterError as e:
         print(f"robot: invalid parameter: {e}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in nodes:
             print(node.summary(), file=sys.stderr, flush=True)
             try:
                 node.cmd_pub.publish(Twist())  # leave the body stopped

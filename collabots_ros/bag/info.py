@@ -1,0 +1,100 @@
+"""`collabots bag info FILE`: what `ros2 bag info` prints, for our MCAP bags and anyone's.
+
+A damaged file is one line on stderr saying what is wrong and what can still be read (exit 1);
+`--recover` prints the information of the readable part instead. Never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from datetime import datetime, timezone
+
+from collabots_ros.bag.reader import BagError, BagReader
+
+INDENT = " " * 19  # ros2 bag info aligns values at column 19
+
+
+def human_size(n: int) -> str:
+    size = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if size < 1024 or unit == "GiB":
+            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
+        size /= 1024
+    return f"{n} B"
+
+
+def stamp(ns: int) -> str:
+    """'Dec 12 2026 10:15:59.151234567 (1797070559.151234567)', UTC, like ros2 bag info."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    when = datetime.fromtimestamp(sec, tz=timezone.utc).strftime("%b %d %Y %H:%M:%S")
+    return f"{when}.{nsec:09d} ({sec}.{nsec:09d})"
+
+
+def format_info(reader: BagReader) -> str:
+    files = [f.path.name for f in reader.files]
+    distro = next((md.get("serialized_metadata", "") for f in reader.files
+                   for name, md in f.metadata.items() if name == "rosbag2"), "")
+    ros_distro = ""
+    for line in distro.splitlines():
+        if line.startswith("ros_distro:"):
+            ros_distro = line.split(":", 1)[1].strip()
+    topics = sorted(reader.topics.values(), key=lambda t: t.name)
+    types: dict[str, list[int]] = {}
+    for t in topics:
+        entry = types.setdefault(t.type, [0, 0])
+        entry[0] += t.message_count
+        entry[1] += 1
+    compression = ", ".join(sorted(reader.compression)) or "none"
+    lines = [
+        "",
+        f"{'Files:':<19}{files[0]}",
+        *[f"{INDENT}{name}" for name in files[1:]],
+        f"{'Bag size:':<19}{human_size(reader.size)}",
+        f"{'Storage id:':<19}mcap",
+        f"{'ROS Distro:':<19}{ros_distro or 'unknown'}",
+        f"{'Compression:':<19}{compression} (chunk)",
+        f"{'Duration:':<19}{reader.duration / 1e9:.9f}s",
+        f"{'Start:':<19}{stamp(reader.start_time)}",
+        f"{'End:':<19}{stamp(reader.end_time)}",
+        f"{'Messages:':<19}{reader.message_count}",
+    ]
+    if reader.recovered:
+        damaged = sum(f.damaged_chunks for f in reader.files)
+        lines.append(f"{'Recovered:':<19}{sum(f.chunks for f in reader.files)} complete chunks"
+                     + (f", {damaged} damaged chunks skipped" if damaged else ""))
+    label = "Topic information: "
+    for i, t in enumerate(topics):
+        lines.append(f"{label if i == 0 else ' ' * len(label)}Topic: {t.name} | Type: {t.type} | "
+                     f"Count: {t.message_count} | Serialization Format: {t.serialization_format}")
+    if not topics:
+        lines.append(label)
+    label = "Type information:  "
+    for i, (name, (count, n_topics)) in enumerate(sorted(types.items())):
+        lines.append(f"{label if i == 0 else ' ' * len(label)}Type: {name} | Count: {count} | "
+                     f"Topics: {n_topics}")
+    lines.append(f"{'Services:':<19}0")
+    lines.append("Service information: ")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="collabots bag info",
+                                     description="Print a bag's duration, times, sizes and message counts.")
+    parser.add_argument("bag", nargs="+", help="a .mcap file, a rosbag2 bag directory, or several .mcap files")
+    parser.add_argument("--recover", action="store_true",
+                        help="describe the readable part of a damaged file instead of failing")
+    args = parser.parse_args(argv)
+    try:
+        reader = BagReader(args.bag[0] if len(args.bag) == 1 else args.bag, recover=args.recover)
+        print(format_info(reader))
+    except BagError as exc:
+        print(f"bag info: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"bag info: {exc.filename or args.bag[0]}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

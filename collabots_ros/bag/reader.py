@@ -1,0 +1,321 @@
+"""BagReader: messages, topics and statistics of an MCAP bag (ours or any rosbag2-style one).
+
+Opens a bare .mcap, a rosbag2 bag directory (its .mcap files in metadata.yaml order) or a list of
+files. A finalized file is read through its summary (chunk indexes, statistics). A file without a
+valid summary (cut off, killed hard, corrupt) raises BagError with what could still be read, unless
+opened with recover=True: then the file is scanned record by record and every complete, intact chunk
+is used; damaged chunks are skipped and the scan stops at the first record that runs past the end.
+No rclpy import.
+"""
+from __future__ import annotations
+
+import heapq
+import io
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import MAGIC_SIZE, breakup_chunk, read_magic
+
+from collabots_ros.bag import qos as bag_qos
+
+_RECORD_HEAD = 9  # opcode (1) + length (8)
+
+
+class BagError(Exception):
+    """A bag that cannot be read as asked; str() is one line meant for the user."""
+
+
+@dataclass
+class Topic:
+    name: str
+    type: str
+    serialization_format: str
+    offered_qos_profiles: list[dict[str, Any]]
+    type_description_hash: str
+    schema_encoding: str
+    message_definition: str
+    message_count: int = 0
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    topic: str
+    data: bytes
+    log_time: int      # ns, receive time
+    publish_time: int  # ns, send time
+    sequence: int = 0
+
+
+@dataclass
+class FileSummary:
+    path: Path
+    size: int
+    profile: str = ""
+    library: str = ""
+    message_count: int = 0
+    start: int = 0
+    end: int = 0
+    chunks: int = 0
+    compression: set[str] = field(default_factory=set)
+    recovered: bool = False
+    damaged_chunks: int = 0
+    problem: str = ""  # why the file needed recovery ("" if it is intact)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channel_counts: dict[int, int] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    _messages: list[Message] | None = None  # recovered messages (no index to seek by)
+
+
+def bag_files(path: str | os.PathLike | Iterable[str | os.PathLike]) -> list[Path]:
+    """The .mcap files of a bag argument: a file, a rosbag2 directory, or several files."""
+    if not isinstance(path, (str, os.PathLike)):
+        files = [Path(p) for p in path]
+        if not files:
+            raise BagError("no bag files given")
+        for f in files:
+            if not f.is_file():
+                raise BagError(f"{f}: no such file")
+        return files
+    p = Path(path)
+    if p.is_file():
+        return [p]
+    if p.is_dir():
+        meta = p / "metadata.yaml"
+        if meta.is_file():
+            try:
+                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+                names = list(info["relative_file_paths"])
+            except (yaml.YAMLError, KeyError, TypeError) as exc:
+                raise BagError(f"{meta}: not a rosbag2 metadata.yaml ({type(exc).__name__})") from None
+            files = [p / n for n in names]
+            missing = [f.name for f in files if not f.is_file()]
+            if missing:
+                raise BagError(f"{p}: files listed in metadata.yaml are missing: {', '.join(missing)}")
+            if any(f.suffix != ".mcap" for f in files):
+                raise BagError(f"{p}: only MCAP storage is supported (files: {', '.join(names)})")
+            return files
+        files = sorted(p.glob("*.mcap"), key=lambda f: (len(f.name), f.name))
+        if not files:
+            raise BagError(f"{p}: a directory with no .mcap file and no metadata.yaml")
+        return files
+    raise BagError(f"{p}: no such file or directory")
+
+
+class BagReader:
+    """Read a bag: `r = BagReader(path); r.topics; for m in r.messages(): ...`."""
+
+    def __init__(self, path: str | os.PathLike | Iterable[str | os.PathLike], *, recover: bool = False):
+        self.files = [self._open(f, recover) for f in bag_files(path)]
+        self.topics: dict[str, Topic] = {}
+        for fs in self.files:
+            for cid, ch in fs.channels.items():
+                topic = self.topics.get(ch.topic)
+                if topic is None:
+                    topic = self.topics[ch.topic] = self._topic(fs, ch)
+                topic.message_count += fs.channel_counts.get(cid, 0)
+
+    # -- summary -------------------------------------------------------------------------------------
+    @property
+    def message_count(self) -> int:
+        return sum(f.message_count for f in self.files)
+
+    @property
+    def start_time(self) -> int:
+        times = [f.start for f in self.files if f.message_count]
+        return min(times) if times else 0
+
+    @property
+    def end_time(self) -> int:
+        times = [f.end for f in self.files if f.message_count]
+        return max(times) if times else 0
+
+    @property
+    def duration(self) -> int:
+        return self.end_time - self.start_time
+
+    @property
+    def size(self) -> int:
+        return sum(f.size for f in self.files)
+
+    @property
+    def compression(self) -> set[str]:
+        return set().union(*(f.compression for f in self.files))
+
+    @property
+    def recovered(self) -> bool:
+        return any(f.recovered for f in self.files)
+
+    # -- messages ------------------------------------------------------------------------------------
+    def messages(self, topics: Iterable[str] | None = None, start_time: int | None = None
+                 ) -> Iterator[BagMessage]:
+        """Messages in log-time order (file order for equal times), optionally from start_time [ns] on."""
+        wanted = None if topics is None else set(topics)
+        streams = [self._file_messages(fs, wanted, start_time) for fs in self.files]
+        if len(streams) == 1:
+            yield from streams[0]
+            return
+        yield from heapq.merge(*streams, key=lambda m: m.log_time)
+
+    def _file_messages(self, fs: FileSummary, wanted: set[str] | None, start_time: int | None
+                       ) -> Iterator[BagMessage]:
+        if fs._messages is not None:  # recovered: already in memory, sort by log time (stable)
+            for rec in sorted(fs._messages, key=lambda r: r.log_time):
+                ch = fs.channels.get(rec.channel_id)
+                if ch is None or (wanted is not None and ch.topic not in wanted):
+                    continue
+                if start_time is not None and rec.log_time < start_time:
+                    continue
+                yield BagMessage(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence)
+            return
+        names = None if wanted is None else [t for t in wanted if t in self.topics]
+        if names == []:
+            return
+        with open(fs.path, "rb") as f:
+            try:
+                for _schema, ch, rec in SeekingReader(f, validate_crcs=True).iter_messages(
+                        topics=names, start_time=start_time, log_time_order=True):
+                    yield BagMessage(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence)
+            except (McapError, ValueError, EOFError, OSError, KeyError) as exc:
+                raise BagError(f"{fs.path}: damaged chunk while reading messages ({_reason(exc)})") from None
+
+    # -- opening -------------------------------------------------------------------------------------
+    def _topic(self, fs: FileSummary, ch: Channel) -> Topic:
+        sc = fs.schemas.get(ch.schema_id)
+        try:
+            profiles = bag_qos.parse_profiles(ch.metadata.get("offered_qos_profiles", ""))
+        except ValueError:
+            profiles = []  # unreadable QoS metadata: replay falls back to rosbag2's default offer
+        return Topic(name=ch.topic, type=sc.name if sc else "", serialization_format=ch.message_encoding,
+                     offered_qos_profiles=profiles,
+                     type_description_hash=ch.metadata.get("topic_type_hash", ""),
+                     schema_encoding=sc.encoding if sc else "",
+                     message_definition=sc.data.decode(errors="replace") if sc else "")
+
+    def _open(self, path: Path, recover: bool) -> FileSummary:
+        fs = FileSummary(path=path, size=path.stat().st_size)
+        try:
+            self._read_summary(fs)
+            return fs
+        except BagError:
+            raise
+        except (McapError, ValueError, EOFError, OSError, KeyError, IndexError, TypeError) as exc:
+            fs.problem = f"not finalized or damaged, no valid summary ({_reason(exc)})"
+        scanned = scan(path)
+        if not recover:
+            raise BagError(f"{path}: {fs.problem or 'damaged'}; still readable with recovery: "
+                           f"{scanned.message_count} messages in {scanned.chunks} complete chunks"
+                           f"{_span(scanned)} on {len(scanned.channels)} topics")
+        scanned.problem = fs.problem
+        return scanned
+
+    @staticmethod
+    def _read_summary(fs: FileSummary) -> None:
+        with open(fs.path, "rb") as f:
+            try:
+                read_magic(ReadDataStream(f))
+            except (McapError, EOFError, ValueError) as exc:
+                raise BagError(f"{fs.path}: not an MCAP file ({_reason(exc)})") from None
+            f.seek(0)
+            reader = SeekingReader(f, validate_crcs=True)
+            header = reader.get_header()
+            fs.profile, fs.library = header.profile, header.library
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                raise McapError("no summary section (the writer did not finish)")
+            st = summary.statistics
+            fs.message_count, fs.start, fs.end = st.message_count, st.message_start_time, st.message_end_time
+            fs.channel_counts = dict(st.channel_message_counts)
+            fs.channels, fs.schemas = dict(summary.channels), dict(summary.schemas)
+            fs.chunks = len(summary.chunk_indexes)
+            fs.compression = {ci.compression or "none" for ci in summary.chunk_indexes}
+            for idx in summary.metadata_indexes:
+                try:
+                    f.seek(idx.offset + _RECORD_HEAD)
+                    md = Metadata.read(ReadDataStream(f))
+                    fs.metadata[md.name] = md.metadata
+                except (McapError, EOFError, ValueError):
+                    pass
+
+
+def scan(path: Path) -> FileSummary:
+    """Recovery: walk the file record by record, keeping every intact chunk's schemas, channels and
+    messages; a chunk that fails to decompress or its CRC is skipped; stop where a record is cut off."""
+    fs = FileSummary(path=path, size=path.stat().st_size, recovered=True, _messages=[])
+    with open(path, "rb") as f:
+        try:
+            read_magic(ReadDataStream(f))
+        except (McapError, EOFError, ValueError) as exc:
+            fs.problem = f"not an MCAP file ({_reason(exc)})"
+            return fs
+        pos = MAGIC_SIZE
+        while pos + _RECORD_HEAD <= fs.size:
+            f.seek(pos)
+            head = f.read(_RECORD_HEAD)
+            opcode, length = head[0], int.from_bytes(head[1:], "little")
+            end = pos + _RECORD_HEAD + length
+            if end > fs.size:
+                break  # the record was cut off: everything after is gone
+            body = f.read(length)
+            pos = end
+            try:
+                records = _records(opcode, body, fs)
+            except Exception:  # noqa: BLE001 - any decoding failure means this one record is damaged
+                if opcode == Opcode.CHUNK:
+                    fs.damaged_chunks += 1
+                    continue
+                break  # outside chunks a bad record means we lost our place in the stream
+            if opcode == Opcode.FOOTER:
+                break
+            for rec in records:
+                if isinstance(rec, Schema):
+                    fs.schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    fs.channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    fs._messages.append(rec)
+    msgs = fs._messages
+    fs.message_count = len(msgs)
+    if msgs:
+        fs.start, fs.end = min(m.log_time for m in msgs), max(m.log_time for m in msgs)
+    for m in msgs:
+        fs.channel_counts[m.channel_id] = fs.channel_counts.get(m.channel_id, 0) + 1
+    return fs
+
+
+def _records(opcode: int, body: bytes, fs: FileSummary) -> list:
+    stream = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.CHUNK:
+        chunk = Chunk.read(stream)
+        records = breakup_chunk(chunk, validate_crc=True)
+        fs.chunks += 1
+        fs.compression.add(chunk.compression or "none")
+        return records
+    if opcode == Opcode.HEADER:
+        header = Header.read(stream)
+        fs.profile, fs.library = header.profile, header.library
+        return []
+    if opcode == Opcode.SCHEMA:
+        return [Schema.read(stream)]
+    if opcode == Opcode.CHANNEL:
+        return [Channel.read(stream)]
+    if opcode == Opcode.MESSAGE:
+        return [Message.read(stream, len(body))]
+    return []
+
+
+def _reason(exc: BaseException) -> str:
+    text = [line for line in str(exc).strip().splitlines() if line]
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _span(fs: FileSummary) -> str:
+    return f" ({(fs.end - fs.start) / 1e9:.3f} s)" if fs.message_count else ""

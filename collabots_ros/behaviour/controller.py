@@ -1,0 +1,117 @@
+"""One robot's subsumption controller: Perception in, Action out, once per control tick."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from collabots_ros.behaviour.chirp import ChirpRelay
+from collabots_ros.behaviour.layers import (
+    AssemblyLayer,
+    AvoidLayer,
+    Behaviour,
+    CongregateLayer,
+    GuidedSearchLayer,
+    Memory,
+    PerimeterLayer,
+    WanderLayer,
+    arbitrate,
+    protect,
+    ring_radius,
+)
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perception import Action, Perception
+from collabots_ros.behaviour.perimeter import TargetProbe
+
+__all__ = ["BehaviourParams", "Controller"]
+
+
+class Controller:
+    """Layers 0-5 plus the chirp relay; knows only its Perception and its own small memory."""
+
+    def __init__(
+        self,
+        robot_id: int,
+        params: BehaviourParams,
+        rng: np.random.Generator,
+        *,
+        assembly: Behaviour | None = None,
+    ) -> None:
+        self.robot_id = int(robot_id)
+        self.params = params.validate()
+        self.rng = rng
+        self.memory = Memory(
+            robot_id=self.robot_id,
+            probe=TargetProbe(probe_timeout=params.probe_timeout, probe_max_chord=params.probe_max_chord),
+        )
+        self.relay = ChirpRelay(self.robot_id, params)
+        self.layers: list[Behaviour] = [
+            AvoidLayer(params),
+            WanderLayer(params, rng),
+            GuidedSearchLayer(params, rng),
+            CongregateLayer(params),
+            PerimeterLayer(params),
+            assembly if assembly is not None else AssemblyLayer(params),  # the hook for layer 5
+        ]
+
+    def _sense(self, p: Perception) -> list:
+        """Refresh the memory from this tick's messages; returns the relays to send."""
+        prm, m = self.params, self.memory
+        m.neighbours = [
+            n for n in p.neighbours.values()
+            if n.robot_id != self.robot_id and p.t - n.stamp <= prm.neighbour_ttl
+        ]
+        best = None
+        for n in m.neighbours:
+            if math.isfinite(n.fitness) and math.isfinite(n.best_x) and math.isfinite(n.best_y):
+                if best is None or n.fitness > best.fitness:
+                    best = n
+        m.n_best = None if best is None else (np.array([best.best_x, best.best_y]), float(best.fitness))
+        claimants = [
+            n for n in m.neighbours
+            if n.on_target and not (math.isfinite(n.target_x) and math.isfinite(n.target_y))
+        ]
+        m.claimant = min(claimants, key=lambda n: n.robot_id) if claimants else None
+        relays, m.target = self.relay.receive(p.t, p.chirps, m.target)
+        if m.target is not None and not m.target.committed and p.t - m.target.heard > prm.chirp_ttl:
+            m.target = None  # the call faded out: back to searching
+        return relays
+
+    def step(self, p: Perception) -> Action:
+        m = self.memory
+        chirps = self._sense(p)
+        wishes = [(int(layer.layer), layer.propose(p, m)) for layer in self.layers]
+        layer, wish = arbitrate(wishes)
+        safe = protect(wish, p, m, self.params)  # protection has the last word
+        if m.target is not None and (m.on_ring or m.target.committed):
+            own = self.relay.own_chirp(p.t, m.target)
+            if own is not None:
+                chirps.append(own)
+        return Action(v=safe.v, omega=safe.omega, layer=layer, chirps=chirps, state=self._state(p))
+
+    def _state(self, p: Perception) -> dict:
+        m = self.memory
+        guided = next(layer for layer in self.layers if isinstance(layer, GuidedSearchLayer))
+        best = guided.particle.best if guided.particle is not None else None
+        state = {
+            "fitness": math.nan, "best_x": math.nan, "best_y": math.nan,
+            "perimeter_angle": m.perimeter_angle, "target_x": math.nan, "target_y": math.nan,
+            # a prober claims the disc even while briefly off it at a chord's end
+            "on_target": bool(p.on_target or m.probing),
+        }
+        if best is not None:
+            pos, fit = best
+            state.update(fitness=float(fit), best_x=float(pos[0]), best_y=float(pos[1]))
+        if m.target is not None:
+            state.update(target_x=m.target.x, target_y=m.target.y)
+        return state
+
+    @property
+    def settled(self) -> bool:
+        return self.memory.settled
+
+    @property
+    def ring_radius(self) -> float:
+        """Radius of the ring this robot is heading for (nan while no target is known)."""
+        return math.nan if self.memory.target is None else ring_radius(self.memory.target, self.params)

@@ -1,0 +1,92 @@
+"""Every parameter of the collective behaviour, with defaults (SI units: m, s, rad)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+
+@dataclass
+class BehaviourParams:
+    # motion limits and body
+    max_speed: float = 0.2  # m/s
+    max_omega: float = 1.5  # rad/s
+    robot_radius: float = 0.08  # m
+    k_heading: float = 2.0  # omega = k_heading * heading error
+    # layer 0: protection (safety filter) and avoidance
+    avoid_distance: float = 0.15  # clearance (m, body surface to obstacle) where slowing starts
+    stop_distance: float = 0.03  # clearance where forward motion stops
+    safety_cone: float = 1.0  # half-angle (rad) of the sector checked in the direction of travel
+    k_avoid: float = 1.5  # rad/s of turn-away at zero clearance
+    neighbour_ttl: float = 1.0  # s; older RobotStates are ignored
+    # layer 1: wander (run-and-tumble with Levy-distributed run lengths)
+    wander_speed: float = 0.15
+    levy_mu: float = 1.5  # Pareto exponent of run lengths, P(l) ~ l^-(mu+1)
+    wander_min_run: float = 0.3  # m
+    wander_max_run: float = 3.0  # m
+    wander_sigma: float = 0.3  # rad/sqrt(s), heading diffusion during a run
+    # layer 2: guided search (PSO on the light reading)
+    light_threshold: float = 0.15  # guided search speaks only above this light/swarm-best fitness
+    pso_period: float = 0.5  # s between particle updates
+    pso_w: float = 0.7298
+    pso_c1: float = 1.49618
+    pso_c2: float = 1.49618
+    pso_v_max: float = 0.2
+    # chirps (layer 3 input)
+    chirp_period: float = 1.0  # s between own come-hither chirps
+    max_hops: int = 5
+    chirp_ttl: float = 5.0  # s; target knowledge from chirps expires after this without a new chirp
+    chirp_decay: float = 0.8  # strength *= chirp_decay per hop
+    min_strength: float = 0.0  # chirps weaker than this are neither used nor relayed
+    estimate_gain: float = 0.2  # consensus step toward a heard target estimate
+    # layer 3: congregation
+    congregate_speed: float = 0.2
+    yield_distance: float = 0.8  # m kept from a neighbour probing the disc, before its call
+    # layer 4: perimeter formation
+    perimeter_radius: float | None = None  # None => target_radius + robot_radius + ring_margin
+    ring_margin: float = 0.1
+    ring_tolerance: float = 0.04  # m, radial error accepted when settled
+    tangential_tolerance: float = 0.01  # m, arc-length error from the gap midpoint accepted when settled
+    settle_hysteresis: float = 2.0  # a settled robot moves again when an error exceeds this x tolerance
+    ring_capture: float = 0.35  # m; within |d - R| < ring_capture the perimeter layer takes over
+    k_radial: float = 1.0  # 1/s
+    k_tangential: float = 0.8  # 1/s
+    # finder's target probe (two chords)
+    probe_speed: float = 0.1
+    probe_timeout: float = 40.0  # s
+    probe_max_chord: float = 3.0  # m
+
+    def validate(self) -> "BehaviourParams":
+        """Raise ValueError naming the first bad parameter; return self when all are valid."""
+        positive = (
+            "max_speed", "max_omega", "robot_radius", "k_heading", "avoid_distance", "safety_cone",
+            "neighbour_ttl", "levy_mu", "wander_min_run", "wander_max_run", "pso_period", "pso_v_max",
+            "chirp_period", "chirp_ttl", "chirp_decay", "ring_tolerance", "tangential_tolerance",
+            "ring_capture", "k_radial", "k_tangential", "probe_speed", "probe_timeout",
+            "probe_max_chord", "congregate_speed", "yield_distance",
+        )
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "perimeter_radius" and value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"BehaviourParams.{f.name} must be a finite number, got {value!r}")
+            if f.name in positive and value <= 0:
+                raise ValueError(f"BehaviourParams.{f.name} must be > 0, got {value}")
+            if value < 0:
+                raise ValueError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
+        if not isinstance(self.max_hops, int):
+            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
+        if self.stop_distance >= self.avoid_distance:
+            raise ValueError("BehaviourParams.stop_distance must be < avoid_distance")
+        if self.wander_min_run > self.wander_max_run:
+            raise ValueError("BehaviourParams.wander_min_run must be <= wander_max_run")
+        if self.chirp_decay > 1.0:
+            raise ValueError(f"BehaviourParams.chirp_decay must be in (0, 1], got {self.chirp_decay}")
+        if not 0.0 < self.estimate_gain <= 1.0:
+            raise ValueError(f"BehaviourParams.estimate_gain must be in (0, 1], got {self.estimate_gain}")
+        if self.settle_hysteresis < 1.0:
+            raise ValueError(f"BehaviourParams.settle_hysteresis must be >= 1, got {self.settle_hysteresis}")
+        if self.perimeter_radius is not None and self.perimeter_radius <= self.robot_radius:
+            raise ValueError("BehaviourParams.perimeter_radius must be > robot_radius")
+        return self

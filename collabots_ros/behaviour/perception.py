@@ -1,0 +1,116 @@
+"""What a robot's controller sees (Perception) and what it answers (Action).
+
+These are the only data crossing the controller's boundary: the robot node fills a Perception
+from its own sensors, odometry and the messages it heard, and publishes the returned Action.
+The controller never sees ground truth (the ARGoS rule).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+
+class ChirpKind(IntEnum):
+    """What a chirp asks for."""
+
+    COME_HITHER = 0  # "come hither": congregate at the reported target
+    TARGET_FOUND = 1  # treated like COME_HITHER on reception (same content)
+    ASSEMBLE = 2  # reserved for the self-assembly layer (5); relayed, not acted on yet
+
+
+class Layer(IntEnum):
+    """Subsumption layers; a higher number suppresses every lower one."""
+
+    AVOID = 0
+    WANDER = 1
+    GUIDED = 2
+    CONGREGATE = 3
+    PERIMETER = 4
+    ASSEMBLY = 5
+
+
+@dataclass
+class Neighbour:
+    """The latest RobotState heard from one robot within communication range."""
+
+    robot_id: int
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+    layer: int = 0
+    stamp: float = 0.0  # sim time (s) when heard
+    fitness: float = math.nan
+    best_x: float = math.nan
+    best_y: float = math.nan
+    on_target: bool = False
+    perimeter_angle: float = math.nan  # nan if not on the ring
+    target_x: float = math.nan
+    target_y: float = math.nan
+
+
+@dataclass
+class ChirpHeard:
+    """One chirp received since the last control tick."""
+
+    sender: int
+    origin: int  # robot that first chirped
+    kind: int
+    x: float  # sender position
+    y: float
+    target_x: float
+    target_y: float
+    target_radius: float
+    strength: float
+    hops: int
+    seq: int
+    stamp: float
+
+
+@dataclass
+class ChirpOut:
+    """A chirp to publish this tick (original or relay)."""
+
+    kind: int
+    origin: int
+    target_x: float
+    target_y: float
+    target_radius: float
+    strength: float
+    hops: int
+    seq: int
+
+
+@dataclass
+class Perception:
+    """Everything one robot knows at a control tick (own odometry is world frame and noisy)."""
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+    vx: float = 0.0
+    vy: float = 0.0
+    omega: float = 0.0
+    ranges: np.ndarray = field(default_factory=lambda: np.zeros(0))  # from the robot centre
+    ray_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))  # robot frame, rad
+    range_max: float = 1.0
+    light: float = 0.0
+    on_target: bool = False
+    neighbours: dict[int, Neighbour] = field(default_factory=dict)
+    chirps: list[ChirpHeard] = field(default_factory=list)
+
+
+@dataclass
+class Action:
+    """The controller's answer for one tick."""
+
+    v: float
+    omega: float
+    layer: int  # the active layer that produced (v, omega)
+    chirps: list[ChirpOut] = field(default_factory=list)
+    state: dict = field(default_factory=dict)  # extra RobotState fields (named as in Neighbour)

@@ -1,0 +1,209 @@
+"""Perimeter formation: the finder's two-chord probe of the target disc, and the ring rule.
+
+The finder has only a ground sensor and odometry. It drives a chord straight across the disc
+(entry P1, exit P2), returns to the chord midpoint M and drives along the chord's normal until it
+leaves the disc at A, then back through M until it leaves at B. The perpendicular bisector of a
+chord passes through the centre, so A-B is a diameter:
+    C = (A + B) / 2,   r = |A - B| / 2
+Neither the radius nor the side of the centre has to be known in advance. (One normal leg would
+do, c = (s^2 - (L/2)^2) / (2 s) with s = |A - M|, but it is ill-conditioned when s is small.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+def diameter_estimate(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float, float]:
+    """Disc (cx, cy, r) from the two boundary points of a diameter: C = (A + B) / 2, r = |A - B| / 2."""
+    r = 0.5 * math.hypot(b[0] - a[0], b[1] - a[1])
+    if r <= 0.0:
+        raise ValueError("diameter_estimate: the two boundary points coincide")
+    return 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), r
+
+
+class ProbePhase(IntEnum):
+    IDLE = 0
+    LEAVE = 1  # retry from inside the disc: drive out to get a boundary point, then turn back
+    CHORD = 2  # straight across the disc, entry -> exit
+    RETURN = 3  # back to the chord midpoint
+    NORMAL = 4  # along the chord normal until the ground sensor turns off (A)
+    BACK = 5  # turn round, back through the midpoint until it turns off again (B)
+    DONE = 6
+
+
+@dataclass
+class TargetProbe:
+    """State machine of the finder's probe; positions are the robot's own odometry.
+
+    A leg that is pushed off its straight line (by avoidance) or times out is retried: from inside
+    the disc the robot drives out (LEAVE), turns round and starts a new chord from that exit point.
+    """
+
+    probe_timeout: float
+    probe_max_chord: float
+    probe_max_offset: float = 0.05  # m; a leg deviating more than this from its line is retried
+    phase: ProbePhase = ProbePhase.IDLE
+    heading: float = 0.0
+    t_start: float = 0.0
+    p1: tuple[float, float] = (0.0, 0.0)
+    p2: tuple[float, float] = (0.0, 0.0)
+    a: tuple[float, float] = (0.0, 0.0)
+    entered: bool = False  # the current chord has seen the ground sensor on
+    last_off: tuple[float, float] | None = None  # last position with the ground sensor off
+    last_on: tuple[float, float] = (0.0, 0.0)  # last position with the ground sensor on
+    estimate: tuple[float, float, float] | None = None
+    retries: int = 0
+
+    @property
+    def active(self) -> bool:
+        return ProbePhase.IDLE < self.phase < ProbePhase.DONE
+
+    @property
+    def midpoint(self) -> tuple[float, float]:
+        return _mid(self.p1, self.p2)
+
+    def start(self, t: float, x: float, y: float, yaw: float) -> None:
+        """Ground sensor just turned on: the entry point is between the last off and this on reading."""
+        self.phase = ProbePhase.CHORD
+        self.t_start = t
+        self.heading = yaw
+        self.p1 = _mid(self.last_off, (x, y))
+        self.last_on = (x, y)
+        self.entered = True
+
+    def start_inside(self, t: float, yaw: float) -> None:
+        """Already on the disc without a known entry point: drive out first (LEAVE), then chord back."""
+        self.phase = ProbePhase.LEAVE
+        self.t_start = t
+        self.heading = yaw
+
+    def abort(self) -> None:
+        self.phase = ProbePhase.IDLE
+
+    def observe(self, x: float, y: float, on_target: bool) -> None:
+        """Keep the last off/on positions (entry and exit points lie between two readings)."""
+        if on_target:
+            self.last_on = (x, y)
+        else:
+            self.last_off = (x, y)
+
+    def _retry(self, t: float, x: float, y: float, on_target: bool) -> None:
+        self.retries += 1
+        self.t_start = t
+        self.phase = ProbePhase.LEAVE if on_target else ProbePhase.IDLE
+
+    def _off_line(self, x: float, y: float, ox: float, oy: float) -> bool:
+        lateral = -(x - ox) * math.sin(self.heading) + (y - oy) * math.cos(self.heading)
+        return abs(lateral) > self.probe_max_offset
+
+    def update(self, t: float, x: float, y: float, on_target: bool) -> tuple[str, float] | None:
+        """Advance the probe; returns ('heading', h) or ('goto', 0) to drive, or None when idle/done."""
+        if not self.active:
+            return None
+        prev_on = self.last_on
+        self.observe(x, y, on_target)
+        if t - self.t_start > self.probe_timeout:
+            self._retry(t, x, y, on_target)
+            return self.update(t, x, y, on_target) if self.active else None
+        if self.phase == ProbePhase.LEAVE:
+            if on_target:
+                return ("heading", self.heading)
+            self.p1 = _mid(prev_on, (x, y))
+            self.heading = wrap(self.heading + math.pi)
+            self.phase, self.entered, self.t_start = ProbePhase.CHORD, False, t
+        if self.phase == ProbePhase.CHORD:
+            if not on_target and not self.entered:
+                return ("heading", self.heading)  # turning round at the boundary before re-entering
+            if on_target:
+                self.entered = True
+                too_long = math.hypot(x - self.p1[0], y - self.p1[1]) > self.probe_max_chord
+                if too_long or self._off_line(x, y, *self.p1):
+                    self._retry(t, x, y, on_target)
+                    return self.update(t, x, y, on_target)
+                return ("heading", self.heading)
+            self.p2 = _mid(prev_on, (x, y))
+            self.phase = ProbePhase.RETURN
+        if self.phase == ProbePhase.RETURN:
+            mx, my = self.midpoint
+            if math.hypot(mx - x, my - y) > 0.02:
+                return ("goto", 0.0)
+            if not on_target:  # a grazing chord whose midpoint reads off the disc
+                self._retry(t, x, y, on_target)
+                return None
+            self.phase = ProbePhase.NORMAL
+            self.heading = wrap(self.heading + 0.5 * math.pi)
+        if self.phase == ProbePhase.NORMAL:
+            if on_target:
+                if self._off_line(x, y, *self.midpoint):
+                    self._retry(t, x, y, on_target)
+                    return self.update(t, x, y, on_target)
+                return ("heading", self.heading)
+            self.a = _mid(prev_on, (x, y))
+            self.heading = wrap(self.heading + math.pi)
+            self.phase, self.entered = ProbePhase.BACK, False
+        if self.phase == ProbePhase.BACK:
+            if not on_target and not self.entered:
+                return ("heading", self.heading)  # turning round at A before re-entering
+            if on_target:
+                self.entered = True
+                if self._off_line(x, y, *self.midpoint):
+                    self._retry(t, x, y, on_target)
+                    return self.update(t, x, y, on_target)
+                return ("heading", self.heading)
+            try:
+                self.estimate = diameter_estimate(self.a, _mid(prev_on, (x, y)))
+                self.phase = ProbePhase.DONE
+            except ValueError:
+                self._retry(t, x, y, on_target)
+            return None
+        return None
+
+
+def _mid(a: tuple[float, float] | None, b: tuple[float, float]) -> tuple[float, float]:
+    if a is None:
+        return b
+    return 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])
+
+
+def ring_gaps(theta: float, others: list[float]) -> tuple[float, float]:
+    """Angular gaps (ccw, cw) from theta to the nearest other angle on each side (2*pi when alone)."""
+    if not others:
+        return TWO_PI, TWO_PI
+    ccw = min((a - theta) % TWO_PI for a in others)
+    cw = min((theta - a) % TWO_PI for a in others)
+    # a neighbour at the very same angle is on both sides: treat it as ahead ccw only
+    if ccw == 0.0:
+        ccw = TWO_PI if cw == 0.0 else ccw
+    return ccw, cw
+
+
+def ring_velocity(
+    dx: float, dy: float, ring_radius: float, others: list[float], k_radial: float, k_tangential: float
+) -> tuple[float, float, float, float]:
+    """World velocity wish (vx, vy) and errors (radial m, tangential m) on the ring.
+
+    Radial: v_r = -k_radial (d - R). Tangential (move toward the midpoint of the two angular
+    neighbours, the discrete-Laplacian spreading rule): v_t = k_tangential R (gap_ccw - gap_cw) / 2.
+    """
+    d = math.hypot(dx, dy)
+    theta = math.atan2(dy, dx)
+    radial_err = d - ring_radius
+    if others:
+        ccw, cw = ring_gaps(theta, others)
+        tangential_err = 0.5 * ring_radius * (ccw - cw)
+    else:
+        tangential_err = 0.0
+    v_r = -k_radial * radial_err
+    v_t = k_tangential * tangential_err
+    c, s = math.cos(theta), math.sin(theta)
+    return v_r * c - v_t * s, v_r * s + v_t * c, radial_err, tangential_err

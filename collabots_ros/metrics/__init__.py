@@ -1,0 +1,1 @@
+"""Experiment measurements (ground truth, never fed to robots): the formation metrics."""

@@ -1,0 +1,108 @@
+"""The experiment's measurement (ARGoS' loop functions): ground truth in, ordering factor and |V| out.
+
+It listens to /world/ground_truth (which no robot reads), /world/status and the layers robots publish
+on /swarm/pose, and keeps a time series. Nothing it computes is ever sent to a robot.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
+from collabots_ros.metrics.formation import mean_speed, mean_velocity_magnitude, ordering_factor
+
+
+@dataclass(frozen=True)
+class Topology:
+    """The desired topology: an evenly spaced ring around the target area."""
+    cx: float
+    cy: float
+    radius: float
+    tolerance_r: float
+    tolerance_angle_frac: float  # of the expected spacing 2*pi/N
+    v_max: float                 # for |V| normalised to the robots' top speed (the paper's scale)
+
+    def delta(self, xy: np.ndarray) -> float:
+        n = len(xy)
+        return ordering_factor(xy, (self.cx, self.cy), self.radius, self.tolerance_r,
+                               self.tolerance_angle_frac * 2 * math.pi / n)
+
+
+@dataclass
+class Sample:
+    t: float
+    delta: float
+    v_mag: float        # |sum v_i / N| [m/s]
+    v_norm: float       # the same over v_max
+    speed: float        # mean |v_i| [m/s]
+    n: int
+
+
+@dataclass
+class Measurement:
+    topology: Topology
+    samples: list[Sample] = field(default_factory=list)
+    layers: dict[int, int] = field(default_factory=dict)
+    sim_time: float = 0.0
+    rtf: float = 0.0
+    robots_active: int = 0
+    links: int = 0
+    first_on_target: float | None = None
+    formed_at: float | None = None
+
+    def add(self, t: float, xy: np.ndarray, vxy: np.ndarray, formed_delta: float) -> Sample | None:
+        if len(xy) == 0:
+            return None
+        d = self.topology.delta(xy)
+        vm = mean_velocity_magnitude(vxy)
+        s = Sample(t, d, vm, vm / self.topology.v_max, mean_speed(vxy), len(xy))
+        self.samples.append(s)
+        if self.formed_at is None and d >= formed_delta:
+            self.formed_at = t
+        return s
+
+    @property
+    def last(self) -> Sample | None:
+        return self.samples[-1] if self.samples else None
+
+    def layer_counts(self) -> dict[int, int]:
+        counts: dict[int, int] = {}
+        for layer in self.layers.values():
+            counts[layer] = counts.get(layer, 0) + 1
+        return counts
+
+
+class MeasureNode(Node):
+    def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
+                 **node_kwargs):
+        super().__init__("measure", **node_kwargs)
+        self.m = Measurement(topology)
+        self.formed_delta = formed_delta
+        self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
+        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", self._on_truth, 10)
+        self.create_subscription(WorldStatus, "/world/status", self._on_status, 10)
+        self.create_subscription(RobotState, "/swarm/pose", self._on_pose,
+                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def _on_truth(self, msg: SwarmGroundTruth) -> None:
+        keep = [k for k, rid in enumerate(msg.robot_ids) if rid not in self.exclude]
+        xy = np.column_stack([np.asarray(msg.x)[keep], np.asarray(msg.y)[keep]]) if keep else np.zeros((0, 2))
+        vxy = np.column_stack([np.asarray(msg.vx)[keep], np.asarray(msg.vy)[keep]]) if keep else np.zeros((0, 2))
+        ok = np.all(np.isfinite(xy), axis=1) & np.all(np.isfinite(vxy), axis=1)
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
+
+    def _on_status(self, msg: WorldStatus) -> None:
+        self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
+        self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
+
+    def _on_pose(self, msg: RobotState) -> None:
+        if msg.robot_id in self.exclude:
+            return
+        self.m.layers[msg.robot_id] = msg.layer
+        if msg.on_target and self.m.first_on_target is None:
+            self.m.first_on_target = self.m.sim_time

@@ -1,0 +1,75 @@
+"""Results people would rather see than read: the time series as CSV and the paper's relation as a PNG."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Sequence
+
+from collabots_ros.metrics.formation import ORDERING_BINS, PAPER_TABLE1, ordering_table
+
+SERIES_FIELDS = ("t", "delta", "v_mag", "v_norm", "speed", "n")
+
+
+def write_series(samples: Sequence, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(SERIES_FIELDS)
+        for s in samples:
+            w.writerow([f"{getattr(s, k):.6g}" if k != "n" else s.n for k in SERIES_FIELDS])
+    return path
+
+
+def paper_points() -> tuple[list[float], list[float]]:
+    """Table 1 as points; '>0.40' is drawn at the middle of its bin."""
+    xs, ys = [], []
+    for (label, v), (_, lo, hi) in zip(PAPER_TABLE1, ORDERING_BINS):
+        xs.append(float(label) if label[0] != ">" else (lo + hi) / 2)
+        ys.append(v)
+    return xs, ys
+
+
+def plot_series(samples: Sequence, path: Path, title: str = "") -> Path | None:
+    """Δ(t) and |V|(t), and |V| against Δ beside the paper's Table 1."""
+    if not samples:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [s.t for s in samples]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax1.plot(t, [s.delta for s in samples], label="ordering factor Δ")
+    ax1.plot(t, [s.v_norm for s in samples], label="|V| / v_max")
+    ax1.plot(t, [s.speed / max(s.v_mag / s.v_norm, 1e-9) if s.v_norm > 0 else 0 for s in samples],
+             label="mean speed / v_max", alpha=0.6)
+    ax1.set_xlabel("sim time [s]")
+    ax1.set_ylim(-0.02, 1.05)
+    ax1.legend(loc="best", fontsize=8)
+    ax1.set_title(title or "run")
+    plot_relation(ax2, [(s.delta, s.v_norm) for s in samples])
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_relation(ax, pairs: Sequence[tuple[float, float]], label: str = "measured (bin mean)") -> None:
+    px, py = paper_points()
+    ax.plot(px, py, "o-", color="k", label="paper, Table 1")
+    rows = ordering_table(pairs)
+    xs = [x for x, r in zip(px, rows) if r.n]
+    ys = [r.mean_v for r in rows if r.n]
+    if pairs:
+        ax.scatter([d for d, _ in pairs], [v for _, v in pairs], s=4, alpha=0.25, color="tab:blue",
+                   label="samples")
+    ax.plot(xs, ys, "s-", color="tab:red", label=label)
+    ax.set_xlabel("ordering factor Δ")
+    ax.set_ylabel("|V| / v_max")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-0.02, 1.05)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("|V| against Δ")

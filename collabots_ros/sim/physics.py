@@ -1,0 +1,585 @@
+"""The pybullet world: terrain, walls, obstacles, difficult zones, robot bodies, sensors and links.
+
+The World is physics and sensors only; it takes no decision for a robot. A thin ROS node calls
+`set_command` when a cmd_vel arrives and `step` every tick, and reads the sensors for each robot.
+
+Drive model (why not wheels): each robot is one rigid cylinder whose body has zero contact friction;
+its "wheels" are a traction model that, every physics step, applies a horizontal force along the
+body's own axes which tracks an acceleration-limited velocity reference. The force is capped by the
+motor (max_drive_force) and by friction (traction_mu * N, N = the normal force the ground really
+exerts on the body this step). So a robot over a gap (N = 0) has no traction and falls, and a robot
+on a slope steeper than asin(max_drive_force / (m g)) slides back: nothing is ever teleported.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pybullet as p
+
+from collabots_ros.sim import sensors
+from collabots_ros.sim.scenario import GapZone, Scenario, SlopeZone
+
+__all__ = ["WorldParams", "World", "GRAVITY"]
+
+GRAVITY = 9.81
+_RAY_BATCH = 8192  # stay below pybullet's per-call ray limit
+_CHAMFER = 0.01  # m, 45 deg chamfer of the body's bottom edge
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    time_step: float = 1.0 / 120.0  # measured stable; 2x cheaper than 1/240 (docs/simulation.md)
+    robot_radius: float = 0.08
+    robot_height: float = 0.06
+    robot_mass: float = 0.5
+    max_speed: float = 0.25
+    max_omega: float = 2.0
+    max_accel: float = 0.5
+    max_alpha: float = 4.0
+    odom_noise: float = 0.01
+    light_noise: float = 0.01
+    proximity_rays: int = 8
+    proximity_range: float = 0.5
+    proximity_noise: float = 0.005
+    cmd_timeout: float = 0.5
+    attach_tolerance: float = 0.03
+    traction_mu: float = 0.8  # rubber wheel on the floor
+    max_drive_force: float = 1.5  # N, both motors: climbs asin(1.5 / (0.5 * 9.81)) = 17.8 deg at most
+    motor_tau: float = 0.05  # s, time constant of the wheel speed loop
+    link_max_force: float = 200.0  # N, strength of a self-assembly link
+    solver_iterations: int = 20  # 10 lets a 3-robot chain sag 12 mm over a gap and jam on the far lip
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"WorldParams.{f.name}: must be a finite number (got {v!r})")
+        positive = ("time_step", "robot_radius", "robot_height", "robot_mass", "max_speed", "max_omega",
+                    "max_accel", "max_alpha", "proximity_range", "cmd_timeout", "traction_mu",
+                    "max_drive_force", "motor_tau", "link_max_force")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"WorldParams.{name}: must be > 0 (got {getattr(self, name)!r})")
+        for name in ("odom_noise", "light_noise", "proximity_noise", "attach_tolerance"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"WorldParams.{name}: must be >= 0 (got {getattr(self, name)!r})")
+        if self.time_step > 0.02:
+            raise ValueError(f"WorldParams.time_step: must be <= 0.02 s for stable contacts (got {self.time_step})")
+        if int(self.proximity_rays) != self.proximity_rays or self.proximity_rays < 1:
+            raise ValueError(f"WorldParams.proximity_rays: must be an integer >= 1 (got {self.proximity_rays!r})")
+        if int(self.solver_iterations) != self.solver_iterations or self.solver_iterations < 1:
+            raise ValueError(f"WorldParams.solver_iterations: must be an integer >= 1 (got {self.solver_iterations!r})")
+
+
+def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
+    """(k,4) xyzw quaternions -> (k,3,3) rotation matrices (body -> world)."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((len(q), 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - z * w)
+    r[:, 0, 2] = 2 * (x * z + y * w)
+    r[:, 1, 0] = 2 * (x * y + z * w)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - x * w)
+    r[:, 2, 0] = 2 * (x * z - y * w)
+    r[:, 2, 1] = 2 * (y * z + x * w)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
+class World:
+    """One pybullet physics client holding one scenario's world and its robots."""
+
+    def __init__(self, scenario: Scenario, params: WorldParams | None = None, gui: bool = False) -> None:
+        self.scenario = scenario
+        self.params = params if params is not None else WorldParams()
+        pr = self.params
+        if scenario.robots.min_spacing < 2 * pr.robot_radius:
+            raise ValueError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
+                             f"{2 * pr.robot_radius:g} so bodies do not spawn overlapping "
+                             f"(got {scenario.robots.min_spacing:g})")
+        self._cid = p.connect(p.GUI if gui else p.DIRECT)
+        self._closed = False
+        c = self._cid
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=pr.time_step, numSolverIterations=int(pr.solver_iterations),
+                                    numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c)
+        if gui:
+            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
+        self.ray_angles: np.ndarray = sensors.ray_angles(int(pr.proximity_rays))
+        self._static: set[int] = set()
+        self._build_terrain()
+        self._build_walls()
+        self._build_obstacles()
+        self._build_zones()
+        self._steps = 0
+        n = scenario.robots.count
+        self._bodies = np.full(n, -1, dtype=int)
+        self._alive = np.zeros(n, dtype=bool)
+        self._body_to_rid: dict[int, int] = {}
+        self._v_cmd = np.zeros(n)
+        self._w_cmd = np.zeros(n)
+        self._stamp = np.full(n, -np.inf)
+        self._v_ref = np.zeros(n)
+        self._w_ref = np.zeros(n)
+        self._reaction = np.zeros((n, 3))  # static-contact reaction force per robot, last step
+        self._integ = np.zeros((n, 3))  # PI integrators: forward speed, sideways slip, yaw rate
+        self._inertia_z = 0.0
+        self._inertia_xy = 0.0
+        self._links: dict[tuple[int, int], int] = {}
+        self._spawned = False
+        self._index_bodies()
+
+    # -- construction ----------------------------------------------------------------------------
+    def _heightfield(self) -> tuple[np.ndarray, float, float]:
+        """Heights (ny, nx) sampled at x = i*cx, y = j*cy; gaps carved, roughness cleared near zones."""
+        sc = self.scenario
+        t = sc.terrain
+        nx = ny = t.resolution + 1
+        cx, cy = sc.arena.width / t.resolution, sc.arena.height / t.resolution
+        rng = np.random.default_rng(sc.seed)
+        # roughness = amplitude: heights uniform in [-roughness, +roughness], one draw per sample
+        h = rng.uniform(-t.roughness, t.roughness, size=(ny, nx)) if t.roughness > 0 else np.zeros((ny, nx))
+        xs = np.arange(nx) * cx
+        ys = np.arange(ny) * cy
+        gx, gy = np.meshgrid(xs, ys)
+        for z in t.difficult_zones:
+            x0, x1, y0, y1 = z.extent()
+            if isinstance(z, SlopeZone):  # flat under the ramp and plateau so the ramp foot has no step
+                px0, px1, py0, py1 = self._plateau_extent(z)
+                x0, x1, y0, y1 = min(x0, px0), max(x1, px1), min(y0, py0), max(y1, py1)
+            near = (gx > x0 - 3 * cx) & (gx < x1 + 3 * cx) & (gy > y0 - 3 * cy) & (gy < y1 + 3 * cy)
+            h[near] = 0.0
+        for z in t.difficult_zones:
+            if isinstance(z, GapZone):
+                x0, x1, y0, y1 = z.extent()
+                # one cell beyond the opening: the sloped cell walls end up under the lip boxes
+                inside = (gx > x0 - cx) & (gx < x1 + cx) & (gy > y0 - cy) & (gy < y1 + cy)
+                h[inside] = -z.depth
+        return h, cx, cy
+
+    def _build_terrain(self) -> None:
+        c = self._cid
+        h, cx, cy = self._heightfield()
+        ny, nx = h.shape
+        hmin, hmax = float(h.min()), float(h.max())
+        if hmax - hmin < 1e-9:
+            shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+            body = p.createMultiBody(0, shape, basePosition=[0, 0, hmin], physicsClientId=c)
+        else:
+            # heightfield data index = i + j*numRows: i runs along x (rows), j along y (columns)
+            shape = p.createCollisionShape(
+                p.GEOM_HEIGHTFIELD, meshScale=[cx, cy, 1.0], heightfieldData=h.ravel().tolist(),
+                numHeightfieldRows=nx, numHeightfieldColumns=ny, physicsClientId=c)
+            # pybullet centres the heightfield on its height range: lift it by the mid height
+            arena = self.scenario.arena
+            body = p.createMultiBody(0, shape, basePosition=[arena.width / 2, arena.height / 2, (hmin + hmax) / 2],
+                                     physicsClientId=c)
+        self._terrain_body = body
+        self._static.add(body)
+        self._cell = (cx, cy)
+
+    def _box(self, lo: tuple[float, float, float], hi: tuple[float, float, float],
+             orientation: tuple[float, float, float, float] = (0, 0, 0, 1), center: np.ndarray | None = None) -> int:
+        half = [(b - a) / 2 for a, b in zip(lo, hi)]
+        pos = [(a + b) / 2 for a, b in zip(lo, hi)] if center is None else list(center)
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._cid)
+        body = p.createMultiBody(0, shape, basePosition=pos, baseOrientation=list(orientation),
+                                 physicsClientId=self._cid)
+        self._static.add(body)
+        return body
+
+    def _build_walls(self) -> None:
+        a = self.scenario.arena
+        top = 0.5 + max([z.rise for z in self.scenario.terrain.difficult_zones if isinstance(z, SlopeZone)],
+                        default=0.0)
+        t, lo = 0.1, -1.0
+        self._box((-t, -t, lo), (0, a.height + t, top))
+        self._box((a.width, -t, lo), (a.width + t, a.height + t, top))
+        self._box((0, -t, lo), (a.width, 0, top))
+        self._box((0, a.height, lo), (a.width, a.height + t, top))
+
+    def _build_obstacles(self) -> None:
+        c = self._cid
+        sink = 0.05  # buried a little so roughness leaves no slit under the obstacle
+        for ob in self.scenario.terrain.obstacles:
+            hz = (ob.height + sink) / 2
+            if ob.shape == "box":
+                assert ob.size is not None
+                body = self._box((ob.center[0] - ob.size[0] / 2, ob.center[1] - ob.size[1] / 2, -sink),
+                                 (ob.center[0] + ob.size[0] / 2, ob.center[1] + ob.size[1] / 2, ob.height))
+            else:
+                shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=2 * hz, physicsClientId=c)
+                body = p.createMultiBody(0, shape, basePosition=[ob.center[0], ob.center[1], hz - sink],
+                                         physicsClientId=c)
+                self._static.add(body)
+
+    def _plateau_extent(self, z: SlopeZone) -> tuple[float, float, float, float]:
+        x0, x1, y0, y1 = z.extent()
+        a = self.scenario.arena
+        return (x1, a.width, y0, y1) if z.axis == "x" else (x0, x1, y1, a.height)
+
+    def _build_zones(self) -> None:
+        cx, cy = self._cell
+        for z in self.scenario.terrain.difficult_zones:
+            x0, x1, y0, y1 = z.extent()
+            if isinstance(z, GapZone):
+                bottom = -z.depth - 0.05
+                if z.axis == "x":  # vertical lips at x0 and x1 hide the heightfield's sloped cells
+                    self._box((x0 - 2 * cx, y0, bottom), (x0, y1, 0.0))
+                    self._box((x1, y0, bottom), (x1 + 2 * cx, y1, 0.0))
+                else:
+                    self._box((x0, y0 - 2 * cy, bottom), (x1, y0, 0.0))
+                    self._box((x0, y1, bottom), (x1, y1 + 2 * cy, 0.0))
+                continue
+            th = math.radians(z.angle_deg)
+            run = z.length
+            slant = run / math.cos(th)
+            thick = 0.1
+            if z.axis == "x":
+                q = p.getQuaternionFromEuler([0, -th, 0])  # +x end raised
+                normal = np.array([-math.sin(th), 0, math.cos(th)])
+                top_mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2, z.rise / 2])
+                half_len = (slant / 2, (y1 - y0) / 2)
+            else:
+                q = p.getQuaternionFromEuler([th, 0, 0])  # +y end raised
+                normal = np.array([0, -math.sin(th), math.cos(th)])
+                top_mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2, z.rise / 2])
+                half_len = ((x1 - x0) / 2, slant / 2)
+            centre = top_mid - normal * thick / 2
+            lo = (-half_len[0], -half_len[1], -thick / 2)
+            hi = (half_len[0], half_len[1], thick / 2)
+            self._box(lo, hi, orientation=q, center=centre)
+            px0, px1, py0, py1 = self._plateau_extent(z)
+            self._box((px0, py0, -0.05), (px1, py1, z.rise))
+
+    # -- robots ----------------------------------------------------------------------------------
+    def ground_height(self, x: float, y: float) -> float:
+        """Height of the first static surface under (x, y) (terrain, ramp, plateau, obstacle)."""
+        hits = p.rayTest([x, y, 50.0], [x, y, -50.0], physicsClientId=self._cid)
+        return float(hits[0][3][2]) if hits and hits[0][0] >= 0 else 0.0
+
+    def spawn_robots(self, yaws: list[float] | np.ndarray | None = None) -> list[int]:
+        """Create the scenario's robots at their start positions; ids are 0..count-1.
+
+        Headings are `yaws` when given (one per robot), else drawn from the scenario seed.
+        """
+        if self._spawned:
+            raise ValueError("spawn_robots: robots already spawned")
+        pr, c = self.params, self._cid
+        pts = self.scenario.start_positions()
+        if yaws is None:
+            yaws = np.random.default_rng(self.scenario.seed + 1).uniform(-math.pi, math.pi, len(pts))
+        elif len(yaws) != len(pts):
+            raise ValueError(f"spawn_robots: yaws must have one entry per robot ({len(pts)}, got {len(yaws)})")
+        shape = self._robot_shape()
+        body = -1
+        for rid, ((x, y), yaw) in enumerate(zip(pts, yaws)):
+            z = self.ground_height(float(x), float(y)) + pr.robot_height / 2 + 0.002
+            body = p.createMultiBody(pr.robot_mass, shape, basePosition=[x, y, z],
+                                     baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=c)
+            # the body itself slides freely; all horizontal ground force comes from the traction model
+            p.changeDynamics(body, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
+                             linearDamping=0.0, angularDamping=0.0, restitution=0.0,
+                             activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
+            if p.getConnectionInfo(c).get("connectionMethod") == p.GUI:
+                p.changeVisualShape(body, -1, rgbaColor=[0.2, 0.4, 0.9, 1], physicsClientId=c)
+            self._bodies[rid] = body
+            self._alive[rid] = True
+            self._body_to_rid[body] = rid
+        self._spawned = True
+        self._index_bodies()
+        if body >= 0:
+            inertia = p.getDynamicsInfo(body, -1, physicsClientId=c)[2]
+            self._inertia_xy, self._inertia_z = float(inertia[0]), float(inertia[2])
+        return list(range(len(pts)))
+
+    def _robot_shape(self) -> int:
+        """A convex disc body whose bottom edge is chamfered by `_CHAMFER` at 45 deg.
+
+        The flat bottom is the support area (a chain of them bridges a gap); the chamfer lets the
+        body ride over heightfield ridges and a lip a few mm high, where a sharp cylinder edge catches.
+        The body origin is the centre of its height.
+        """
+        pr = self.params
+        k = 8  # an octagon: as cheap as a cylinder primitive against the heightfield, 16 sides cost 2x
+        ang = 2 * np.pi * np.arange(k) / k
+        h2 = pr.robot_height / 2
+        rings = [(pr.robot_radius, h2), (pr.robot_radius, -h2 + _CHAMFER), (pr.robot_radius - _CHAMFER, -h2)]
+        verts = [[r * math.cos(a), r * math.sin(a), z] for r, z in rings for a in ang]
+        return p.createCollisionShape(p.GEOM_MESH, vertices=verts, physicsClientId=self._cid)
+
+    def _index_bodies(self) -> None:
+        """Body id -> robot id (-1 if none) and body id -> is static, as arrays for the contact pass."""
+        top = max([*self._static, *self._body_to_rid, 0]) + 1
+        self._rid_of_body = np.full(top, -1, dtype=int)
+        for body, rid in self._body_to_rid.items():
+            self._rid_of_body[body] = rid
+        self._is_static = np.zeros(top, dtype=bool)
+        self._is_static[list(self._static)] = True
+
+    def _check(self, robot_id: int) -> int:
+        if not (0 <= int(robot_id) < len(self._alive)) or not self._alive[int(robot_id)]:
+            raise ValueError(f"robot_id {robot_id}: no such robot (alive: {self.robot_ids})")
+        return int(self._bodies[int(robot_id)])
+
+    @property
+    def robot_ids(self) -> list[int]:
+        return [int(i) for i in np.flatnonzero(self._alive)]
+
+    @property
+    def sim_time(self) -> float:
+        return self._steps * self.params.time_step
+
+    def body_id(self, robot_id: int) -> int:
+        return self._check(robot_id)
+
+    def remove_robot(self, robot_id: int) -> None:
+        """The robot disappears (its node is gone for good); its links go with it."""
+        body = self._check(robot_id)
+        for pair in [pr for pr in self._links if robot_id in pr]:
+            self.detach(*pair)
+        p.removeBody(body, physicsClientId=self._cid)
+        self._alive[robot_id] = False
+        del self._body_to_rid[body]
+        self._index_bodies()
+
+    def set_command(self, robot_id: int, v: float, omega: float, stamp: float | None = None) -> None:
+        """Commanded (v, omega), clipped to max_speed / max_omega; `stamp` = sim time it was sent [now]."""
+        self._check(robot_id)
+        if not (math.isfinite(v) and math.isfinite(omega)):
+            raise ValueError(f"set_command: v and omega must be finite (got v={v!r}, omega={omega!r})")
+        pr = self.params
+        self._v_cmd[robot_id] = float(np.clip(v, -pr.max_speed, pr.max_speed))
+        self._w_cmd[robot_id] = float(np.clip(omega, -pr.max_omega, pr.max_omega))
+        self._stamp[robot_id] = self.sim_time if stamp is None else float(stamp)
+
+    # -- stepping --------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        if n < 0:
+            raise ValueError(f"step: n must be >= 0 (got {n})")
+        for _ in range(int(n)):
+            self._drive()
+            p.stepSimulation(physicsClientId=self._cid)
+            self._steps += 1
+            self._update_normals()
+
+    def _update_normals(self) -> None:
+        """Sum, per robot, the reaction force vector (towards the robot) of its contacts with static bodies."""
+        react = np.zeros((len(self._alive), 3))
+        cps = p.getContactPoints(physicsClientId=self._cid)
+        if cps:
+            ab = np.array([(cp[1], cp[2]) for cp in cps], dtype=int)
+            f = np.array([cp[7] for cp in cps]) * np.array([cp[9] for cp in cps])[:, None]
+            rid, static = self._rid_of_body, self._is_static
+            ra, rb = rid[ab[:, 0]], rid[ab[:, 1]]
+            sa, sb = static[ab[:, 0]], static[ab[:, 1]]
+            m = (ra >= 0) & sb  # normalOnB points from B (ground) towards A (robot)
+            np.add.at(react, ra[m], f[m])
+            m = (rb >= 0) & sa
+            np.add.at(react, rb[m], -f[m])
+        self._reaction = react
+
+    def _states(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        c = self._cid
+        pos = np.empty((len(ids), 3))
+        quat = np.empty((len(ids), 4))
+        lin = np.empty((len(ids), 3))
+        ang = np.empty((len(ids), 3))
+        for k, rid in enumerate(ids):
+            body = int(self._bodies[rid])
+            pos[k], quat[k] = p.getBasePositionAndOrientation(body, physicsClientId=c)
+            lin[k], ang[k] = p.getBaseVelocity(body, physicsClientId=c)
+        return pos, _quat_to_matrices(quat), lin, ang
+
+    def _drive(self) -> None:
+        ids = np.flatnonzero(self._alive)
+        if len(ids) == 0:
+            return
+        pr, dt, c = self.params, self.params.time_step, self._cid
+        # a robot whose commands stop coming stops: target (0, 0) after cmd_timeout
+        fresh = (self.sim_time - self._stamp[ids]) <= pr.cmd_timeout
+        v_goal = np.where(fresh, self._v_cmd[ids], 0.0)
+        w_goal = np.where(fresh, self._w_cmd[ids], 0.0)
+        # acceleration limits on the reference: |dv/dt| <= max_accel, |domega/dt| <= max_alpha
+        self._v_ref[ids] += np.clip(v_goal - self._v_ref[ids], -pr.max_accel * dt, pr.max_accel * dt)
+        self._w_ref[ids] += np.clip(w_goal - self._w_ref[ids], -pr.max_alpha * dt, pr.max_alpha * dt)
+        pos, rot, lin, ang = self._states(ids)
+        ex, ey, ez = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
+        u = np.einsum("ki,ki->k", lin, ex)  # forward speed
+        s = np.einsum("ki,ki->k", lin, ey)  # sideways slip
+        r = np.einsum("ki,ki->k", ang, ez)  # yaw rate about the body axis
+        m, iz = pr.robot_mass, self._inertia_z
+        # N = the reaction along the body's up axis: walls push sideways, and the wheels of a robot
+        # lying on its back touch nothing, so neither gives traction
+        normal = np.maximum(np.einsum("ki,ki->k", self._reaction[ids], ez), 0.0)
+        grip = pr.traction_mu * normal  # friction limit |F| <= mu N
+        # wheel speed loops are PI (Ti = 4 tau: critically damped), so slopes and bumps cause no creep:
+        # F = m/tau (e + 1/Ti int e dt) + m g e_z, the last term holding the frictionless body against gravity
+        err = np.stack([self._v_ref[ids] - u, -s, self._w_ref[ids] - r], axis=1)
+        integ = self._integ[ids] + err * dt
+        ti = 4.0 * pr.motor_tau
+        pi = (err + integ / ti) / pr.motor_tau
+        f_long = m * pi[:, 0] + m * GRAVITY * ex[:, 2]
+        f_lat = m * pi[:, 1] + m * GRAVITY * ey[:, 2]
+        f_long_c = np.clip(f_long, -pr.max_drive_force, pr.max_drive_force)
+        total = np.hypot(f_long_c, f_lat)
+        scale = np.where(total > grip, grip / np.maximum(total, 1e-12), 1.0)  # friction circle
+        f_long_c, f_lat_c = f_long_c * scale, f_lat * scale
+        # wheels at +-radius: a differential force pair gives yaw torque <= grip * radius
+        tq_cap = grip * pr.robot_radius
+        tq = iz * pi[:, 2]
+        torque = np.clip(tq, -tq_cap, tq_cap)
+        # anti-windup: keep integrating only where the actuator is not saturated; airborne wheels reset
+        sat = np.stack([f_long_c != f_long, f_lat_c != f_lat, torque != tq], axis=1)
+        integ = np.where(sat, self._integ[ids], integ)
+        integ[grip <= 0.0] = 0.0
+        self._integ[ids] = integ
+        f_long, f_lat = f_long_c, f_lat_c
+        force = f_long[:, None] * ex + f_lat[:, None] * ey
+        # wheel friction also damps roll and pitch: a frictionless disc spinning on its face wobbles
+        tilt_rate = ang - r[:, None] * ez
+        damp = -(self._inertia_xy / pr.motor_tau) * tilt_rate
+        dn = np.linalg.norm(damp, axis=1)
+        damp *= np.where(dn > tq_cap, tq_cap / np.maximum(dn, 1e-12), 1.0)[:, None]
+        tvec = torque[:, None] * ez + damp
+        for k, rid in enumerate(ids):
+            if grip[k] <= 0.0:
+                continue
+            body = int(self._bodies[rid])
+            p.applyExternalForce(body, -1, force[k].tolist(), pos[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalTorque(body, -1, tvec[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
+
+    # -- ground truth (for the measurement component only) ---------------------------------------
+    def ground_truth(self, robot_id: int) -> tuple[float, float, float, float, float, float]:
+        """(x, y, yaw, vx, vy, omega) in the world frame; never for a robot's controller."""
+        body = self._check(robot_id)
+        (x, y, _), q = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
+        (vx, vy, _), (_, _, wz) = p.getBaseVelocity(body, physicsClientId=self._cid)
+        rot = p.getMatrixFromQuaternion(q)  # row-major 3x3: yaw of the body x-axis = atan2(r10, r00)
+        yaw = math.atan2(rot[3], rot[0])
+        return (float(x), float(y), yaw, float(vx), float(vy), float(wz))
+
+    def ground_truth_all(self) -> np.ndarray:
+        """(count, 6) rows of ground_truth by robot id; NaN rows for removed robots."""
+        out = np.full((len(self._alive), 6), np.nan)
+        for rid in self.robot_ids:
+            out[rid] = self.ground_truth(rid)
+        return out
+
+    def position3(self, robot_id: int) -> np.ndarray:
+        body = self._check(robot_id)
+        return np.array(p.getBasePositionAndOrientation(body, physicsClientId=self._cid)[0])
+
+    # -- sensors -----------------------------------------------------------------------------------
+    def odometry(self, robot_id: int, rng: np.random.Generator) -> tuple[float, float, float, float, float, float]:
+        """ground_truth + N(0, odom_noise) on every component (m, rad, m/s, rad/s)."""
+        gt = np.array(self.ground_truth(robot_id))
+        noisy = gt + rng.normal(0.0, self.params.odom_noise, 6) if self.params.odom_noise > 0 else gt
+        noisy[2] = math.atan2(math.sin(noisy[2]), math.cos(noisy[2]))
+        return tuple(float(v) for v in noisy)  # type: ignore[return-value]
+
+    def light(self, robot_id: int, rng: np.random.Generator) -> float:
+        """Strongest target light at the top of the body: I = intensity / (1 + (d/d0)^2) + noise, >= 0."""
+        body = self._check(robot_id)
+        pos, q = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
+        rot = p.getMatrixFromQuaternion(q)
+        ez = np.array([rot[2], rot[5], rot[8]])
+        sensor = np.array(pos) + ez * self.params.robot_height / 2
+        i = sensors.light_intensity(sensor, self.scenario.targets)
+        if self.params.light_noise > 0:
+            i += float(rng.normal(0.0, self.params.light_noise))
+        return max(0.0, i)
+
+    def ground(self, robot_id: int) -> bool:
+        """Ground sensor: the body's centre is over a target disc."""
+        x, y, *_ = self.ground_truth(robot_id)
+        return sensors.in_target((x, y), self.scenario.targets)
+
+    def proximity(self, robot_id: int, rng: np.random.Generator) -> np.ndarray:
+        """(proximity_rays,) ranges from the body's edge; proximity_range where nothing was hit."""
+        return self.proximity_many([robot_id], rng)[0]
+
+    def proximity_many(self, robot_ids: list[int], rng: np.random.Generator) -> np.ndarray:
+        """(len(ids), proximity_rays) ranges, all rays of all robots in one rayTestBatch."""
+        pr, c = self.params, self._cid
+        ids = np.array([int(r) for r in robot_ids], dtype=int)
+        for rid in ids:
+            self._check(int(rid))
+        if len(ids) == 0:
+            return np.zeros((0, len(self.ray_angles)))
+        centers = np.empty((len(ids), 3))
+        quats = np.empty((len(ids), 4))
+        for k, rid in enumerate(ids):
+            centers[k], quats[k] = p.getBasePositionAndOrientation(int(self._bodies[rid]), physicsClientId=c)
+        start, end = sensors.ray_segments(centers, _quat_to_matrices(quats), self.ray_angles,
+                                          pr.robot_radius + 0.002, pr.proximity_range)
+        frac = np.ones(len(start))
+        for lo in range(0, len(start), _RAY_BATCH):
+            hits = p.rayTestBatch(start[lo:lo + _RAY_BATCH].tolist(), end[lo:lo + _RAY_BATCH].tolist(),
+                                  physicsClientId=c)
+            frac[lo:lo + len(hits)] = [h[2] if h[0] >= 0 else 1.0 for h in hits]
+        ranges = frac * pr.proximity_range
+        out = sensors.noisy_ranges(ranges, pr.proximity_noise, pr.proximity_range, rng)
+        return out.reshape(len(ids), len(self.ray_angles))
+
+    # -- self-assembly links ----------------------------------------------------------------------
+    def contact_range(self) -> float:
+        return 2 * self.params.robot_radius + self.params.attach_tolerance
+
+    def attach(self, a: int, b: int) -> tuple[bool, str]:
+        """Rigidly join two touching robots in their current relative pose; refuse (False, reason) otherwise."""
+        if a == b:
+            return False, f"robot {a} cannot attach to itself"
+        for rid in (a, b):
+            if not (0 <= rid < len(self._alive)) or not self._alive[rid]:
+                return False, f"robot {rid} does not exist"
+        key = (min(a, b), max(a, b))
+        if key in self._links:
+            return False, f"robots {key[0]} and {key[1]} are already linked"
+        c = self._cid
+        ba, bb = int(self._bodies[a]), int(self._bodies[b])
+        pa, qa = p.getBasePositionAndOrientation(ba, physicsClientId=c)
+        pb, qb = p.getBasePositionAndOrientation(bb, physicsClientId=c)
+        d = float(np.linalg.norm(np.subtract(pa, pb)))
+        reach = self.contact_range()
+        if d > reach:
+            return False, f"robots {a} and {b} are {d:.2f} m apart; contact range is {reach:.2f} m"
+        # child frame = identity; parent frame = pose of b expressed in a: inv(Ta) * Tb
+        ia_p, ia_q = p.invertTransform(pa, qa)
+        rel_p, rel_q = p.multiplyTransforms(ia_p, ia_q, pb, qb)
+        cons = p.createConstraint(ba, -1, bb, -1, p.JOINT_FIXED, [0, 0, 0], rel_p, [0, 0, 0],
+                                  parentFrameOrientation=rel_q, childFrameOrientation=[0, 0, 0, 1],
+                                  physicsClientId=c)
+        p.changeConstraint(cons, maxForce=self.params.link_max_force, erp=0.9, physicsClientId=c)
+        self._links[key] = cons
+        return True, f"robots {key[0]} and {key[1]} linked"
+
+    def detach(self, a: int, b: int) -> bool:
+        """Remove the link between a and b; False when there was none."""
+        cons = self._links.pop((min(a, b), max(a, b)), None)
+        if cons is None:
+            return False
+        p.removeConstraint(cons, physicsClientId=self._cid)
+        return True
+
+    def links(self) -> set[tuple[int, int]]:
+        return set(self._links)
+
+    # -- lifetime --------------------------------------------------------------------------------
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            try:
+                p.disconnect(physicsClientId=self._cid)
+            except p.error:
+                pass
+
+    def __enter__(self) -> "World":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

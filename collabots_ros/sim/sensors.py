@@ -1,0 +1,60 @@
+"""Sensor models of the simulated robot, as pure numpy functions (the World feeds them poses).
+
+Kept apart from pybullet so the formulas can be tested directly: light falloff, target-disc ground
+sensor, proximity ray geometry and the noise each reading carries.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from collabots_ros.sim.scenario import Target
+
+__all__ = ["ray_angles", "ray_segments", "light_intensity", "in_target", "noisy_ranges"]
+
+
+def ray_angles(n: int) -> np.ndarray:
+    """n evenly spaced bearings in the robot frame, 0 = straight ahead, counter-clockwise."""
+    if n < 1:
+        raise ValueError(f"proximity_rays: must be >= 1 (got {n})")
+    return 2.0 * np.pi * np.arange(n) / n
+
+
+def ray_segments(
+    centers: np.ndarray, rotations: np.ndarray, angles: np.ndarray, start_radius: float, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ray start/end points for k bodies: centers (k,3), rotations (k,3,3) body->world, angles (n,).
+
+    Rays lie in the body's own x-y plane (a tilted robot's sensors tilt with it), start at the body's
+    edge so they never hit the body itself, and end `reach` further out. Returns two (k*n, 3) arrays.
+    """
+    local = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)  # (n,3)
+    dirs = np.einsum("kij,nj->kni", rotations, local)  # (k,n,3) world directions
+    start = centers[:, None, :] + start_radius * dirs
+    end = start + reach * dirs
+    return start.reshape(-1, 3), end.reshape(-1, 3)
+
+
+def light_intensity(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> float:
+    """Strongest light seen: I = intensity / (1 + (d/d0)^2), d = 3-D distance to the lamp at its height."""
+    best = 0.0
+    for t in targets:
+        lamp = np.array([t.center[0], t.center[1], t.light.height])
+        d = float(np.linalg.norm(np.asarray(sensor_xyz, dtype=float) - lamp))
+        best = max(best, t.light.intensity / (1.0 + (d / t.light.d0) ** 2))
+    return best
+
+
+def in_target(xy: Sequence[float], targets: Sequence[Target]) -> bool:
+    """Ground sensor: true when the robot's centre lies on a target disc (the 'proper area')."""
+    return any(np.hypot(xy[0] - t.center[0], xy[1] - t.center[1]) <= t.radius for t in targets)
+
+
+def noisy_ranges(ranges: np.ndarray, sigma: float, range_max: float, rng: np.random.Generator) -> np.ndarray:
+    """Gaussian range noise on hits only; a ray that saw nothing reports range_max exactly."""
+    out = np.asarray(ranges, dtype=float).copy()
+    hit = out < range_max
+    if sigma > 0 and hit.any():
+        out[hit] += rng.normal(0.0, sigma, int(hit.sum()))
+    return np.clip(out, 0.0, range_max)

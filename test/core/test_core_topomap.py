@@ -1,0 +1,64 @@
+import math
+
+import pytest
+
+from collabots_ros.core.topomap import TopologicalMap
+
+
+def test_grid_places_links_and_dijkstra_by_hand():
+    # 3 x 3 lattice without diagonals: corner to corner is 4 unit hops
+    m = TopologicalMap.grid(0, 0, 2, 2, 1.0, diagonal=False)
+    assert m.n_places == 9
+    assert len(m.links()) == 12
+    path, length = m.shortest_path(0, 8)
+    assert length == pytest.approx(4.0)
+    assert path[0] == 0 and path[-1] == 8 and len(path) == 5
+    assert m.path_length(path) == pytest.approx(length)
+
+
+def test_diagonal_and_costs_change_the_shortest_path():
+    m = TopologicalMap.grid(0, 0, 2, 2, 1.0, diagonal=True)
+    assert m.shortest_path(0, 8)[1] == pytest.approx(2 * math.sqrt(2))
+    # the centre is rough terrain (x3): every link touching (1, 1) costs 3 x length
+    rough = lambda x1, y1, x2, y2: 3.0 if (x1, y1) == (1, 1) or (x2, y2) == (1, 1) else 1.0  # noqa: E731
+    m2 = TopologicalMap.grid(0, 0, 2, 2, 1.0, cost=rough)
+    path, length = m2.shortest_path(0, 8)
+    assert 4 not in path
+    assert length == pytest.approx(2 + math.sqrt(2))  # one diagonal through a corner cell + 2 straight
+
+
+def test_blocked_places_no_corner_cutting_and_inf_cost():
+    m = TopologicalMap.grid(0, 0, 2, 2, 1.0, blocked=lambda x, y: (x, y) == (1, 0))
+    assert m.n_places == 8
+    a, b = m.nearest_place(0, 0), m.nearest_place(2, 0)
+    # (0,0)-(1,1) diagonal would cut the blocked corner (1,0): not linked
+    assert not m.has_link(a, m.nearest_place(1, 1))
+    assert m.shortest_path(a, b)[1] == pytest.approx(4.0)
+    wall = lambda x1, y1, x2, y2: math.inf if max(x1, x2) >= 1 and min(x1, x2) < 1 else 1.0  # noqa: E731
+    m2 = TopologicalMap.grid(0, 0, 2, 2, 1.0, cost=wall)
+    assert m2.shortest_path(0, 2) == ([], math.inf)
+
+
+def test_block_unblock_nearest_and_errors():
+    m = TopologicalMap()
+    a, b, c = m.add_place(0, 0), m.add_place(1, 0), m.add_place(0.5, 1)
+    m.add_link(a, b)
+    m.add_link(a, c, cost=2.0)
+    m.add_link(c, b)
+    assert m.shortest_path(a, b) == ([a, b], 1.0)
+    m.block_link(b, a)
+    assert sorted(m.neighbours(a)) == [c]
+    path, length = m.shortest_path(a, b)
+    assert path == [a, c, b] and length == pytest.approx(3 * math.hypot(0.5, 1))
+    assert m.path_length([a, b]) == math.inf
+    m.unblock_link(a, b)
+    assert m.shortest_path(a, b)[1] == 1.0
+    assert m.nearest_place(0.9, 0.2) == b
+    with pytest.raises(ValueError, match="cost"):
+        m.add_link(a, b, cost=0.5)
+    with pytest.raises(ValueError, match="place index"):
+        m.neighbours(7)
+    with pytest.raises(ValueError, match="no link"):
+        m.block_link(b, b)
+    with pytest.raises(ValueError, match="multiplier"):
+        TopologicalMap.grid(0, 0, 1, 1, 1.0, cost=lambda *a: 0.2)
