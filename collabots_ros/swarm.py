@@ -138,11 +138,15 @@ class Swarm:
 
     def start(self, env: dict[str, str]) -> None:
         a = self.a
+        if a.record:  # first, so that it is listening before the clock starts
+            Path(a.record).parent.mkdir(parents=True, exist_ok=True)
+            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, "--all"], env=env)
         wparams = a.world_params_file or str(find_config("world.yaml"))
         world_cmd = executable("world") + [
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
             "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
-            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}"]
+            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
+            "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}"]
         self.world = self.procs.start("world", world_cmd, env=env)
         ids = list(range(self.n))
         k = a.nodes_per_process
@@ -161,9 +165,7 @@ class Swarm:
             for i in group:
                 self.robot_children[i] = child
             time.sleep(a.stagger)
-        if a.record:
-            Path(a.record).parent.mkdir(parents=True, exist_ok=True)
-            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, "--all"], env=env)
+        (self.out / "pids.json").write_text(json.dumps({c.name: c.pid for c in self.procs.children}))
 
     def _on_signal(self, signum, frame) -> None:
         self._signalled = signum

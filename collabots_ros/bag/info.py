@@ -44,7 +44,7 @@ def format_info(reader: BagReader) -> str:
         entry = types.setdefault(t.type, [0, 0])
         entry[0] += t.message_count
         entry[1] += 1
-    compression = ", ".join(sorted(reader.compression)) or "none"
+    compression = ", ".join(sorted(reader.compression)) or "none (no chunks)"
     lines = [
         "",
         f"{'Files:':<19}{files[0]}",
@@ -52,10 +52,10 @@ def format_info(reader: BagReader) -> str:
         f"{'Bag size:':<19}{human_size(reader.size)}",
         f"{'Storage id:':<19}mcap",
         f"{'ROS Distro:':<19}{ros_distro or 'unknown'}",
-        f"{'Compression:':<19}{compression} (chunk)",
+        f"{'Compression:':<19}{compression}",
         f"{'Duration:':<19}{reader.duration / 1e9:.9f}s",
-        f"{'Start:':<19}{stamp(reader.start_time)}",
-        f"{'End:':<19}{stamp(reader.end_time)}",
+        f"{'Start:':<19}{stamp(reader.start_time) if reader.message_count else 'n/a'}",
+        f"{'End:':<19}{stamp(reader.end_time) if reader.message_count else 'n/a'}",
         f"{'Messages:':<19}{reader.message_count}",
     ]
     if reader.recovered:
@@ -90,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"bag info: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `| head` closed the pipe: nothing left to say
+        return 0
     except OSError as exc:
         print(f"bag info: {exc.filename or args.bag[0]}: {exc.strerror or exc}", file=sys.stderr)
         return 1

@@ -92,15 +92,19 @@ def parse_profiles(text: str) -> list[dict[str, Any]]:
     return out
 
 
-def adapt_offer(profiles: list[dict[str, Any]]) -> dict[str, Any]:
-    """rosbag2's adapt_offer_to_recorded_offers: the recorded offer if all agree on the policies that
-    decide compatibility (history and lifespan excluded), else rosbag2's default."""
+def adapt_offer(profiles: list[dict[str, Any]], depth: int = 10) -> dict[str, Any]:
+    """rosbag2's adapt_offer_to_recorded_offers: the recorded offer with keep_last history (discovery
+    reports history 'unknown', depth 0) if all agree on the policies that decide compatibility
+    (history and lifespan excluded), else rosbag2's default offer."""
     if not profiles:
-        return default_profile()
-    ref = profiles[0]
-    same = all(all(p[k] == ref[k] for k in ("reliability", "durability", "deadline", "liveliness",
-                                                "liveliness_lease_duration")) for p in profiles)
-    return dict(ref) if same else default_profile()
+        out = default_profile()
+    else:
+        ref = profiles[0]
+        same = all(all(p[k] == ref[k] for k in ("reliability", "durability", "deadline", "liveliness",
+                                                    "liveliness_lease_duration")) for p in profiles)
+        out = dict(ref) if same else default_profile()
+    out["history"], out["depth"] = "keep_last", depth
+    return out
 
 
 def adapt_request(profiles: list[dict[str, Any]], depth: int) -> dict[str, Any]:

@@ -21,7 +21,6 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from collabots_ros.bag import qos as bag_qos
 from collabots_ros.bag.schema import MissingTypeError, import_message_type, type_hash
@@ -61,6 +60,23 @@ def qos_from_dict(d: dict[str, Any]) -> QoSProfile:
         depth = 10  # keep_last needs a depth; rosbag2's default
     return QoSProfile(depth=depth, avoid_ros_namespace_conventions=bool(d["avoid_ros_namespace_conventions"]),
                       **kwargs)
+
+
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(our arguments, argv for rclpy.init): only --ros-args ... [--] sections go to rcl, so that our
+    own FROM:=TO remap arguments are not taken for rcl's deprecated remap syntax."""
+    ours, ros, in_ros = [], [argv[0] if argv else "node"], False
+    for a in argv[1:]:
+        if a == "--ros-args":
+            in_ros = True
+            ros.append(a)
+        elif in_ros and a == "--":
+            in_ros = False
+        elif in_ros:
+            ros.append(a)
+        else:
+            ours.append(a)
+    return ours, ros
 
 
 class Recorder(Node):
@@ -150,7 +166,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
-    args = parse_args(remove_ros_args(argv)[1:])
+    ours, ros_argv = split_ros_args(argv)
+    args = parse_args(ours)
     stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
@@ -163,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"record: {exc}", file=sys.stderr)
         return 1
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = Recorder(writer, selection, depth=args.depth, discovery_period=args.discovery_period,
                     chunk_interval=args.chunk_interval)
     executor = SingleThreadedExecutor()

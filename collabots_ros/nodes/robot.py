@@ -254,9 +254,10 @@ class RobotNode(Node):
         m.pose = o.pose.pose
         m.velocity = o.twist.twist
         m.fitness = float(self.light)
-        m.on_target = self.on_target
         a = self.last_action
         st = a.state if a is not None else {}
+        # a robot probing the disc claims it even while briefly off it (docs/behaviour.md)
+        m.on_target = bool(st.get("on_target", self.on_target))
         m.layer = int(a.layer) if a is not None else RobotState.LAYER_WANDER
         m.best_x = float(st.get("best_x", math.nan))
         m.best_y = float(st.get("best_y", math.nan))

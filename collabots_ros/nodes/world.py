@@ -49,6 +49,8 @@ WORLD_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("ground_rate", 5.0, 0.1, 200.0, "Hz (sim); ground (target area) sensor per robot"),
     ParamSpec("ground_truth_rate", 5.0, 0.1, 200.0, "Hz (sim); /world/ground_truth for the measurement"),
     ParamSpec("status_rate", 1.0, 0.1, 50.0, "Hz (sim); /world/status"),
+    ParamSpec("wait_for_robots", 0.0, 0.0, 600.0,
+              "wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
 ]
 # the physics/body parameters are WorldParams' fields, same names
 _WP_DEFAULTS = WorldParams()
@@ -201,9 +203,32 @@ class WorldNode(Node):
         m.links_a, m.links_b = [a for a, _ in links], [b for _, b in links]
         self.status_pub.publish(m)
 
+    def wait_for_robots(self, timeout: float) -> None:
+        """Hold the clock until every robot node is up (it sends cmd_vel once it has odometry)."""
+        if timeout <= 0:
+            return
+        end = time.monotonic() + timeout
+        heard: set[int] = set()
+        next_log = time.monotonic() + 5.0
+        while rclpy.ok() and time.monotonic() < end:
+            heard |= set(self.commands)
+            if len(heard) >= len(self.ids):
+                break
+            with self.lock:
+                self.clock_pub.publish(Clock(clock=to_time(0.0)))
+                self.publish_sensors(0.0)
+                for s in self.sched.values():
+                    s.due = 0.0
+            if time.monotonic() >= next_log:
+                next_log += 5.0
+                self.get_logger().info(f"waiting for robots: {len(heard)}/{len(self.ids)} up")
+            time.sleep(0.1)
+        self.get_logger().info(f"starting the clock with {len(heard)}/{len(self.ids)} robots up")
+
     # --- the loop --------------------------------------------------------------------------------
     def run(self, executor) -> None:
         w = self.world
+        self.wait_for_robots(float(self.p["wait_for_robots"]))
         tick = 1.0 / float(self.p["tick_rate"])
         steps_per_tick = max(1, round(tick / w.params.time_step))
         tick = steps_per_tick * w.params.time_step

@@ -405,8 +405,10 @@ class World:
         v_goal = np.where(fresh, self._v_cmd[ids], 0.0)
         w_goal = np.where(fresh, self._w_cmd[ids], 0.0)
         # acceleration limits on the reference: |dv/dt| <= max_accel, |domega/dt| <= max_alpha
-        self._v_ref[ids] += np.clip(v_goal - self._v_ref[ids], -pr.max_accel * dt, pr.max_accel * dt)
-        self._w_ref[ids] += np.clip(w_goal - self._w_ref[ids], -pr.max_alpha * dt, pr.max_alpha * dt)
+        dv = np.clip(v_goal - self._v_ref[ids], -pr.max_accel * dt, pr.max_accel * dt)
+        dw = np.clip(w_goal - self._w_ref[ids], -pr.max_alpha * dt, pr.max_alpha * dt)
+        self._v_ref[ids] += dv
+        self._w_ref[ids] += dw
         pos, rot, lin, ang = self._states(ids)
         ex, ey, ez = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
         u = np.einsum("ki,ki->k", lin, ex)  # forward speed
@@ -423,7 +425,8 @@ class World:
         integ = self._integ[ids] + err * dt
         ti = 4.0 * pr.motor_tau
         pi = (err + integ / ti) / pr.motor_tau
-        f_long = m * pi[:, 0] + m * GRAVITY * ex[:, 2]
+        # feed-forward of the reference's own acceleration (m dv_ref/dt) keeps the PI from winding up on ramps
+        f_long = m * pi[:, 0] + m * GRAVITY * ex[:, 2] + m * dv / dt
         f_lat = m * pi[:, 1] + m * GRAVITY * ey[:, 2]
         f_long_c = np.clip(f_long, -pr.max_drive_force, pr.max_drive_force)
         total = np.hypot(f_long_c, f_lat)
@@ -431,7 +434,7 @@ class World:
         f_long_c, f_lat_c = f_long_c * scale, f_lat * scale
         # wheels at +-radius: a differential force pair gives yaw torque <= grip * radius
         tq_cap = grip * pr.robot_radius
-        tq = iz * pi[:, 2]
+        tq = iz * (pi[:, 2] + dw / dt)
         torque = np.clip(tq, -tq_cap, tq_cap)
         # anti-windup: keep integrating only where the actuator is not saturated; airborne wheels reset
         sat = np.stack([f_long_c != f_long, f_lat_c != f_lat, torque != tq], axis=1)

@@ -369,7 +369,7 @@ def _start_positions(sc: Scenario, parser: _Parser) -> np.ndarray:
         for i in range(len(pts)):
             for j in range(i):
                 d = float(np.hypot(*(pts[i] - pts[j])))
-                if d < r.min_spacing:
+                if d < r.min_spacing - 1e-9:  # float slack: 2.4 - 0.17 is 0.16999...
                     raise parser.fail(f"robots.positions[{i}]", f"is {d:.3f} m from robots.positions[{j}]; "
                                                                 f"min_spacing is {r.min_spacing:g}")
             for k, ob in enumerate(sc.terrain.obstacles):

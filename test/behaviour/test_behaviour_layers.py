@@ -1,0 +1,178 @@
+"""Each layer, the protection filter and the suppression logic as pure unit tests."""
+import math
+
+import numpy as np
+import pytest
+
+from collabots_ros.behaviour.chirp import TargetEstimate
+from collabots_ros.behaviour.layers import (
+    AssemblyLayer, AvoidLayer, CongregateLayer, GuidedSearchLayer, Memory, PerimeterLayer, WanderLayer,
+    Wish, arbitrate, protect, ring_radius, steer,
+)
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
+from collabots_ros.behaviour.perimeter import ring_gaps, ring_velocity, wrap
+
+P = BehaviourParams()
+
+
+def percept(x=0.0, y=0.0, yaw=0.0, t=0.0, ranges=None, light=0.0, **kw):
+    angles = np.linspace(-math.pi, math.pi, 16, endpoint=False)
+    rng = np.full(16, 0.5) if ranges is None else np.asarray(ranges, float)
+    return Perception(t=t, x=x, y=y, yaw=yaw, ranges=rng, ray_angles=angles, range_max=0.5, light=light, **kw)
+
+
+def with_ray(bearing, rng):
+    r = np.full(16, 0.5)
+    r[int(round((bearing + math.pi) / (2 * math.pi / 16))) % 16] = rng
+    return r
+
+
+def test_arbitrate_highest_speaking_layer_wins():
+    w1, w3 = Wish(0.1, 0.0), Wish(0.2, 0.5)
+    assert arbitrate([(0, None), (1, w1), (2, None), (3, w3), (4, None)]) == (3, w3)
+    assert arbitrate([(0, None), (1, w1)]) == (1, w1)
+    assert arbitrate([(0, None), (5, None)]) == (0, Wish(0.0, 0.0))
+
+
+def test_steer_forward_and_reverse():
+    w = steer(0.1, 0.0, 0.0, P)
+    assert w.v == pytest.approx(0.1) and w.omega == pytest.approx(0.0)
+    back = steer(-0.1, 0.0, 0.0, P, reverse=True)
+    assert back.v == pytest.approx(-0.1) and back.omega == pytest.approx(0.0, abs=1e-9)
+    turn = steer(0.0, 0.1, 0.0, P, reverse=False)  # 90 deg left: rotate, no forward speed
+    assert turn.v == pytest.approx(0.0, abs=1e-12) and turn.omega == pytest.approx(P.max_omega)
+
+
+def test_protect_scales_speed_by_clearance():
+    m = Memory(0)
+    free = protect(Wish(0.2, 0.0), percept(), m, P)
+    assert free == Wish(0.2, 0.0)
+    # ray straight ahead: range 0.08 + 0.09 => clearance 0.09; scale (0.09-0.03)/(0.15-0.03) = 0.5
+    half = protect(Wish(0.2, 0.0), percept(ranges=with_ray(0.0, 0.17)), m, P)
+    assert half.v == pytest.approx(0.1)
+    assert half.omega != 0.0  # turns away
+    stop = protect(Wish(0.2, 0.0), percept(ranges=with_ray(0.0, 0.1)), m, P)
+    assert stop.v == 0.0
+    behind = protect(Wish(0.2, 0.0), percept(ranges=with_ray(math.pi, 0.1)), m, P)
+    assert behind == Wish(0.2, 0.0)  # not in the direction of travel
+    still = protect(Wish(0.0, 0.0), percept(ranges=with_ray(0.0, 0.09)), m, P)
+    assert still == Wish(0.0, 0.0)  # a stopped robot stays stopped
+
+
+def test_protect_uses_heard_neighbours_and_reverse():
+    m = Memory(0, neighbours=[Neighbour(robot_id=1, x=0.25, y=0.0)])  # clearance 0.25 - 0.16 = 0.09
+    assert protect(Wish(0.2, 0.0), percept(), m, P).v == pytest.approx(0.1)
+    rear = protect(Wish(-0.2, 0.0), percept(ranges=with_ray(-math.pi, 0.1)), Memory(0), P)
+    assert rear.v == 0.0
+
+
+def test_avoid_layer_speaks_only_when_close():
+    a = AvoidLayer(P)
+    assert a.propose(percept(), Memory(0)) is None
+    w = a.propose(percept(ranges=with_ray(0.0, 0.1)), Memory(0))
+    assert w is not None and w.v < 0  # backs straight away from an obstacle ahead
+
+
+def test_wander_always_speaks_and_turns_away_when_blocked():
+    w = WanderLayer(P, np.random.default_rng(1))
+    wish = w.propose(percept(), Memory(0))
+    assert wish is not None and 0.0 <= wish.v <= P.wander_speed
+    w.heading = 0.0
+    w.run_left = 10.0
+    w.propose(percept(ranges=with_ray(0.0, 0.12), t=0.1), Memory(0))
+    assert abs(wrap(w.heading)) > math.pi / 2  # new run points away from the obstacle
+
+
+def test_levy_run_lengths_are_bounded_and_heavy_tailed():
+    w = WanderLayer(P, np.random.default_rng(2))
+    runs = []
+    for _ in range(2000):
+        w._tumble(0.0, math.pi)
+        runs.append(w.run_left)
+    runs = np.array(runs)
+    assert runs.min() >= P.wander_min_run and runs.max() <= P.wander_max_run
+    # Pareto(mu=1.5): P(l > 2 l_min) = 2^-1.5 = 0.354
+    assert np.mean(runs > 2 * P.wander_min_run) == pytest.approx(2 ** -1.5, abs=0.04)
+
+
+def test_guided_search_silent_in_the_dark_and_follows_the_swarm_best():
+    g = GuidedSearchLayer(P, np.random.default_rng(3))
+    assert g.propose(percept(light=0.01), Memory(0)) is None
+    m = Memory(0, n_best=(np.array([3.0, 0.0]), 0.9))
+    vel = None
+    for k in range(9):  # within pso_patience of the last improvement
+        wish = g.propose(percept(light=0.3, t=k * P.pso_period, yaw=0.0), m)
+        vel = g.velocity
+    assert wish is not None and wish.v > 0.0
+    assert vel[0] > 0 and abs(vel[1]) < vel[0]  # pulled toward n_best at +x
+    assert np.linalg.norm(vel) <= P.pso_v_max + 1e-9
+    # no improvement for longer than pso_patience: hands over to wander
+    assert g.propose(percept(light=0.3, t=9 * P.pso_period + 10.0), m) is None
+
+
+def test_congregate_heads_for_the_nearest_ring_point():
+    c = CongregateLayer(P)
+    assert c.propose(percept(x=3.0), Memory(0)) is None
+    m = Memory(0, target=TargetEstimate(1.0, 0.0, 0.2, 0.0))
+    w = c.propose(percept(x=3.0, yaw=math.pi), m)
+    assert w.v == pytest.approx(P.congregate_speed) and w.omega == pytest.approx(0.0, abs=1e-9)
+    assert ring_radius(m.target, P) == pytest.approx(0.2 + 0.08 + 0.1)
+
+
+def test_congregate_waits_near_a_probing_neighbour():
+    c = CongregateLayer(P)
+    claimant = Neighbour(robot_id=1, x=0.0, y=0.0, on_target=True)
+    far = c.propose(percept(x=2.0), Memory(0, claimant=claimant))
+    assert far == Wish(0.0, 0.0)
+    near = c.propose(percept(x=0.3, yaw=0.0), Memory(0, claimant=claimant))
+    assert near.v > 0  # moves away (+x) from the claimant
+
+
+def test_ring_gaps_and_velocity_by_hand():
+    assert ring_gaps(0.0, []) == (2 * math.pi, 2 * math.pi)
+    ccw, cw = ring_gaps(0.0, [1.0, -0.5, 3.0])
+    assert ccw == pytest.approx(1.0) and cw == pytest.approx(0.5)
+    # on ring at angle 0, R = 1: radial 0; tangential err = 0.5 * 1 * (1.0 - 0.5) = 0.25 (ccw = +y)
+    vx, vy, e_r, e_t = ring_velocity(1.0, 0.0, 1.0, [1.0, -0.5], 1.0, 0.8)
+    assert (e_r, e_t) == pytest.approx((0.0, 0.25))
+    assert (vx, vy) == pytest.approx((0.0, 0.2))
+    # outside the ring by 0.1, neighbours symmetric: pure inward radial motion
+    vx, vy, e_r, e_t = ring_velocity(0.0, 1.1, 1.0, [math.pi / 2 + 1, math.pi / 2 - 1], 1.0, 0.8)
+    assert e_t == pytest.approx(0.0, abs=1e-12) and (vx, vy) == pytest.approx((0.0, -0.1))
+
+
+def test_perimeter_settles_stops_and_wakes_up():
+    layer = PerimeterLayer(P)
+    tgt = TargetEstimate(0.0, 0.0, 0.3, 0.0, committed=True)
+    R = ring_radius(tgt, P)
+    opposite = Neighbour(robot_id=1, x=-R, y=0.0, stamp=0.0)
+    m = Memory(0, target=tgt, neighbours=[opposite])
+    w = layer.propose(percept(x=R, y=0.0), m)
+    assert w == Wish(0.0, 0.0) and m.settled and m.on_ring
+    assert m.perimeter_angle == pytest.approx(0.0)
+    # a newcomer at +0.5 rad: gaps 0.5 ccw vs pi cw -> move clockwise (-y at angle 0)
+    m.neighbours.append(Neighbour(robot_id=2, x=R * math.cos(0.5), y=R * math.sin(0.5)))
+    w = layer.propose(percept(x=R, y=0.0, yaw=-math.pi / 2), m)
+    assert not m.settled and w.v > 0
+    # far from the ring: not this layer's business
+    assert layer.propose(percept(x=5.0), Memory(0, target=tgt)) is None
+
+
+def test_assembly_slot_never_speaks():
+    assert AssemblyLayer(P).propose(percept(), Memory(0)) is None
+    assert AssemblyLayer(P).layer == Layer.ASSEMBLY == 5
+
+
+def test_params_validate_names_the_bad_parameter():
+    BehaviourParams().validate()
+    with pytest.raises(ValueError, match="max_speed"):
+        BehaviourParams(max_speed=0.0).validate()
+    with pytest.raises(ValueError, match="stop_distance"):
+        BehaviourParams(stop_distance=0.2).validate()
+    with pytest.raises(ValueError, match="chirp_decay"):
+        BehaviourParams(chirp_decay=1.5).validate()
+    with pytest.raises(ValueError, match="max_hops"):
+        BehaviourParams(max_hops=-1).validate()
+    with pytest.raises(ValueError, match="perimeter_radius"):
+        BehaviourParams(perimeter_radius=0.01).validate()
