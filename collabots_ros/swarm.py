@@ -154,8 +154,9 @@ class Swarm:
             group = ids[lo:lo + k]
             if k == 1:
                 i = group[0]
-                cmd = executable("robot") + ["--ros-args", "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}",
-                                             *self._robot_args()]
+                # the params file first: a later -p wins over it
+                cmd = executable("robot") + ["--ros-args", *self._robot_args(), "-p", f"robot_id:={i}",
+                                             "-r", f"__ns:=/robot_{i}"]
                 name = f"robot_{i}"
             else:
                 cmd = executable("robot") + ["--ids", ",".join(map(str, group)), "--ros-args",
@@ -231,7 +232,7 @@ class Swarm:
                     next_progress = s.t + a.progress
                     layers = m.layer_counts()
                     lc = " ".join(f"{name}={layers.get(k, 0)}" for k, name in enumerate(LAYER_NAMES))
-                    alive = sum(c.alive() for c in set(self.robot_children.values()))
+                    alive = sum(c.alive() for c in {id(c): c for c in self.robot_children.values()}.values())
                     self.say(f"  sim {s.t:6.1f} s | rtf {m.rtf:4.2f} | robot procs {alive:2d} "
                              f"| Δ {s.delta:4.2f} | |V| {s.v_mag:.3f} m/s ({s.v_norm:.2f} of v_max) "
                              f"| speed {s.speed:.3f} | {lc}")

@@ -1,7 +1,6 @@
 # Defaults of every robot node parameter (README, 'Parameters'). Used by `swarm`.
 /**:
   ros__parameters:
-    robot_id: 0
     seed: 0
     comm_range: 1.5
     filter_margin: 0.5
@@ -31,6 +30,7 @@
     pso_c1: 1.49618
     pso_c2: 1.49618
     pso_v_max: 0.2
+    pso_min_speed: 0.1
     chirp_period: 1.0
     max_hops: 5
     chirp_ttl: 5.0

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Chirp.msg"
   "msg/RobotStatus.msg"
   "msg/WorldStatus.msg"
+  "msg/SwarmGroundTruth.msg"
   "srv/Link.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )

@@ -95,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"bag info: {exc.filename or args.bag[0]}: {exc.strerror or exc}", file=sys.stderr)
         return 1
+    except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
+        print(f"bag info: {args.bag[0]}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
+        return 1
     return 0
 
 

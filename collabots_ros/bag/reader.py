@@ -182,9 +182,9 @@ class BagReader:
         with open(fs.path, "rb") as f:
             try:
                 for _schema, ch, rec in SeekingReader(f, validate_crcs=True).iter_messages(
-                        topics=names, start_time=start_time, log_time_order=True):
+                        topics=names, starting_at=start_time, log_time_order=True):
                     yield BagMessage(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence)
-            except (McapError, ValueError, EOFError, OSError, KeyError) as exc:
+            except Exception as exc:  # noqa: BLE001 - a damaged chunk, whatever the library raised
                 raise BagError(f"{fs.path}: damaged chunk while reading messages ({_reason(exc)})") from None
 
     # -- opening -------------------------------------------------------------------------------------
@@ -207,7 +207,7 @@ class BagReader:
             return fs
         except BagError:
             raise
-        except (McapError, ValueError, EOFError, OSError, KeyError, IndexError, TypeError) as exc:
+        except Exception as exc:  # noqa: BLE001 - any failure to read the summary means: damaged file
             fs.problem = f"not finalized or damaged, no valid summary ({_reason(exc)})"
         scanned = scan(path)
         if not recover:
@@ -222,7 +222,7 @@ class BagReader:
         with open(fs.path, "rb") as f:
             try:
                 read_magic(ReadDataStream(f))
-            except (McapError, EOFError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 - too short, wrong magic
                 raise BagError(f"{fs.path}: not an MCAP file ({_reason(exc)})") from None
             f.seek(0)
             reader = SeekingReader(f, validate_crcs=True)
@@ -242,7 +242,7 @@ class BagReader:
                     f.seek(idx.offset + _RECORD_HEAD)
                     md = Metadata.read(ReadDataStream(f))
                     fs.metadata[md.name] = md.metadata
-                except (McapError, EOFError, ValueError):
+                except Exception:  # noqa: BLE001 - metadata is optional; a damaged record is skipped
                     pass
 
 
@@ -253,7 +253,7 @@ def scan(path: Path) -> FileSummary:
     with open(path, "rb") as f:
         try:
             read_magic(ReadDataStream(f))
-        except (McapError, EOFError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001
             fs.problem = f"not an MCAP file ({_reason(exc)})"
             return fs
         pos = MAGIC_SIZE

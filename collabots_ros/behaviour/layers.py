@@ -225,7 +225,18 @@ class GuidedSearchLayer:
         informative = max(best, p.light) > prm.light_threshold
         if not informative or p.t - self.improved_at > self.pso_patience:
             return None
-        v, omega = velocity_to_unicycle(self.velocity, p.yaw, prm.max_speed, prm.max_omega, prm.k_heading)
+        vel = self.velocity
+        speed = float(np.hypot(*vel))
+        # a converged swarm (x = p_best ~ n_best) stalls; a body keeps exploring at pso_min_speed in
+        # the direction PSO points, so passing robots keep moving the bests up the light gradient
+        if speed < prm.pso_min_speed:
+            if speed < 1e-9:
+                a = self.rng.uniform(-math.pi, math.pi)
+                vel = prm.pso_min_speed * np.array([math.cos(a), math.sin(a)])
+            else:
+                vel = vel * (prm.pso_min_speed / speed)
+            self.velocity = vel
+        v, omega = velocity_to_unicycle(vel, p.yaw, prm.max_speed, prm.max_omega, prm.k_heading)
         return Wish(float(v), float(omega))
 
 

@@ -32,6 +32,7 @@ class BehaviourParams:
     pso_c1: float = 1.49618
     pso_c2: float = 1.49618
     pso_v_max: float = 0.2
+    pso_min_speed: float = 0.1  # m/s; floor on the PSO speed so a converged swarm keeps climbing
     # chirps (layer 3 input)
     chirp_period: float = 1.0  # s between own come-hither chirps
     max_hops: int = 5

@@ -74,6 +74,7 @@ class Player(Node):
             self._clock_cls = Clock
             self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.clock_period = 1.0 / clock_hz if clock_hz > 0 else 0.0
+        self._next_progress: float | None = None  # kept across loops, so short bags report too
 
     def wait_for_subscribers(self, timeout: float, stop: list[int]) -> bool:
         end = time.monotonic() + timeout
@@ -95,7 +96,8 @@ class Player(Node):
         t0 = time.monotonic_ns()
         end_ns = self.reader.end_time
         next_clock = 0.0
-        next_progress = time.monotonic() + progress_period
+        if self._next_progress is None:
+            self._next_progress = time.monotonic() + progress_period
         topics = list(self.publishers_by_topic)
 
         def bag_now() -> int:
@@ -108,12 +110,12 @@ class Player(Node):
                 if self.clock_pub is not None and time.monotonic() >= next_clock:
                     self.publish_clock(bag_now())
                     next_clock = time.monotonic() + self.clock_period
-                if progress_period and time.monotonic() >= next_progress:
+                if progress_period and time.monotonic() >= self._next_progress:
                     span = max(1, end_ns - self.reader.start_time)
                     pos = min(bag_now(), end_ns) - self.reader.start_time
                     print(f"[replay] bag time {pos / 1e9:8.3f} / {span / 1e9:.3f} s ({100.0 * pos / span:5.1f} %)"
                           f"  {stats.published} msgs  rate {rate:g}x", flush=True)
-                    next_progress = time.monotonic() + progress_period
+                    self._next_progress = time.monotonic() + progress_period
                 wait = (due - now) / 1e9
                 if wait <= 0:
                     break
@@ -174,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
         classes = check_types(topics)
     except (BagError, ValueError, OSError) as exc:
         print(f"replay: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
+        print(f"replay: {args.bag[0]}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
         return 1
     rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = Player(reader, topics, classes, remap, clock_hz=args.clock)

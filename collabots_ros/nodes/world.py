@@ -61,6 +61,7 @@ PHYSICS_PARAMS: list[ParamSpec] = [
 ]
 
 SENSOR_QOS = qos_profile_sensor_data
+RAY_OFFSET = 0.002  # m; physics.proximity_many starts its rays this far outside the hull
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -173,9 +174,9 @@ class WorldNode(Node):
                 s.angle_min = float(angles[0])
                 s.angle_increment = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
                 s.angle_max = float(angles[-1])
-                # ranges from the body centre (the sensor ring sits on the hull's edge)
-                s.range_min, s.range_max = r, r + w.params.proximity_range
-                s.ranges = (scans[k] + r).astype(float).tolist()
+                # ranges from the body centre (the rays start just outside the hull)
+                s.range_min, s.range_max = r, r + RAY_OFFSET + w.params.proximity_range
+                s.ranges = (scans[k] + r + RAY_OFFSET).astype(float).tolist()
                 scan_pub.publish(s)
             if due["light"]:
                 li = Illuminance()
@@ -253,8 +254,7 @@ class WorldNode(Node):
                 now = time.monotonic()
                 rtf = (t - last_sim) / max(now - last_wall, 1e-9)
                 last_wall, last_sim = now, t
-                active = int(np.sum(w.sim_time - w._stamp[w.robot_ids] <= w.params.cmd_timeout)) \
-                    if w.robot_ids else 0
+                active = len(w.commanded_ids())
                 self.publish_status(t, now - wall0, rtf, active)
                 self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots active "
                                        f"{active}/{len(w.robot_ids)}")

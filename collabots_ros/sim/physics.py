@@ -49,7 +49,8 @@ class WorldParams:
     max_drive_force: float = 1.5  # N, both motors: climbs asin(1.5 / (0.5 * 9.81)) = 17.8 deg at most
     motor_tau: float = 0.05  # s, time constant of the wheel speed loop
     link_max_force: float = 200.0  # N, strength of a self-assembly link
-    solver_iterations: int = 20  # 10 lets a 3-robot chain sag 12 mm over a gap and jam on the far lip
+    solver_iterations: int = 20  # while links exist: 10 lets a 3-robot chain sag 12 mm and jam on a gap's far lip
+    solver_iterations_unlinked: int = 10  # contacts alone are fine with 10, and it is cheaper with many robots
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -69,8 +70,10 @@ class WorldParams:
             raise ValueError(f"WorldParams.time_step: must be <= 0.02 s for stable contacts (got {self.time_step})")
         if int(self.proximity_rays) != self.proximity_rays or self.proximity_rays < 1:
             raise ValueError(f"WorldParams.proximity_rays: must be an integer >= 1 (got {self.proximity_rays!r})")
-        if int(self.solver_iterations) != self.solver_iterations or self.solver_iterations < 1:
-            raise ValueError(f"WorldParams.solver_iterations: must be an integer >= 1 (got {self.solver_iterations!r})")
+        for name in ("solver_iterations", "solver_iterations_unlinked"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"WorldParams.{name}: must be an integer >= 1 (got {v!r})")
 
 
 def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
@@ -105,7 +108,7 @@ class World:
         c = self._cid
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=pr.time_step, numSolverIterations=int(pr.solver_iterations),
+        p.setPhysicsEngineParameter(fixedTimeStep=pr.time_step, numSolverIterations=int(pr.solver_iterations_unlinked),
                                     numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c)
         if gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
@@ -334,6 +337,11 @@ class World:
     def sim_time(self) -> float:
         return self._steps * self.params.time_step
 
+    def commanded_ids(self) -> list[int]:
+        """Live robots whose last command is younger than cmd_timeout (the others are braking or stopped)."""
+        fresh = self._alive & ((self.sim_time - self._stamp) <= self.params.cmd_timeout)
+        return [int(i) for i in np.flatnonzero(fresh)]
+
     def body_id(self, robot_id: int) -> int:
         return self._check(robot_id)
 
@@ -559,6 +567,7 @@ class World:
                                   physicsClientId=c)
         p.changeConstraint(cons, maxForce=self.params.link_max_force, erp=0.9, physicsClientId=c)
         self._links[key] = cons
+        self._set_solver()
         return True, f"robots {key[0]} and {key[1]} linked"
 
     def detach(self, a: int, b: int) -> bool:
@@ -567,7 +576,13 @@ class World:
         if cons is None:
             return False
         p.removeConstraint(cons, physicsClientId=self._cid)
+        self._set_solver()
         return True
+
+    def _set_solver(self) -> None:
+        """Stiff links need more solver iterations than contacts do; pay for them only while links exist."""
+        n = self.params.solver_iterations if self._links else self.params.solver_iterations_unlinked
+        p.setPhysicsEngineParameter(numSolverIterations=int(n), physicsClientId=self._cid)
 
     def links(self) -> set[tuple[int, int]]:
         return set(self._links)

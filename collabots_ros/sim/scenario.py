@@ -153,7 +153,11 @@ class Scenario:
 
     def start_positions(self) -> np.ndarray:
         """(count, 2) start positions: the explicit list, else seeded rejection sampling in the start disc."""
-        return _start_positions(self, _Parser(self.source))
+        cached = self.__dict__.get("_starts")
+        if cached is None:  # computed once; frozen, so stored behind the dataclass's back
+            cached = _start_positions(self, _Parser(self.source))
+            object.__setattr__(self, "_starts", cached)
+        return cached.copy()
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -286,7 +290,7 @@ class _Parser:
         robots = self.robots(raw_robots, rpath, arena)
         sc = Scenario(name=name, arena=arena, terrain=terrain, targets=targets, robots=robots, seed=seed,
                       source=self.source)
-        _start_positions(sc, self)  # placement must be feasible: fail at load, not at spawn
+        sc.start_positions()  # placement must be feasible: fail at load, not at spawn
         return sc
 
     def terrain(self, v: Any, arena: Arena) -> Terrain:

@@ -6,7 +6,7 @@ terrain:
   roughness: 0.003
   resolution: 32
   obstacles:
-    - {shape: box, center: [2.0, 2.0], size: [0.4, 0.4], height: 0.2}
+    - {shape: box, center: [0.9, 2.9], size: [0.4, 0.4], height: 0.2}
 targets:
   - center: [3.2, 3.2]
     radius: 0.4

@@ -3,7 +3,9 @@
 `bag_publisher.py --robots 12 --duration 3 [--prefix /robot_]` publishes, per robot, /swarm/pose
 (RobotState, 5 Hz, one shared topic), <ns>/odom (Odometry, 20 Hz) and <ns>/proximity (LaserScan, 10 Hz),
 reliable, after every publisher has matched a subscriber. Message k of a stream is make(topic, robot, k),
-so a test can rebuild every expected byte. Prints one JSON line {topic: count} when done.
+so a test can rebuild every message; each is serialized once and published raw, and with --dump FILE
+the exact bytes sent are appended there (rclpy leaves CDR alignment padding uninitialized, so
+serializing the same message again need not give the same bytes). Prints {topic: count} as JSON.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import LaserScan
 
 from collabots_msgs.msg import RobotState
@@ -50,6 +53,24 @@ def make(kind: str, robot: int, k: int):
     raise ValueError(f"unknown stream kind {kind!r}")
 
 
+def encode_record(topic: str, data: bytes) -> bytes:
+    t = topic.encode()
+    return len(t).to_bytes(4, "little") + t + len(data).to_bytes(4, "little") + data
+
+
+def read_dump(path) -> list[tuple[str, bytes]]:
+    """The (topic, bytes) a publisher sent, in order."""
+    buf, out, i = open(path, "rb").read(), [], 0
+    while i < len(buf):
+        n = int.from_bytes(buf[i:i + 4], "little")
+        topic = buf[i + 4:i + 4 + n].decode()
+        i += 4 + n
+        m = int.from_bytes(buf[i:i + 4], "little")
+        out.append((topic, buf[i + 4:i + 4 + m]))
+        i += 4 + m
+    return out
+
+
 TYPES = {"pose": RobotState, "odom": Odometry, "proximity": LaserScan, "cmd_vel": Twist}
 
 
@@ -61,6 +82,7 @@ def main() -> int:
     ap.add_argument("--kinds", nargs="+", default=[k for k, _ in STREAMS])
     ap.add_argument("--rate-scale", type=float, default=1.0)
     ap.add_argument("--match-timeout", type=float, default=20.0)
+    ap.add_argument("--dump", default=None, help="append every sent (topic, bytes) here")
     args = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node("bag_publisher")
@@ -81,6 +103,7 @@ def main() -> int:
         return 2
     time.sleep(0.3)  # let the last matched reader finish its handshake
     counts: dict[str, int] = {}
+    dump = open(args.dump, "wb") if args.dump else None
     t0 = time.monotonic()
     next_k = [0] * len(streams)
     while True:
@@ -91,13 +114,18 @@ def main() -> int:
         for i, (kind, r, pub, period) in enumerate(streams):
             due = next_k[i] * period
             if due <= now:
-                pub.publish(make(kind, r, next_k[i]))
+                data = serialize_message(make(kind, r, next_k[i]))
+                pub.publish(data)
                 topic = topic_of(kind, r, args.prefix)
+                if dump is not None:
+                    dump.write(encode_record(topic, data))
                 counts[topic] = counts.get(topic, 0) + 1
                 next_k[i] += 1
                 due = next_k[i] * period
             soonest = min(soonest, due)
         time.sleep(max(0.0, min(soonest - (time.monotonic() - t0), 0.01)))
+    if dump is not None:
+        dump.close()
     time.sleep(0.5)  # reliable: give the last samples time to be acknowledged
     print(json.dumps(counts, sort_keys=True), flush=True)
     node.destroy_node()

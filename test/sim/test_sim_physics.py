@@ -95,7 +95,9 @@ def test_command_timeout_stops_robot() -> None:
         # its last command was sent 0.1 s before the end of that second
         list(drive(w, {1: (0.25, 0.0)}, 0.35))
         assert speed(w, 0) == pytest.approx(0.25, abs=0.01)  # 0.45 s silent: not yet timed out (0.5 s)
+        assert w.commanded_ids() == [0, 1]
         list(drive(w, {1: (0.25, 0.0)}, 0.7))  # timeout, then 0.5 s braking at max_accel
+        assert w.commanded_ids() == [1]
         assert speed(w, 0) < 0.01
         assert speed(w, 1) == pytest.approx(0.25, abs=0.02)
         x_stop = w.ground_truth(0)[0]
@@ -139,8 +141,7 @@ def test_light_falls_off_with_distance() -> None:
             top = w.position3(i)[2] + P.robot_height / 2  # sensor on the body's top
             d = math.hypot(3.5 - w.ground_truth(i)[0], 0.3 - top)
             assert v == pytest.approx(1.0 / (1.0 + d * d), rel=1e-3)  # I = I0 / (1 + (d/d0)^2)
-        noisy = [world_light for world_light in (w.light(2, rng) for _ in range(1))]
-        assert noisy[0] == vals[2]  # light_noise = 0 is exact
+        assert w.light(2, rng) == vals[2]  # light_noise = 0 is exact
     with world(flat([[0.5, 2.0]], targets=tgt)) as w:
         rng = np.random.default_rng(3)
         samples = np.array([w.light(0, rng) for _ in range(400)])
