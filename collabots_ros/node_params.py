@@ -53,6 +53,40 @@ def declare_all(node, specs: list[ParamSpec]) -> dict[str, Any]:
     return values
 
 
+def field_comments(cls) -> dict[str, str]:
+    """The trailing `# comment` of each dataclass field: a parameter's meaning is written once, there."""
+    import inspect
+    import re
+    out: dict[str, str] = {}
+    for line in inspect.getsource(cls).splitlines():
+        m = re.match(r"\s+(\w+):\s*[^=]+=[^#]*#\s*(.+)$", line)
+        if m:
+            out[m.group(1)] = m.group(2).strip()
+    return out
+
+
+def dataclass_specs(cls, instance=None, note: str = "") -> list[ParamSpec]:
+    """One ParamSpec per dataclass field: default from the dataclass, meaning from its comment.
+
+    A field whose default is None ("derived") is declared as -1.0, meaning "derive it".
+    """
+    import dataclasses
+    obj = instance if instance is not None else cls()
+    comments = field_comments(cls)
+    specs = []
+    for f in dataclasses.fields(cls):
+        d = getattr(obj, f.name)
+        if d is None:
+            specs.append(ParamSpec(f.name, -1.0, -1.0, 1e6, (comments.get(f.name, note) + "; -1 = derived")))
+        elif isinstance(d, bool):
+            specs.append(ParamSpec(f.name, d, None, None, comments.get(f.name, note)))
+        elif isinstance(d, int):
+            specs.append(ParamSpec(f.name, d, 0, 100000, comments.get(f.name, note)))
+        else:
+            specs.append(ParamSpec(f.name, float(d), 0.0, 1e6, comments.get(f.name, note)))
+    return specs
+
+
 def _short(e: Exception) -> str:
     return " ".join(str(e).split())[:160]
 

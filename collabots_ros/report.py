@@ -73,3 +73,28 @@ def plot_relation(ax, pairs: Sequence[tuple[float, float]], label: str = "measur
     ax.set_ylim(-0.02, 1.05)
     ax.legend(loc="best", fontsize=8)
     ax.set_title("|V| against Δ")
+
+
+def plot_experiment(runs: Sequence[Sequence], study: Sequence[dict], path: Path) -> Path:
+    """|V| against Δ over all runs beside Table 1, and the stopping study (time and |V| per desired Δ)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    plot_relation(ax1, [(s.delta, s.v_norm) for samples in runs for s in samples],
+                  label=f"measured, {len(runs)} runs (bin mean)")
+    xs = [r["target"] for r in study]
+    ax2.plot(xs, [r["median_time"] for r in study], "o-", color="tab:blue", label="median time to reach")
+    ax2.set_xlabel("desired ordering factor (stopping target)")
+    ax2.set_ylabel("sim time [s]", color="tab:blue")
+    ax3 = ax2.twinx()
+    ax3.plot(xs, [r["median_v"] for r in study], "s--", color="tab:red", label="|V|/v_max when reached")
+    ax3.set_ylabel("|V| / v_max", color="tab:red")
+    ax2.set_title("stopping at a desired ordering factor")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -32,7 +32,7 @@ from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
 from collabots_ros.neighbourhood import (FILTER_EXPRESSION, FilterBox, Limits, Neighbourhood,
                                          check_chirp, check_deposit, check_state)
-from collabots_ros.node_params import ParamSpec, declare_all, ParameterError
+from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
@@ -57,12 +57,7 @@ ROBOT_PARAMS: list[ParamSpec] = [
 ]
 
 # every behaviour parameter is a node parameter of the same name (defaults: BehaviourParams)
-BEHAVIOUR_PARAMS: list[ParamSpec] = [
-    ParamSpec(f.name, (-1.0 if f.default is None else f.default), -1.0 if f.default is None else 0,
-              1e6 if not isinstance(f.default, int) or isinstance(f.default, bool) else 1000,
-              "behaviour parameter (docs/behaviour.md)" + ("; -1 = derived" if f.default is None else ""))
-    for f in fields(BehaviourParams)
-]
+BEHAVIOUR_PARAMS: list[ParamSpec] = dataclass_specs(BehaviourParams, note="behaviour (docs/behaviour.md)")
 
 
 def quat_to_yaw(q) -> float:

@@ -31,7 +31,7 @@ from sensor_msgs.msg import Illuminance, LaserScan
 from std_msgs.msg import Bool
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.node_params import ParameterError, ParamSpec, declare_all
+from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 
@@ -53,12 +53,7 @@ WORLD_NODE_PARAMS: list[ParamSpec] = [
               "wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
 ]
 # the physics/body parameters are WorldParams' fields, same names
-_WP_DEFAULTS = WorldParams()
-PHYSICS_PARAMS: list[ParamSpec] = [
-    ParamSpec(f.name, getattr(_WP_DEFAULTS, f.name), 0 if isinstance(getattr(_WP_DEFAULTS, f.name), int) else 0.0,
-              1000 if isinstance(getattr(_WP_DEFAULTS, f.name), int) else 1e4, "body/physics (docs/simulation.md)")
-    for f in dataclasses.fields(WorldParams)
-]
+PHYSICS_PARAMS: list[ParamSpec] = dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)")
 
 SENSOR_QOS = qos_profile_sensor_data
 RAY_OFFSET = 0.002  # m; physics.proximity_many starts its rays this far outside the hull

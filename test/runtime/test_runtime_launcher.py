@@ -1,0 +1,71 @@
+"""The `swarm` launcher: a robot killed from outside is reported by name; Ctrl-C leaves nothing behind."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is gone for our purposes
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
+    out = tmp_path / "run"
+    env = dict(ros_env)
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4",
+           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", env["ROS_DOMAIN_ID"],
+           "--out", str(out), "--progress", "2"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    pids = {}
+    try:
+        lines = []
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "sim " in line and "|" in line and (out / "pids.json").exists():
+                pids = json.loads((out / "pids.json").read_text())
+                if float(line.split("sim")[1].split("s")[0]) > 3.0:
+                    break
+        assert pids, "".join(lines)
+        os.kill(pids["robot_2"], signal.SIGKILL)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "robot_2 exited unexpectedly" in line:
+                break
+        assert any("robot_2 exited unexpectedly" in ln for ln in lines), "".join(lines)
+        # the rest keep running
+        time.sleep(2.0)
+        assert all(_alive(p) for n, p in pids.items() if n != "robot_2")
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+        took = time.monotonic() - t0
+        assert took < 15, f"stopping took {took:.1f} s"
+        assert proc.returncode == 1, rest  # non-zero: a child died
+        assert "died unexpectedly: robot_2" in rest, rest
+        assert (out / "series.csv").is_file() and (out / "ordering.png").is_file()
+        left = [n for n, p in pids.items() if _alive(p)]
+        assert not left, f"left behind: {left}"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for p in pids.values():
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
