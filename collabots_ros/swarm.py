@@ -131,7 +131,10 @@ class Swarm:
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
-        args = ["--params-file", params, "-p", f"seed:={self.a.seed}"]
+        arena = self.scenario.arena
+        # the robots are given the map's extent (their topological map), nothing else of the scenario
+        args = ["--params-file", params, "-p", f"seed:={self.a.seed}", "-p", f"arena_width:={arena.width}",
+                "-p", f"arena_height:={arena.height}"]
         for p in self.a.robot_param:
             args += ["-p", p]
         return args

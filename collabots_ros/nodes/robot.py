@@ -30,6 +30,8 @@ from std_msgs.msg import Bool
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
+from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
+from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.neighbourhood import (FILTER_EXPRESSION, FilterBox, Limits, Neighbourhood,
                                          check_chirp, check_deposit, check_state)
 from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
@@ -54,6 +56,11 @@ ROBOT_PARAMS: list[ParamSpec] = [
     ParamSpec("status_rate", 1.0, 0.1, 10.0, "Hz; RobotStatus counters on <ns>/status"),
     ParamSpec("max_robot_id", 1023, 0, 100000, "ids above this are rejected as unknown"),
     ParamSpec("position_limit", 1000.0, 1.0, 1e6, "m; positions beyond this are rejected as absurd"),
+    ParamSpec("arena_width", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (x from 0)"),
+    ParamSpec("arena_height", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (y from 0)"),
+    ParamSpec("map_spacing", 0.5, 0.05, 100.0, "m; spacing of the places of the topological map"),
+    ParamSpec("evaporation_period", 1.0, 0.05, 3600.0,
+              "s (own clock); one pheromone evaporation iteration tau <- tau (1 - rho)"),
 ]
 
 # every behaviour parameter is a node parameter of the same name (defaults: BehaviourParams)
@@ -80,6 +87,13 @@ class RobotNode(Node):
         self.use_filter = bool(p["content_filter"])
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
+        # the discrete topological map and this robot's own pheromone table (collabots_ros.core)
+        self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
+                                           float(p["map_spacing"]))
+        self.pheromone = PheromoneTable(PheromoneParams(evaporation_period=float(p["evaporation_period"])),
+                                        owner=str(self.robot_id))
+        self.trail: list[int] = []  # places visited since the start, loop-erased
+        self.deposited = False
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         self.controller = Controller(self.robot_id, self.behaviour, rng)
         expected_ns = f"/robot_{self.robot_id}"
@@ -110,6 +124,7 @@ class RobotNode(Node):
         self.create_timer(1.0 / float(p["control_rate"]), self._control)
         self.create_timer(1.0 / float(p["state_rate"]), self._publish_state)
         self.create_timer(1.0 / float(p["status_rate"]), self._publish_status)
+        self.create_timer(float(p["evaporation_period"]), lambda: self.pheromone.evaporate())
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
                                f"content filter {'on' if self.use_filter else 'off'}")
 
@@ -193,11 +208,42 @@ class RobotNode(Node):
         if m.sender_id == self.robot_id:
             return
         why = check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
-                            n_places=self.limits.max_path_len * 64, lim=self.limits)
+                            n_places=self.topomap.n_places, lim=self.limits)
         if why:
             self.hood.reject(why)
             return
-        self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now())
+        if not self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now()):
+            return
+        dep = Deposit(deposit_id=m.deposit_id, sender=str(m.sender_id),
+                      edges=list(zip(m.edge_from, m.edge_to)), amounts=list(m.amounts), hops=float(m.hops))
+        self.pheromone.merge(dep)  # exactly once per deposit_id; duplicates and rejects are counted
+
+    def _update_trail(self, x: float, y: float, state: dict) -> None:
+        """Remember the places travelled; on reaching the target, deposit on them and tell neighbours."""
+        place = self.topomap.nearest_place(x, y)
+        if place in self.trail:
+            del self.trail[self.trail.index(place) + 1:]  # loop-erase: a path, not a wander
+        else:
+            self.trail.append(place)
+        if self.deposited or not state.get("on_target") or len(self.trail) < 2:
+            return
+        self.deposited = True
+        path = [self.trail[-1]]  # the longest run of linked places ending at the target
+        for a in reversed(self.trail[:-1]):
+            if path[0] not in self.topomap.neighbours(a):
+                break
+            path.insert(0, a)
+        if len(path) < 2:
+            return
+        dep = self.pheromone.deposit(path, hops=len(path) - 1)  # aging: agefactor^hops
+        msg = PheromoneDeposit(sender_id=self.robot_id, x=x, y=y, deposit_id=dep.deposit_id,
+                               seq=int(dep.deposit_id.split(":")[1]), path=path,
+                               edge_from=[a for a, _ in dep.edges], edge_to=[b for _, b in dep.edges],
+                               amounts=[float(a) for a in dep.amounts], hops=min(len(path) - 1, 65535))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "world"
+        self.deposit_pub.publish(msg)
+        self.get_logger().info(f"deposited pheromone on a {len(path) - 1}-hop trail to the target")
 
     # --- control -------------------------------------------------------------------------------
     def _perception(self) -> Perception:
@@ -226,6 +272,7 @@ class RobotNode(Node):
             del self.neighbours[i]
         action = self.controller.step(self._perception())
         self.last_action = action
+        self._update_trail(*self._own_xy(), action.state)
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = float(action.v), float(action.omega)
         self.cmd_pub.publish(cmd)
@@ -278,7 +325,8 @@ class RobotNode(Node):
         reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
                 f"rejected {h.rejected} ({reasons}), filter updates {self.box.updates}, "
-                f"heard {sorted(h.heard)}")
+                f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
+                f"{self.pheromone.merged}, duplicates {self.pheromone.duplicates}, rejected {self.pheromone.rejected}")
 
 
 def split_group_args(argv: list[str]) -> tuple[list[int] | None, list[str]]:
