@@ -110,6 +110,7 @@ class RunResult:
     final_delta: float
     max_delta: float
     died: list[str]
+    learned: dict
     series_csv: str
     plot_png: str | None
     bag: str | None
@@ -128,6 +129,24 @@ class Swarm:
         self.robot_children: dict[int, object] = {}
         self.stop_reason = ""
         self._signalled = 0
+
+    def comm_range(self) -> float:
+        """The robots' comm_range (for the measurement's relay check): overrides, else the params file."""
+        import yaml
+        for p in reversed(self.a.robot_param):
+            name, _, value = p.partition(":=")
+            if name.strip() == "comm_range":
+                return float(value)
+        path = self.a.params_file or str(find_config("robot.yaml"))
+        try:
+            doc = yaml.safe_load(Path(path).read_text()) or {}
+            for section in doc.values():
+                v = (section or {}).get("ros__parameters", {}).get("comm_range")
+                if v is not None:
+                    return float(v)
+        except (OSError, yaml.YAMLError, AttributeError):
+            pass
+        return 1.5
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -200,7 +219,7 @@ class Swarm:
         wall0 = time.monotonic()
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = MeasureNode(topo, a.target_ordering, exclude=killed, context=ctx)
+        node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.comm_range(), context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = node.m
@@ -279,6 +298,7 @@ class Swarm:
                         formed_at=m.formed_at, first_on_target=m.first_on_target,
                         final_delta=last.delta if last else 0.0,
                         max_delta=max((s.delta for s in m.samples), default=0.0), died=died,
+                        learned={str(k): v for k, v in sorted(m.learned_how.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record)
         (self.out / "result.json").write_text(json.dumps(asdict(res), indent=2))
         return res

@@ -53,6 +53,32 @@ class Measurement:
     links: int = 0
     first_on_target: float | None = None
     formed_at: float | None = None
+    # how each robot first learned where the target is (the relay-only check; see learned())
+    known_since: dict[int, float] = field(default_factory=dict)
+    learned_how: dict[int, dict] = field(default_factory=dict)
+    history: list[tuple[float, dict[int, tuple[float, float]]]] = field(default_factory=list)
+
+    def remember_positions(self, t: float, pos: dict[int, tuple[float, float]], keep: float = 3.0) -> None:
+        self.history.append((t, pos))
+        while self.history and self.history[0][0] < t - keep:
+            self.history.pop(0)
+
+    def learned(self, rid: int, t: float, on_target: bool, comm_range: float, window: float = 1.5) -> None:
+        """Robot rid reports the target for the first time at t: by itself (it is on the area), or from
+        someone who knew it before and was within comm_range during the last `window` s (a chirp relay)."""
+        if rid in self.known_since:
+            return
+        self.known_since[rid] = t
+        informers = [j for j, tj in self.known_since.items() if j != rid and tj < t]
+        nearest = math.inf
+        for th, pos in self.history:
+            if th < t - window or rid not in pos:
+                continue
+            for j in informers:
+                if j in pos:
+                    nearest = min(nearest, math.dist(pos[rid], pos[j]))
+        self.learned_how[rid] = {"t": t, "by_itself": bool(on_target), "nearest_informer": nearest,
+                                 "in_range": nearest <= comm_range}
 
     def add(self, t: float, xy: np.ndarray, vxy: np.ndarray, formed_delta: float) -> Sample | None:
         if len(xy) == 0:
@@ -78,8 +104,9 @@ class Measurement:
 
 class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
-                 **node_kwargs):
+                 comm_range: float = 1.5, **node_kwargs):
         super().__init__("measure", **node_kwargs)
+        self.comm_range = comm_range
         self.m = Measurement(topology)
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
@@ -94,6 +121,7 @@ class MeasureNode(Node):
         vxy = np.column_stack([np.asarray(msg.vx)[keep], np.asarray(msg.vy)[keep]]) if keep else np.zeros((0, 2))
         ok = np.all(np.isfinite(xy), axis=1) & np.all(np.isfinite(vxy), axis=1)
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.m.remember_positions(t, {int(msg.robot_ids[k]): (msg.x[k], msg.y[k]) for k in keep})
         self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
 
     def _on_status(self, msg: WorldStatus) -> None:
@@ -106,3 +134,6 @@ class MeasureNode(Node):
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target and self.m.first_on_target is None:
             self.m.first_on_target = self.m.sim_time
+        if msg.target_known:
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.m.learned(msg.robot_id, t, msg.on_target, self.comm_range)
