@@ -64,6 +64,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--kill", action="append", default=[], metavar="ID@T",
                     help="kill robot ID's process at sim time T (fault-tolerance runs; repeatable)")
     ap.add_argument("--record", default=None, metavar="PATH", help="record the run to an MCAP bag")
+    ap.add_argument("--record-exclude", action="append", default=[], metavar="PATTERN",
+                    help="topics (globs) not to record, e.g. '/robot_*/proximity' (repeatable)")
     ap.add_argument("--out", default="out/swarm", help="directory for logs, series, plot [out/swarm]")
     ap.add_argument("--progress", type=float, default=5.0, help="sim s between progress lines [5]")
     ap.add_argument("--demo", action="store_true", help="the default demo (see README)")
@@ -162,7 +164,8 @@ class Swarm:
         a = self.a
         if a.record:  # first, so that it is listening before the clock starts
             Path(a.record).parent.mkdir(parents=True, exist_ok=True)
-            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, "--all"], env=env)
+            excl = [x for pat in a.record_exclude for x in ("--exclude", pat)]
+            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, *excl], env=env)
         wparams = a.world_params_file or str(find_config("world.yaml"))
         world_cmd = executable("world") + [
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
 # The swarm's topics ("all of the swarm's" by default): see the brief and docs/recording.md
-SWARM_TOPICS = ("/clock", "/swarm/*", "/world/status", "/robot_*/odom", "/robot_*/cmd_vel",
+SWARM_TOPICS = ("/clock", "/swarm/*", "/world/status", "/world/ground_truth", "/robot_*/odom", "/robot_*/cmd_vel",
                 "/robot_*/status", "/robot_*/proximity", "/robot_*/light", "/robot_*/ground")
 
 

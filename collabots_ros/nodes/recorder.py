@@ -138,10 +138,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                                      "(rosbag2 conventions). Ctrl-C finalizes the file.")
     parser.add_argument("-o", "--output", default=None,
                         help="a .mcap file, or a bag directory (default: rosbag2_YYYY_MM_DD-HH_MM_SS)")
-    parser.add_argument("--topics", nargs="+", default=None, metavar="T",
+    parser.add_argument("--topics", nargs="+", action="extend", default=None, metavar="T",
                         help="topics or glob patterns to record (default: the swarm's topics)")
     parser.add_argument("--all", action="store_true", help="record every topic in the graph")
-    parser.add_argument("--exclude", nargs="+", default=[], metavar="T", help="topics or patterns to leave out")
+    parser.add_argument("--exclude", nargs="+", action="extend", default=[], metavar="T", help="topics or patterns to leave out")
     parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     parser.add_argument("--split-size", type=float, default=0.0, metavar="MB",
                         help="start a new file after this many MB (bag directory only)")

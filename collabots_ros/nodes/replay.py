@@ -138,9 +138,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
                         help="skip the first S seconds of the bag")
     parser.add_argument("-l", "--loop", action="store_true", help="play again from the start offset when done")
-    parser.add_argument("--topics", nargs="+", default=[], metavar="T", help="topics or patterns to play (default all)")
-    parser.add_argument("--exclude", nargs="+", default=[], metavar="T", help="topics or patterns not to play")
-    parser.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO",
+    parser.add_argument("--topics", nargs="+", action="extend", default=[], metavar="T", help="topics or patterns to play (default all)")
+    parser.add_argument("--exclude", nargs="+", action="extend", default=[], metavar="T", help="topics or patterns not to play")
+    parser.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO",
                         help="rename a topic, or every topic under a namespace")
     parser.add_argument("--clock", type=float, default=0.0, metavar="HZ",
                         help="publish /clock from the bag's time at HZ (replaces a recorded /clock)")
