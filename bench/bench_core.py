@@ -18,27 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from collabots_ros.core.aco import ACOParams, AntColony, greedy_trail  # noqa: E402
-from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable  # noqa: E402
+from collabots_ros.core.aco import ACOParams  # noqa: E402
+from collabots_ros.core.pheromone import PheromoneParams  # noqa: E402
 from collabots_ros.core.pso import BENCHMARKS, PSOParams, pso_minimize  # noqa: E402
-from collabots_ros.core.topomap import TopologicalMap  # noqa: E402
-
-STAGNANT = 1.25
-
-
-def make_map(seed: int) -> TopologicalMap:
-    """Same generator as test/core/test_core_aco.py: 10 x 10 lattice, 3 obstacles, one rough disc."""
-    rng = np.random.default_rng(seed)
-    rects = []
-    for _ in range(3):
-        x0, y0 = rng.uniform(1, 7, 2)
-        w, h = rng.uniform(1, 3, 2)
-        rects.append((x0, y0, x0 + w, y0 + h))
-    rough = tuple(rng.uniform(2, 6, 2))
-    blocked = lambda x, y: any(a <= x <= c and b <= y <= d for a, b, c, d in rects)  # noqa: E731
-    cost = lambda x1, y1, x2, y2: 3.0 if math.dist(((x1 + x2) / 2, (y1 + y2) / 2), rough) < 1.5 else 1.0  # noqa: E731
-    return TopologicalMap.grid(0, 0, 9, 9, 1.0, blocked=blocked, cost=cost)
-
+from collabots_ros.core.trials import reroute_trial  # noqa: E402
 
 def converged_at(lengths: list[float], best: float, tol: float = 0.05) -> float:
     """First iteration from which the greedy trail stays within tol of the shortest path (nan: never)."""
@@ -49,32 +32,16 @@ def converged_at(lengths: list[float], best: float, tol: float = 0.05) -> float:
 
 
 def aco_case(seed: int, pp: PheromoneParams, ap: ACOParams, iterations: int) -> dict:
-    m = make_map(seed)
-    s, t = m.nearest_place(0, 0), m.nearest_place(9, 9)
-    sp, best = m.shortest_path(s, t)
-    table = PheromoneTable(pp)
-    colony = AntColony(m, table, ap, np.random.default_rng(seed))
-    stats = colony.run(s, t, 10, iterations)
-    trail, _ = greedy_trail(table, m, s, t)
-    trail_edges = {frozenset(e) for e in zip(trail, trail[1:])}
-    shared = [e for e in zip(sp, sp[1:]) if frozenset(e) in trail_edges] or list(zip(sp, sp[1:]))
-    shared.sort(key=lambda e: abs(sp.index(e[0]) - len(sp) // 2))  # middle first
-    for e in shared:  # block the first link whose loss keeps the target reachable
-        m.block_link(*e)
-        _, best2 = m.shortest_path(s, t)
-        if math.isfinite(best2):
-            break
-        m.unblock_link(*e)
-    colony.notify_change()
-    stats2 = colony.run(s, t, 10, iterations)
+    trial = reroute_trial(seed, pp, ap, iterations)
+    stats, stats2 = trial.stats, trial.stats_after_block
     return {
-        "ratio": stats[-1].trail_length / best,
-        "conv": converged_at([x.trail_length for x in stats], best),
-        "stag": next((x.iteration for x in stats if x.branching <= STAGNANT), iterations),
+        "ratio": trial.ratio,
+        "conv": converged_at([x.trail_length for x in stats], trial.best),
+        "stag": trial.stagnation(iterations),
         "branch": float(np.nanmean([x.branching for x in stats[10:]])),
-        "ratio2": stats2[-1].trail_length / best2,
-        "conv2": converged_at([x.trail_length for x in stats2], best2),
-        "detour": best2 / best,
+        "ratio2": trial.ratio_after_block,
+        "conv2": converged_at([x.trail_length for x in stats2], trial.best_after_block),
+        "detour": trial.best_after_block / trial.best,
     }
 
 

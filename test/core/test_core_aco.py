@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 
 from collabots_ros.core.aco import (
     AlphaSchedule,
-    AntColony,
     ACOParams,
     branching_factor,
     choice_probabilities,
@@ -16,51 +15,19 @@ from collabots_ros.core.aco import (
 )
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
+from collabots_ros.core.trials import reroute_trial
 
 SEEDS = range(10)
-STAGNANT = 1.25  # lambda-branching at or below this: ants (almost) only follow the trail
-
-
-def make_map(seed: int) -> TopologicalMap:
-    """10 x 10 lattice, three random rectangular obstacles and one rough (x3) disc, per seed."""
-    rng = np.random.default_rng(seed)
-    rects = []
-    for _ in range(3):
-        x0, y0 = rng.uniform(1, 7, 2)
-        w, h = rng.uniform(1, 3, 2)
-        rects.append((x0, y0, x0 + w, y0 + h))
-    rough = tuple(rng.uniform(2, 6, 2))
-    blocked = lambda x, y: any(a <= x <= c and b <= y <= d for a, b, c, d in rects)  # noqa: E731
-    cost = lambda x1, y1, x2, y2: 3.0 if math.dist(((x1 + x2) / 2, (y1 + y2) / 2), rough) < 1.5 else 1.0  # noqa: E731
-    return TopologicalMap.grid(0, 0, 9, 9, 1.0, blocked=blocked, cost=cost)
 
 
 def run_scenario(seed: int, pheromone: PheromoneParams, iterations: int = 50) -> dict:
     """Converge, block the trail's link that lies on the shortest path, re-converge."""
-    m = make_map(seed)
-    s, t = m.nearest_place(0, 0), m.nearest_place(9, 9)
-    sp, best = m.shortest_path(s, t)
-    table = PheromoneTable(pheromone)
-    colony = AntColony(m, table, ACOParams(), np.random.default_rng(seed))
-    stats = colony.run(s, t, 10, iterations)
-    trail, _ = greedy_trail(table, m, s, t)
-    trail_edges = {frozenset(e) for e in zip(trail, trail[1:])}
-    shared = [e for e in zip(sp, sp[1:]) if frozenset(e) in trail_edges] or list(zip(sp, sp[1:]))
-    shared.sort(key=lambda e: abs(sp.index(e[0]) - len(sp) // 2))  # middle first
-    for e in shared:  # block the first link whose loss keeps the target reachable
-        m.block_link(*e)
-        _, best2 = m.shortest_path(s, t)
-        if math.isfinite(best2):
-            break
-        m.unblock_link(*e)
-    colony.notify_change()
-    stats2 = colony.run(s, t, 10, iterations)
-    stagnation = next((x.iteration for x in stats if x.branching <= STAGNANT), iterations)
+    trial = reroute_trial(seed, pheromone, iterations=iterations)
     return {
-        "ratio": stats[-1].trail_length / best,
-        "ratio_after_block": stats2[-1].trail_length / best2,
-        "stagnation": stagnation,
-        "branching": [x.branching for x in stats],
+        "ratio": trial.ratio,
+        "ratio_after_block": trial.ratio_after_block,
+        "stagnation": trial.stagnation(iterations),
+        "branching": [x.branching for x in trial.stats],
     }
 
 
