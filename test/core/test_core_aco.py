@@ -15,7 +15,7 @@ from collabots_ros.core.aco import (
 )
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.core.trials import reroute_trial
+from collabots_ros.core.trials import STAGNANT, reroute_trial
 
 SEEDS = range(10)
 
