@@ -4,7 +4,7 @@
 PY     := .venv/bin/python
 DEMO_ARGS ?=
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench bag clean
 
 setup:
 	@python3 tools/bootstrap.py
@@ -18,7 +18,13 @@ test: setup
 	if [ $$rc -eq 5 ]; then echo "no tests collected"; rc=0; fi; exit $$rc
 
 bench: setup
-	@$(PY) bench/run_all.py
+	@$(PY) bench/bench_core.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
+	$(PY) bench/bench_swarm.py && $(PY) bench/bench_assembly.py && $(PY) tools/benchmarks_md.py
+
+# the recording kept in bags/ (default scenario, sensors left out to keep it small)
+bag: setup
+	@$(PY) -m collabots_ros.swarm --demo --record bags/default_demo.mcap --out out/bag \
+	  --record-exclude '/robot_*/proximity' --record-exclude '/robot_*/light' --record-exclude '/robot_*/ground'
 
 clean:
 	rm -rf .venv build bags/_scratch

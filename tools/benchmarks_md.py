@@ -1,0 +1,30 @@
+#!/usr/bin/env python3
+"""Assemble docs/benchmarks.md from the snippets each benchmark writes (docs/_bench_*.md)."""
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+ORDER = ["_bench_world.md", "_bench_swarm.md", "_bench_core.md", "_bench_bag.md", "_bench_assembly.md"]
+
+HEAD = """# Benchmarks
+
+Every figure here was measured by a script in `bench/` on the machine named in its section; `make bench`
+re-runs them all and rewrites this page (`tools/benchmarks_md.py`). Medians unless said otherwise;
+ratios come from the same run, side by side. Each section says how loaded the machine was: on a 2-core
+machine shared with other jobs, real-time factors are lower bounds.
+"""
+
+
+def main() -> None:
+    parts = [HEAD]
+    for name in ORDER:
+        f = DOCS / name
+        if f.is_file():
+            parts.append(f.read_text().strip() + "\n")
+        else:
+            parts.append(f"(`{name}` has not been produced yet: run its benchmark.)\n")
+    (DOCS / "benchmarks.md").write_text("\n".join(parts))
+    print(f"wrote {DOCS / 'benchmarks.md'}")
+
+
+if __name__ == "__main__":
+    main()
