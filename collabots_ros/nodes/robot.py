@@ -136,6 +136,10 @@ class RobotNode(Node):
             return
         if not self.swarm_subs:
             self._subscribe_swarm(x, y)
+        if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
+            # "up": tells a world holding its clock at 0 (wait_for_robots) that this robot is running;
+            # repeated until the clock moves, as the world may not have matched us yet
+            self.cmd_pub.publish(Twist())
         elif self.use_filter and self.box.needs_update(x, y):
             params = self.box.recentre(x, y)
             for sub in self.swarm_subs:
