@@ -1,0 +1,195 @@
+"""Layer 5 (self-assembly) state machine, pure: hand-built Perceptions, no physics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from collabots_ros.behaviour.assembly import (
+    AssemblyNeighbour, AssemblyParams, LightSlope, Phase, SelfAssembly, circular_mean,
+)
+from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Perception
+
+
+def perc(t: float, x: float, y: float, yaw: float = 0.0, light: float = 0.1, chirps=None) -> Perception:
+    return Perception(t=t, x=x, y=y, yaw=yaw, light=light, chirps=list(chirps or []))
+
+
+def call(origin: int, mx: float, my: float, seq: int = 1, t: float = 0.0) -> ChirpHeard:
+    return ChirpHeard(sender=origin, origin=origin, kind=int(ChirpKind.ASSEMBLE), x=0.0, y=0.0, target_x=mx,
+                      target_y=my, target_radius=0.0, strength=1.0, hops=0, seq=seq, stamp=t)
+
+
+def test_params_reject_bad_values_naming_the_key():
+    with pytest.raises(ValueError, match="chain_min"):
+        AssemblyParams(chain_min=1)
+    with pytest.raises(ValueError, match="stuck_time"):
+        AssemblyParams(stuck_time=0.0)
+    with pytest.raises(ValueError, match="contact_range"):
+        AssemblyParams(contact_range=0.1)
+
+
+def test_circular_mean_wraps_across_pi():
+    assert circular_mean([math.pi - 0.1, -math.pi + 0.1]) == pytest.approx(math.pi, abs=1e-9) or \
+        circular_mean([math.pi - 0.1, -math.pi + 0.1]) == pytest.approx(-math.pi, abs=1e-9)
+    assert circular_mean([0.0, math.pi / 2], [1.0, 1.0]) == pytest.approx(math.pi / 4)
+    assert math.isnan(circular_mean([]))
+
+
+def test_light_slope_recovers_a_plane_gradient():
+    rng = np.random.default_rng(1)
+    s = LightSlope(window=10.0)
+    g_true = np.array([0.3, -0.1])
+    for k in range(60):
+        xy = rng.uniform(-0.5, 0.5, 2)
+        s.add(k * 0.1, xy[0], xy[1], 0.2 + float(g_true @ xy))
+    g = s.gradient(6.0)
+    # ridge 0.05 over 60 samples of variance 1/12 each axis: shrink factor 5/(5+0.05)
+    assert g == pytest.approx(g_true * (5.0 / 5.05), rel=0.05)
+    assert s.heading(6.0) == pytest.approx(math.atan2(-0.1, 0.3), abs=0.05)
+
+
+def test_blocked_robot_calls_with_meeting_point_behind_it():
+    a, m = SelfAssembly(0, AssemblyParams()), Memory(robot_id=0)
+    t, x = 0.0, 1.0
+    while t < 1.6:  # travelling at 0.2 m/s along +x
+        assert a.propose(perc(t, x, 1.5), m) is None
+        t, x = t + 0.1, x + 0.02
+    while t < 4.0:  # then no progress at all
+        a.propose(perc(t, x, 1.5), m)
+        t += 0.1
+    assert a.phase is Phase.CALLER
+    assert a.outbox == [] or a.outbox[0].kind == ChirpKind.ASSEMBLE
+    out = []
+    for _ in range(12):
+        a.propose(perc(t, x, 1.5), m)
+        out += a.outbox
+        t += 0.1
+    assert out and out[0].kind == ChirpKind.ASSEMBLE and out[0].origin == 0
+    assert (out[0].target_x, out[0].target_y) == pytest.approx((x - a.params.meet_back, 1.5))
+    assert len(out) in (1, 2)  # one chirp per chirp_period (1 s) over 1.2 s
+
+
+def test_robot_blocked_by_a_heard_robot_does_not_call():
+    a, m = SelfAssembly(0), Memory(robot_id=0)
+    m.neighbours = [AssemblyNeighbour(robot_id=1, x=1.5, y=1.5)]
+    t, x = 0.0, 1.0
+    while t < 1.6:
+        a.propose(perc(t, x, 1.5), m)
+        t, x = t + 0.1, x + 0.02
+    while t < 4.0:
+        a.propose(perc(t, 1.32, 1.5), m)  # the neighbour sits 0.18 m ahead
+        t += 0.1
+    assert a.phase is Phase.IDLE
+
+
+def test_hearing_a_call_goes_to_the_meeting_point_and_seeds_there():
+    a, m = SelfAssembly(3), Memory(robot_id=3)
+    w = a.propose(perc(0.0, 1.0, 1.0, yaw=0.0, chirps=[call(7, 2.0, 1.0)]), m)
+    assert a.phase is Phase.GOTO and w is not None and w.v > 0 and w.omega == pytest.approx(0.0)
+    w = a.propose(perc(0.1, 1.0, 1.0, yaw=math.pi / 2), m)  # M is to its right: turn clockwise
+    assert w.omega < 0
+    w = a.propose(perc(0.2, 2.0, 1.0, yaw=0.3), m)  # at M, nobody else: seed
+    assert a.phase is Phase.MEMBER and math.isfinite(a.heading_vote)
+    assert a.advertised() == {"links": [], "heading_vote": a.heading_vote}
+
+
+def test_lowest_origin_call_wins_until_linked():
+    a, m = SelfAssembly(3), Memory(robot_id=3)
+    a.propose(perc(0.0, 1.0, 1.0, chirps=[call(7, 2.0, 1.0)]), m)
+    a.propose(perc(0.1, 1.0, 1.0, chirps=[call(5, 2.0, 2.0)]), m)
+    assert a.call.origin == 5
+    a.links.add(9)
+    a.phase = Phase.MEMBER
+    a.propose(perc(0.2, 1.0, 1.0, chirps=[call(2, 0.5, 0.5)]), m)
+    assert a.call.origin == 5  # linked robots stay with their chain
+
+
+def test_joiner_docks_behind_the_tail_and_requests_a_link():
+    prm = AssemblyParams()
+    a, m = SelfAssembly(4, prm), Memory(robot_id=4)
+    seed = AssemblyNeighbour(robot_id=1, x=2.0, y=1.0, layer=int(Layer.ASSEMBLY), heading_vote=0.0, stamp=0.0)
+    m.neighbours = [seed]
+    a.propose(perc(0.0, 1.0, 1.0, chirps=[call(7, 2.0, 1.0)]), m)
+    gap = 2 * prm.robot_radius + 0.005
+    sx = 2.0 - gap - prm.dock_standoff  # staging point on the axis, behind the tail
+    a.propose(perc(0.1, sx, 1.0, yaw=0.0), m)
+    assert a.phase is Phase.DOCK and a.dock_target == 1
+    w = a.propose(perc(0.2, sx + 0.1, 1.0, yaw=0.0), m)
+    assert w.v == pytest.approx(prm.dock_speed) and a.link_requests == []
+    a.propose(perc(0.3, 2.0 - 0.17, 1.0, yaw=0.0), m)  # in contact range (0.17 <= 0.18)
+    assert a.link_requests == [(1, True)]
+    a.propose(perc(0.4, 2.0 - 0.17, 1.0, yaw=0.0), m)
+    assert a.link_requests == []  # retried only after link_retry
+    a.link_result(1, True, True)
+    assert a.phase is Phase.MEMBER and a.links == {1} and a.heading_vote == pytest.approx(0.0)
+    assert a.advertised()["links"] == [1]
+
+
+def test_tail_learns_the_link_from_the_joiners_advertisement_and_drops_it_when_silent():
+    prm = AssemblyParams(link_ttl=1.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.phase, a.heading_vote = Phase.MEMBER, 0.0
+    a.call = None
+    m.neighbours = [AssemblyNeighbour(robot_id=4, x=1.83, y=1.0, links=(1,), heading_vote=0.0, stamp=0.0)]
+    a.propose(perc(0.0, 2.0, 1.0), m)
+    assert a.links == {4}
+    m.neighbours = []  # robot 4 was removed
+    a.propose(perc(0.5, 2.0, 1.0), m)
+    assert a.links == {4}
+    a.propose(perc(1.6, 2.0, 1.0), m)
+    assert a.links == set() and (4, False) in a.link_requests
+
+
+def test_heading_vote_is_a_consensus_of_linked_neighbours():
+    prm = AssemblyParams(vote_self=0.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.phase, a.heading_vote, a.links = Phase.MEMBER, 0.0, {2, 3}
+    a._link_heard = {2: 0.0, 3: 0.0}
+    m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.8, y=1.0, links=(1,), heading_vote=0.4, stamp=0.0),
+                    AssemblyNeighbour(robot_id=3, x=2.2, y=1.0, links=(1,), heading_vote=0.2, stamp=0.0)]
+    a._links_seen = {2, 3}
+    a.propose(perc(0.1, 2.0, 1.0), m)
+    assert a.heading_vote == pytest.approx(circular_mean([0.0, 0.4, 0.2]))
+
+
+def test_chain_sets_off_at_chain_length_and_releases_past_the_line():
+    prm = AssemblyParams(chain_length=3, chain_min=2, vote_self=0.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.propose(perc(0.0, 2.0, 1.0, chirps=[call(7, 2.0, 1.0)]), m)  # seeds at M = (2, 1)
+    assert a.phase is Phase.MEMBER
+    a.heading_vote, a.links, a._links_seen = 0.0, {2}, {2}
+    m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1, 3), heading_vote=0.0, stamp=0.1),
+                    AssemblyNeighbour(robot_id=3, x=1.66, y=1.0, links=(2,), heading_vote=0.0, stamp=0.1)]
+    w = a.propose(perc(0.2, 2.0, 1.0), m)
+    assert a.phase is Phase.CROSS and w.v == pytest.approx(prm.chain_speed)
+    line = 2.0 + prm.meet_back + prm.pass_margin  # the rear-most member must pass this
+    for nb in m.neighbours:
+        nb.x += line - 1.66 - 0.01
+    a.propose(perc(0.3, 2.0 + line - 1.66 - 0.01, 1.0), m)
+    assert a.phase is Phase.CROSS
+    for nb in m.neighbours:
+        nb.x += 0.02
+    a.propose(perc(0.4, 2.0 + line - 1.66 + 0.01, 1.0), m)
+    assert a.phase is Phase.RELEASE
+    a.propose(perc(0.5, 3.0, 1.0), m)
+    assert (2, False) in a.link_requests
+    a.link_result(2, False, True)
+    assert a.propose(perc(0.6, 3.0, 1.0), m) is None and a.phase is Phase.DONE
+    assert 7 in a.served
+    a.propose(perc(0.7, 3.0, 1.0, chirps=[call(7, 2.0, 1.0, seq=9)]), m)
+    assert a.phase is Phase.DONE  # the call it crossed for is not answered again
+
+
+def test_plugs_into_the_controller_as_layer_5():
+    from collabots_ros.behaviour.controller import BehaviourParams, Controller
+    s = SelfAssembly(0)
+    c = Controller(0, BehaviourParams(), np.random.default_rng(0), assembly=s)
+    act = c.step(Perception(t=0.0, x=1.0, y=1.0, yaw=0.0, ranges=np.full(8, 1.0),
+                            ray_angles=np.linspace(0, 2 * math.pi, 8, endpoint=False),
+                            chirps=[call(7, 2.0, 1.0)]))
+    assert act.layer == Layer.ASSEMBLY and act.v > 0
+    assert s.phase is Phase.GOTO
