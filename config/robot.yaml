@@ -1,4 +1,4 @@
-# Defaults of every robot node parameter (README, 'Parameters'). Used by `swarm`.
+# Defaults of every robot node parameter (README, 'Parameters'); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
     seed: 0
@@ -10,6 +10,10 @@
     status_rate: 1.0
     max_robot_id: 1023
     position_limit: 1000.0
+    arena_width: 8.0
+    arena_height: 8.0
+    map_spacing: 0.5
+    evaporation_period: 1.0
     max_speed: 0.2
     max_omega: 1.5
     robot_radius: 0.08
@@ -31,6 +35,11 @@
     pso_c2: 1.49618
     pso_v_max: 0.2
     pso_min_speed: 0.1
+    grad_window: 3.0
+    grad_speed: 0.15
+    grad_min: 0.03
+    separation: 0.45
+    k_separation: 0.3
     chirp_period: 1.0
     max_hops: 5
     chirp_ttl: 5.0

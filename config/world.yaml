@@ -1,4 +1,4 @@
-# Defaults of every world node parameter (README, 'Parameters'). Used by `swarm`.
+# Defaults of every world node parameter (README, 'Parameters'); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
     scenario: 'default'
@@ -14,6 +14,7 @@
     ground_rate: 5.0
     ground_truth_rate: 5.0
     status_rate: 1.0
+    wait_for_robots: 0.0
     time_step: 0.008333333333333333
     robot_radius: 0.08
     robot_height: 0.06
@@ -34,3 +35,4 @@
     motor_tau: 0.05
     link_max_force: 200.0
     solver_iterations: 20
+    solver_iterations_unlinked: 10

@@ -14,6 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from collabots_ros.behaviour.chirp import TargetEstimate
+from collabots_ros.behaviour.gradient import LightGradient
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, ring_velocity, wrap
@@ -76,13 +77,19 @@ def steer(vx: float, vy: float, yaw: float, params: BehaviourParams, reverse: bo
     return Wish(v, omega)
 
 
+MIN_TURN_RATE = 0.6  # rad/s; one 10 Hz tick turns 0.06 rad, inside the 0.1 rad alignment band
+
+
 def steer_heading(
     heading: float, speed: float, yaw: float, params: BehaviourParams, align: float = math.pi
 ) -> Wish:
     """Drive forward along a heading; turn in place while the heading error exceeds ``align``."""
     if abs(wrap(heading - yaw)) > align:
         err = wrap(heading - yaw)
-        return Wish(0.0, max(-params.max_omega, min(params.max_omega, params.k_heading * err)))
+        # a floor on the turn rate: a body on rough ground does not turn at k e = 0.2 rad/s, and a
+        # finder that never aligns within `align` never starts its leg (seen over the runtime)
+        omega = math.copysign(max(abs(params.k_heading * err), MIN_TURN_RATE), err)
+        return Wish(0.0, max(-params.max_omega, min(params.max_omega, omega)))
     return steer(speed * math.cos(heading), speed * math.sin(heading), yaw, params, reverse=False)
 
 
@@ -186,11 +193,17 @@ class WanderLayer:
 
 @dataclass
 class GuidedSearchLayer:
-    """Layer 2: PSO on the light reading; speaks while the light says something useful.
+    """Layer 2: PSO on the light reading, plus the robot's own light slope and room for its neighbours.
 
-    v <- w v + c1 r1 (p_best - x) + c2 r2 (n_best - x)  (collabots_ros.core.pso.Particle)
-    Informative = (own light, own best or neighbours' best > light_threshold) and the best seen
-    improved within the last pso_patience seconds; otherwise wander explores around it.
+    u = v_pso + grad_speed g/|g| + v_sep, then |u| clamped to [pso_min_speed, max_speed]
+      v_pso: v <- w v + c1 r1 (p_best - x) + c2 r2 (n_best - x)  (collabots_ros.core.pso.Particle)
+      g: ridge least-squares slope of the light under the robot's own last grad_window s (gradient.py);
+         used when |g| > grad_min, so the particle holding the swarm best keeps climbing
+      v_sep = k_separation sum_j (x - x_j)/d_j (1 - d_j/separation) over heard neighbours d_j < separation
+         (bodies cannot share p_best: without it the swarm converges into a jammed cluster)
+    Informative = (own light, own best or neighbours' best > light_threshold) and (the best seen
+    improved within the last pso_patience seconds or the slope is significant); otherwise wander
+    explores around it.
     """
 
     params: BehaviourParams
@@ -198,10 +211,12 @@ class GuidedSearchLayer:
     layer: int = Layer.GUIDED
     pso_patience: float = 5.0
     particle: Particle | None = None
+    gradient: LightGradient | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
     last_update: float = -math.inf
     best_seen: float = -math.inf
     improved_at: float = -math.inf
+    slope: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         prm = self.params
@@ -209,33 +224,53 @@ class GuidedSearchLayer:
             dim=2, params=PSOParams(w=prm.pso_w, c1=prm.pso_c1, c2=prm.pso_c2, v_max=prm.pso_v_max),
             rng=self.rng, maximize=True,
         )
+        self.gradient = LightGradient(window=prm.grad_window)
+
+    def separation(self, p: Perception, m: Memory) -> np.ndarray:
+        """v_sep = k_separation sum_j (x - x_j)/d_j (1 - d_j/separation), heard neighbours only."""
+        prm = self.params
+        out = np.zeros(2)
+        for n in m.neighbours:
+            dx, dy = p.x - n.x, p.y - n.y
+            d = math.hypot(dx, dy)
+            if d >= prm.separation:
+                continue
+            if d < 1e-6:
+                dx, dy, d = math.cos(p.yaw + math.pi), math.sin(p.yaw + math.pi), 1e-6
+            out += prm.k_separation * (1.0 - d / prm.separation) * np.array([dx, dy]) / d
+        return out
 
     def propose(self, p: Perception, m: Memory) -> Wish | None:
         prm = self.params
+        self.gradient.add(p.t, p.x, p.y, p.light)
         if p.t - self.last_update >= prm.pso_period:
             self.last_update = p.t
             self.velocity = np.asarray(
                 self.particle.update(np.array([p.x, p.y]), float(p.light), m.n_best), dtype=float
             )
+            g = self.gradient.estimate()
+            self.slope = g if g is not None and float(np.hypot(*g)) > prm.grad_min else None
         best = self.particle.best[1] if self.particle.best is not None else -math.inf
         if m.n_best is not None:
             best = max(best, m.n_best[1])
         if best > self.best_seen:
             self.best_seen, self.improved_at = best, p.t
         informative = max(best, p.light) > prm.light_threshold
-        if not informative or p.t - self.improved_at > self.pso_patience:
+        if not informative or (p.t - self.improved_at > self.pso_patience and self.slope is None):
             return None
-        vel = self.velocity
+        vel = self.velocity.copy()
+        if self.slope is not None:
+            vel = vel + prm.grad_speed * self.slope / float(np.hypot(*self.slope))
+        vel = vel + self.separation(p, m)
         speed = float(np.hypot(*vel))
         # a converged swarm (x = p_best ~ n_best) stalls; a body keeps exploring at pso_min_speed in
-        # the direction PSO points, so passing robots keep moving the bests up the light gradient
+        # the direction it points, so passing robots keep moving the bests up the light gradient
         if speed < prm.pso_min_speed:
             if speed < 1e-9:
                 a = self.rng.uniform(-math.pi, math.pi)
                 vel = prm.pso_min_speed * np.array([math.cos(a), math.sin(a)])
             else:
                 vel = vel * (prm.pso_min_speed / speed)
-            self.velocity = vel
         v, omega = velocity_to_unicycle(vel, p.yaw, prm.max_speed, prm.max_omega, prm.k_heading)
         return Wish(float(v), float(omega))
 
@@ -275,7 +310,9 @@ class CongregateLayer:
             return None
         dx, dy = p.x - c.x, p.y - c.y
         d = math.hypot(dx, dy)
-        if d >= self.params.yield_distance:
+        # never wait ON the disc: a waiter there reads on_target, is itself a claimant, and a prober
+        # with a higher id aborts for it while it waits for that prober (deadlock seen over the runtime)
+        if d >= self.params.yield_distance and not p.on_target:
             return Wish(0.0, 0.0)
         if d < 1e-6:
             dx, dy, d = math.cos(p.yaw), math.sin(p.yaw), 1.0
@@ -327,7 +364,8 @@ class PerimeterLayer:
         mx, my = probe.midpoint
         ex, ey = mx - p.x, my - p.y
         dist = math.hypot(ex, ey)
-        s = min(self.params.probe_speed, dist)
+        # a floor: a body does not creep at a few mm/s toward a point its noisy odometry jitters around
+        s = max(min(self.params.probe_speed, dist), 0.3 * self.params.probe_speed)
         return steer(s * ex / dist, s * ey / dist, p.yaw, self.params, reverse=True)
 
     def propose(self, p: Perception, m: Memory) -> Wish | None:

@@ -33,6 +33,11 @@ class BehaviourParams:
     pso_c2: float = 1.49618
     pso_v_max: float = 0.2
     pso_min_speed: float = 0.1  # m/s; floor on the PSO speed so a converged swarm keeps climbing
+    grad_window: float = 3.0  # s of own (position, light) samples behind the slope estimate
+    grad_speed: float = 0.15  # m/s added along the own light slope when it is significant
+    grad_min: float = 0.03  # 1/m; smaller slopes are noise (light noise 0.01 over ~0.4 m runs)
+    separation: float = 0.45  # m, centre distance under which a heard neighbour repels (guided layer)
+    k_separation: float = 0.3  # m/s of repulsion at zero distance
     # chirps (layer 3 input)
     chirp_period: float = 1.0  # s between own come-hither chirps
     max_hops: int = 5
@@ -62,6 +67,7 @@ class BehaviourParams:
         positive = (
             "max_speed", "max_omega", "robot_radius", "k_heading", "avoid_distance", "safety_cone",
             "neighbour_ttl", "levy_mu", "wander_min_run", "wander_max_run", "pso_period", "pso_v_max",
+            "grad_window", "grad_speed", "separation",
             "chirp_period", "chirp_ttl", "chirp_decay", "ring_tolerance", "tangential_tolerance",
             "ring_capture", "k_radial", "k_tangential", "probe_speed", "probe_timeout",
             "probe_max_chord", "congregate_speed", "yield_distance",

@@ -31,6 +31,19 @@ def diameter_estimate(a: tuple[float, float], b: tuple[float, float]) -> tuple[f
     return 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), r
 
 
+def offset_chord_estimate(
+    a: tuple[float, float], b: tuple[float, float], m: tuple[float, float], u: tuple[float, float]
+) -> tuple[float, float, float]:
+    """Disc from a chord AB parallel to the bisector of a first chord (midpoint M, unit direction u).
+
+    The normal leg starts within arrive_tolerance of M, so AB may miss the centre by e along u:
+    e = ((A + B)/2 - M) . u,  C = (A + B)/2 - e u,  r = sqrt((|AB|/2)^2 + e^2).
+    """
+    cx, cy, h = diameter_estimate(a, b)
+    e = (cx - m[0]) * u[0] + (cy - m[1]) * u[1]
+    return cx - e * u[0], cy - e * u[1], math.hypot(h, e)
+
+
 class ProbePhase(IntEnum):
     IDLE = 0
     LEAVE = 1  # retry from inside the disc: drive out to get a boundary point, then turn back
@@ -51,7 +64,10 @@ class TargetProbe:
 
     probe_timeout: float
     probe_max_chord: float
-    probe_max_offset: float = 0.05  # m; a leg deviating more than this from its line is retried
+    # m; a leg deviating more than this from its line is retried. 0.05 retried real bodies forever:
+    # 0.1 rad of alignment slack over a 0.3 m leg plus 0.01 m odometry noise is already ~0.04 m
+    probe_max_offset: float = 0.08
+    arrive_tolerance: float = 0.04  # m; RETURN ends this close to the midpoint (odometry noise 0.01 m)
     phase: ProbePhase = ProbePhase.IDLE
     heading: float = 0.0
     t_start: float = 0.0
@@ -135,7 +151,7 @@ class TargetProbe:
             self.phase = ProbePhase.RETURN
         if self.phase == ProbePhase.RETURN:
             mx, my = self.midpoint
-            if math.hypot(mx - x, my - y) > 0.02:
+            if math.hypot(mx - x, my - y) > self.arrive_tolerance:
                 return ("goto", 0.0)
             if not on_target:  # a grazing chord whose midpoint reads off the disc
                 self._retry(t, x, y, on_target)
@@ -161,7 +177,13 @@ class TargetProbe:
                     return self.update(t, x, y, on_target)
                 return ("heading", self.heading)
             try:
-                self.estimate = diameter_estimate(self.a, _mid(prev_on, (x, y)))
+                b = _mid(prev_on, (x, y))
+                ux, uy = self.p2[0] - self.p1[0], self.p2[1] - self.p1[1]
+                n = math.hypot(ux, uy)
+                if n > 1e-6:
+                    self.estimate = offset_chord_estimate(self.a, b, self.midpoint, (ux / n, uy / n))
+                else:
+                    self.estimate = diameter_estimate(self.a, b)
                 self.phase = ProbePhase.DONE
             except ValueError:
                 self._retry(t, x, y, on_target)

@@ -1,5 +1,7 @@
-# Default experiment: 12 robots start in a disc near the south-west corner of an 8 x 8 m arena and
-# must find one lit target disc near the north-east corner, around a few obstacles, on mild roughness.
+# Default experiment: 12 robots start scattered over the middle of an 8 x 8 m arena (random search first,
+# guided once the light says something) and must find one lit target disc near the north-east corner,
+# around a few obstacles, on mild roughness. The light spreads wider (d0 1.5 m) than in `small`
+# so its slope is above the light noise (0.01) within about 3.5 m of the lamp.
 name: default
 seed: 0
 arena: {width: 8.0, height: 8.0}
@@ -15,8 +17,8 @@ terrain:
 targets:
   - center: [6.5, 6.5]
     radius: 0.5
-    light: {intensity: 1.0, d0: 1.0, height: 0.3}
+    light: {intensity: 1.0, d0: 1.5, height: 0.3}
 robots:
   count: 12
-  start: {center: [1.2, 1.2], radius: 0.8}
+  start: {center: [4.6, 4.6], radius: 2.0}
   min_spacing: 0.25

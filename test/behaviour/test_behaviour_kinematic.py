@@ -26,7 +26,9 @@ def every_second(cond):
 
 
 def formed_and_stopped(sw):
-    return delta(sw) >= 0.8 and mean_speed(sw.velocities()) < 1e-3
+    # every robot stopped (max, not mean: one robot finishing its last 1 cm at 8 mm/s is not stopped)
+    speeds = np.hypot(*np.asarray(sw.velocities()).T)
+    return delta(sw) >= 0.8 and mean_speed(sw.velocities()) < 1e-3 and float(speeds.max()) < 1e-3
 
 
 def test_eight_robots_form_a_perimeter_and_stop_in_most_seeds():

@@ -176,3 +176,19 @@ def test_params_validate_names_the_bad_parameter():
         BehaviourParams(max_hops=-1).validate()
     with pytest.raises(ValueError, match="perimeter_radius"):
         BehaviourParams(perimeter_radius=0.01).validate()
+
+
+def test_a_waiter_never_waits_on_the_disc():
+    c = CongregateLayer(P)
+    claimant = Neighbour(robot_id=1, x=0.0, y=0.0, on_target=True)
+    # beyond yield_distance but on the disc (a disc wider than yield_distance): keep moving away
+    w = c.propose(percept(x=0.9, yaw=0.0, on_target=True), Memory(0, claimant=claimant))
+    assert w.v > 0.0
+    assert c.propose(percept(x=0.9, yaw=0.0), Memory(0, claimant=claimant)) == Wish(0.0, 0.0)
+
+
+def test_turning_in_place_has_a_floor_on_the_turn_rate():
+    from collabots_ros.behaviour.layers import MIN_TURN_RATE, steer_heading
+    w = steer_heading(-0.15, 0.1, 0.0, P, align=0.1)  # k e = 0.3 rad/s would stall a body
+    assert w.v == 0.0 and w.omega == pytest.approx(-MIN_TURN_RATE)
+    assert steer_heading(1.0, 0.1, 0.0, P, align=0.1).omega == pytest.approx(P.max_omega)  # 2.0 clipped
