@@ -113,6 +113,8 @@ class RunResult:
     max_delta: float
     died: list[str]
     learned: dict
+    final_positions: dict
+    final_layers: dict
     series_csv: str
     plot_png: str | None
     bag: str | None
@@ -132,23 +134,24 @@ class Swarm:
         self.stop_reason = ""
         self._signalled = 0
 
-    def comm_range(self) -> float:
-        """The robots' comm_range (for the measurement's relay check): overrides, else the params file."""
+    def robot_param(self, name: str, default):
+        """A robot parameter as the robots get it: the last --robot-param override, else the params file
+        (the measurement uses the same comm_range and ring as the robots)."""
         import yaml
         for p in reversed(self.a.robot_param):
-            name, _, value = p.partition(":=")
-            if name.strip() == "comm_range":
-                return float(value)
+            key, _, value = p.partition(":=")
+            if key.strip() == name:
+                return type(default)(yaml.safe_load(value))
         path = self.a.params_file or str(find_config("robot.yaml"))
         try:
             doc = yaml.safe_load(Path(path).read_text()) or {}
             for section in doc.values():
-                v = (section or {}).get("ros__parameters", {}).get("comm_range")
+                v = (section or {}).get("ros__parameters", {}).get(name)
                 if v is not None:
-                    return float(v)
-        except (OSError, yaml.YAMLError, AttributeError):
+                    return type(default)(v)
+        except (OSError, yaml.YAMLError, AttributeError, ValueError):
             pass
-        return 1.5
+        return default
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -213,16 +216,19 @@ class Swarm:
                                                "RMW_IMPLEMENTATION")})
         signal.signal(signal.SIGTERM, self._on_signal)
         target = self.scenario.targets[0]
-        bp, wp = BehaviourParams(), WorldParams()
-        ring = bp.perimeter_radius or (target.radius + wp.robot_radius + bp.ring_margin)
+        bp = BehaviourParams()
+        radius = self.robot_param("perimeter_radius", -1.0)
+        ring = radius if radius > 0 else (target.radius + self.robot_param("robot_radius", bp.robot_radius)
+                                          + self.robot_param("ring_margin", bp.ring_margin))
         topo = Topology(target.center[0], target.center[1], ring, tolerance_r=0.1,
-                        tolerance_angle_frac=0.5, v_max=bp.max_speed)
+                        tolerance_angle_frac=0.5, v_max=self.robot_param("max_speed", bp.max_speed))
         died: list[str] = []
         killed: set[int] = set()
         wall0 = time.monotonic()
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.comm_range(), context=ctx)
+        node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_param("comm_range", 1.5),
+                           context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = node.m
@@ -302,6 +308,8 @@ class Swarm:
                         final_delta=last.delta if last else 0.0,
                         max_delta=max((s.delta for s in m.samples), default=0.0), died=died,
                         learned={str(k): v for k, v in sorted(m.learned_how.items())},
+                        final_positions={str(k): [round(c, 3) for c in v] for k, v in sorted(m.final_positions.items())},
+                        final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record)
         (self.out / "result.json").write_text(json.dumps(asdict(res), indent=2))
         return res

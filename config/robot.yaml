@@ -49,7 +49,7 @@
     congregate_speed: 0.2
     yield_distance: 0.8
     perimeter_radius: -1.0
-    ring_margin: 0.1
+    ring_margin: 0.3
     ring_tolerance: 0.04
     tangential_tolerance: 0.01
     settle_hysteresis: 2.0

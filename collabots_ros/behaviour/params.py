@@ -50,7 +50,7 @@ class BehaviourParams:
     yield_distance: float = 0.8  # m kept from a neighbour probing the disc, before its call
     # layer 4: perimeter formation
     perimeter_radius: float | None = None  # None => target_radius + robot_radius + ring_margin
-    ring_margin: float = 0.1
+    ring_margin: float = 0.3  # m; ring radius = target radius + robot radius + this (room to slot in)
     ring_tolerance: float = 0.04  # m, radial error accepted when settled
     tangential_tolerance: float = 0.01  # m, arc-length error from the gap midpoint accepted when settled
     settle_hysteresis: float = 2.0  # a settled robot moves again when an error exceeds this x tolerance

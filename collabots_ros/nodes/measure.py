@@ -57,6 +57,7 @@ class Measurement:
     known_since: dict[int, float] = field(default_factory=dict)
     learned_how: dict[int, dict] = field(default_factory=dict)
     history: list[tuple[float, dict[int, tuple[float, float]]]] = field(default_factory=list)
+    final_positions: dict[int, tuple[float, float]] = field(default_factory=dict)
 
     def remember_positions(self, t: float, pos: dict[int, tuple[float, float]], keep: float = 3.0) -> None:
         self.history.append((t, pos))
@@ -121,7 +122,9 @@ class MeasureNode(Node):
         vxy = np.column_stack([np.asarray(msg.vx)[keep], np.asarray(msg.vy)[keep]]) if keep else np.zeros((0, 2))
         ok = np.all(np.isfinite(xy), axis=1) & np.all(np.isfinite(vxy), axis=1)
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.m.remember_positions(t, {int(msg.robot_ids[k]): (msg.x[k], msg.y[k]) for k in keep})
+        pos = {int(msg.robot_ids[k]): (msg.x[k], msg.y[k]) for k in keep}
+        self.m.remember_positions(t, pos)
+        self.m.final_positions = pos
         self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
 
     def _on_status(self, msg: WorldStatus) -> None:

@@ -117,7 +117,7 @@ def test_congregate_heads_for_the_nearest_ring_point():
     m = Memory(0, target=TargetEstimate(1.0, 0.0, 0.2, 0.0))
     w = c.propose(percept(x=3.0, yaw=math.pi), m)
     assert w.v == pytest.approx(P.congregate_speed) and w.omega == pytest.approx(0.0, abs=1e-9)
-    assert ring_radius(m.target, P) == pytest.approx(0.2 + 0.08 + 0.1)
+    assert ring_radius(m.target, P) == pytest.approx(0.2 + 0.08 + 0.3)  # target + robot radius + ring_margin
 
 
 def test_congregate_waits_near_a_probing_neighbour():
