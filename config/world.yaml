@@ -8,7 +8,7 @@
     duration: 0.0
     seed: 0
     tick_rate: 50.0
-    odom_rate: 20.0
+    odom_rate: 10.0
     proximity_rate: 10.0
     light_rate: 5.0
     ground_rate: 5.0

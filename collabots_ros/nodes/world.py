@@ -43,7 +43,7 @@ WORLD_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("duration", 0.0, 0.0, 1e7, "sim seconds to run, then exit; 0 = until stopped"),
     ParamSpec("seed", 0, 0, 2**31 - 1, "seed of the sensor noise"),
     ParamSpec("tick_rate", 50.0, 5.0, 1000.0, "Hz (sim); /clock and command application rate"),
-    ParamSpec("odom_rate", 20.0, 0.1, 200.0, "Hz (sim); odometry per robot"),
+    ParamSpec("odom_rate", 10.0, 0.1, 200.0, "Hz (sim); odometry per robot"),
     ParamSpec("proximity_rate", 10.0, 0.1, 200.0, "Hz (sim); proximity scan per robot"),
     ParamSpec("light_rate", 5.0, 0.1, 200.0, "Hz (sim); light sensor per robot"),
     ParamSpec("ground_rate", 5.0, 0.1, 200.0, "Hz (sim); ground (target area) sensor per robot"),
