@@ -90,9 +90,13 @@ class WorldNode(Node):
         self.p = p
         try:
             scenario = load_scenario(find_scenario(p["scenario"]))
-            if p["robot_count"]:
+            n = int(p["robot_count"])
+            if n and n != scenario.robots.count:
+                if scenario.robots.start is None:
+                    raise ValueError(f"robot_count {n}: scenario {scenario.name} places exactly "
+                                     f"{scenario.robots.count} robots (robots.positions, no robots.start)")
                 scenario = dataclasses.replace(scenario, robots=dataclasses.replace(
-                    scenario.robots, count=int(p["robot_count"]), positions=None))
+                    scenario.robots, count=n, positions=None))
             wp = WorldParams(**{f.name: p[f.name] for f in dataclasses.fields(WorldParams)})
             self.world = World(scenario, wp, gui=bool(p["gui"]))
         except (ScenarioError, FileNotFoundError, ValueError) as e:
