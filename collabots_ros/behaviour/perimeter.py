@@ -12,7 +12,9 @@ do, c = (s^2 - (L/2)^2) / (2 s) with s = |A - M|, but it is ill-conditioned when
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+import numpy as np
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 TWO_PI = 2.0 * math.pi
@@ -42,6 +44,30 @@ def offset_chord_estimate(
     cx, cy, h = diameter_estimate(a, b)
     e = (cx - m[0]) * u[0] + (cy - m[1]) * u[1]
     return cx - e * u[0], cy - e * u[1], math.hypot(h, e)
+
+
+def circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
+    """Least-squares circle through boundary points (Kasa): x^2 + y^2 + D x + E y + F = 0.
+
+    ValueError when the points are too few or too bunched to pin a circle down (collinear, < 60 deg
+    of arc seen from their centroid).
+    """
+    if len(points) < 3:
+        raise ValueError("circle_fit needs at least 3 points")
+    pts = np.asarray(points, dtype=float)
+    A = np.column_stack([pts[:, 0], pts[:, 1], np.ones(len(pts))])
+    b = -(pts[:, 0] ** 2 + pts[:, 1] ** 2)
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    d, e, f = sol
+    cx, cy = -d / 2.0, -e / 2.0
+    r2 = cx * cx + cy * cy - f
+    if not np.isfinite(r2) or r2 <= 0:
+        raise ValueError("circle_fit: degenerate points")
+    ang = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi]))
+    if 2 * math.pi - gaps.max() < math.radians(60):
+        raise ValueError("circle_fit: boundary points cover too little of the circle")
+    return float(cx), float(cy), float(math.sqrt(r2))
 
 
 class ProbePhase(IntEnum):
@@ -79,6 +105,11 @@ class TargetProbe:
     last_on: tuple[float, float] = (0.0, 0.0)  # last position with the ground sensor on
     estimate: tuple[float, float, float] | None = None
     retries: int = 0
+    # every boundary crossing seen while probing; after fallback_retries failed legs the disc is fitted
+    # to them (circle_fit) instead of retrying forever (bodies pushed off line by avoidance, noise)
+    crossings: list[tuple[float, float]] = field(default_factory=list)
+    fallback_retries: int = 2
+    _was_on: bool | None = None
 
     @property
     def active(self) -> bool:
@@ -108,6 +139,10 @@ class TargetProbe:
 
     def observe(self, x: float, y: float, on_target: bool) -> None:
         """Keep the last off/on positions (entry and exit points lie between two readings)."""
+        if self._was_on is not None and on_target != self._was_on:
+            other = self.last_off if on_target else self.last_on
+            self.crossings.append(_mid(other, (x, y)))
+        self._was_on = on_target
         if on_target:
             self.last_on = (x, y)
         else:
@@ -116,6 +151,13 @@ class TargetProbe:
     def _retry(self, t: float, x: float, y: float, on_target: bool) -> None:
         self.retries += 1
         self.t_start = t
+        if self.retries >= self.fallback_retries:
+            try:
+                self.estimate = circle_fit(self.crossings[-12:])
+                self.phase = ProbePhase.DONE
+                return
+            except ValueError:
+                pass  # not enough of the boundary seen yet: probe on
         self.phase = ProbePhase.LEAVE if on_target else ProbePhase.IDLE
 
     def _off_line(self, x: float, y: float, ox: float, oy: float) -> bool:

@@ -192,3 +192,33 @@ def test_turning_in_place_has_a_floor_on_the_turn_rate():
     w = steer_heading(-0.15, 0.1, 0.0, P, align=0.1)  # k e = 0.3 rad/s would stall a body
     assert w.v == 0.0 and w.omega == pytest.approx(-MIN_TURN_RATE)
     assert steer_heading(1.0, 0.1, 0.0, P, align=0.1).omega == pytest.approx(P.max_omega)  # 2.0 clipped
+
+
+def test_circle_fit_recovers_a_disc_from_noisy_boundary_points():
+    from collabots_ros.behaviour.perimeter import circle_fit
+    rng = np.random.default_rng(3)
+    ang = rng.uniform(0, 2 * math.pi, 8)
+    pts = [(1.0 + 0.4 * math.cos(a) + rng.normal(0, 0.01), 2.0 + 0.4 * math.sin(a) + rng.normal(0, 0.01))
+           for a in ang]
+    cx, cy, r = circle_fit(pts)
+    assert math.hypot(cx - 1.0, cy - 2.0) < 0.03 and abs(r - 0.4) < 0.03
+    with pytest.raises(ValueError):
+        circle_fit(pts[:2])
+    with pytest.raises(ValueError):  # a few centimetres of arc pin nothing down
+        circle_fit([(1.4, 2.0), (1.399, 2.01), (1.398, 2.02)])
+
+
+def test_probe_falls_back_to_the_boundary_fit_after_failed_legs():
+    from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe
+    probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
+    for k, a in enumerate(np.linspace(0, 2 * math.pi, 9)[:-1]):  # crossings seen while being pushed about
+        inside, outside = (0.35 * math.cos(a), 0.35 * math.sin(a)), (0.45 * math.cos(a), 0.45 * math.sin(a))
+        probe.observe(*outside, False)
+        probe.observe(*inside, True)
+    probe.phase = ProbePhase.CHORD
+    probe._retry(1.0, 0.0, 0.0, True)
+    assert probe.phase != ProbePhase.DONE  # one failed leg: retry
+    probe._retry(2.0, 0.0, 0.0, True)
+    assert probe.phase == ProbePhase.DONE
+    cx, cy, r = probe.estimate
+    assert math.hypot(cx, cy) < 0.02 and abs(r - 0.4) < 0.02

@@ -15,12 +15,14 @@ HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "perimeter8.yaml"
 SEEDS = (1, 2, 3, 4, 5)
 BOUND = 150.0  # sim s
+# robots tick on sim time; a world far faster than they can follow would outrun their control loops
+pytestmark = pytest.mark.timeout(1200)
 ISOLATED = 7   # placed out of chirp range of every other robot
 
 
 def run_swarm(out: Path, seed: int, ros_env: dict, *extra: str) -> dict:
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", str(seed),
-           "--duration", str(BOUND), "--until-formed", "--real-time-factor", "0", "--out", str(out),
+           "--duration", str(BOUND), "--until-formed", "--real-time-factor", "1.5", "--out", str(out),
            "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "10", *extra]
     r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=600)
     (out / "stdout.txt").write_text(r.stdout + r.stderr)
