@@ -25,7 +25,7 @@ setup(
         "console_scripts": [
             f"robot = {PACKAGE}.nodes.robot:main",
             f"world = {PACKAGE}.nodes.world:main",
-            f"swarm = {PACKAGE}.swarm:main",
+            f"swarm = {PACKAGE}.swarm:run_main",
             f"record = {PACKAGE}.nodes.recorder:main",
             f"replay = {PACKAGE}.nodes.replay:main",
             f"collabots = {PACKAGE}.cli:main",

@@ -12,6 +12,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -284,9 +285,13 @@ class Swarm:
             self.say(f"swarm: stopping ({self.stop_reason}) ...")
             self.procs.stop_all()
             left = self.procs.alive()
-            ex.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown(context=ctx)
+            # rclpy/Fast DDS teardown can deadlock under load (seen with 40 robots): never let it hold
+            # the results hostage; main() ends the process hard once the report is out
+            teardown = threading.Thread(target=_teardown, args=(ex, node, ctx), daemon=True)
+            teardown.start()
+            teardown.join(5.0)
+            if teardown.is_alive():
+                self.say("swarm: rclpy shutdown did not finish within 5 s; leaving it behind")
             if lease:
                 lease.__exit__(None, None, None)
             if left:
@@ -317,6 +322,13 @@ class Swarm:
     def say(self, text: str) -> None:
         if not self.a.quiet:
             print(text, flush=True)
+
+
+def _teardown(ex, node, ctx) -> None:
+    import rclpy
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
 
 
 def report(res: RunResult, samples) -> str:
@@ -362,5 +374,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def run_main() -> int:
+    """Console-script entry: ends the process hard after the report (see the teardown note in run())."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run_main()
