@@ -42,7 +42,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
     ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
     ap.add_argument("--robots", type=int, default=0, help="robot count; 0 = the scenario's [0]")
-    ap.add_argument("--duration", type=float, default=150.0, help="sim seconds to run at most [150]")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="sim seconds to run at most [150; 120 with --demo]")
     ap.add_argument("--real-time-factor", type=float, default=0.0,
                     help="world speed, sim s per wall s; 0 = as fast as the machine allows [0]")
     ap.add_argument("--seed", type=int, default=1, help="seed for the robots and sensor noise [1]")
@@ -74,6 +75,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a = ap.parse_args(argv)
     if a.robots < 0 or a.robots > 500:
         raise UsageError(f"--robots must be in 0..500 (got {a.robots})")
+    if a.duration is None:
+        a.duration = 120.0 if a.demo else 150.0
     if not a.duration > 0:
         raise UsageError(f"--duration must be > 0 (got {a.duration})")
     if a.real_time_factor < 0:
