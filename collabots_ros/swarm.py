@@ -183,6 +183,8 @@ class Swarm:
         ids = list(range(self.n))
         k = a.nodes_per_process
         for lo in range(0, self.n, k):
+            if self._signalled:
+                break  # Ctrl-C while starting: start no more
             group = ids[lo:lo + k]
             if k == 1:
                 i = group[0]
@@ -201,8 +203,8 @@ class Swarm:
         (self.out / "pids.json").write_text(json.dumps({c.name: c.pid for c in self.procs.children}))
 
     def _on_signal(self, signum, frame) -> None:
+        # a flag, not an exception: a KeyboardInterrupt raised inside rclpy's wait can be swallowed
         self._signalled = signum
-        raise KeyboardInterrupt
 
     def run(self) -> RunResult:
         import rclpy
@@ -219,6 +221,7 @@ class Swarm:
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                                                "RMW_IMPLEMENTATION")})
         signal.signal(signal.SIGTERM, self._on_signal)
+        signal.signal(signal.SIGINT, self._on_signal)
         target = self.scenario.targets[0]
         bp = BehaviourParams()
         radius = self.robot_param("perimeter_radius", -1.0)
@@ -245,7 +248,7 @@ class Swarm:
             self.start(env)
             next_progress = 0.0
             held_since = None
-            while True:
+            while not self._signalled:
                 ex.spin_once(timeout_sec=0.1)
                 for c in self.procs.unexpected_exits():
                     c.expected_exit = True  # report once
@@ -282,8 +285,11 @@ class Swarm:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"
                 if self.stop_reason:
                     break
+            if self._signalled:
+                self.stop_reason = ("interrupted (SIGTERM)" if self._signalled == signal.SIGTERM
+                                    else "interrupted (Ctrl-C)")
         except KeyboardInterrupt:
-            self.stop_reason = "interrupted (SIGTERM)" if self._signalled else "interrupted (Ctrl-C)"
+            self.stop_reason = "interrupted (Ctrl-C)"
         finally:
             self.say(f"swarm: stopping ({self.stop_reason}) ...")
             self.procs.stop_all()

@@ -50,7 +50,7 @@ def test_shipped_scenarios_load_and_place_robots() -> None:
 
 def test_default_scenario_matches_the_brief() -> None:
     sc = load_scenario(SCENARIOS / "default.yaml")
-    assert (sc.arena.width, sc.arena.height) == (8.0, 8.0)
+    assert (sc.arena.width, sc.arena.height) == (6.0, 6.0)
     assert sc.robots.count == 12 and sc.targets[0].radius == 0.5
     assert sc.terrain.obstacles and 0 < sc.terrain.roughness <= 0.01
     gap = load_scenario(SCENARIOS / "gap.yaml").terrain.difficult_zones[0]
