@@ -149,7 +149,8 @@ class WorldNode(Node):
         return res
 
     # --- outputs ---------------------------------------------------------------------------------
-    def publish_sensors(self, t: float) -> None:
+    def publish_sensors(self, t: float) -> bool:
+        """Publish every sensor that is due at sim time t; True when a status report is due too."""
         w, stamp = self.world, to_time(t)
         due = {k: s(t) for k, s in self.sched.items()}
         ids = w.robot_ids
@@ -226,7 +227,7 @@ class WorldNode(Node):
         self.get_logger().info(f"starting the clock with {len(heard)}/{len(self.ids)} robots up")
 
     # --- the loop --------------------------------------------------------------------------------
-    def run(self, executor) -> None:
+    def run(self) -> None:
         w = self.world
         self.wait_for_robots(float(self.p["wait_for_robots"]))
         tick = 1.0 / float(self.p["tick_rate"])
@@ -283,7 +284,7 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
         spinner.start()
-        node.run(executor)
+        node.run()
     except ParameterError as e:
         print(f"world: {e}", file=sys.stderr)
         return 2
