@@ -1,7 +1,7 @@
 """Benchmark of the swarm-intelligence core: ACO controls on/off, PSO against pyswarms.
 
 Run: python bench/bench_core.py [--seeds 10] [--out docs/_bench_core.md]
-Prints progress and medians; writes a markdown snippet (merged into docs/benchmarks.md by the lead).
+Prints progress and medians; writes a markdown snippet (merged into docs/benchmarks.md by tools/benchmarks_md.py).
 """
 from __future__ import annotations
 

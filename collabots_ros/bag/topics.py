@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
-# The swarm's topics ("all of the swarm's" by default): see the brief and docs/recording.md
+# The swarm's topics (recorded by default): see docs/recording.md
 SWARM_TOPICS = ("/clock", "/swarm/*", "/world/status", "/world/ground_truth", "/robot_*/odom", "/robot_*/cmd_vel",
                 "/robot_*/status", "/robot_*/proximity", "/robot_*/light", "/robot_*/ground")
 

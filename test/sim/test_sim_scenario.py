@@ -48,7 +48,7 @@ def test_shipped_scenarios_load_and_place_robots() -> None:
         assert d[np.triu_indices(len(pts), 1)].min() >= sc.robots.min_spacing
 
 
-def test_default_scenario_matches_the_brief() -> None:
+def test_default_scenario_matches_its_documentation() -> None:
     sc = load_scenario(SCENARIOS / "default.yaml")
     assert (sc.arena.width, sc.arena.height) == (6.0, 6.0)
     assert sc.robots.count == 12 and sc.targets[0].radius == 0.5
@@ -68,7 +68,7 @@ def test_defaults_fill_in() -> None:
     assert sc.targets[0].light.height == 0.3
 
 
-def test_brief_example_message_exactly(tmp_path: Path) -> None:
+def test_documented_example_message_exactly(tmp_path: Path) -> None:
     f = tmp_path / "default.yaml"
     f.write_text((SCENARIOS / "default.yaml").read_text().replace("radius: 0.5\n", "radius: -1\n"))
     with pytest.raises(ScenarioError) as e:
