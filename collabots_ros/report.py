@@ -7,7 +7,7 @@ from typing import Sequence
 
 from collabots_ros.metrics.formation import ORDERING_BINS, PAPER_TABLE1, ordering_table
 
-SERIES_FIELDS = ("t", "delta", "v_mag", "v_norm", "speed", "n")
+SERIES_FIELDS = ("t", "delta", "v_mag", "v_norm", "speed", "speed_norm", "n")
 
 
 def write_series(samples: Sequence, path: Path) -> Path:
@@ -42,8 +42,7 @@ def plot_series(samples: Sequence, path: Path, title: str = "") -> Path | None:
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     ax1.plot(t, [s.delta for s in samples], label="ordering factor Δ")
     ax1.plot(t, [s.v_norm for s in samples], label="|V| / v_max")
-    ax1.plot(t, [s.speed / max(s.v_mag / s.v_norm, 1e-9) if s.v_norm > 0 else 0 for s in samples],
-             label="mean speed / v_max", alpha=0.6)
+    ax1.plot(t, [s.speed_norm for s in samples], label="mean speed / v_max", alpha=0.6)
     ax1.set_xlabel("sim time [s]")
     ax1.set_ylim(-0.02, 1.05)
     ax1.legend(loc="best", fontsize=8)

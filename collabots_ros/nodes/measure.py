@@ -39,6 +39,7 @@ class Sample:
     v_mag: float        # |sum v_i / N| [m/s]
     v_norm: float       # the same over v_max
     speed: float        # mean |v_i| [m/s]
+    speed_norm: float   # the same over v_max
     n: int
 
 
@@ -85,8 +86,8 @@ class Measurement:
         if len(xy) == 0:
             return None
         d = self.topology.delta(xy)
-        vm = mean_velocity_magnitude(vxy)
-        s = Sample(t, d, vm, vm / self.topology.v_max, mean_speed(vxy), len(xy))
+        vm, sp, v_max = mean_velocity_magnitude(vxy), mean_speed(vxy), self.topology.v_max
+        s = Sample(t, d, vm, vm / v_max, sp, sp / v_max, len(xy))
         self.samples.append(s)
         if self.formed_at is None and d >= formed_delta:
             self.formed_at = t

@@ -1,0 +1,16 @@
+"""The measurement's samples: |V| and mean speed, both also over v_max, from ground truth."""
+import numpy as np
+import pytest
+
+from collabots_ros.nodes.measure import Measurement, Topology
+from collabots_ros.report import write_series
+
+
+def test_opposite_motion_cancels_in_V_but_not_in_speed(tmp_path):
+    m = Measurement(Topology(0.0, 0.0, 1.0, 0.1, 0.5, v_max=0.2))
+    s = m.add(1.0, np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([[0.1, 0.0], [-0.1, 0.0]]), 0.8)
+    assert s.v_mag == pytest.approx(0.0) and s.v_norm == pytest.approx(0.0)
+    assert s.speed == pytest.approx(0.1) and s.speed_norm == pytest.approx(0.5)
+    assert s.delta == pytest.approx(1.0) and m.formed_at == 1.0  # two robots, opposite on the ring
+    text = write_series(m.samples, tmp_path / "s.csv").read_text().splitlines()
+    assert text[0] == "t,delta,v_mag,v_norm,speed,speed_norm,n" and text[1].endswith(",0.5,2")
