@@ -14,3 +14,13 @@ def test_opposite_motion_cancels_in_V_but_not_in_speed(tmp_path):
     assert s.delta == pytest.approx(1.0) and m.formed_at == 1.0  # two robots, opposite on the ring
     text = write_series(m.samples, tmp_path / "s.csv").read_text().splitlines()
     assert text[0] == "t,delta,v_mag,v_norm,speed,speed_norm,n" and text[1].endswith(",0.5,2")
+
+
+def test_learning_is_by_itself_or_from_an_informer_in_range():
+    m = Measurement(Topology(0.0, 0.0, 1.0, 0.1, 0.5, v_max=0.2))
+    m.remember_positions(9.0, {0: (0.0, 0.0), 1: (1.0, 0.0), 2: (5.0, 0.0)})
+    m.learned(0, 9.5, True, comm_range=1.5)    # the finder
+    m.learned(1, 10.0, False, comm_range=1.5)  # 1.0 m from the finder: a relay
+    m.learned(2, 10.0, False, comm_range=1.5)  # 5 m from the finder; 1 learned at the same moment
+    assert m.learned_how[0]["by_itself"] and m.learned_how[1]["in_range"]
+    assert not m.learned_how[2]["in_range"] and m.learned_how[2]["nearest_informer"] == pytest.approx(5.0)

@@ -59,6 +59,7 @@ class Measurement:
     learned_how: dict[int, dict] = field(default_factory=dict)
     history: list[tuple[float, dict[int, tuple[float, float]]]] = field(default_factory=list)
     final_positions: dict[int, tuple[float, float]] = field(default_factory=dict)
+    ever_on_target: set[int] = field(default_factory=set)  # robots whose ground sensor read the area
 
     def remember_positions(self, t: float, pos: dict[int, tuple[float, float]], keep: float = 3.0) -> None:
         self.history.append((t, pos))
@@ -66,7 +67,7 @@ class Measurement:
             self.history.pop(0)
 
     def learned(self, rid: int, t: float, on_target: bool, comm_range: float, window: float = 1.5) -> None:
-        """Robot rid reports the target for the first time at t: by itself (it is on the area), or from
+        """Robot rid reports the target for the first time at t: by itself (its ground sensor found it), or from
         someone who knew it before and was within comm_range during the last `window` s (a chirp relay)."""
         if rid in self.known_since:
             return
@@ -136,8 +137,12 @@ class MeasureNode(Node):
         if msg.robot_id in self.exclude:
             return
         self.m.layers[msg.robot_id] = msg.layer
-        if msg.on_target and self.m.first_on_target is None:
-            self.m.first_on_target = self.m.sim_time
+        if msg.on_target:
+            self.m.ever_on_target.add(msg.robot_id)
+            if self.m.first_on_target is None:
+                self.m.first_on_target = self.m.sim_time
         if msg.target_known:
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            self.m.learned(msg.robot_id, t, msg.on_target, self.comm_range)
+            # by itself: its own ground sensor found the area (now or earlier, e.g. a finder whose
+            # probe ends just off the disc)
+            self.m.learned(msg.robot_id, t, msg.robot_id in self.m.ever_on_target, self.comm_range)
