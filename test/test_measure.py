@@ -21,6 +21,17 @@ def test_learning_is_by_itself_or_from_an_informer_in_range():
     m.remember_positions(9.0, {0: (0.0, 0.0), 1: (1.0, 0.0), 2: (5.0, 0.0)})
     m.learned(0, 9.5, True, comm_range=1.5)    # the finder
     m.learned(1, 10.0, False, comm_range=1.5)  # 1.0 m from the finder: a relay
-    m.learned(2, 10.0, False, comm_range=1.5)  # 5 m from the finder; 1 learned at the same moment
+    m.learned(2, 10.0, False, comm_range=1.5)  # 4 m from robot 1 (told at the same moment), 5 m from the finder
     assert m.learned_how[0]["by_itself"] and m.learned_how[1]["in_range"]
-    assert not m.learned_how[2]["in_range"] and m.learned_how[2]["nearest_informer"] == pytest.approx(5.0)
+    assert not m.learned_how[2]["in_range"] and m.learned_how[2]["nearest_informer"] == pytest.approx(4.0)
+
+
+def test_an_informer_reported_just_after_the_relay_still_counts():
+    m = Measurement(Topology(0.0, 0.0, 1.0, 0.1, 0.5, v_max=0.2))
+    m.remember_positions(9.8, {0: (0.0, 0.0), 1: (1.0, 0.0)})
+    m.learned(1, 10.0, False, comm_range=1.5)  # the relay's pose arrives first
+    assert not m.learned_how[1]["in_range"]
+    m.learned(0, 10.1, True, comm_range=1.5)   # the finder's, 0.1 s later
+    assert m.learned_how[1]["in_range"] and m.learned_how[0]["by_itself"]
+    m.learned(2, 12.0, False, comm_range=1.5)
+    assert m.learned_how[2]["nearest_informer"] == float("inf")  # not in the history at all

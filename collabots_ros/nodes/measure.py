@@ -60,28 +60,34 @@ class Measurement:
     history: list[tuple[float, dict[int, tuple[float, float]]]] = field(default_factory=list)
     final_positions: dict[int, tuple[float, float]] = field(default_factory=dict)
     ever_on_target: set[int] = field(default_factory=set)  # robots whose ground sensor read the area
+    _pending: dict[int, tuple] = field(default_factory=dict)
 
     def remember_positions(self, t: float, pos: dict[int, tuple[float, float]], keep: float = 3.0) -> None:
         self.history.append((t, pos))
         while self.history and self.history[0][0] < t - keep:
             self.history.pop(0)
 
-    def learned(self, rid: int, t: float, on_target: bool, comm_range: float, window: float = 1.5) -> None:
-        """Robot rid reports the target for the first time at t: by itself (its ground sensor found it), or from
-        someone who knew it before and was within comm_range during the last `window` s (a chirp relay)."""
+    def learned(self, rid: int, t: float, on_target: bool, comm_range: float, window: float = 1.5,
+                slack: float = 0.5) -> None:
+        """Robot rid reports the target for the first time at t: by itself (its ground sensor found it), or
+        from someone who knew it by t (+ slack: poses arrive at 5 Hz, so the informer's own report may
+        reach us just after the relay's) and was within comm_range during the last `window` s."""
         if rid in self.known_since:
             return
         self.known_since[rid] = t
-        informers = [j for j, tj in self.known_since.items() if j != rid and tj < t]
-        nearest = math.inf
-        for th, pos in self.history:
-            if th < t - window or rid not in pos:
-                continue
-            for j in informers:
-                if j in pos:
-                    nearest = min(nearest, math.dist(pos[rid], pos[j]))
-        self.learned_how[rid] = {"t": t, "by_itself": bool(on_target), "nearest_informer": nearest,
-                                 "in_range": nearest <= comm_range}
+        self._pending[rid] = (t, bool(on_target), comm_range, slack,
+                              [pos for th, pos in self.history if th >= t - window])
+        self.learned_how.update(self._judge())
+
+    def _judge(self) -> dict[int, dict]:
+        out = {}
+        for rid, (t, by_itself, comm_range, slack, hist) in self._pending.items():
+            informers = [j for j, tj in self.known_since.items() if j != rid and tj <= t + slack]
+            nearest = min((math.dist(pos[rid], pos[j]) for pos in hist if rid in pos
+                           for j in informers if j in pos), default=math.inf)
+            out[rid] = {"t": t, "by_itself": by_itself, "nearest_informer": nearest,
+                        "in_range": nearest <= comm_range}
+        return out
 
     def add(self, t: float, xy: np.ndarray, vxy: np.ndarray, formed_delta: float) -> Sample | None:
         if len(xy) == 0:
