@@ -6,6 +6,7 @@ No rclpy import: the launcher and the test harness use this before any node exis
 """
 from __future__ import annotations
 
+import ctypes
 import fcntl
 import os
 import signal
@@ -18,6 +19,13 @@ from pathlib import Path
 from typing import IO
 
 DOMAIN_MIN, DOMAIN_MAX = 1, 101  # ROS_DOMAIN_ID range that stays clear of other port ranges
+# what isolated_env sets; a launcher applies the same to its own in-process participant
+DDS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "FASTDDS_BUILTIN_TRANSPORTS")
+# UDP only, no shared-memory transport: a process killed while it holds a Fast DDS shared-memory port
+# mutex left every other process blocked for good in SharedMemManager::Port::regenerate_port (seen
+# when the fault-injection run killed 2 robots: the world froze at sim 15 s), and every killed process
+# leaves its segments in /dev/shm. Robots that die are part of the mission, so no shared memory.
+DDS_TRANSPORTS = "UDPv4"
 
 
 def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -26,7 +34,8 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str
         raise ValueError(f"domain id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {domain_id})")
     env = dict(os.environ if base is None else base)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", FASTDDS_BUILTIN_TRANSPORTS=DDS_TRANSPORTS,
+               PYTHONUNBUFFERED="1")
     env.pop("ROS_DISCOVERY_SERVER", None)
     return env
 
@@ -100,7 +109,7 @@ class ProcessGroup:
         try:
             proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=out,
                                     stderr=subprocess.STDOUT if capture else None,
-                                    start_new_session=True)
+                                    start_new_session=True, preexec_fn=_die_with_parent)
         finally:
             if log_path:
                 out.close()
@@ -147,6 +156,22 @@ class ProcessGroup:
 
     def __exit__(self, *exc) -> None:
         self.stop_all()
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the process that started it dies, however it dies.
+
+    Children run in their own sessions (so a stop reaches their whole group), which a signal to the
+    launcher's group does not reach; a launcher killed outright (SIGKILL, a test's timeout) would
+    leave them running without this. SIGTERM, not SIGKILL: the recorder closes its bag on it.
+    """
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass  # not Linux: stop_all() is then the only guarantee
 
 
 def _signal_group(proc: subprocess.Popen, sig: int) -> None:

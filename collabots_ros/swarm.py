@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from collabots_ros.config_paths import find_config, find_scenario
-from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
+from collabots_ros.processes import DDS_ENV_KEYS, DomainLease, ProcessGroup, isolated_env
 
 PACKAGE = "collabots_ros"
 LAYER_NAMES = ("avoid", "wander", "guided", "congregate", "perimeter", "assembly")
@@ -218,8 +218,7 @@ class Swarm:
         lease = DomainLease(a.domain_id) if a.domain_id is None else None
         domain = lease.__enter__().domain_id if lease else a.domain_id
         env = isolated_env(domain)
-        os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
-                                               "RMW_IMPLEMENTATION")})
+        os.environ.update({k: env[k] for k in DDS_ENV_KEYS})
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
         target = self.scenario.targets[0]

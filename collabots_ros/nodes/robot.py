@@ -19,7 +19,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.subscription_content_filter_options import ContentFilterOptions
 
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
 from geometry_msgs.msg import Twist
@@ -32,8 +31,9 @@ from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
 from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.neighbourhood import (FILTER_EXPRESSION, FilterBox, Limits, Neighbourhood,
+from collabots_ros.neighbourhood import (FilterBox, Limits, Neighbourhood,
                                          check_chirp, check_deposit, check_state)
+from collabots_ros.nodes.filtered import MovingFilter, Topic
 from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
@@ -116,7 +116,12 @@ class RobotNode(Node):
         self.pose_pub = self.create_publisher(RobotState, SWARM_POSE, POSE_QOS)
         self.chirp_pub = self.create_publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
         self.deposit_pub = self.create_publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
-        self.swarm_subs: list = []  # created once the first odometry gives the filter its centre
+        # created once the first odometry gives the filter its centre (collabots_ros.nodes.filtered)
+        self.swarm = MovingFilter(self, [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
+                                         Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
+                                         Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
+                                  self.box, self.use_filter)
+        self._chirps_seen: dict[tuple[int, int, int, int], float] = {}  # overlap of old and new filter
 
         self.neighbours: dict[int, Neighbour] = {}
         self.chirps: list[ChirpHeard] = []
@@ -134,16 +139,14 @@ class RobotNode(Node):
         x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
         if not (math.isfinite(x) and math.isfinite(y)):
             return
-        if not self.swarm_subs:
-            self._subscribe_swarm(x, y)
+        first = not self.swarm.started
+        self.swarm.update(x, y)  # subscribes on the first fix, re-subscribes when the box must move
+        if first and self.use_filter and not self.swarm.filter_enabled:
+            self.get_logger().warn("content filter not enabled by the middleware; distance check only")
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             # "up": tells a world holding its clock at 0 (wait_for_robots) that this robot is running;
             # repeated until the clock moves, as the world may not have matched us yet
             self.cmd_pub.publish(Twist())
-        elif self.use_filter and self.box.needs_update(x, y):
-            params = self.box.recentre(x, y)
-            for sub in self.swarm_subs:
-                sub.set_content_filter(FILTER_EXPRESSION, params)
 
     def _on_scan(self, msg: LaserScan) -> None:
         self.scan = msg
@@ -153,19 +156,6 @@ class RobotNode(Node):
 
     def _on_ground(self, msg: Bool) -> None:
         self.on_target = bool(msg.data)
-
-    def _subscribe_swarm(self, x: float, y: float) -> None:
-        opts = None
-        params = self.box.recentre(x, y)
-        if self.use_filter:
-            opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=params)
-        for typ, topic, cb, qos in ((RobotState, SWARM_POSE, self._on_state, POSE_QOS),
-                                    (Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
-                                    (PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)):
-            sub = self.create_subscription(typ, topic, cb, qos, content_filter_options=opts)
-            if self.use_filter and not sub.is_cft_enabled:
-                self.get_logger().warn(f"content filter not enabled on {topic}; distance check only")
-            self.swarm_subs.append(sub)
 
     # --- neighbours ----------------------------------------------------------------------------
     def _own_xy(self) -> tuple[float, float]:
@@ -203,6 +193,12 @@ class RobotNode(Node):
             return
         if not self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now()):
             return
+        key, now = (m.sender_id, m.origin_id, m.seq, m.kind), self._now()
+        if key in self._chirps_seen:
+            return  # the same message through the retiring and the new subscription
+        self._chirps_seen[key] = now
+        if len(self._chirps_seen) > 512:
+            self._chirps_seen = {k: t for k, t in self._chirps_seen.items() if now - t < 10.0}
         self.chirps.append(ChirpHeard(sender=m.sender_id, origin=m.origin_id, kind=m.kind, x=m.x, y=m.y,
                                       target_x=m.target.x, target_y=m.target.y,
                                       target_radius=m.target_radius, strength=m.strength, hops=m.hops,

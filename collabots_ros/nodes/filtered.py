@@ -1,0 +1,71 @@
+"""The swarm subscriptions of one robot, content-filtered on sender position, following the robot.
+
+Moving the filter box never calls set_content_filter on a live subscription: with these Fast DDS
+wheels that races with the reception threads evaluating the old filter and aborts the process
+("pure virtual method called", exit -6, or a SIGSEGV); bench/cft_stress.py reproduces it (12 deaths
+a minute among 6 processes re-filtering at 10 Hz; none with static filters). Instead a new box is a
+new set of subscriptions; the old set keeps delivering for `grace` seconds, until remote writers have
+matched the new readers, and is then destroyed. Messages inside both boxes during that overlap arrive
+twice: receivers de-duplicate (deposit ids, chirp (sender, origin, seq), pose is latest-wins).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rclpy.node import Node
+from rclpy.subscription_content_filter_options import ContentFilterOptions
+
+from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
+
+
+@dataclass
+class Topic:
+    msg_type: Any
+    name: str
+    callback: Callable
+    qos: Any
+
+
+class MovingFilter:
+    """Subscriptions on `topics` that admit only senders inside `box` (or everything, filter off)."""
+
+    def __init__(self, node: Node, topics: list[Topic], box: FilterBox, use_filter: bool = True,
+                 grace: float = 1.0, clock: Callable[[], float] = time.monotonic):
+        self.node, self.topics, self.box, self.use_filter = node, topics, box, use_filter
+        self.grace, self.clock = grace, clock
+        self.current: list = []
+        self.retiring: list[tuple[float, list]] = []  # (destroy after, subscriptions)
+        self.filter_enabled = True  # False once DDS reported a subscription without its filter
+
+    @property
+    def started(self) -> bool:
+        return bool(self.current)
+
+    def update(self, x: float, y: float) -> bool:
+        """Call with each own position; (re)subscribes when needed. True if it did."""
+        self._retire_expired()
+        if self.current and not (self.use_filter and self.box.needs_update(x, y)):
+            return False
+        params = self.box.recentre(x, y)
+        opts = (ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=params)
+                if self.use_filter else None)
+        new = [self.node.create_subscription(t.msg_type, t.name, t.callback, t.qos, content_filter_options=opts)
+               for t in self.topics]
+        if self.use_filter and not all(s.is_cft_enabled for s in new):
+            self.filter_enabled = False
+        if self.current:
+            self.retiring.append((self.clock() + self.grace, self.current))
+        self.current = new
+        return True
+
+    def _retire_expired(self) -> None:
+        now = self.clock()
+        while self.retiring and self.retiring[0][0] <= now:
+            _, subs = self.retiring.pop(0)
+            for s in subs:
+                self.node.destroy_subscription(s)
+
+    def subscription_count(self) -> int:
+        return len(self.current) + sum(len(s) for _, s in self.retiring)

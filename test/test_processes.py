@@ -1,0 +1,61 @@
+"""The process plumbing every multi-process run stands on: children die with their launcher, the DDS
+environment is isolated and uses no shared memory."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from collabots_ros.processes import DDS_ENV_KEYS, isolated_env
+
+ROOT = Path(__file__).resolve().parent.parent
+
+PARENT = """
+import json, sys, time
+from collabots_ros.processes import ProcessGroup
+g = ProcessGroup()
+c = g.start("sleeper", [sys.executable, "-c", "import time; time.sleep(120)"])
+print(json.dumps({"child": c.pid}), flush=True)
+time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_children_die_when_their_launcher_is_killed_outright():
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    parent = subprocess.Popen([sys.executable, "-c", PARENT], env=env, stdout=subprocess.PIPE, text=True)
+    child = None
+    try:
+        child = json.loads(parent.stdout.readline())["child"]
+        assert _alive(child)
+        parent.send_signal(signal.SIGKILL)  # no handler runs, no stop_all(): only the kernel can help
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while _alive(child) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(child), "child outlived its SIGKILLed launcher"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        if child and _alive(child):
+            os.kill(child, signal.SIGKILL)
+
+
+def test_isolated_env_is_localhost_udp_only():
+    env = isolated_env(42, base={"ROS_DISCOVERY_SERVER": "x", "PATH": "/bin"})
+    assert env["ROS_DOMAIN_ID"] == "42" and env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
+    assert "ROS_DISCOVERY_SERVER" not in env
+    assert set(DDS_ENV_KEYS) <= set(env)
