@@ -66,6 +66,7 @@ class AssemblyParams:
     link_retry: float = 1.0  # s between link requests to the same robot
     link_ttl: float = 2.0  # s a linked neighbour may stay silent before the link is dropped
     heading_window: float = 6.0  # s of (position, light) samples behind the light-slope heading
+    cliff_drop: float = 0.02  # m; a cliff reading above this is a drop ahead (the floor's roughness is mm)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -83,12 +84,7 @@ class AssemblyParams:
             raise ValueError(f"AssemblyParams.contact_range: must be > 2*robot_radius (got {self.contact_range!r})")
 
 
-@dataclass
-class AssemblyNeighbour(Neighbour):
-    """A heard RobotState including its self-assembly fields."""
-
-    links: tuple[int, ...] = ()  # ids it is physically linked to
-    heading_vote: float = math.nan  # its proposed collective heading (nan: not a chain member)
+AssemblyNeighbour = Neighbour  # a heard RobotState; Neighbour carries `links` and `heading_vote`
 
 
 def circular_mean(angles: list[float], weights: list[float] | None = None) -> float:
@@ -151,6 +147,7 @@ class Call:
     mx: float  # meeting point
     my: float
     heard: float
+    crossing: float = math.nan  # heading from M towards the caller's lip (the way the chain must go)
 
 
 class SelfAssembly:
@@ -181,6 +178,8 @@ class SelfAssembly:
         self._requested: dict[tuple[int, bool], float] = {}
         self._link_heard: dict[int, float] = {}
         self._links_seen: set[int] = set()
+        self.calling = False  # this robot's own call is out (it chirps while it is not yet crossing)
+        self._drop_since = math.nan  # sim time the cliff sensor started reading a drop ahead
 
     # -- the robot node's side -----------------------------------------------------------------
     @property
@@ -221,16 +220,28 @@ class SelfAssembly:
         self._sense(p, peers)
         self._sync_links(p, peers)
         self._hear_calls(p)
+        drop = p.cliff > prm.cliff_drop  # nan (no cliff sensor) compares False
+        if not drop:
+            self._drop_since = math.nan
+        elif not math.isfinite(self._drop_since):
+            self._drop_since = p.t
         if self.phase is Phase.IDLE:
-            if self._blocked(p, peers, m):
-                self._become_caller(p)
+            if self._at_cliff(p):
+                self._become_caller(p, stranded=False)
+            elif not math.isfinite(p.cliff) and self._blocked(p, peers, m):
+                self._become_caller(p, stranded=True)
             elif self.call is not None:
                 self.phase = Phase.GOTO
-        if self.phase is Phase.CALLER:
-            return self._caller(p)
-        if self.phase is Phase.STUCK:
-            return None
-        if self.phase is Phase.GOTO and self._pushing(p) and self._blocked(p, peers, m, travelled=False):
+        self._caller(p)
+        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else self._phase_wish(p, peers, m)
+        if drop and self.phase not in (Phase.MEMBER, Phase.CROSS, Phase.RELEASE):
+            # the cliff guard: never drive over a drop on one's own wheels (turning in place is safe)
+            return Wish(0.0, 0.0 if wish is None else wish.omega)
+        return wish
+
+    def _phase_wish(self, p: Perception, peers: dict[int, Neighbour], m: Memory) -> Wish | None:
+        if (self.phase is Phase.GOTO and not math.isfinite(p.cliff) and self._pushing(p)
+                and self._blocked(p, peers, m, travelled=False)):
             self.phase = Phase.STUCK  # e.g. fell into the trench before the call arrived
             return None
         if self.phase in (Phase.GOTO, Phase.DOCK):
@@ -298,9 +309,15 @@ class SelfAssembly:
             if self.call is None or (c.origin < self.call.origin and not committed):
                 if self.call is not None and self.phase is Phase.MEMBER:
                     self.phase, self.heading_vote = Phase.GOTO, math.nan  # an unlinked seed moves over
+                self.calling = False  # a lower origin's call wins over my own
                 self.call = Call(c.origin, c.target_x, c.target_y, p.t)  # the lowest origin wins
             elif c.origin == self.call.origin:
                 self.call.heard = p.t
+            if c.origin == self.call.origin and not math.isfinite(self.call.crossing) and c.hops == 0:
+                # the caller meets its helpers on the line M -> lip, so M -> caller is the crossing direction
+                d = math.hypot(c.x - c.target_x, c.y - c.target_y)
+                if d > 0.5 * self.params.meet_back:
+                    self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
 
     def _pushing(self, p: Perception) -> bool:
         """This layer wished to drive forward on every tick of the last 2 stuck_time (not turning in place)."""
@@ -326,22 +343,40 @@ class SelfAssembly:
         return all(math.hypot(n.x - p.x, n.y - p.y) > prm.block_clearance for n in peers.values())
 
     # -- phases ------------------------------------------------------------------------------------
-    def _become_caller(self, p: Perception) -> None:
+    def _at_cliff(self, p: Perception) -> bool:
+        """Blocked at a lip: the cliff sensor read a drop for stuck_time, the robot made no progress meanwhile,
+        and the light lies ahead (own light slope, when known). The cliff guard is what holds it there."""
         prm = self.params
-        self.phase, self.called_at = Phase.CALLER, p.t
+        if p.on_target or not math.isfinite(self._drop_since) or p.t - self._drop_since < prm.stuck_time:
+            return False
+        old = [(x, y) for t, x, y in self.track if t <= p.t - prm.stuck_time]
+        if not old or math.hypot(p.x - old[-1][0], p.y - old[-1][1]) >= prm.stuck_progress:
+            return False
+        h = self.slope.heading(p.t)
+        return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+
+    def _become_caller(self, p: Perception, stranded: bool) -> None:
+        """stranded: stopped by the terrain itself (fell in): it stays and only chirps. Otherwise (held at
+        a lip by its cliff sensor) it calls and then answers its own call like any joiner."""
+        prm = self.params
+        self.called_at, self.calling = p.t, True
+        self.phase = Phase.CALLER if stranded else Phase.GOTO
         # meet behind me, against my heading: the hazard lies ahead
         mx, my = p.x - prm.meet_back * math.cos(p.yaw), p.y - prm.meet_back * math.sin(p.yaw)
-        self.call = Call(self.robot_id, mx, my, p.t)
+        self.call = Call(self.robot_id, mx, my, p.t, crossing=p.yaw)
 
     def _caller(self, p: Perception) -> None:
-        """Chirp the call; say nothing else (lower layers keep the robot busy where it is stuck)."""
+        """Chirp the own call every chirp_period while it is out and the chain has not left."""
         prm, c = self.params, self.call
-        assert c is not None
+        if not self.calling or c is None or c.origin != self.robot_id:
+            self.calling = False
+            return
+        if self.phase in (Phase.CROSS, Phase.RELEASE, Phase.DONE):
+            return
         if p.t - self.called_at <= prm.call_duration and p.t - self.last_chirp >= prm.chirp_period:
             self.last_chirp, self.seq = p.t, self.seq + 1
             self.outbox.append(ChirpOut(kind=int(ChirpKind.ASSEMBLE), origin=self.robot_id, target_x=c.mx,
                                         target_y=c.my, target_radius=0.0, strength=1.0, hops=0, seq=self.seq))
-        return None
 
     def _members(self, peers: dict[int, Neighbour]) -> list[Neighbour]:
         c = self.call
@@ -356,7 +391,7 @@ class SelfAssembly:
         assert c is not None
         return [n for n in peers.values()
                 if n.layer == Layer.ASSEMBLY and not math.isfinite(getattr(n, "heading_vote", math.nan))
-                and not getattr(n, "links", ()) and n.robot_id != c.origin
+                and not getattr(n, "links", ())
                 and math.hypot(n.x - c.mx, n.y - c.my) <= prm.chain_reach]
 
     def _join(self, p: Perception, peers: dict[int, Neighbour]) -> Wish:
@@ -366,7 +401,7 @@ class SelfAssembly:
         if not members:  # no chain here yet: seed one at M
             self.dock_target = None
             if math.hypot(c.mx - p.x, c.my - p.y) <= prm.arrive_radius:
-                h = self.slope.heading(p.t)
+                h = self._own_heading(p)
                 self.heading_vote = p.yaw if not math.isfinite(h) else h
                 self.phase, self.last_joiner = Phase.MEMBER, p.t
                 return Wish(0.0, 0.0)
@@ -465,12 +500,19 @@ class SelfAssembly:
             if math.isfinite(hv):
                 angles.append(hv)
                 weights.append(1.0)
-        own = self.slope.heading(p.t)
+        own = self._own_heading(p)
         if math.isfinite(own) and self.phase is not Phase.CROSS:
             angles.append(own)
             weights.append(self.params.vote_self)
         h = circular_mean(angles, weights)
         self.heading_vote = h if math.isfinite(h) else p.yaw
+
+    def _own_heading(self, p: Perception) -> float:
+        """The way across as this robot knows it: the call's crossing direction, else its light slope."""
+        c = self.call
+        if c is not None and math.isfinite(c.crossing):
+            return c.crossing
+        return self.slope.heading(p.t)
 
     def _component(self, peers: dict[int, Neighbour]) -> set[int]:
         """Ids linked to me directly or through heard neighbours' advertised links (me included)."""

@@ -83,7 +83,11 @@ class Controller:
         chirps = self._sense(p)
         wishes = [(int(layer.layer), layer.propose(p, m)) for layer in self.layers]
         layer, wish = arbitrate(wishes)
-        safe = protect(wish, p, m, self.params)  # protection has the last word
+        top = self.layers[5]
+        # docking and a linked chain touch other robots on purpose: layer 5 may bypass protection then
+        unprotected = layer == 5 and bool(getattr(top, "unprotected", False))
+        safe = wish if unprotected else protect(wish, p, m, self.params)  # protection has the last word
+        chirps.extend(getattr(top, "outbox", []))  # layer 5's own ASSEMBLE calls
         if m.target is not None and (m.on_ring or m.target.committed):
             own = self.relay.own_chirp(p.t, m.target)
             if own is not None:
@@ -105,6 +109,8 @@ class Controller:
             state.update(fitness=float(fit), best_x=float(pos[0]), best_y=float(pos[1]))
         if m.target is not None:
             state.update(target_x=m.target.x, target_y=m.target.y)
+        advertised = getattr(self.layers[5], "advertised", None)
+        state.update(advertised() if callable(advertised) else {"links": [], "heading_vote": math.nan})
         return state
 
     @property

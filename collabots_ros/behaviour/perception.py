@@ -51,6 +51,8 @@ class Neighbour:
     perimeter_angle: float = math.nan  # nan if not on the ring
     target_x: float = math.nan
     target_y: float = math.nan
+    links: tuple[int, ...] = ()  # self-assembly: ids it is physically linked to
+    heading_vote: float = math.nan  # self-assembly: its proposed collective heading (nan: not a chain member)
 
 
 @dataclass
@@ -101,6 +103,7 @@ class Perception:
     range_max: float = 1.0
     light: float = 0.0
     on_target: bool = False
+    cliff: float = math.nan  # m of drop read by the cliff sensor ahead (0 = floor; nan = no cliff sensor)
     neighbours: dict[int, Neighbour] = field(default_factory=dict)
     chirps: list[ChirpHeard] = field(default_factory=list)
 

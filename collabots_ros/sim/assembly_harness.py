@@ -52,6 +52,7 @@ class HarnessParams:
     avoid_distance: float = 0.15  # m clearance where the approach starts slowing
     stop_distance: float = 0.03  # m clearance where it stops
     follow_gap: float = 0.0  # m; > 0: keep this far behind any heard robot ahead along the light (a scout leads)
+    cliff: bool = True  # robots carry the world's cliff (drop) sensor; False: no cliff sensor (nan)
 
     def __post_init__(self) -> None:
         for name in ("control_period", "comm_range", "approach_speed", "weave_period", "avoid_distance"):
@@ -187,6 +188,7 @@ class AssemblyHarness:
         r = w.params.robot_radius
         scans = w.proximity_many(ids, self.rng) + r + _RAY_OFFSET
         range_max = r + _RAY_OFFSET + w.params.proximity_range
+        drops = w.cliff_many(ids) if hp.cliff else np.full(len(ids), math.nan)
         truth = {rid: w.ground_truth(rid)[:2] for rid in ids}  # the radio medium's range check only
         sent = [(a.robot_id, a.state, a.outbox) for a in self.agents.values()]
         for k, rid in enumerate(ids):
@@ -200,7 +202,7 @@ class AssemblyHarness:
                       for s, st, out in heard if st is not None for c in out]
             p = Perception(t=t, x=x, y=y, yaw=yaw, vx=vx, vy=vy, omega=wz, ranges=scans[k],
                            ray_angles=np.asarray(w.ray_angles), range_max=range_max, light=w.light(rid, self.rng),
-                           on_target=w.ground(rid), chirps=chirps)
+                           on_target=w.ground(rid), cliff=float(drops[k]), chirps=chirps)
             a.memory.neighbours = [st for _, st, _ in heard if st is not None]
             wish, layer = None, int(Layer.GUIDED)
             if a.assembly is not None:

@@ -51,6 +51,8 @@ class WorldParams:
     link_max_force: float = 200.0  # N, strength of a self-assembly link
     solver_iterations: int = 20  # while links exist: 10 lets a 3-robot chain sag 12 mm and jam on a gap's far lip
     solver_iterations_unlinked: int = 10  # contacts alone are fine with 10, and it is cheaper with many robots
+    cliff_ahead: float = 0.12  # m from the centre along the heading: 4 cm before the hull, room to brake
+    cliff_range: float = 0.05  # m below the bottom face the cliff sensor reaches (reads this when no floor)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -59,7 +61,7 @@ class WorldParams:
                 raise ValueError(f"WorldParams.{f.name}: must be a finite number (got {v!r})")
         positive = ("time_step", "robot_radius", "robot_height", "robot_mass", "max_speed", "max_omega",
                     "max_accel", "max_alpha", "proximity_range", "cmd_timeout", "traction_mu",
-                    "max_drive_force", "motor_tau", "link_max_force")
+                    "max_drive_force", "motor_tau", "link_max_force", "cliff_ahead", "cliff_range")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"WorldParams.{name}: must be > 0 (got {getattr(self, name)!r})")
@@ -536,6 +538,33 @@ class World:
         ranges = frac * pr.proximity_range
         out = sensors.noisy_ranges(ranges, pr.proximity_noise, pr.proximity_range, rng)
         return out.reshape(len(ids), len(self.ray_angles))
+
+    def cliff(self, robot_id: int) -> float:
+        """Cliff (drop) sensor: floor distance below the bottom face, cliff_ahead m in front (0 = flat)."""
+        return float(self.cliff_many([robot_id])[0])
+
+    def cliff_many(self, robot_ids: list[int]) -> np.ndarray:
+        """(len(ids),) drops in [0, cliff_range] m, all rays in one rayTestBatch; cliff_range = no floor."""
+        pr, c = self.params, self._cid
+        ids = [int(r) for r in robot_ids]
+        bodies = [self._check(r) for r in ids]
+        if not ids:
+            return np.zeros(0)
+        centers = np.empty((len(ids), 3))
+        quats = np.empty((len(ids), 4))
+        for k, body in enumerate(bodies):
+            centers[k], quats[k] = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        lift = 0.01  # start 1 cm above the bottom face: roughness bumps are not missed
+        start, end = sensors.cliff_segments(centers, _quat_to_matrices(quats), pr.cliff_ahead,
+                                            pr.robot_height / 2, lift, pr.cliff_range)
+        out = np.full(len(ids), pr.cliff_range)
+        for lo in range(0, len(ids), _RAY_BATCH):
+            hits = p.rayTestBatch(start[lo:lo + _RAY_BATCH].tolist(), end[lo:lo + _RAY_BATCH].tolist(),
+                                  physicsClientId=c)
+            for k, h in enumerate(hits):
+                if h[0] >= 0:
+                    out[lo + k] = h[2] * (lift + pr.cliff_range) - lift
+        return np.clip(out, 0.0, pr.cliff_range)
 
     # -- self-assembly links ----------------------------------------------------------------------
     def contact_range(self) -> float:

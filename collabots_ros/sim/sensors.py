@@ -11,7 +11,7 @@ import numpy as np
 
 from collabots_ros.sim.scenario import Target
 
-__all__ = ["ray_angles", "ray_segments", "light_intensity", "in_target", "noisy_ranges"]
+__all__ = ["ray_angles", "ray_segments", "cliff_segments", "light_intensity", "in_target", "noisy_ranges"]
 
 
 def ray_angles(n: int) -> np.ndarray:
@@ -34,6 +34,19 @@ def ray_segments(
     start = centers[:, None, :] + start_radius * dirs
     end = start + reach * dirs
     return start.reshape(-1, 3), end.reshape(-1, 3)
+
+
+def cliff_segments(
+    centers: np.ndarray, rotations: np.ndarray, ahead: float, half_height: float, lift: float, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cliff (drop) sensor rays for k bodies: from `ahead` m in front of the centre, `lift` m above the
+    body's bottom face, straight down the body's own -z for lift + reach. Returns two (k, 3) arrays.
+
+    The sensor reads the floor's distance below the bottom face (0 on flat ground): the drop ahead.
+    """
+    ex, ez = rotations[:, :, 0], rotations[:, :, 2]
+    start = centers + ahead * ex - (half_height - lift) * ez
+    return start, start - (lift + reach) * ez
 
 
 def light_intensity(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> float:

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from collabots_ros.behaviour.assembly import (
-    AssemblyNeighbour, AssemblyParams, LightSlope, Phase, SelfAssembly, circular_mean,
+    AssemblyNeighbour, AssemblyParams, Call, LightSlope, Phase, SelfAssembly, circular_mean,
 )
 from collabots_ros.behaviour.layers import Memory
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Perception
+from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Neighbour, Perception
 
 
 def perc(t: float, x: float, y: float, yaw: float = 0.0, light: float = 0.1, chirps=None) -> Perception:
@@ -193,3 +193,96 @@ def test_plugs_into_the_controller_as_layer_5():
                             chirps=[call(7, 2.0, 1.0)]))
     assert act.layer == Layer.ASSEMBLY and act.v > 0
     assert s.phase is Phase.GOTO
+
+
+def cliff_perc(t: float, x: float, drop: float, yaw: float = 0.0, chirps=None) -> Perception:
+    return Perception(t=t, x=x, y=1.5, yaw=yaw, light=0.1, cliff=drop, chirps=list(chirps or []))
+
+
+def test_cliff_guard_stops_forward_motion_before_a_drop():
+    a, m = SelfAssembly(0), Memory(robot_id=0)
+    assert a.propose(cliff_perc(0.0, 1.0, 0.001), m) is None  # flat floor: layer 5 stays silent
+    w = a.propose(cliff_perc(0.1, 1.0, 0.05), m)  # a drop ahead: layer 5 speaks, and stops the wheels
+    assert w is not None and w.v == 0.0 and a.phase is Phase.IDLE
+
+
+def test_robot_held_at_a_lip_calls_then_answers_its_own_call():
+    prm = AssemblyParams()
+    a, m = SelfAssembly(2, prm), Memory(robot_id=2)
+    t, x = 0.0, 1.0
+    while t < 2.0:  # travelling on flat floor
+        a.propose(cliff_perc(t, x, 0.0), m)
+        t, x = t + 0.1, x + 0.02
+    while t < 2.0 + prm.stuck_time - 0.15:  # held at the lip, not yet long enough
+        w = a.propose(cliff_perc(t, x, 0.05), m)
+        assert a.phase is Phase.IDLE and w.v == 0.0
+        t += 0.1
+    out = []
+    for _ in range(3):
+        a.propose(cliff_perc(t, x, 0.05), m)
+        out += a.outbox
+        t += 0.1
+    assert a.calling and a.phase is Phase.GOTO  # not stranded: it goes to its own meeting point
+    assert out and out[0].kind == ChirpKind.ASSEMBLE and out[0].origin == 2
+    assert (out[0].target_x, out[0].target_y) == pytest.approx((x - prm.meet_back, 1.5))
+    assert a.call.crossing == pytest.approx(0.0)
+    # it heads back for M: turns in place first (the guard still forbids driving forward over the drop)
+    w = a.propose(cliff_perc(t, x, 0.05), m)
+    assert w.v == 0.0 and abs(w.omega) > 0
+
+
+def test_drop_without_progress_needs_the_light_ahead():
+    a, m = SelfAssembly(2), Memory(robot_id=2)
+    for k in range(40):  # the light grows towards -x: the drop ahead (+x) is not on the way
+        a.slope.add(k * 0.05, 1.0 - 0.01 * k, 1.5 + 0.01 * (k % 5), 0.1 + 0.001 * k)
+    t = 2.0
+    while t < 6.0:
+        a.propose(cliff_perc(t, 1.0, 0.05), m)
+        t += 0.1
+    assert not a.calling and a.phase is Phase.IDLE
+
+
+def test_a_caller_hearing_a_lower_origin_call_stops_calling_and_joins_it():
+    a, m = SelfAssembly(5), Memory(robot_id=5)
+    t = 0.0
+    while t < 1.0:
+        a.propose(cliff_perc(t, 1.0 + t * 0.2, 0.0), m)
+        t += 0.1
+    while not a.calling and t < 5.0:
+        a.propose(cliff_perc(t, 1.2, 0.05), m)
+        t += 0.1
+    assert a.calling and a.call.origin == 5
+    lower = call(1, 0.0, 1.5)
+    lower.x, lower.y = 1.3, 1.6  # the caller 1.3 m from its M: crossing direction ~ +x
+    a.propose(cliff_perc(t, 1.2, 0.05, chirps=[lower]), m)
+    assert not a.calling and a.call.origin == 1 and a.outbox == []
+    assert a.call.crossing == pytest.approx(math.atan2(0.1, 1.3))
+
+
+def test_controller_hooks_publish_calls_links_and_skip_protection_while_docking():
+    from collabots_ros.behaviour.controller import BehaviourParams, Controller
+    s = SelfAssembly(0)
+    c = Controller(0, BehaviourParams(), np.random.default_rng(0), assembly=s)
+    rays = np.linspace(0, 2 * math.pi, 8, endpoint=False)
+    p = Perception(t=0.0, x=1.0, y=1.0, yaw=0.0, ranges=np.full(8, 1.0), ray_angles=rays)
+    act = c.step(p)
+    assert act.state["links"] == [] and math.isnan(act.state["heading_vote"])
+    s.calling, s.call = True, Call(0, 0.0, 1.0, 0.0)
+    s.phase, s.called_at = Phase.GOTO, 0.0
+    act = c.step(Perception(t=0.1, x=1.0, y=1.0, yaw=math.pi, ranges=np.full(8, 1.0), ray_angles=rays))
+    assert [ch.kind for ch in act.chirps] == [int(ChirpKind.ASSEMBLE)]
+    # docking: a robot in contact ahead (0.17 m, centre) would make protection stop it; layer 5 bypasses
+    s.phase, s.dock_target, s.calling = Phase.DOCK, 1, False
+    s.links, s.heading_vote = {1}, 0.25
+    end = Neighbour(robot_id=1, x=1.3, y=1.0, layer=int(Layer.ASSEMBLY), stamp=0.2, heading_vote=0.0, links=(0,))
+    near = np.full(8, 1.0)
+    near[0] = 0.1
+    s.phase = Phase.CROSS
+    s.cross_start = 0.2
+    act = c.step(Perception(t=0.2, x=1.0, y=1.0, yaw=0.0, ranges=near, ray_angles=rays, neighbours={1: end}))
+    assert act.layer == Layer.ASSEMBLY and act.v == pytest.approx(s.params.chain_speed)
+    assert act.state["links"] == [1] and math.isfinite(act.state["heading_vote"])
+    s.phase = Phase.GOTO  # the same scene in a protected phase is stopped by layer 0's filter
+    s.links, s.call = set(), Call(7, 3.0, 1.0, 0.2)
+    act = c.step(Perception(t=0.3, x=1.0, y=1.0, yaw=0.0, ranges=near, ray_angles=rays))
+    assert act.layer == Layer.ASSEMBLY and act.v == pytest.approx(0.0)

@@ -70,25 +70,56 @@ def test_robot_removed_while_linked_leaves_the_others_free():
         assert abs(dist() - d0) > 0.1
 
 
+def test_cliff_sensor_reads_the_floor_and_the_drop_at_a_lip():
+    d = {"name": "lip", "arena": {"width": 6.0, "height": 3.0},
+         "terrain": {"roughness": 0.003, "resolution": 48, "difficult_zones": [
+             {"kind": "gap", "center": [3.0, 1.5], "width": 0.2, "length": 3.0, "depth": 0.12, "axis": "x"}]},
+         "targets": [{"center": [5.0, 1.5], "radius": 0.5}], "robots": {"count": 1, "positions": [[2.4, 1.5]]}}
+    with World(Scenario.from_dict(d, "lip")) as w:
+        r = w.params
+        w.spawn_robots([0.0])
+        w.step(24)
+        assert w.cliff(0) < 0.01  # flat floor (3 mm roughness)
+        seen = None
+        for _ in range(600):  # drive at the trench (lip at x = 2.9) until the sensor reads a drop
+            w.set_command(0, 0.2, 0.0)
+            w.step(1)
+            if w.cliff(0) > 0.02:
+                seen = w.ground_truth(0)[0]
+                break
+        assert seen is not None and 2.9 - r.cliff_ahead - 0.02 <= seen <= 2.9 - r.cliff_ahead + 0.02
+        assert w.cliff(0) == pytest.approx(r.cliff_range)  # 0.12 m deep: beyond the sensor's reach
+        assert w.cliff_many([0]).shape == (1,)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lone_robot_never_reaches_the_light_across_the_gap(seed: int):
+    """With its cliff sensor it stops at the lip and calls; nobody comes, so it never gets across."""
     with AssemblyHarness(gap_scenario(1, seed), assemble=True, seed=seed) as h:
         r = h.run(40.0, need=1)
-        assert not r.success and r.on_target == []
-        assert r.in_gap == [0]  # it drove into the trench
-        assert h.agents[0].assembly.phase is Phase.CALLER  # and noticed: it calls for help
+        s = h.agents[0].assembly
+        assert not r.success and r.on_target == [] and r.crossed == []
+        assert r.in_gap == []  # held at the lip by the cliff guard
+        assert s.calling and s.call is not None and s.call.origin == 0
 
 
-def test_swarm_self_assembles_crosses_the_gap_and_goes_on():
-    """Seed 1 (6 robots): the first to fall in calls; the 4 robots left link into a chain, cross, detach.
+def test_lone_robot_without_layer_5_or_a_cliff_sensor_falls_in():
+    with AssemblyHarness(gap_scenario(1, 0), assemble=False, seed=0) as h:
+        r = h.run(30.0, need=1)
+        assert not r.success and r.in_gap == [0]  # phototaxis alone drives into the trench
+    with AssemblyHarness(gap_scenario(1, 1), seed=1, params=HarnessParams(cliff=False)) as h:
+        r = h.run(30.0, need=1)
+        assert not r.success and r.in_gap == [0]
+        assert h.agents[0].assembly.phase is Phase.CALLER  # stranded in the trench, it only chirps
 
-    Only what works is asserted: the full 'swarm reaches the light in 4 of 5 seeds' does NOT hold yet
-    (docs/_bench_assembly.md): in other seeds too many robots fall in before the call, or joiners jam.
-    """
-    seed = 1
+
+def test_swarm_self_assembles_crosses_the_gap_and_reaches_the_light():
+    """6 robots, seed 0: the first robot held at the lip calls; a chain forms by local rules behind it,
+    crosses, detaches, and 3 robots reach the disc; nobody falls in."""
+    seed = 0
     with AssemblyHarness(gap_scenario(6, seed), seed=seed) as h:
-        r = h.run(75.0, need=6)
+        r = h.run(110.0, need=3)
         assert h.world.links() == set()  # everyone detached after crossing
+    assert r.success and r.time < 110.0
+    assert r.in_gap == [] and len(r.crossed) >= 4
     assert r.max_links >= 3 and r.attach_ok >= 3 and r.detach_ok >= 3
-    assert len(r.crossed) >= 4 and not set(r.crossed) & set(r.in_gap)
-    assert len(r.on_target) >= 1  # and at least one went on to the light on its own
