@@ -154,6 +154,7 @@ def main() -> int:
     ap.add_argument("--update-hz", type=float, default=10.0)
     ap.add_argument("--churn", type=float, default=4.0, help="seconds between stopping/starting a process (0: never)")
     ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--write", default="", help="also write the table as a docs snippet to this path")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--index", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--variant", default="writer-filter", help=argparse.SUPPRESS)
@@ -172,13 +173,27 @@ def main() -> int:
     with DomainLease() as lease, tempfile.TemporaryDirectory() as tmp:
         for v in variants:
             results.append(run_variant(v, args, lease.domain_id, Path(tmp)))
-    print(f"{args.procs} processes, {args.seconds:.0f} s per variant, publish {args.pub_hz:g} Hz, "
-          f"filter update {args.update_hz:g} Hz, churn every {args.churn:g} s")
-    print("| variant | process starts | unexpected deaths | exit codes | messages received |")
-    print("|---|---|---|---|---|")
+    lines = [f"{args.procs} processes, {args.seconds:.0f} s per variant, publish {args.pub_hz:g} Hz, "
+             f"filter update {args.update_hz:g} Hz, churn every {args.churn:g} s",
+             "",
+             "| variant | process starts | unexpected deaths | exit codes | messages received |",
+             "|---|---|---|---|---|"]
     for r in results:
-        print(f"| {r['variant']} | {r['starts']} | {r['deaths']} | {' '.join(map(str, r['codes'])) or '-'} "
-              f"| {r['rx']} |")
+        lines.append(f"| {r['variant']} | {r['starts']} | {r['deaths']} | "
+                     f"{' '.join(map(str, r['codes'])) or '-'} | {r['rx']} |")
+    print("\n".join(lines))
+    if args.write:
+        import platform
+        head = [f"## Content-filter re-subscription under churn ({Path(__file__).relative_to(ROOT)})", "",
+                f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, "
+                f"{time.strftime('%Y-%m-%d')}; DDS over UDPv4 on localhost, one isolated domain.", ""]
+        tail = ["", "- writer-filter / reader-filter call `set_content_filter` on a live subscription, as robot "
+                "nodes did before: processes abort (\"pure virtual method called\", -6) or segfault (-11).",
+                "- recreate is what robot nodes do now (`collabots_ros/nodes/filtered.py`); its message count "
+                "includes the duplicates of the 1 s overlap (several boxes alive at this 10 Hz update rate; a "
+                "robot re-centres every 0.5 m, at most every 2.5 s)."]
+        Path(args.write).write_text("\n".join(head + lines + tail) + "\n")
+        print(f"wrote {args.write}")
     return 0
 
 

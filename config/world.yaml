@@ -36,3 +36,5 @@
     link_max_force: 200.0
     solver_iterations: 20
     solver_iterations_unlinked: 10
+    cliff_ahead: 0.12
+    cliff_range: 0.05

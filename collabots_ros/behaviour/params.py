@@ -58,7 +58,7 @@ class BehaviourParams:
     k_radial: float = 1.0  # 1/s
     k_tangential: float = 0.8  # 1/s
     # finder's target probe (two chords)
-    probe_speed: float = 0.1
+    probe_speed: float = 0.15
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
 

@@ -28,6 +28,7 @@ from std_msgs.msg import Bool
 
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perimeter import ProbePhase
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
 from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
@@ -272,6 +273,7 @@ class RobotNode(Node):
             del self.neighbours[i]
         action = self.controller.step(self._perception())
         self.last_action = action
+        self._log_probe()
         self._update_trail(*self._own_xy(), action.state)
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = float(action.v), float(action.omega)
@@ -285,6 +287,26 @@ class RobotNode(Node):
             msg.header.frame_id = "world"
             msg.target.x, msg.target.y = float(c.target_x), float(c.target_y)
             self.chirp_pub.publish(msg)
+
+    _probe_key = (0, 0, False)
+
+    def _log_probe(self) -> None:
+        """The finder's probe, phase by phase, in the robot's log (what a failed run is read from)."""
+        m = self.controller.memory
+        pr = m.probe
+        key = (int(pr.phase), pr.retries, m.target is not None)
+        if key == self._probe_key:
+            return
+        self._probe_key = key
+        x, y = self._own_xy()
+        where = f"at ({x:.2f}, {y:.2f}) t {self._now():.1f}"
+        if pr.phase == ProbePhase.DONE and pr.estimate is not None:
+            cx, cy, r = pr.estimate
+            self.get_logger().info(f"probe done {where}: disc centre ({cx:.2f}, {cy:.2f}) r {r:.2f}, "
+                                   f"{pr.retries} retries")
+        else:
+            self.get_logger().info(f"probe {pr.phase.name.lower()} {where}, retries {pr.retries}, "
+                                   f"target {'known' if m.target is not None else 'unknown'}")
 
     def _publish_state(self) -> None:
         if self.odom is None:

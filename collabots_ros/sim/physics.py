@@ -25,7 +25,10 @@ __all__ = ["WorldParams", "World", "GRAVITY"]
 
 GRAVITY = 9.81
 _RAY_BATCH = 8192  # stay below pybullet's per-call ray limit
-_CHAMFER = 0.01  # m, 45 deg chamfer of the body's bottom edge
+# m, the bevel of the body's bottom edge: 2 cm in, 5 mm up (14 deg). A 45 deg 1 x 1 cm chamfer stopped
+# 7 of 80 straight runs on 3 mm roughness: a terrain vertex against a 45 deg face needs m g tan 45 = 4.9 N
+# of push, over max_drive_force; at 14 deg it is 1.2 N (docs/simulation.md)
+_BEVEL_IN, _BEVEL_UP = 0.02, 0.005
 
 
 @dataclass(frozen=True)
@@ -176,9 +179,12 @@ class World:
             body = p.createMultiBody(0, shape, basePosition=[0, 0, hmin], physicsClientId=c)
         else:
             # heightfield data index = i + j*numRows: i runs along x (rows), j along y (columns)
+            # internal-edge filtering: without it a body sliding across a triangle seam meets the seam's
+            # edge as a wall (2 of 30 straight runs stuck on 3 mm roughness; 0 of 30 with it)
             shape = p.createCollisionShape(
                 p.GEOM_HEIGHTFIELD, meshScale=[cx, cy, 1.0], heightfieldData=h.ravel().tolist(),
-                numHeightfieldRows=nx, numHeightfieldColumns=ny, physicsClientId=c)
+                numHeightfieldRows=nx, numHeightfieldColumns=ny, flags=p.GEOM_CONCAVE_INTERNAL_EDGE,
+                physicsClientId=c)
             # pybullet centres the heightfield on its height range: lift it by the mid height
             arena = self.scenario.arena
             body = p.createMultiBody(0, shape, basePosition=[arena.width / 2, arena.height / 2, (hmin + hmax) / 2],
@@ -303,7 +309,7 @@ class World:
         return list(range(len(pts)))
 
     def _robot_shape(self) -> int:
-        """A convex disc body whose bottom edge is chamfered by `_CHAMFER` at 45 deg.
+        """A convex disc body whose bottom edge is bevelled (`_BEVEL_IN` in, `_BEVEL_UP` up).
 
         The flat bottom is the support area (a chain of them bridges a gap); the chamfer lets the
         body ride over heightfield ridges and a lip a few mm high, where a sharp cylinder edge catches.
@@ -313,7 +319,7 @@ class World:
         k = 8  # an octagon: as cheap as a cylinder primitive against the heightfield, 16 sides cost 2x
         ang = 2 * np.pi * np.arange(k) / k
         h2 = pr.robot_height / 2
-        rings = [(pr.robot_radius, h2), (pr.robot_radius, -h2 + _CHAMFER), (pr.robot_radius - _CHAMFER, -h2)]
+        rings = [(pr.robot_radius, h2), (pr.robot_radius, -h2 + _BEVEL_UP), (pr.robot_radius - _BEVEL_IN, -h2)]
         verts = [[r * math.cos(a), r * math.sin(a), z] for r, z in rings for a in ang]
         return p.createCollisionShape(p.GEOM_MESH, vertices=verts, physicsClientId=self._cid)
 

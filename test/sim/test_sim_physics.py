@@ -276,3 +276,37 @@ def test_bad_parameters_are_rejected() -> None:
             w.set_command(0, float("nan"), 0.0)
         with pytest.raises(ValueError, match="already spawned"):
             w.spawn_robots()
+
+
+def test_no_straight_run_stalls_on_rough_ground() -> None:
+    """perimeter8's 3 mm roughness: a robot driven straight never stops dead on a terrain vertex.
+
+    The first start is where a 45-deg-chamfered body stopped for good (x = 3.41, a probing finder
+    stalled there over the runtime); the others are random. Progress is judged away from the walls.
+    """
+    import dataclasses
+
+    from collabots_ros.sim.scenario import load_scenario
+
+    sc = load_scenario(str(Path(__file__).resolve().parents[1] / "data" / "perimeter8.yaml"))
+    rng = np.random.default_rng(7)
+    starts = [(3.25, 3.14, 0.0), (0.62, 2.7, 0.72)] + [
+        (float(x), float(y), float(a)) for x, y, a in zip(rng.uniform(0.5, 3.5, 10), rng.uniform(0.5, 3.5, 10),
+                                                         rng.uniform(-math.pi, math.pi, 10))]
+    for x0, y0, yaw in starts:
+        robots = dataclasses.replace(sc.robots, count=1, positions=[(x0, y0)])
+        w = World(dataclasses.replace(sc, robots=robots), WorldParams())
+        try:
+            w.spawn_robots([yaw])
+            last = w.ground_truth(0)[:2]
+            for k in range(120 * 5):
+                w.set_command(0, 0.15, 0.0)
+                w.step(1)
+                if k % 60 == 59:  # every 0.5 s: at 0.15 m/s a free robot covers 7.5 cm
+                    g = w.ground_truth(0)[:2]
+                    if 0.25 < g[0] < 3.75 and 0.25 < g[1] < 3.75 and k > 120:
+                        step = math.hypot(g[0] - last[0], g[1] - last[1])
+                        assert step > 0.04, f"start {(x0, y0, yaw)}: stalled at {g} ({step:.3f} m in 0.5 s)"
+                    last = g
+        finally:
+            w.close()
