@@ -137,6 +137,10 @@ def main() -> int:
         if off["received"] > 0:
             lines.append(f"- N={n}: received with filter / without = {on['received'] / off['received']:.2f}; "
                          f"RTF with / without = {on['rtf_median'] / off['rtf_median']:.2f}")
+    lines.append("- With the filter on, a robot that moved 0.5 m subscribes anew and keeps the old subscriptions "
+                 "for 1 s (collabots_ros/nodes/filtered.py), so received includes that overlap's duplicates.")
+    lines.append("- The load figure is the 1-minute load average when the run ended; a nice'd single-process job "
+                 "may have run beside it.")
     Path(a.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
