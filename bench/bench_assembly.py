@@ -1,11 +1,13 @@
 """Self-assembly on gap.yaml (real pybullet, no ROS): success rate and time to reach the light
 against robot count, with and without layer 5; writes docs/_bench_assembly.md.
 
-Usage: python bench/bench_assembly.py [--seeds 5] [--until 150] [--counts 3 4 6] [--follow-gap 0.6]
+Usage: python bench/bench_assembly.py [--seeds 5] [--until 150] [--counts 3 4 6 8] [--no-cliff]
 """
 from __future__ import annotations
 
 import argparse
+import datetime
+import math
 import os
 import platform
 import statistics
@@ -28,42 +30,51 @@ def machine() -> str:
     return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
 
 
-def run(count: int, seed: int, assemble: bool, until: float, follow_gap: float) -> tuple[bool, float, int, int, int, float]:
+def run(count: int, seed: int, assemble: bool, until: float, cliff: bool) -> tuple:
     need = 1 if count == 1 else 3
     t0 = time.perf_counter()
     with AssemblyHarness(gap_scenario(count, seed), assemble=assemble, seed=seed,
-                         params=HarnessParams(follow_gap=follow_gap)) as h:
+                         params=HarnessParams(cliff=cliff)) as h:
         r = h.run(until, need)
-    return r.success, r.time, len(r.crossed), len(r.in_gap), r.max_links, time.perf_counter() - t0
+    return r.success, r.time, len(r.crossed), len(r.in_gap), r.max_links, time.perf_counter() - t0, r.cross_time
+
+
+def median_or_dash(xs: list[float]) -> str:
+    xs = [x for x in xs if math.isfinite(x)]
+    return f"{statistics.median(xs):.1f}" if xs else "-"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
-    ap.add_argument("--counts", type=int, nargs="+", default=[3, 4, 6])
-    ap.add_argument("--follow-gap", type=float, default=0.6)
+    ap.add_argument("--counts", type=int, nargs="+", default=[3, 4, 6, 8])
+    ap.add_argument("--no-cliff", action="store_true", help="robots without the cliff (drop) sensor")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     rows = []
     cases = [(1, False), (1, True)] + [(n, a) for n in args.counts for a in (False, True)]
     for count, assemble in cases:
-        res = [run(count, s, assemble, args.until, args.follow_gap) for s in range(args.seeds)]
+        res = [run(count, s, assemble, args.until, not args.no_cliff) for s in range(args.seeds)]
         ok = [r for r in res if r[0]]
-        t_med = statistics.median(r[1] for r in ok) if ok else float("nan")
         row = (count, "on" if assemble else "off", f"{len(ok)}/{len(res)}",
-               f"{t_med:.1f}" if ok else "-", f"{statistics.median(r[2] for r in res):g}",
+               median_or_dash([r[6] for r in res]), median_or_dash([r[1] for r in ok]),
+               f"{statistics.median(r[2] for r in res):g}",
                f"{statistics.median(r[3] for r in res):g}", f"{max(r[4] for r in res)}",
                f"{statistics.median(r[5] for r in res):.1f}")
         print(" | ".join(map(str, row)), flush=True)
         rows.append(row)
     lines = [
         "## Self-assembly on gap.yaml (`python bench/bench_assembly.py`)", "",
-        f"Machine: {machine()}. Real pybullet (dt 1/120), 10 Hz control, harness approach = light slope"
-        f" + weave, follow_gap {args.follow_gap} m; seeds 0..{args.seeds - 1}; bound {args.until:g} s sim.",
-        "Success: 3 robots (1 for a lone robot) have stood on the target disc. Medians over seeds.", "",
-        "| robots | layer 5 | success | time to 3 on target (s, median of successes) | crossed | fell into the gap | max links | wall s/run |",
-        "|---|---|---|---|---|---|---|---|",
+        f"Machine: {machine()}; {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.",
+        f"Real pybullet (dt 1/120), 10 Hz control, harness approach = light slope + weave, cliff sensor "
+        f"{'off' if args.no_cliff else 'on'}; seeds 0..{args.seeds - 1}; bound {args.until:g} s sim.",
+        "Success: 3 robots (1 for a lone robot) have stood on the target disc within the bound. Time to cross:"
+        " sim s until 3 robots (1) are past the trench, median over the seeds where they got there; time to"
+        " the light: median over successes. Crossed / fell in: medians over seeds; max links: the most at once"
+        " over all seeds. Wall time was measured while other jobs shared the 2 cores.", "",
+        "| robots | layer 5 | success | time to cross (s) | time to 3 on target (s) | crossed | fell into the gap | max links | wall s/run |",
+        "|---|---|---|---|---|---|---|---|---|",
     ] + ["| " + " | ".join(map(str, r)) + " |" for r in rows]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")

@@ -180,6 +180,7 @@ class SelfAssembly:
         self._links_seen: set[int] = set()
         self.calling = False  # this robot's own call is out (it chirps while it is not yet crossing)
         self._drop_since = math.nan  # sim time the cliff sensor started reading a drop ahead
+        self._across = False  # the chain's rear-most member got past the line (the crossing succeeded)
 
     # -- the robot node's side -----------------------------------------------------------------
     @property
@@ -255,9 +256,11 @@ class SelfAssembly:
                 self._request(p.t, other, False)
             if not self.links:
                 self.phase, self.heading_vote, self.track = Phase.DONE, math.nan, deque()
-                if self.call is not None:
+                if self.call is not None and self._across:
                     self.served.add(self.call.origin)
-                self.call = None
+                elif not self._across:
+                    self.phase = Phase.IDLE  # the chain gave up short of the line: free to call or join again
+                self.call, self.calling, self._across = None, False, False
                 return None
             return Wish(0.0, 0.0)
         return None  # IDLE, DONE
@@ -430,11 +433,17 @@ class SelfAssembly:
             if abs(err) > prm.align_tolerance and d > prm.contact_range:
                 return Wish(0.0, self._turn(err))
             if d <= prm.contact_range - 0.01:
+                if abs(err) > 2.0 * prm.align_tolerance:
+                    # a crooked link makes a chain that drives crabwise and twists: back off and retry
+                    return Wish(-prm.dock_speed, self._turn(err))
                 self._request(p.t, end.robot_id, True)
                 return Wish(0.0, 0.0)
-            # drive at the dock point, correcting the line sideways through the turn rate
-            bearing = math.atan2(dy - sigma * 0.02 * uy - p.y, dx - sigma * 0.02 * ux - p.x)
-            return Wish(prm.dock_speed, self._turn(wrap(bearing - p.yaw)))
+            # drive at the dock point along the axis: correct the sideways offset through the heading, less
+            # and less near contact, so the joiner arrives square to the end
+            lat = -(p.x - dx) * math.sin(face) + (p.y - dy) * math.cos(face)
+            fade = max(0.0, min(1.0, (d - prm.contact_range) / 0.1))
+            want = face - fade * max(-0.25, min(0.25, 3.0 * lat))
+            return Wish(prm.dock_speed, self._turn(wrap(want - p.yaw)))
         # later joiners wait beside the staging point (on their own side), out of the docking corridor
         side = 1.0 if -(p.x - sx) * uy + (p.y - sy) * ux >= 0 else -1.0
         qx, qy = sx - side * rank * prm.queue_spacing * uy, sy + side * rank * prm.queue_spacing * ux
@@ -480,6 +489,7 @@ class SelfAssembly:
         pos = [(p.x, p.y)] + [(peers[r].x, peers[r].y) for r in comp if r in peers]
         rear = min(x * ux + y * uy for x, y in pos)
         line = (c.mx * ux + c.my * uy + prm.meet_back + prm.pass_margin) if c is not None else -math.inf
+        self._across = rear >= line
         if rear >= line or p.t - self.cross_start > prm.cross_timeout or (not self.links and c is None):
             self.phase = Phase.RELEASE
             return Wish(0.0, 0.0)

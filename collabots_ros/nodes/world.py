@@ -2,7 +2,7 @@
 
     ros2 run collabots_ros world --ros-args -p scenario:=default -p real_time_factor:=1.0
 
-Publishes /clock (sim time), per robot /robot_<id>/{odom, proximity, light, ground}, /world/status and
+Publishes /clock (sim time), per robot /robot_<id>/{odom, proximity, light, ground, cliff}, /world/status and
 /world/ground_truth (for the measurement component only); drives each body from /robot_<id>/cmd_vel;
 serves /world/link (collabots_msgs/srv/Link) for self-assembly links between touching bodies.
 """
@@ -27,7 +27,7 @@ from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Illuminance, LaserScan
+from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.config_paths import find_scenario
@@ -117,7 +117,8 @@ class WorldNode(Node):
             self.pubs[rid] = (self.create_publisher(Odometry, f"{ns}/odom", SENSOR_QOS),
                               self.create_publisher(LaserScan, f"{ns}/proximity", SENSOR_QOS),
                               self.create_publisher(Illuminance, f"{ns}/light", SENSOR_QOS),
-                              self.create_publisher(Bool, f"{ns}/ground", SENSOR_QOS))
+                              self.create_publisher(Bool, f"{ns}/ground", SENSOR_QOS),
+                              self.create_publisher(Range, f"{ns}/cliff", SENSOR_QOS))
             self.create_subscription(Twist, f"{ns}/cmd_vel", self._cmd_cb(rid), 10)
         self.create_service(Link, "/world/link", self._on_link)
         self.sched = {k: Every(p[f"{k}_rate"]) for k in ("odom", "proximity", "light", "ground",
@@ -157,8 +158,10 @@ class WorldNode(Node):
         if due["proximity"] and ids:
             scans = w.proximity_many(ids, self.rng)
         r = w.params.robot_radius
+        # the cliff (drop) sensor is a ground sensor too: same rate, one ray batch for all robots
+        drops = w.cliff_many(ids) if due["ground"] and ids else None
         for k, rid in enumerate(ids):
-            odom_pub, scan_pub, light_pub, ground_pub = self.pubs[rid]
+            odom_pub, scan_pub, light_pub, ground_pub, cliff_pub = self.pubs[rid]
             if due["odom"]:
                 x, y, yaw, vx, vy, wz = w.odometry(rid, self.rng)
                 m = Odometry()
@@ -185,6 +188,14 @@ class WorldNode(Node):
                 light_pub.publish(li)
             if due["ground"]:
                 ground_pub.publish(Bool(data=w.ground(rid)))
+                c = Range()
+                c.header.stamp, c.header.frame_id = stamp, f"robot_{rid}/cliff"
+                c.radiation_type = Range.INFRARED
+                c.field_of_view = 0.0  # one ray, straight down the body's -z, cliff_ahead in front of the centre
+                # range = the floor's distance below the bottom face (the drop); max_range = nothing within reach
+                c.min_range, c.max_range = 0.0, float(w.params.cliff_range)
+                c.range = float(drops[k])
+                cliff_pub.publish(c)
         if due["ground_truth"]:
             gt = w.ground_truth_all()
             m = SwarmGroundTruth()

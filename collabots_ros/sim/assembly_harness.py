@@ -51,6 +51,8 @@ class HarnessParams:
     weave_period: float = 5.0  # s
     avoid_distance: float = 0.15  # m clearance where the approach starts slowing
     stop_distance: float = 0.03  # m clearance where it stops
+    k_avoid: float = 1.5  # rad/s of turn away from the nearest thing ahead, at contact
+    settle_time: float = 1.5  # s a robot keeps driving once on the disc, so it does not block the disc's edge
     follow_gap: float = 0.0  # m; > 0: keep this far behind any heard robot ahead along the light (a scout leads)
     cliff: bool = True  # robots carry the world's cliff (drop) sensor; False: no cliff sensor (nan)
 
@@ -70,14 +72,19 @@ class Phototaxis:
     params: HarnessParams
     phase: float = 0.0  # weave phase of this robot
     slope: LightSlope = field(default_factory=LightSlope)
+    on_since: float = math.nan  # sim time the ground sensor started reading the disc
 
     def propose(self, p: Perception, m: Memory) -> Wish:
         hp = self.params
         self.slope.add(p.t, p.x, p.y, p.light)
         for n in m.neighbours:
             self.slope.add(n.stamp, n.x, n.y, n.fitness)
-        if p.on_target:
-            return Wish(0.0, 0.0)  # the ground sensor reads the proper area: stay
+        if not p.on_target:
+            self.on_since = math.nan
+        elif not math.isfinite(self.on_since):
+            self.on_since = p.t
+        if p.on_target and p.t - self.on_since >= hp.settle_time:
+            return Wish(0.0, 0.0)  # the ground sensor reads the proper area: stay (after making room)
         h = self.slope.heading(p.t)
         h = p.yaw if not math.isfinite(h) else h
         h += hp.weave * math.sin(2 * math.pi * p.t / hp.weave_period + self.phase)
@@ -94,22 +101,26 @@ class Phototaxis:
 
 
 def protect(w: Wish, p: Perception, m: Memory, hp: HarnessParams, radius: float) -> Wish:
-    """Scale forward speed by the clearance ahead (rays and heard robots within 1 rad of the travel)."""
+    """Scale forward speed by the clearance ahead (rays and heard robots within 1 rad of the travel) and turn
+    away from the nearest such obstacle's side, harder when closer (as layer 0's filter does)."""
     if w.v == 0.0:
         return w
     ahead = 0.0 if w.v > 0 else math.pi
-    clear = math.inf
+    clear, bearing = math.inf, 0.0
     for rng, ang in zip(p.ranges.tolist(), p.ray_angles.tolist()):
-        if rng < p.range_max and abs(wrap(ang - ahead)) <= 1.0:
-            clear = min(clear, rng - radius)
+        off = wrap(ang - ahead)
+        if rng < p.range_max and abs(off) <= 1.0 and rng - radius < clear:
+            clear, bearing = rng - radius, off
     for n in m.neighbours:
         b = wrap(math.atan2(n.y - p.y, n.x - p.x) - p.yaw - ahead)
-        if abs(b) <= 1.0:
-            clear = min(clear, math.hypot(n.x - p.x, n.y - p.y) - 2 * radius)
+        if abs(b) <= 1.0 and math.hypot(n.x - p.x, n.y - p.y) - 2 * radius < clear:
+            clear, bearing = math.hypot(n.x - p.x, n.y - p.y) - 2 * radius, b
     if clear >= hp.avoid_distance:
         return w
     scale = max(0.0, min(1.0, (clear - hp.stop_distance) / (hp.avoid_distance - hp.stop_distance)))
-    return Wish(w.v * scale, w.omega)
+    side = (-1.0 if bearing >= 0.0 else 1.0) * (1.0 if w.v > 0 else -1.0)
+    turn = hp.k_avoid * (1.0 - max(0.0, clear) / hp.avoid_distance)
+    return Wish(w.v * scale, max(-1.5, min(1.5, w.omega + side * turn)))
 
 
 @dataclass
@@ -127,6 +138,7 @@ class Agent:
 class RunResult:
     success: bool
     time: float  # sim s when the need-th robot reached the target (or the end of the run)
+    cross_time: float  # sim s when the need-th robot got past the gap (nan if fewer did)
     on_target: list[int]  # robots that reached the target disc (ground sensor) at some time
     crossed: list[int]  # robots whose centre is past the gap's far edge
     in_gap: list[int]  # robots below the ground (fell into the trench)
@@ -159,6 +171,8 @@ class AssemblyHarness:
         self.max_links = 0
         self.refusals: list[str] = []
         self.reached: dict[int, float] = {}  # robot -> sim time it first stood on the target disc
+        self.crossed_at: dict[int, float] = {}  # robot -> sim time its centre first got past the gap
+        self._edge = self.far_edge() + self.world.params.robot_radius
 
     @property
     def t(self) -> float:
@@ -228,6 +242,8 @@ class AssemblyHarness:
         for rid in self.agents:
             if rid not in self.reached and w.ground(rid):
                 self.reached[rid] = w.sim_time
+            if rid not in self.crossed_at and w.ground_truth(rid)[0] > self._edge:
+                self.crossed_at[rid] = w.sim_time
 
     def _links(self, s: SelfAssembly) -> None:
         """Execute the robot's link requests at the world (the /world/link service over ROS)."""
@@ -253,7 +269,9 @@ class AssemblyHarness:
         on = sorted(self.reached)
         edge = self.far_edge()
         done = len(on) >= need
+        across = sorted(self.crossed_at.values())
         return RunResult(success=done, time=sorted(self.reached.values())[need - 1] if done else w.sim_time,
+                         cross_time=across[need - 1] if len(across) >= need else math.nan,
                          on_target=on,
                          crossed=[rid for rid in ids if w.ground_truth(rid)[0] > edge + w.params.robot_radius],
                          in_gap=[rid for rid in ids if w.position3(rid)[2] < -0.02],

@@ -29,6 +29,7 @@ _RAY_BATCH = 8192  # stay below pybullet's per-call ray limit
 # 7 of 80 straight runs on 3 mm roughness: a terrain vertex against a 45 deg face needs m g tan 45 = 4.9 N
 # of push, over max_drive_force; at 14 deg it is 1.2 N (docs/simulation.md)
 _BEVEL_IN, _BEVEL_UP = 0.02, 0.005
+_LIP_RELIEF = 0.003  # m, heightfield samples under a gap's lip boxes sink this far below the box tops
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,8 @@ class WorldParams:
     max_drive_force: float = 1.5  # N, both motors: climbs asin(1.5 / (0.5 * 9.81)) = 17.8 deg at most
     motor_tau: float = 0.05  # s, time constant of the wheel speed loop
     link_max_force: float = 200.0  # N, strength of a self-assembly link
-    solver_iterations: int = 20  # while links exist: 10 lets a 3-robot chain sag 12 mm and jam on a gap's far lip
+    # with the 5 mm bevel, 3/4/5-robot chains driven over gap.yaml crossed 2/5/6 of 9 runs at 20, 7/9/9 at 40
+    solver_iterations: int = 40  # while links exist: with fewer a chain's lead sags and jams on a gap's far lip
     solver_iterations_unlinked: int = 10  # contacts alone are fine with 10, and it is cheaper with many robots
     cliff_ahead: float = 0.12  # m from the centre along the heading: 4 cm before the hull, room to brake
     cliff_range: float = 0.05  # m below the bottom face the cliff sensor reaches (reads this when no floor)
@@ -166,6 +168,16 @@ class World:
                 x0, x1, y0, y1 = z.extent()
                 # one cell beyond the opening: the sloped cell walls end up under the lip boxes
                 inside = (gx > x0 - cx) & (gx < x1 + cx) & (gy > y0 - cy) & (gy < y1 + cy)
+                # the crease where the floor meets a carved cell lies under a lip box, flush with its top: a
+                # body on the lip touched it and was held there (pushed towards the trench, up to 1.6 N);
+                # sink the samples under the lips a little so only the box's flat top carries the body
+                if z.axis == "x":
+                    under = (((gx > x0 - 2 * cx) & (gx <= x0 - cx)) | ((gx >= x1 + cx) & (gx < x1 + 2 * cx))) \
+                        & (gy >= y0) & (gy <= y1)
+                else:
+                    under = (((gy > y0 - 2 * cy) & (gy <= y0 - cy)) | ((gy >= y1 + cy) & (gy < y1 + 2 * cy))) \
+                        & (gx >= x0) & (gx <= x1)
+                h[under & ~inside] = np.minimum(h[under & ~inside], -_LIP_RELIEF)
                 h[inside] = -z.depth
         return h, cx, cy
 
