@@ -60,7 +60,8 @@ class AssemblyParams:
     join_wait: float = 6.0  # s without a heard joiner before a chain of chain_min sets off
     vote_self: float = 0.2  # weight of the own light-slope heading in the vote update
     pass_margin: float = 0.45  # m the rear-most member must get past the call point
-    cross_timeout: float = 40.0  # s of collective drive before giving up and detaching
+    cross_timeout: float = 40.0  # s of collective drive before giving up (backing off the trench, then detaching)
+    back_time: float = 2.0  # s a stalled chain reverses before it tries again, or before it detaches on giving up
     chirp_period: float = 1.0  # s between the caller's ASSEMBLE chirps
     call_duration: float = 120.0  # s the caller keeps chirping
     link_retry: float = 1.0  # s between link requests to the same robot
@@ -181,6 +182,8 @@ class SelfAssembly:
         self.calling = False  # this robot's own call is out (it chirps while it is not yet crossing)
         self._drop_since = math.nan  # sim time the cliff sensor started reading a drop ahead
         self._across = False  # the chain's rear-most member got past the line (the crossing succeeded)
+        self._back_until = -math.inf  # sim time until which the chain reverses (stalled, or giving up)
+        self._giving_up = False
 
     # -- the robot node's side -----------------------------------------------------------------
     @property
@@ -490,15 +493,24 @@ class SelfAssembly:
         rear = min(x * ux + y * uy for x, y in pos)
         line = (c.mx * ux + c.my * uy + prm.meet_back + prm.pass_margin) if c is not None else -math.inf
         self._across = rear >= line
-        if rear >= line or p.t - self.cross_start > prm.cross_timeout or (not self.links and c is None):
-            self.phase = Phase.RELEASE
+        backing = p.t < self._back_until
+        if rear >= line or not self.links or (self._giving_up and not backing):
+            self.phase, self._giving_up = Phase.RELEASE, False
             return Wish(0.0, 0.0)
+        if not backing and p.t - self.cross_start > prm.cross_timeout:
+            # give up: first back the whole chain off the trench (detaching over it drops the lead in)
+            self._giving_up, self._back_until, backing = True, p.t + prm.back_time, True
+        elif not backing and p.t - self.cross_start > 2.0 * prm.stuck_time:
+            old = [(x, y) for t, x, y in self.track if t <= p.t - prm.stuck_time]
+            if old and math.hypot(p.x - old[-1][0], p.y - old[-1][1]) < prm.stuck_progress:
+                # stalled (the lead against the far lip): every member sees the same stall, all back off together
+                self._back_until, backing = p.t + prm.back_time, True
         # a rigid chain cannot turn on its wheels: drive along its axis, only trimming the heading;
         # a member that docked at the head faces backwards and drives in reverse
         sign = 1.0 if math.cos(wrap(h - p.yaw)) >= 0 else -1.0
         axis = h if sign > 0 else wrap(h + math.pi)
         omega = max(-0.3, min(0.3, prm.k_heading * wrap(axis - p.yaw)))
-        return Wish(sign * prm.chain_speed, omega)
+        return Wish((-sign if backing else sign) * prm.chain_speed, omega)
 
     # -- pieces ------------------------------------------------------------------------------------
     def _vote(self, p: Perception, peers: dict[int, Neighbour]) -> None:

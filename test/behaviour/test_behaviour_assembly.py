@@ -286,3 +286,36 @@ def test_controller_hooks_publish_calls_links_and_skip_protection_while_docking(
     s.links, s.call = set(), Call(7, 3.0, 1.0, 0.2)
     act = c.step(Perception(t=0.3, x=1.0, y=1.0, yaw=0.0, ranges=near, ray_angles=rays))
     assert act.layer == Layer.ASSEMBLY and act.v == pytest.approx(0.0)
+
+
+def test_a_stalled_chain_backs_off_and_a_chain_that_gives_up_detaches_off_the_trench():
+    prm = AssemblyParams(chain_length=2, chain_min=2, vote_self=0.0, cross_timeout=10.0, back_time=2.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.propose(perc(0.0, 2.0, 1.0, chirps=[call(7, 2.0, 1.0)]), m)  # seeds at M = (2, 1)
+    a.heading_vote, a.links, a._links_seen = 0.0, {2}, {2}
+    nb = AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1,), heading_vote=0.0, stamp=0.0)
+    m.neighbours = [nb]
+    t, x, speeds = 0.1, 2.0, []
+    while t < 4.0:  # driving, then stuck at x = 2.5 (the lead against the far lip)
+        x = min(2.5, x + 0.02)
+        nb.x, nb.stamp = x - 0.17, t
+        w = a.propose(perc(t, x, 1.0), m)
+        speeds.append(w.v)
+        t += 0.1
+    assert a.phase is Phase.CROSS and speeds[0] > 0
+    while t < 7.0:
+        w = a.propose(perc(t, 2.5, 1.0), m)
+        speeds.append(w.v)
+        t += 0.1
+    assert min(speeds) == pytest.approx(-prm.chain_speed)  # stalled: it reversed
+    released = None
+    while t < 16.0:
+        w = a.propose(perc(t, 2.5, 1.0), m)
+        if a.phase is Phase.RELEASE and released is None:
+            released = t
+        t += 0.1
+    assert released is not None and released > 10.0 + prm.back_time - 0.15  # backed off before detaching
+    assert (2, False) in a.link_requests or a.links == {2}
+    a.link_result(2, False, True)
+    a.propose(perc(t, 2.5, 1.0), m)
+    assert a.phase is Phase.IDLE and 7 not in a.served  # not across: free to call or join again
