@@ -273,7 +273,10 @@ class SelfAssembly:
         self.slope.add(p.t, p.x, p.y, p.light)
         for n in peers.values():
             if (n.robot_id, n.stamp) not in getattr(self, "_seen_samples", set()):
-                self.slope.add(n.stamp, n.x, n.y, n.fitness)
+                # a RobotState's fitness is its reading at (best_x, best_y) when it names them (the robot
+                # node's PSO best), else at its own position (the harness)
+                bx, by = (n.best_x, n.best_y) if math.isfinite(n.best_x) and math.isfinite(n.best_y) else (n.x, n.y)
+                self.slope.add(n.stamp, bx, by, n.fitness)
         self._seen_samples = {(n.robot_id, n.stamp) for n in peers.values()}
         self.track.append((p.t, p.x, p.y))
         while self.track and p.t - self.track[0][0] > 2.0 * self.params.stuck_time + 0.2:

@@ -319,3 +319,13 @@ def test_a_stalled_chain_backs_off_and_a_chain_that_gives_up_detaches_off_the_tr
     a.link_result(2, False, True)
     a.propose(perc(t, 2.5, 1.0), m)
     assert a.phase is Phase.IDLE and 7 not in a.served  # not across: free to call or join again
+
+
+def test_heard_light_samples_sit_where_the_reading_was_taken():
+    """The robot node's RobotState carries fitness at (best_x, best_y); the harness's at the robot itself."""
+    a, m = SelfAssembly(0), Memory(robot_id=0)
+    for k in range(12):  # robot 1 stands at (1, 1) but reports readings taken along +y
+        m.neighbours = [Neighbour(robot_id=1, x=1.0, y=1.0, stamp=0.1 * k, fitness=0.1 + 0.02 * k,
+                                  best_x=2.0 + 0.01 * (k % 3), best_y=1.0 + 0.1 * k)]
+        a.propose(perc(0.1 * k, 0.0, 0.0, light=math.nan), m)  # own reading left out: only the heard ones
+    assert a.slope.heading(1.2) == pytest.approx(math.pi / 2, abs=0.35)
