@@ -21,11 +21,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
+from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Illuminance, LaserScan
+from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
+from collabots_ros.behaviour.assembly import SelfAssembly
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perimeter import ProbePhase
@@ -52,6 +54,11 @@ ROBOT_PARAMS: list[ParamSpec] = [
               "m; the content-filter box is comm_range + margin and re-set after moving this far"),
     ParamSpec("content_filter", True, None, None,
               "use DDS content filters on sender position (false: receiver-side distance check only)"),
+    # off by default: over the runtime on flat perimeter8 it fired falsely (all 8 robots linked up, no
+    # perimeter): its lip guard reads a drop where none is that matters, e.g. near the arena walls
+    ParamSpec("assembly", False, None, None,
+              "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md); "
+              "e.g. swarm --robot-param assembly:=true"),
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
     ParamSpec("state_rate", 5.0, 0.1, 100.0, "Hz; RobotState on /swarm/pose"),
     ParamSpec("status_rate", 1.0, 0.1, 10.0, "Hz; RobotStatus counters on <ns>/status"),
@@ -96,7 +103,11 @@ class RobotNode(Node):
         self.trail: list[int] = []  # places visited since the start, loop-erased
         self.deposited = False
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
-        self.controller = Controller(self.robot_id, self.behaviour, rng)
+        # layer 5: its link requests go to the world's /world/link service, answers come back to it
+        self.assembly = SelfAssembly(self.robot_id) if bool(p["assembly"]) else None
+        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly)
+        self.link_client = self.create_client(Link, "/world/link")
+        self._link_pending: set[tuple[int, bool]] = set()
         expected_ns = f"/robot_{self.robot_id}"
         if self.get_namespace() != expected_ns:
             self.get_logger().warn(f"namespace is {self.get_namespace()!r}; the world drives robot "
@@ -107,7 +118,9 @@ class RobotNode(Node):
         self.scan: LaserScan | None = None
         self.light = 0.0
         self.on_target = False
+        self.cliff = math.nan  # m of drop ahead (nan until the world's cliff sensor is heard)
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(Range, "cliff", self._on_cliff, qos_profile_sensor_data)
         self.create_subscription(LaserScan, "proximity", self._on_scan, qos_profile_sensor_data)
         self.create_subscription(Illuminance, "light", self._on_light, qos_profile_sensor_data)
         self.create_subscription(Bool, "ground", self._on_ground, qos_profile_sensor_data)
@@ -155,6 +168,9 @@ class RobotNode(Node):
     def _on_light(self, msg: Illuminance) -> None:
         self.light = msg.illuminance if math.isfinite(msg.illuminance) else 0.0
 
+    def _on_cliff(self, msg: Range) -> None:
+        self.cliff = float(msg.range) if math.isfinite(msg.range) and msg.range >= 0.0 else math.nan
+
     def _on_ground(self, msg: Bool) -> None:
         self.on_target = bool(msg.data)
 
@@ -182,7 +198,10 @@ class RobotNode(Node):
             layer=m.layer, stamp=self._now(), fitness=m.best_fitness, best_x=m.best_x, best_y=m.best_y,
             on_target=m.on_target, perimeter_angle=m.perimeter_angle if math.isfinite(m.perimeter_angle)
             else math.nan, target_x=m.target_x if target_ok else math.nan,
-            target_y=m.target_y if target_ok else math.nan)
+            target_y=m.target_y if target_ok else math.nan,
+            # links name robots by id: anything else is dropped, not trusted
+            links=tuple(int(i) for i in m.links[:16] if int(i) <= self.limits.max_robot_id and int(i) != m.robot_id),
+            heading_vote=m.heading_vote if math.isfinite(m.heading_vote) else math.nan)
 
     def _on_chirp(self, m: Chirp) -> None:
         if m.sender_id == self.robot_id:
@@ -262,7 +281,8 @@ class RobotNode(Node):
         return Perception(t=now, x=pos.x, y=pos.y, yaw=quat_to_yaw(o.pose.pose.orientation),
                           vx=tw.linear.x, vy=tw.linear.y, omega=tw.angular.z, ranges=ranges,
                           ray_angles=angles, range_max=range_max, light=self.light,
-                          on_target=self.on_target, neighbours=dict(self.neighbours), chirps=chirps)
+                          on_target=self.on_target, neighbours=dict(self.neighbours), chirps=chirps,
+                          cliff=self.cliff)
 
     def _control(self) -> None:
         if self.odom is None:
@@ -274,6 +294,9 @@ class RobotNode(Node):
         action = self.controller.step(self._perception())
         self.last_action = action
         self._log_probe()
+        if self.assembly is not None:
+            for other, attach in self.assembly.link_requests:
+                self._request_link(int(other), bool(attach))
         self._update_trail(*self._own_xy(), action.state)
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = float(action.v), float(action.omega)
@@ -287,6 +310,24 @@ class RobotNode(Node):
             msg.header.frame_id = "world"
             msg.target.x, msg.target.y = float(c.target_x), float(c.target_y)
             self.chirp_pub.publish(msg)
+
+    def _request_link(self, other: int, attach: bool) -> None:
+        """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
+        key = (other, attach)
+        if key in self._link_pending or not self.link_client.service_is_ready():
+            return  # asked already, or the world's service is not matched yet: layer 5 asks again
+        self._link_pending.add(key)
+        req = Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach)
+
+        def done(fut) -> None:
+            self._link_pending.discard(key)
+            res = fut.result() if fut.exception() is None else None
+            ok = bool(res is not None and res.success)
+            self.assembly.link_result(other, attach, ok)
+            self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
+                                   f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
+
+        self.link_client.call_async(req).add_done_callback(done)
 
     _probe_key = (0, 0, False)
 
@@ -331,7 +372,9 @@ class RobotNode(Node):
         m.target_x, m.target_y = (tx, ty) if m.target_known else (0.0, 0.0)
         m.target_radius = float(st.get("target_radius", 0.0) or 0.0)
         m.perimeter_angle = float(st.get("perimeter_angle", math.nan))
-        m.heading_vote = math.nan
+        m.links = [int(i) for i in st.get("links", [])]
+        hv = st.get("heading_vote", math.nan)
+        m.heading_vote = float(hv) if hv is not None else math.nan
         self.pose_pub.publish(m)
 
     def _publish_status(self) -> None:
