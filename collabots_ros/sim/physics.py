@@ -220,6 +220,7 @@ class World:
         top = 0.5 + max([z.rise for z in self.scenario.terrain.difficult_zones if isinstance(z, SlopeZone)],
                         default=0.0)
         t, lo = 0.1, -1.0
+        self._wall_top = top
         self._box((-t, -t, lo), (0, a.height + t, top))
         self._box((a.width, -t, lo), (a.width + t, a.height + t, top))
         self._box((0, -t, lo), (a.width, 0, top))
@@ -572,9 +573,17 @@ class World:
         quats = np.empty((len(ids), 4))
         for k, body in enumerate(bodies):
             centers[k], quats[k] = p.getBasePositionAndOrientation(body, physicsClientId=c)
-        lift = 0.01  # start 1 cm above the bottom face: roughness bumps are not missed
+        # start above every wall and obstacle: a ray begun inside a wall sees nothing and read a false drop
+        # there; a top above the bottom face (wall, obstacle, robot ahead) reads 0, no drop
+        lift = self._wall_top + 1.0
         start, end = sensors.cliff_segments(centers, _quat_to_matrices(quats), pr.cliff_ahead,
                                             pr.robot_height / 2, lift, pr.cliff_range)
+        # a sensing point beyond the arena is inside a wall, where the ray finds no floor and read as a drop
+        # (robots at a wall called for assembly on flat ground); the floor at the wall's foot is what is there
+        arena, eps = self.scenario.arena, 0.005
+        for seg in (start, end):
+            seg[:, 0] = np.clip(seg[:, 0], eps, arena.width - eps)
+            seg[:, 1] = np.clip(seg[:, 1], eps, arena.height - eps)
         out = np.full(len(ids), pr.cliff_range)
         for lo in range(0, len(ids), _RAY_BATCH):
             hits = p.rayTestBatch(start[lo:lo + _RAY_BATCH].tolist(), end[lo:lo + _RAY_BATCH].tolist(),

@@ -42,7 +42,8 @@ def cliff_segments(
     """Cliff (drop) sensor rays for k bodies: from `ahead` m in front of the centre, `lift` m above the
     body's bottom face, straight down the body's own -z for lift + reach. Returns two (k, 3) arrays.
 
-    The sensor reads the floor's distance below the bottom face (0 on flat ground): the drop ahead.
+    The sensor reads the first surface's distance below the bottom face (0 on flat ground, clipped at 0
+    for anything standing up ahead): the drop ahead.
     """
     ex, ez = rotations[:, :, 0], rotations[:, :, 2]
     start = centers + ahead * ex - (half_height - lift) * ez

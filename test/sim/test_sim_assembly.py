@@ -91,6 +91,20 @@ def test_cliff_sensor_reads_the_floor_and_the_drop_at_a_lip():
         assert w.cliff_many([0]).shape == (1,)
 
 
+def test_cliff_sensor_reads_no_drop_against_a_wall_or_an_obstacle():
+    d = {"name": "walls", "arena": {"width": 4.0, "height": 4.0}, "terrain": {"roughness": 0.003, "resolution": 32,
+         "obstacles": [{"shape": "box", "size": [0.4, 0.4], "center": [2.0, 2.0], "height": 0.2}]},
+         "targets": [{"center": [3.5, 3.5], "radius": 0.3}], "robots": {"count": 2, "positions": [[0.3, 1.0], [1.55, 2.0]]}}
+    with World(Scenario.from_dict(d, "walls")) as w:
+        w.spawn_robots([math.pi, 0.0])  # robot 0 drives into the west wall, robot 1 into the box
+        for _ in range(60):
+            w.set_command(0, 0.1, 0.0)
+            w.set_command(1, 0.1, 0.0)
+            w.step(12)
+        assert w.ground_truth(0)[0] < 0.09 and w.ground_truth(1)[0] > 1.7  # pressed against them
+        assert w.cliff_many([0, 1]).max() < 0.01  # the sensor point is over the wall / box: no drop
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lone_robot_never_reaches_the_light_across_the_gap(seed: int):
     """With its cliff sensor it stops at the lip and calls; nobody comes, so it never gets across."""
