@@ -5,7 +5,7 @@
     comm_range: 1.5
     filter_margin: 0.5
     content_filter: true
-    assembly: false
+    assembly: true
     control_rate: 10.0
     state_rate: 5.0
     status_rate: 1.0

@@ -54,11 +54,8 @@ ROBOT_PARAMS: list[ParamSpec] = [
               "m; the content-filter box is comm_range + margin and re-set after moving this far"),
     ParamSpec("content_filter", True, None, None,
               "use DDS content filters on sender position (false: receiver-side distance check only)"),
-    # off by default: over the runtime on flat perimeter8 it fired falsely (all 8 robots linked up, no
-    # perimeter): its lip guard reads a drop where none is that matters, e.g. near the arena walls
-    ParamSpec("assembly", False, None, None,
-              "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md); "
-              "e.g. swarm --robot-param assembly:=true"),
+    ParamSpec("assembly", True, None, None,
+              "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
     ParamSpec("state_rate", 5.0, 0.1, 100.0, "Hz; RobotState on /swarm/pose"),
     ParamSpec("status_rate", 1.0, 0.1, 10.0, "Hz; RobotStatus counters on <ns>/status"),

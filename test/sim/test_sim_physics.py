@@ -310,3 +310,21 @@ def test_no_straight_run_stalls_on_rough_ground() -> None:
                     last = g
         finally:
             w.close()
+
+
+def test_cliff_sensor_reads_floor_not_drop_at_a_wall() -> None:
+    """A robot pressed against an arena wall reads the floor at the wall's foot, not a drop."""
+    import dataclasses
+
+    from collabots_ros.sim.scenario import load_scenario
+
+    sc = load_scenario(str(Path(__file__).resolve().parents[1] / "data" / "perimeter8.yaml"))
+    for x0, y0, yaw in [(0.1, 2.0, math.pi), (3.9, 2.0, 0.0), (2.0, 0.1, -math.pi / 2), (2.0, 3.9, math.pi / 2)]:
+        robots = dataclasses.replace(sc.robots, count=1, positions=[(x0, y0)])
+        w = World(dataclasses.replace(sc, robots=robots), WorldParams())
+        try:
+            w.spawn_robots([yaw])
+            w.step(10)
+            assert w.cliff(0) < 0.01, f"robot at {(x0, y0)} facing the wall reads a {w.cliff(0):.3f} m drop"
+        finally:
+            w.close()
