@@ -578,12 +578,6 @@ class World:
         lift = self._wall_top + 1.0
         start, end = sensors.cliff_segments(centers, _quat_to_matrices(quats), pr.cliff_ahead,
                                             pr.robot_height / 2, lift, pr.cliff_range)
-        # a sensing point beyond the arena is inside a wall, where the ray finds no floor and read as a drop
-        # (robots at a wall called for assembly on flat ground); the floor at the wall's foot is what is there
-        arena, eps = self.scenario.arena, 0.005
-        for seg in (start, end):
-            seg[:, 0] = np.clip(seg[:, 0], eps, arena.width - eps)
-            seg[:, 1] = np.clip(seg[:, 1], eps, arena.height - eps)
         out = np.full(len(ids), pr.cliff_range)
         for lo in range(0, len(ids), _RAY_BATCH):
             hits = p.rayTestBatch(start[lo:lo + _RAY_BATCH].tolist(), end[lo:lo + _RAY_BATCH].tolist(),
