@@ -292,6 +292,7 @@ class RobotNode(Node):
         self.last_action = action
         self._log_probe()
         if self.assembly is not None:
+            self._log_assembly()
             for other, attach in self.assembly.link_requests:
                 self._request_link(int(other), bool(attach))
         self._update_trail(*self._own_xy(), action.state)
@@ -325,6 +326,20 @@ class RobotNode(Node):
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
         self.link_client.call_async(req).add_done_callback(done)
+
+    _assembly_phase = None
+
+    def _log_assembly(self) -> None:
+        """Layer 5's phase changes, with the call it follows (what a failed crossing is read from)."""
+        a = self.assembly
+        if a.phase == self._assembly_phase:
+            return
+        self._assembly_phase = a.phase
+        x, y = self._own_xy()
+        call = (f", call of robot {a.call.origin} meeting at ({a.call.mx:.2f}, {a.call.my:.2f})"
+                if a.call is not None else "")
+        self.get_logger().info(f"assembly {a.phase.value} at ({x:.2f}, {y:.2f}) t {self._now():.1f}{call}, "
+                               f"links {sorted(a.links)}")
 
     _probe_key = (0, 0, False)
 
