@@ -1,0 +1,44 @@
+"""Self-assembly over real processes: 6 robot processes + the pybullet world on gap.yaml, where a trench
+wider than one body lies between the start (x < 1.8 m) and the light (x = 5 m). The robots' own layer 5
+(cliff sensor at the lip, ASSEMBLE call, docking, /world/link service, heading consensus, detach) must
+get the swarm across: robots on the far side and one on the target area, in at least 1 of 2 seeds (over
+this runtime 3 of 4 runs crossed; a lone robot never crosses: test/sim/test_sim_assembly.py).
+"""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BOUND = 150.0  # sim s; crossed and on the target area at 70-100 s in the runs measured
+TRENCH_FAR_EDGE = 3.1  # m: gap.yaml's trench is 0.20 m wide, centred on x = 3.0
+pytestmark = pytest.mark.timeout(600)
+
+
+def run_gap(out: Path, seed: int, ros_env: dict) -> tuple[dict, str]:
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "gap", "--robots", "6", "--seed", str(seed),
+           "--duration", str(BOUND), "--until-formed", "--real-time-factor", "1.5", "--out", str(out),
+           "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "25"]
+    r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=500)
+    res = json.loads((out / "result.json").read_text())
+    assert r.returncode == 0 and not res["died"], r.stdout[-3000:]
+    logs = "\n".join(p.read_text(errors="replace") for p in sorted((out / "logs").glob("robot_*.log")))
+    return res, logs
+
+
+def test_swarm_crosses_the_gap_by_linking_up(tmp_path, ros_env):
+    outcomes = []
+    for seed in (1, 2):
+        res, logs = run_gap(tmp_path / f"seed{seed}", seed, ros_env)
+        attached = re.findall(r"link attach (\d+)-(\d+): ok", logs)
+        across = [rid for rid, (x, _) in res["final_positions"].items() if x > TRENCH_FAR_EDGE]
+        outcomes.append((seed, len(attached), across, res["first_on_target"]))
+        print(f"seed {seed}: {len(attached)} links made, past the trench {across}, "
+              f"first on the target area {res['first_on_target']}")
+        # robots cross only linked: nobody gets past the trench without a link having been made
+        assert attached or not across, f"seed {seed}: {across} crossed with no link made"
+        if attached and len(across) >= 3 and res["first_on_target"] is not None:
+            return
+    pytest.fail(f"the swarm did not cross in either seed (seed, links, across, on target): {outcomes}")
