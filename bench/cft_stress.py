@@ -186,7 +186,7 @@ def main() -> int:
         import platform
         head = [f"## Content-filter re-subscription under churn ({Path(__file__).relative_to(ROOT)})", "",
                 f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, "
-                f"{time.strftime('%Y-%m-%d')}; DDS over UDPv4 on localhost, one isolated domain.", ""]
+                f"{time.strftime('%Y-%m-%d')}; Fast DDS with localhost-only discovery (shared memory + UDP loopback), one isolated domain.", ""]
         tail = ["", "- writer-filter / reader-filter call `set_content_filter` on a live subscription, as robot "
                 "nodes did before: processes abort (\"pure virtual method called\", -6) or segfault (-11).",
                 "- recreate is what robot nodes do now (`collabots_ros/nodes/filtered.py`); its message count "

@@ -19,13 +19,12 @@ from pathlib import Path
 from typing import IO
 
 DOMAIN_MIN, DOMAIN_MAX = 1, 101  # ROS_DOMAIN_ID range that stays clear of other port ranges
-# what isolated_env sets; a launcher applies the same to its own in-process participant
-DDS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "FASTDDS_BUILTIN_TRANSPORTS")
-# UDP only, no shared-memory transport: a process killed while it holds a Fast DDS shared-memory port
-# mutex left every other process blocked for good in SharedMemManager::Port::regenerate_port (seen
-# when the fault-injection run killed 2 robots: the world froze at sim 15 s), and every killed process
-# leaves its segments in /dev/shm. Robots that die are part of the mission, so no shared memory.
-DDS_TRANSPORTS = "UDPv4"
+# what isolated_env sets; a launcher applies the same to its own in-process participant.
+# Not settable here: Fast DDS's shared-memory transport. With the LOCALHOST discovery range rmw_fastrtps
+# itself configures shared memory + UDP loopback, over FASTDDS_BUILTIN_TRANSPORTS and XML profiles
+# (checked: segments still appear in /dev/shm). A process SIGKILLed while it holds a shared-memory port
+# mutex can block the others for good (seen once: the world froze in Port::regenerate_port).
+DDS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION")
 
 
 def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -34,8 +33,7 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str
         raise ValueError(f"domain id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {domain_id})")
     env = dict(os.environ if base is None else base)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", FASTDDS_BUILTIN_TRANSPORTS=DDS_TRANSPORTS,
-               PYTHONUNBUFFERED="1")
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
     env.pop("ROS_DISCOVERY_SERVER", None)
     return env
 

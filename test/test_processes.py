@@ -1,5 +1,5 @@
 """The process plumbing every multi-process run stands on: children die with their launcher, the DDS
-environment is isolated and uses no shared memory."""
+environment is isolated."""
 import json
 import os
 import signal
@@ -53,9 +53,9 @@ def test_children_die_when_their_launcher_is_killed_outright():
             os.kill(child, signal.SIGKILL)
 
 
-def test_isolated_env_is_localhost_udp_only():
+def test_isolated_env_is_localhost_only_in_its_own_domain():
     env = isolated_env(42, base={"ROS_DISCOVERY_SERVER": "x", "PATH": "/bin"})
     assert env["ROS_DOMAIN_ID"] == "42" and env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
+    assert env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp"
     assert "ROS_DISCOVERY_SERVER" not in env
     assert set(DDS_ENV_KEYS) <= set(env)
