@@ -138,8 +138,6 @@ def run_variant(variant: str, args, domain: int, workdir: Path) -> dict:
                       f"deaths {len(deaths)}", flush=True)
         group.stop_all()
         for c in group.children:
-            if c.proc.returncode not in (0, None) and not c.expected_exit:
-                pass
             rep = getattr(c, "report", None)
             if rep and rep.exists():
                 rx += json.loads(rep.read_text())["rx"]

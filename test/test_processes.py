@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from pids import alive
+
 from collabots_ros.processes import DDS_ENV_KEYS, isolated_env
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -22,34 +24,23 @@ time.sleep(120)
 """
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def test_children_die_when_their_launcher_is_killed_outright():
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     parent = subprocess.Popen([sys.executable, "-c", PARENT], env=env, stdout=subprocess.PIPE, text=True)
     child = None
     try:
         child = json.loads(parent.stdout.readline())["child"]
-        assert _alive(child)
+        assert alive(child)
         parent.send_signal(signal.SIGKILL)  # no handler runs, no stop_all(): only the kernel can help
         parent.wait(timeout=10)
         deadline = time.monotonic() + 10
-        while _alive(child) and time.monotonic() < deadline:
+        while alive(child) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not _alive(child), "child outlived its SIGKILLed launcher"
+        assert not alive(child), "child outlived its SIGKILLed launcher"
     finally:
         if parent.poll() is None:
             parent.kill()
-        if child and _alive(child):
+        if child and alive(child):
             os.kill(child, signal.SIGKILL)
 
 

@@ -2,7 +2,7 @@
 
 Moving the filter box never calls set_content_filter on a live subscription: with these Fast DDS
 wheels that races with the reception threads evaluating the old filter and aborts the process
-("pure virtual method called", exit -6, or a SIGSEGV); bench/cft_stress.py reproduces it (12 deaths
+("pure virtual method called", exit -6, or a SIGSEGV); bench/cft_stress.py reproduces it (8-12 deaths
 a minute among 6 processes re-filtering at 10 Hz; none with static filters). Instead a new box is a
 new set of subscriptions; the old set keeps delivering for `grace` seconds, until remote writers have
 matched the new readers, and is then destroyed. Messages inside both boxes during that overlap arrive
@@ -66,6 +66,3 @@ class MovingFilter:
             _, subs = self.retiring.pop(0)
             for s in subs:
                 self.node.destroy_subscription(s)
-
-    def subscription_count(self) -> int:
-        return len(self.current) + sum(len(s) for _, s in self.retiring)

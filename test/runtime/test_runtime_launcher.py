@@ -7,18 +7,9 @@ import sys
 import time
 from pathlib import Path
 
+from pids import alive
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is gone for our purposes
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
 
 
 def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
@@ -51,7 +42,7 @@ def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
         assert any("robot_2 exited unexpectedly" in ln for ln in lines), "".join(lines)
         # the rest keep running
         time.sleep(2.0)
-        assert all(_alive(p) for n, p in pids.items() if n != "robot_2")
+        assert all(alive(p) for n, p in pids.items() if n != "robot_2")
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=30)
@@ -60,12 +51,12 @@ def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
         assert proc.returncode == 1, rest  # non-zero: a child died
         assert "died unexpectedly: robot_2" in rest, rest
         assert (out / "series.csv").is_file() and (out / "ordering.png").is_file()
-        left = [n for n, p in pids.items() if _alive(p)]
+        left = [n for n, p in pids.items() if alive(p)]
         assert not left, f"left behind: {left}"
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         for p in pids.values():
-            if _alive(p):
+            if alive(p):
                 os.kill(p, signal.SIGKILL)
