@@ -191,9 +191,9 @@ class SelfAssembly:
         """Docking and the linked chain touch other robots on purpose: the protection filter must not stop them."""
         return self.phase in (Phase.DOCK, Phase.MEMBER, Phase.CROSS, Phase.RELEASE)
 
-    def advertised(self) -> dict:
+    def advertised(self) -> tuple[tuple[int, ...], float]:
         """RobotState fields: links (sorted ids) and heading_vote (nan unless a chain member)."""
-        return {"links": sorted(self.links), "heading_vote": self.heading_vote}
+        return tuple(sorted(self.links)), float(self.heading_vote)
 
     def link_result(self, other: int, attach: bool, ok: bool) -> None:
         """The world's answer to a link request (World.attach/detach or the /world/link service)."""

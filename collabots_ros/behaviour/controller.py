@@ -21,7 +21,7 @@ from collabots_ros.behaviour.layers import (
     ring_radius,
 )
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.behaviour.perception import Action, Perception
+from collabots_ros.behaviour.perception import Action, Advertised, Perception
 from collabots_ros.behaviour.perimeter import TargetProbe
 
 __all__ = ["BehaviourParams", "Controller"]
@@ -94,23 +94,20 @@ class Controller:
                 chirps.append(own)
         return Action(v=safe.v, omega=safe.omega, layer=layer, chirps=chirps, state=self._state(p))
 
-    def _state(self, p: Perception) -> dict:
+    def _state(self, p: Perception) -> Advertised:
         m = self.memory
         guided = next(layer for layer in self.layers if isinstance(layer, GuidedSearchLayer))
         best = guided.particle.best if guided.particle is not None else None
-        state = {
-            "fitness": math.nan, "best_x": math.nan, "best_y": math.nan,
-            "perimeter_angle": m.perimeter_angle, "target_x": math.nan, "target_y": math.nan,
-            # a prober claims the disc even while briefly off it at a chord's end
-            "on_target": bool(p.on_target or m.probing),
-        }
+        # a prober claims the disc even while briefly off it at a chord's end
+        state = Advertised(on_target=bool(p.on_target or m.probing), perimeter_angle=m.perimeter_angle)
         if best is not None:
             pos, fit = best
-            state.update(fitness=float(fit), best_x=float(pos[0]), best_y=float(pos[1]))
+            state.fitness, state.best_x, state.best_y = float(fit), float(pos[0]), float(pos[1])
         if m.target is not None:
-            state.update(target_x=m.target.x, target_y=m.target.y)
+            state.target_x, state.target_y, state.target_radius = m.target.x, m.target.y, m.target.radius
         advertised = getattr(self.layers[5], "advertised", None)
-        state.update(advertised() if callable(advertised) else {"links": [], "heading_vote": math.nan})
+        if callable(advertised):
+            state.links, state.heading_vote = advertised()
         return state
 
     @property

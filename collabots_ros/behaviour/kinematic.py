@@ -174,10 +174,9 @@ class KinematicSwarm:
             s = a.state
             self.outbox_states[i] = Neighbour(
                 robot_id=i, x=p.x, y=p.y, vx=p.vx, vy=p.vy, layer=a.layer, stamp=self.t,
-                fitness=s.get("fitness", math.nan), best_x=s.get("best_x", math.nan),
-                best_y=s.get("best_y", math.nan), on_target=s.get("on_target", p.on_target),
-                perimeter_angle=s.get("perimeter_angle", math.nan),
-                target_x=s.get("target_x", math.nan), target_y=s.get("target_y", math.nan),
+                fitness=s.fitness, best_x=s.best_x, best_y=s.best_y, on_target=s.on_target,
+                perimeter_angle=s.perimeter_angle, target_x=s.target_x, target_y=s.target_y,
+                links=s.links, heading_vote=s.heading_vote,
             )
         for i, p in percepts.items():
             a = self.actions[i]

@@ -401,9 +401,9 @@ class PerimeterLayer:
 
 @dataclass
 class AssemblyLayer:
-    """Layer 5 slot: self-assembly on hard terrain (a later issue). Never speaks for now.
+    """Layer 5 when self-assembly is off (robot parameter assembly:=false): it never speaks.
 
-    Its input will be Memory plus the ASSEMBLE chirps the relay collects (ChirpRelay.assemble_calls).
+    The self-assembly layer itself is behaviour.assembly.SelfAssembly, given as Controller(..., assembly=...).
     """
 
     params: BehaviourParams

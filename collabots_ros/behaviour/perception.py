@@ -19,7 +19,7 @@ class ChirpKind(IntEnum):
 
     COME_HITHER = 0  # "come hither": congregate at the reported target
     TARGET_FOUND = 1  # treated like COME_HITHER on reception (same content)
-    ASSEMBLE = 2  # reserved for the self-assembly layer (5); relayed, not acted on yet
+    ASSEMBLE = 2  # the self-assembly layer's (5) call to a meeting point
 
 
 class Layer(IntEnum):
@@ -109,6 +109,27 @@ class Perception:
 
 
 @dataclass
+class Advertised:
+    """What a robot tells its neighbours beside its pose: the RobotState fields the controller decides
+    (named as in Neighbour, which is how a receiver sees them)."""
+
+    on_target: bool = False  # on the target area (a prober claims it even while briefly off it)
+    fitness: float = math.nan  # PSO personal-best fitness (light)
+    best_x: float = math.nan  # where that best was sampled
+    best_y: float = math.nan
+    perimeter_angle: float = math.nan  # nan if not on the ring
+    target_x: float = math.nan  # the target estimate (nan: none)
+    target_y: float = math.nan
+    target_radius: float = math.nan  # radius of the target disc in that estimate (nan: none)
+    links: tuple[int, ...] = ()  # self-assembly: ids it is physically linked to
+    heading_vote: float = math.nan  # self-assembly: proposed collective heading (nan: not a chain member)
+
+    @property
+    def target_known(self) -> bool:
+        return math.isfinite(self.target_x) and math.isfinite(self.target_y)
+
+
+@dataclass
 class Action:
     """The controller's answer for one tick."""
 
@@ -116,4 +137,4 @@ class Action:
     omega: float
     layer: int  # the active layer that produced (v, omega)
     chirps: list[ChirpOut] = field(default_factory=list)
-    state: dict = field(default_factory=dict)  # extra RobotState fields (named as in Neighbour)
+    state: Advertised = field(default_factory=Advertised)  # what RobotState tells the neighbours

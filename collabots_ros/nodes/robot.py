@@ -31,7 +31,7 @@ from collabots_ros.behaviour.assembly import SelfAssembly
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perimeter import ProbePhase
-from collabots_ros.behaviour.perception import ChirpHeard, Neighbour, Perception
+from collabots_ros.behaviour.perception import Advertised, ChirpHeard, Neighbour, Perception
 from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.neighbourhood import (FilterBox, Limits, Neighbourhood,
@@ -235,14 +235,14 @@ class RobotNode(Node):
                       edges=list(zip(m.edge_from, m.edge_to)), amounts=list(m.amounts), hops=float(m.hops))
         self.pheromone.merge(dep)  # exactly once per deposit_id; duplicates and rejects are counted
 
-    def _update_trail(self, x: float, y: float, state: dict) -> None:
+    def _update_trail(self, x: float, y: float, state: Advertised) -> None:
         """Remember the places travelled; on reaching the target, deposit on them and tell neighbours."""
         place = self.topomap.nearest_place(x, y)
         if place in self.trail:
             del self.trail[self.trail.index(place) + 1:]  # loop-erase: a path, not a wander
         else:
             self.trail.append(place)
-        if self.deposited or not state.get("on_target") or len(self.trail) < 2:
+        if self.deposited or not state.on_target or len(self.trail) < 2:
             return
         self.deposited = True
         path = [self.trail[-1]]  # the longest run of linked places ending at the target
@@ -372,21 +372,16 @@ class RobotNode(Node):
         m.velocity = o.twist.twist
         m.fitness = float(self.light)
         a = self.last_action
-        st = a.state if a is not None else {}
-        # a robot probing the disc claims it even while briefly off it (docs/behaviour.md)
-        m.on_target = bool(st.get("on_target", self.on_target))
+        st = a.state if a is not None else Advertised(on_target=self.on_target)
+        m.on_target = bool(st.on_target)  # a robot probing the disc claims it even while briefly off it
         m.layer = int(a.layer) if a is not None else RobotState.LAYER_WANDER
-        m.best_x = float(st.get("best_x", math.nan))
-        m.best_y = float(st.get("best_y", math.nan))
-        m.best_fitness = float(st.get("fitness", math.nan))
-        tx, ty = float(st.get("target_x", math.nan)), float(st.get("target_y", math.nan))
-        m.target_known = math.isfinite(tx) and math.isfinite(ty)
-        m.target_x, m.target_y = (tx, ty) if m.target_known else (0.0, 0.0)
-        m.target_radius = float(st.get("target_radius", 0.0) or 0.0)
-        m.perimeter_angle = float(st.get("perimeter_angle", math.nan))
-        m.links = [int(i) for i in st.get("links", [])]
-        hv = st.get("heading_vote", math.nan)
-        m.heading_vote = float(hv) if hv is not None else math.nan
+        m.best_x, m.best_y, m.best_fitness = float(st.best_x), float(st.best_y), float(st.fitness)
+        m.target_known = st.target_known
+        m.target_x, m.target_y = (float(st.target_x), float(st.target_y)) if m.target_known else (0.0, 0.0)
+        m.target_radius = float(st.target_radius) if m.target_known and math.isfinite(st.target_radius) else 0.0
+        m.perimeter_angle = float(st.perimeter_angle)
+        m.links = [int(i) for i in st.links]
+        m.heading_vote = float(st.heading_vote)
         self.pose_pub.publish(m)
 
     def _publish_status(self) -> None:

@@ -229,10 +229,9 @@ class AssemblyHarness:
             elif a.assembly is not None and a.assembly.phase is Phase.GOTO:
                 wish = protect(wish, p, a.memory, hp, r)
             w.set_command(rid, wish.v, wish.omega)
-            adv = a.assembly.advertised() if a.assembly is not None else {"links": [], "heading_vote": math.nan}
+            links, vote = a.assembly.advertised() if a.assembly is not None else ((), math.nan)
             a.state = AssemblyNeighbour(robot_id=rid, x=x, y=y, vx=vx, vy=vy, layer=layer, stamp=t,
-                                        fitness=p.light, links=tuple(adv["links"]),
-                                        heading_vote=float(adv["heading_vote"]))
+                                        fitness=p.light, links=links, heading_vote=vote)
             a.outbox = list(a.assembly.outbox) if a.assembly is not None else []
             a.layer = layer
             if a.assembly is not None:

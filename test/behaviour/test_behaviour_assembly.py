@@ -94,7 +94,7 @@ def test_hearing_a_call_goes_to_the_meeting_point_and_seeds_there():
     assert w.omega < 0
     w = a.propose(perc(0.2, 2.0, 1.0, yaw=0.3), m)  # at M, nobody else: seed
     assert a.phase is Phase.MEMBER and math.isfinite(a.heading_vote)
-    assert a.advertised() == {"links": [], "heading_vote": a.heading_vote}
+    assert a.advertised() == ((), a.heading_vote)
 
 
 def test_lowest_origin_call_wins_until_linked():
@@ -126,7 +126,7 @@ def test_joiner_docks_behind_the_tail_and_requests_a_link():
     assert a.link_requests == []  # retried only after link_retry
     a.link_result(1, True, True)
     assert a.phase is Phase.MEMBER and a.links == {1} and a.heading_vote == pytest.approx(0.0)
-    assert a.advertised()["links"] == [1]
+    assert a.advertised()[0] == (1,)
 
 
 def test_tail_learns_the_link_from_the_joiners_advertisement_and_drops_it_when_silent():
@@ -266,7 +266,7 @@ def test_controller_hooks_publish_calls_links_and_skip_protection_while_docking(
     rays = np.linspace(0, 2 * math.pi, 8, endpoint=False)
     p = Perception(t=0.0, x=1.0, y=1.0, yaw=0.0, ranges=np.full(8, 1.0), ray_angles=rays)
     act = c.step(p)
-    assert act.state["links"] == [] and math.isnan(act.state["heading_vote"])
+    assert act.state.links == () and math.isnan(act.state.heading_vote)
     s.calling, s.call = True, Call(0, 0.0, 1.0, 0.0)
     s.phase, s.called_at = Phase.GOTO, 0.0
     act = c.step(Perception(t=0.1, x=1.0, y=1.0, yaw=math.pi, ranges=np.full(8, 1.0), ray_angles=rays))
@@ -281,7 +281,7 @@ def test_controller_hooks_publish_calls_links_and_skip_protection_while_docking(
     s.cross_start = 0.2
     act = c.step(Perception(t=0.2, x=1.0, y=1.0, yaw=0.0, ranges=near, ray_angles=rays, neighbours={1: end}))
     assert act.layer == Layer.ASSEMBLY and act.v == pytest.approx(s.params.chain_speed)
-    assert act.state["links"] == [1] and math.isfinite(act.state["heading_vote"])
+    assert act.state.links == (1,) and math.isfinite(act.state.heading_vote)
     s.phase = Phase.GOTO  # the same scene in a protected phase is stopped by layer 0's filter
     s.links, s.call = set(), Call(7, 3.0, 1.0, 0.2)
     act = c.step(Perception(t=0.3, x=1.0, y=1.0, yaw=0.0, ranges=near, ray_angles=rays))

@@ -121,7 +121,8 @@ def test_controller_wanders_then_answers_a_call_and_relays_it():
     a = c.step(p)
     assert a.layer == Layer.CONGREGATE
     assert [(o.origin, o.hops) for o in a.chirps] == [(9, 1)]
-    assert a.state["target_x"] == 3.0 and math.isnan(a.state["perimeter_angle"])
+    assert a.state.target_x == 3.0 and math.isnan(a.state.perimeter_angle)
+    assert a.state.target_radius == 0.3 and a.state.target_known  # what RobotState.target_radius carries
     p.t, p.chirps = 0.2, []
     assert c.step(p).chirps == []  # relayed once only, and not a caller while congregating
     p.t = 0.2 + P.chirp_ttl + 0.1
@@ -134,7 +135,7 @@ def test_controller_becomes_finder_on_the_disc():
     rays = dict(ranges=np.full(8, 1.0), ray_angles=np.linspace(-math.pi, math.pi, 8, endpoint=False), range_max=1.0)
     c.step(Perception(t=0.0, x=-0.6, y=0.0, yaw=0.0, **rays))
     a = c.step(Perception(t=0.1, x=-0.49, y=0.0, yaw=0.0, on_target=True, **rays))
-    assert a.layer == Layer.PERIMETER and a.v > 0 and a.state["on_target"]
+    assert a.layer == Layer.PERIMETER and a.v > 0 and a.state.on_target
     assert c.memory.probe.phase == ProbePhase.CHORD
 
 
