@@ -2,6 +2,7 @@
 
     collabots bag info FILE [--recover]       like `ros2 bag info`
     collabots bag recover DAMAGED OUT         copy the complete chunks of a cut or damaged bag
+    collabots bag render FILE [-o out.gif]    animate a bag's run (see collabots_ros/viz/render.py)
     collabots experiment ordering [...]       the paper's Table 1 over several seeds, plus the stopping study
     collabots params [robot|world]            every node parameter as a Markdown table
 """
@@ -14,6 +15,9 @@ from pathlib import Path
 
 
 def _bag(argv: list[str]) -> int:
+    if argv and argv[0] == "render":
+        from collabots_ros.viz.render import main as render_main
+        return render_main(argv[1:])
     if not argv or argv[0] not in ("info", "recover"):
         print("usage: collabots bag {info FILE [--recover] | recover DAMAGED OUT}", file=sys.stderr)
         return 2

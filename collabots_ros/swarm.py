@@ -34,7 +34,7 @@ def executable(name: str) -> list[str]:
     if exe.is_file() and os.access(exe, os.X_OK):
         return [str(exe)]
     module = {"robot": "collabots_ros.nodes.robot", "world": "collabots_ros.nodes.world",
-              "record": "collabots_ros.nodes.recorder"}[name]
+              "record": "collabots_ros.nodes.recorder", "markers": "collabots_ros.nodes.markers"}[name]
     return [sys.executable, "-m", module]
 
 
@@ -68,6 +68,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--record", default=None, metavar="PATH", help="record the run to an MCAP bag")
     ap.add_argument("--record-exclude", action="append", default=[], metavar="PATTERN",
                     help="topics (globs) not to record, e.g. '/robot_*/proximity' (repeatable)")
+    ap.add_argument("--no-markers", action="store_true",
+                    help="do not start the markers node (/swarm/markers for RViz and Foxglove)")
     ap.add_argument("--out", default="out/swarm", help="directory for logs, series, plot [out/swarm]")
     ap.add_argument("--progress", type=float, default=5.0, help="sim s between progress lines [5]")
     ap.add_argument("--demo", action="store_true", help="the default demo (see README)")
@@ -122,6 +124,7 @@ class RunResult:
     series_csv: str
     plot_png: str | None
     bag: str | None
+    arena_png: str | None = None
 
 
 class Swarm:
@@ -137,6 +140,8 @@ class Swarm:
         self.robot_children: dict[int, object] = {}
         self.stop_reason = ""
         self._signalled = 0
+        self.ring = 0.0  # the desired ring's radius, set in run()
+        self.kill_times: list[tuple[int, float]] = []
 
     def robot_param(self, name: str, default):
         """A robot parameter as the robots get it: the last --robot-param override, else the params file
@@ -167,6 +172,15 @@ class Swarm:
             args += ["-p", p]
         return args
 
+    def _markers_args(self) -> list[str]:
+        # the onlooker draws the same ring, comm range and map as the robots use
+        return ["--ros-args", "--params-file", str(find_config("markers.yaml")),
+                "-p", f"scenario:={self.scenario_path}", "-p", f"perimeter_radius:={self.ring}",
+                "-p", f"robot_radius:={self.robot_param('robot_radius', 0.08)}",
+                "-p", f"comm_range:={self.robot_param('comm_range', 1.5)}",
+                "-p", f"map_spacing:={self.robot_param('map_spacing', 0.5)}",
+                "-p", f"evaporation_period:={self.robot_param('evaporation_period', 1.0)}"]
+
     def start(self, env: dict[str, str]) -> None:
         a = self.a
         if a.record:  # first, so that it is listening before the clock starts
@@ -180,6 +194,8 @@ class Swarm:
             "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}"]
         self.world = self.procs.start("world", world_cmd, env=env)
+        if not a.no_markers:
+            self.procs.start("markers", executable("markers") + self._markers_args(), env=env)
         ids = list(range(self.n))
         k = a.nodes_per_process
         for lo in range(0, self.n, k):
@@ -226,6 +242,7 @@ class Swarm:
         radius = self.robot_param("perimeter_radius", -1.0)
         ring = radius if radius > 0 else (target.radius + self.robot_param("robot_radius", bp.robot_radius)
                                           + self.robot_param("ring_margin", bp.ring_margin))
+        self.ring = ring
         topo = Topology(target.center[0], target.center[1], ring, tolerance_r=0.1,
                         tolerance_angle_frac=0.5, v_max=self.robot_param("max_speed", bp.max_speed))
         died: list[str] = []
@@ -261,6 +278,7 @@ class Swarm:
                 for rid, t_kill in a.kills:
                     if rid not in killed and m.sim_time >= t_kill:
                         killed.add(rid)
+                        self.kill_times.append((rid, m.sim_time))
                         child = self.robot_children[rid]
                         self.say(f"swarm: killing robot {rid} ({child.name}) at sim {m.sim_time:.1f} s")
                         self.procs.stop(child, sigint_wait=0.0, sigterm_wait=0.0)
@@ -323,9 +341,19 @@ class Swarm:
                         learned={str(k): v for k, v in sorted(m.learned_how.items())},
                         final_positions={str(k): [round(c, 3) for c in v] for k, v in sorted(m.final_positions.items())},
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
-                        series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record)
+                        series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
+                        arena_png=self._arena_png(m))
         (self.out / "result.json").write_text(json.dumps(asdict(res), indent=2))
         return res
+
+    def _arena_png(self, m) -> str | None:
+        from collabots_ros.viz.arena import RunTrace, arena_picture
+        from collabots_ros.viz.markers import scenario_markers
+        trace = RunTrace(m.trajectories, self.kill_times, m.link_pairs, m.ever_linked)
+        png = arena_picture(scenario_markers(self.scenario, self.ring), self.scenario.arena.width,
+                            self.scenario.arena.height, trace, self.out / "arena.png",
+                            title=f"{self.scenario.name}, {self.n} robots, seed {self.a.seed}")
+        return str(png) if png else None
 
     def say(self, text: str) -> None:
         if not self.a.quiet:
@@ -356,6 +384,8 @@ def report(res: RunResult, samples) -> str:
     lines.append(f"series: {res.series_csv}")
     if res.plot_png:
         lines.append(f"plot:   {res.plot_png}")
+    if res.arena_png:
+        lines.append(f"arena:  {res.arena_png}")
     if res.bag:
         lines.append(f"bag:    {res.bag}")
     if res.died:

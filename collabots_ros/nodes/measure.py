@@ -13,7 +13,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
+from std_msgs.msg import Float64
 from collabots_ros.metrics.formation import mean_speed, mean_velocity_magnitude, ordering_factor
+
+
+ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
+VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,15 @@ class Measurement:
     final_positions: dict[int, tuple[float, float]] = field(default_factory=dict)
     ever_on_target: set[int] = field(default_factory=set)  # robots whose ground sensor read the area
     _pending: dict[int, tuple] = field(default_factory=dict)
+    # for the run's arena picture (collabots_ros.viz.arena): (t, x, y, layer) per robot, links
+    trajectories: dict[int, list[tuple[float, float, float, int]]] = field(default_factory=dict)
+    link_pairs: list[tuple[int, int]] = field(default_factory=list)
+    ever_linked: set[tuple[int, int]] = field(default_factory=set)
+
+    def trace(self, t: float, pos: dict[int, tuple[float, float]]) -> None:
+        for rid, (x, y) in pos.items():
+            if math.isfinite(x) and math.isfinite(y):
+                self.trajectories.setdefault(rid, []).append((t, float(x), float(y), self.layers.get(rid, -1)))
 
     def remember_positions(self, t: float, pos: dict[int, tuple[float, float]], keep: float = 3.0) -> None:
         self.history.append((t, pos))
@@ -123,6 +137,9 @@ class MeasureNode(Node):
         self.create_subscription(WorldStatus, "/world/status", self._on_status, 10)
         self.create_subscription(RobotState, "/swarm/pose", self._on_pose,
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+        # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
+        self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
+        self.v_pub = self.create_publisher(Float64, VELOCITY_TOPIC, 10)
 
     def _on_truth(self, msg: SwarmGroundTruth) -> None:
         keep = [k for k, rid in enumerate(msg.robot_ids) if rid not in self.exclude]
@@ -133,11 +150,17 @@ class MeasureNode(Node):
         pos = {int(msg.robot_ids[k]): (msg.x[k], msg.y[k]) for k in keep}
         self.m.remember_positions(t, pos)
         self.m.final_positions = pos
-        self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
+        self.m.trace(t, pos)
+        s = self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
+        if s is not None:
+            self.delta_pub.publish(Float64(data=float(s.delta)))
+            self.v_pub.publish(Float64(data=float(s.v_norm)))
 
     def _on_status(self, msg: WorldStatus) -> None:
         self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
+        self.m.link_pairs = sorted((min(a, b), max(a, b)) for a, b in zip(msg.links_a, msg.links_b))
+        self.m.ever_linked.update(self.m.link_pairs)
 
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude:

@@ -1,0 +1,113 @@
+"""The markers node: what the swarm does, drawn for RViz and Foxglove. An onlooker: it reads the world's
+ground truth and what robots broadcast, and takes no part in any robot's decisions.
+
+    ros2 run collabots_ros markers --ros-args -p scenario:=default --params-file config/markers.yaml
+
+Publishes visualization_msgs/MarkerArray on /swarm/markers (frame `world`, throttled by sim time);
+listens to /world/ground_truth, /swarm/pose, /swarm/chirp, /swarm/pheromone. Drawing: collabots_ros.viz.
+"""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, SwarmGroundTruth
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import MarkerArray
+
+from collabots_ros.config_paths import find_scenario
+from collabots_ros.node_params import ParameterError, ParamSpec, declare_all
+from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
+from collabots_ros.viz.swarm_view import SwarmView
+
+MARKERS_TOPIC = "/swarm/markers"
+MARKERS_PARAMS: list[ParamSpec] = [
+    ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
+    ParamSpec("rate", 5.0, 0.1, 60.0, "Hz (sim); robots, links and chirps are redrawn at most this often"),
+    ParamSpec("static_period", 2.0, 0.1, 3600.0, "s (sim); arena, obstacles, zones, target, ring republished"),
+    ParamSpec("pheromone_period", 1.0, 0.1, 3600.0, "s (sim); the pheromone line list republished"),
+    ParamSpec("robot_radius", 0.08, 0.01, 1.0, "m; body radius drawn (and for the derived ring)"),
+    ParamSpec("perimeter_radius", -1.0, -1.0, 1000.0,
+              "m; desired ring radius; -1 = target radius + robot_radius + ring_margin (as the robots)"),
+    ParamSpec("ring_margin", 0.3, 0.0, 10.0, "m; ring beyond the target's edge and a body radius"),
+    ParamSpec("comm_range", 1.5, 0.01, 100.0, "m; radius of the comm-range circles"),
+    ParamSpec("show_comm_range", False, None, None, "draw each robot's comm-range circle"),
+    ParamSpec("chirp_lifetime", 1.0, 0.1, 60.0, "s (sim); a chirp relay line stays this long"),
+    ParamSpec("map_spacing", 0.5, 0.05, 10.0, "m; the topological map's spacing (as the robots')"),
+    ParamSpec("evaporation_period", 1.0, 0.05, 3600.0, "s (sim); one pheromone evaporation iteration"),
+    ParamSpec("pheromone_threshold", 0.02, 0.0, 1.0, "tau / tau_max below which an edge is not drawn"),
+]
+# best effort: compatible with the reliable and the best-effort publishers of every input
+INPUT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+MARKERS_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _t(header) -> float:
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+class MarkersNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("markers", **node_kwargs)
+        p = declare_all(self, MARKERS_PARAMS)
+        try:
+            scenario = load_scenario(find_scenario(p["scenario"]))
+        except (ScenarioError, FileNotFoundError) as e:
+            raise ParameterError(str(e)) from None
+        self.view = SwarmView(scenario.arena.width, scenario.arena.height, map_spacing=p["map_spacing"],
+                              evaporation_period=p["evaporation_period"], chirp_lifetime=p["chirp_lifetime"])
+        look = Look(robot_radius=p["robot_radius"], comm_range=p["comm_range"],
+                    show_comm_range=p["show_comm_range"], pheromone_threshold=p["pheromone_threshold"])
+        ring = ring_radius(scenario, p["robot_radius"], p["ring_margin"], p["perimeter_radius"])
+        self.drawing = SwarmMarkers(scenario, ring, look, MarkerSchedule(p["rate"], p["static_period"],
+                                                                         p["pheromone_period"]))
+        self.pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
+        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", self._on_truth, INPUT_QOS)
+        self.create_subscription(RobotState, "/swarm/pose", self._on_pose, INPUT_QOS)
+        self.create_subscription(Chirp, "/swarm/chirp", self._on_chirp, INPUT_QOS)
+        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", self._on_deposit, INPUT_QOS)
+        self.published = 0
+
+    def _on_truth(self, m: SwarmGroundTruth) -> None:
+        self.view.update_truth(_t(m.header), list(m.robot_ids), list(m.x), list(m.y), list(m.yaw))
+        markers = self.drawing.frame(self.view)
+        if markers:
+            self.pub.publish(MarkerArray(markers=markers))
+            self.published += 1
+
+    def _on_pose(self, m: RobotState) -> None:
+        self.view.update_pose(m.robot_id, m.layer, list(m.links))
+
+    def _on_chirp(self, m: Chirp) -> None:
+        self.view.add_chirp(_t(m.header), m.x, m.y, m.origin_id, m.seq, m.hops, m.kind)
+
+    def _on_deposit(self, m: PheromoneDeposit) -> None:
+        self.view.add_deposit(m.deposit_id, m.sender_id, list(m.edge_from), list(m.edge_to), list(m.amounts),
+                              m.hops)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MarkersNode()
+        rclpy.spin(node)
+    except ParameterError as e:
+        print(f"markers: {e}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            print(f"markers: {node.published} marker arrays published, {node.view.rejected} inputs rejected",
+                  file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
