@@ -18,6 +18,7 @@ POSE = "/swarm/pose"
 STATUS = "/world/status"
 MARKERS = "/swarm/markers"
 TAIL = 4.0  # s of trail drawn behind each robot
+OVERLAYS = ("pheromone", "chirps")  # live marker namespaces of the bag drawn in each frame
 
 
 class RenderError(Exception):
@@ -30,7 +31,7 @@ class Frame:
     robots: dict[int, tuple[float, float, float]]  # id -> x, y, yaw
     layers: dict[int, int]
     links: list[tuple[int, int]]
-    pheromone: object | None = None  # the latest pheromone LINE_LIST marker
+    overlays: tuple = ()  # the latest pheromone and chirp-relay LINE_LIST markers of the bag
 
 
 @dataclass
@@ -69,7 +70,7 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
     layers: dict[int, int] = {}
     pose_links: dict[int, tuple[int, ...]] = {}
     world_links: list[tuple[int, int]] | None = None
-    pheromone = None
+    overlays: dict[str, object] = {}
     next_t = None
     try:
         for bm in reader.messages(wanted):
@@ -83,8 +84,8 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
                 if not run.scene and any(m.ns == "arena" for m in msg.markers):
                     run.scene = [m for m in msg.markers if m.ns in STATIC_NAMESPACES]
                 for m in msg.markers:
-                    if m.ns == "pheromone":
-                        pheromone = m
+                    if m.ns in OVERLAYS:
+                        overlays[m.ns] = m
             else:
                 t = _stamp(msg.header)
                 robots = {int(r): (x, y, yaw) for r, x, y, yaw in zip(msg.robot_ids, msg.x, msg.y, msg.yaw)}
@@ -95,7 +96,7 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
                 next_t = t + step
                 links = world_links if world_links is not None else sorted(
                     {(min(i, j), max(i, j)) for i, js in pose_links.items() for j in js})
-                run.frames.append(Frame(t, robots, dict(layers), links, pheromone))
+                run.frames.append(Frame(t, robots, dict(layers), links, tuple(overlays.values())))
     except BagError as e:
         raise RenderError(str(e)) from None
     if not run.frames:
@@ -125,8 +126,8 @@ class Animator:
         self.ax.add_collection(self.links)
         (self.heads,) = self.ax.plot([], [], color="k", lw=1.2, zorder=11)
         self.bodies = self.ax.scatter([], [], s=36, edgecolors="k", linewidths=0.6, zorder=10)
-        self.pheromone_artists: list = []
-        self._pheromone_drawn = None
+        self.overlay_artists: list = []
+        self._overlays_drawn: tuple = ()
         self.fig.tight_layout()
 
     def draw(self, f: Frame):
@@ -154,11 +155,11 @@ class Animator:
         self.trails.set_colors(cols)
         self.links.set_segments([(f.robots[i][:2], f.robots[j][:2]) for i, j in f.links
                                  if i in f.robots and j in f.robots])
-        if f.pheromone is not self._pheromone_drawn:
-            for a in self.pheromone_artists:
+        if [id(m) for m in f.overlays] != [id(m) for m in self._overlays_drawn]:  # new markers arrived
+            for a in self.overlay_artists:
                 a.remove()
-            self.pheromone_artists = draw_markers(self.ax, [f.pheromone]) if f.pheromone is not None else []
-            self._pheromone_drawn = f.pheromone
+            self.overlay_artists = draw_markers(self.ax, f.overlays)
+            self._overlays_drawn = f.overlays
         self.ax.set_title(f"{self.title}  sim {f.t:6.1f} s", fontsize=9)
         self.fig.canvas.draw()
         return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
