@@ -267,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
     except RenderError as e:
         print(f"collabots bag render: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("collabots bag render: interrupted; no animation written", file=sys.stderr)
+        return 130
     f0, f1 = run.frames[0].t, run.frames[-1].t
     print(f"{out}: {len(run.frames)} frames, sim {f0:.1f}-{f1:.1f} s, {a.fps:g} fps, "
           f"{out.stat().st_size / 1e6:.2f} MB")
