@@ -26,10 +26,20 @@ class FilterBox:
     updates: int = 0
 
     def __post_init__(self) -> None:
-        if not (self.comm_range > 0 and math.isfinite(self.comm_range)):
-            raise ValueError(f"comm_range must be a positive finite number (got {self.comm_range})")
-        if not (self.margin > 0 and math.isfinite(self.margin)):
-            raise ValueError(f"filter_margin must be a positive finite number (got {self.margin})")
+        self._check(self.comm_range, self.margin)
+
+    @staticmethod
+    def _check(comm_range: float, margin: float) -> None:
+        if not (comm_range > 0 and math.isfinite(comm_range)):
+            raise ValueError(f"comm_range must be a positive finite number (got {comm_range})")
+        if not (margin > 0 and math.isfinite(margin)):
+            raise ValueError(f"filter_margin must be a positive finite number (got {margin})")
+
+    def resize(self, comm_range: float, margin: float) -> None:
+        """New sizes (ValueError if invalid); the next position re-centres the box, i.e. re-subscribes."""
+        self._check(comm_range, margin)
+        self.comm_range, self.margin = comm_range, margin
+        self.cx = self.cy = math.nan
 
     @property
     def half(self) -> float:
@@ -124,6 +134,29 @@ def check_deposit(sender: int, x: float, y: float, edge_from: list[int], edge_to
     if any(i >= n_places or j >= n_places for i, j in zip(edge_from, edge_to)):
         return "unknown place"
     return None
+
+
+@dataclass
+class SeenChirps:
+    """Chirps already taken: while the filter box moves, one can arrive through the old and the new
+    subscription (collabots_ros.nodes.filtered)."""
+    keep: float = 10.0  # s a chirp is remembered once the log is full
+    limit: int = 512  # chirps remembered before the older than `keep` are forgotten
+    seen: dict[tuple, float] = field(default_factory=dict)
+
+    def first(self, key: tuple, now: float) -> bool:
+        if key in self.seen:
+            return False
+        self.seen[key] = now
+        if len(self.seen) > self.limit:
+            self.seen = {k: t for k, t in self.seen.items() if now - t < self.keep}
+        return True
+
+
+def drop_stale(neighbours: dict, now: float, max_age: float) -> None:
+    """Forget neighbours (anything with a .stamp) not heard for max_age."""
+    for i in [i for i, n in neighbours.items() if now - n.stamp > max_age]:
+        del neighbours[i]
 
 
 @dataclass

@@ -1,10 +1,15 @@
 """Node parameters declared once: name, default, range and description in one table per node.
 
 `declare_all` turns a table into rclpy declarations with descriptors (so `ros2 param describe` shows the
-range) and converts rclpy's range/type exceptions into one ParameterError line for the user.
+range) and converts rclpy's range/type exceptions into one ParameterError line for the user. A
+parameter the node reads only at start-up is declared read_only: rclpy then refuses a `ros2 param set`
+with the reason, instead of answering "successful" and changing nothing.
 """
 from __future__ import annotations
 
+import dataclasses
+import inspect
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +22,9 @@ class ParameterError(ValueError):
     """A parameter value the node cannot run with."""
 
 
+READ_ONLY = "read-only: read at start-up; restart the node to change it"
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     name: str
@@ -24,9 +32,11 @@ class ParamSpec:
     lo: float | int | None
     hi: float | int | None
     description: str
+    read_only: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(name=self.name, description=self.description)
+        d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only,
+                                additional_constraints=READ_ONLY if self.read_only else "")
         if self.lo is None or isinstance(self.default, (bool, str)):
             return d
         if isinstance(self.default, int):
@@ -55,8 +65,6 @@ def declare_all(node, specs: list[ParamSpec]) -> dict[str, Any]:
 
 def field_comments(cls) -> dict[str, str]:
     """The trailing `# comment` of each dataclass field: a parameter's meaning is written once, there."""
-    import inspect
-    import re
     out: dict[str, str] = {}
     for line in inspect.getsource(cls).splitlines():
         m = re.match(r"\s+(\w+):\s*[^=]+=[^#]*#\s*(.+)$", line)
@@ -65,26 +73,56 @@ def field_comments(cls) -> dict[str, str]:
     return out
 
 
-def dataclass_specs(cls, instance=None, note: str = "") -> list[ParamSpec]:
+def read_only(specs: list[ParamSpec], names: set[str] | None = None) -> list[ParamSpec]:
+    """The specs (all, or those named) declared read-only; the table's meaning says so too."""
+    return [dataclasses.replace(s, read_only=True, description=s.description + " (read-only)")
+            if (names is None or s.name in names) and not s.read_only else s for s in specs]
+
+
+def dataclass_specs(cls, instance=None, note: str = "", prefix: str = "", skip: tuple[str, ...] = ()) -> list[ParamSpec]:
     """One ParamSpec per dataclass field: default from the dataclass, meaning from its comment.
 
-    A field whose default is None ("derived") is declared as -1.0, meaning "derive it".
+    The parameter is named prefix + field name; fields in `skip` are declared elsewhere (one parameter
+    feeding two dataclasses). A field whose default is None ("derived") is declared as -1.0, meaning
+    "derive it".
     """
-    import dataclasses
     obj = instance if instance is not None else cls()
     comments = field_comments(cls)
     specs = []
     for f in dataclasses.fields(cls):
-        d = getattr(obj, f.name)
+        if f.name in skip:
+            continue
+        d, name, meaning = getattr(obj, f.name), prefix + f.name, comments.get(f.name, note)
         if d is None:
-            specs.append(ParamSpec(f.name, -1.0, -1.0, 1e6, (comments.get(f.name, note) + "; -1 = derived")))
+            specs.append(ParamSpec(name, -1.0, -1.0, 1e6, meaning + "; -1 = derived"))
         elif isinstance(d, bool):
-            specs.append(ParamSpec(f.name, d, None, None, comments.get(f.name, note)))
+            specs.append(ParamSpec(name, d, None, None, meaning))
         elif isinstance(d, int):
-            specs.append(ParamSpec(f.name, d, 0, 100000, comments.get(f.name, note)))
+            specs.append(ParamSpec(name, d, 0, 100000, meaning))
         else:
-            specs.append(ParamSpec(f.name, float(d), 0.0, 1e6, comments.get(f.name, note)))
+            specs.append(ParamSpec(name, float(d), 0.0, 1e6, meaning))
     return specs
+
+
+def dataclass_from(cls, values: dict[str, Any], prefix: str = "", instance=None):
+    """The dataclass built from parameter values (the inverse of dataclass_specs; -1 = derived = None).
+
+    A field with no parameter prefix + name takes the plain name (a parameter shared with another
+    dataclass). The dataclass validates itself; its ValueError becomes a ParameterError.
+    """
+    defaults = instance if instance is not None else cls()
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        v = values.get(prefix + f.name, values.get(f.name))
+        if v is None:
+            continue
+        if getattr(defaults, f.name) is None and isinstance(v, (int, float)) and v < 0:
+            v = None
+        kwargs[f.name] = v
+    try:
+        return cls(**kwargs)
+    except ValueError as e:
+        raise ParameterError(str(e)) from None
 
 
 def _short(e: Exception) -> str:

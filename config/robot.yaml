@@ -14,7 +14,16 @@
     arena_width: 8.0
     arena_height: 8.0
     map_spacing: 0.5
+    rho: 0.1
+    agefactor: 0.9
+    tau_max: 100.0
+    delta: 0.33
+    tau_min: 1.0
+    evaporation: true
+    aging: true
+    limiting: true
     evaporation_period: 1.0
+    max_seen: 4096
     max_speed: 0.2
     max_omega: 1.5
     robot_radius: 0.08
@@ -60,3 +69,30 @@
     probe_speed: 0.15
     probe_timeout: 40.0
     probe_max_chord: 3.0
+    assembly_travel_speed: 0.2
+    assembly_chain_speed: 0.2
+    assembly_dock_speed: 0.06
+    assembly_stuck_time: 1.5
+    assembly_stuck_progress: 0.04
+    assembly_moving_progress: 0.15
+    assembly_block_clearance: 0.25
+    assembly_meet_back: 1.4
+    assembly_arrive_radius: 0.08
+    assembly_chain_reach: 1.5
+    assembly_dock_standoff: 0.25
+    assembly_queue_spacing: 0.3
+    assembly_contact_range: 0.19
+    assembly_align_tolerance: 0.08
+    assembly_chain_length: 5
+    assembly_chain_min: 3
+    assembly_join_wait: 6.0
+    assembly_vote_self: 0.2
+    assembly_pass_margin: 0.45
+    assembly_cross_timeout: 40.0
+    assembly_back_time: 2.0
+    assembly_chirp_period: 1.0
+    assembly_call_duration: 120.0
+    assembly_link_retry: 1.0
+    assembly_link_ttl: 2.0
+    assembly_heading_window: 6.0
+    assembly_cliff_drop: 0.02

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -30,6 +31,11 @@ __all__ = ["BehaviourParams", "Controller"]
 class Controller:
     """Layers 0-5 plus the chirp relay; knows only its Perception and its own small memory."""
 
+    # copied at construction into the PSO particle, the light gradient and the target probe: a change
+    # of these would not reach them (retune refuses it)
+    FIXED_AT_START = frozenset({"pso_w", "pso_c1", "pso_c2", "pso_v_max", "grad_window",
+                                "probe_timeout", "probe_max_chord"})
+
     def __init__(
         self,
         robot_id: int,
@@ -54,6 +60,14 @@ class Controller:
             PerimeterLayer(params),
             assembly if assembly is not None else AssemblyLayer(params),  # the hook for layer 5
         ]
+
+    def retune(self, params: BehaviourParams) -> None:
+        """New behaviour parameters from the next tick on (the layers hold this controller's params object)."""
+        fixed = [n for n in sorted(self.FIXED_AT_START) if getattr(params, n) != getattr(self.params, n)]
+        if fixed:
+            raise ValueError(f"{', '.join(fixed)}: fixed at start-up")
+        for f in dataclasses.fields(params):
+            setattr(self.params, f.name, getattr(params, f.name))
 
     def _sense(self, p: Perception) -> list:
         """Refresh the memory from this tick's messages; returns the relays to send."""

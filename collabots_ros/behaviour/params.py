@@ -1,4 +1,8 @@
-"""Every parameter of the collective behaviour, with defaults (SI units: m, s, rad)."""
+"""Every parameter of the collective behaviour, with defaults (SI units: m, s, rad).
+
+Validated at construction (__post_init__, ValueError naming the field), as AssemblyParams is: an invalid
+BehaviourParams never exists.
+"""
 
 from __future__ import annotations
 
@@ -62,8 +66,12 @@ class BehaviourParams:
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def validate(self) -> "BehaviourParams":
-        """Raise ValueError naming the first bad parameter; return self when all are valid."""
+        """Raise ValueError naming the first bad parameter; return self when all are valid (again, after
+        a field was assigned)."""
         positive = (
             "max_speed", "max_omega", "robot_radius", "k_heading", "avoid_distance", "safety_cone",
             "neighbour_ttl", "levy_mu", "wander_min_run", "wander_max_run", "pso_period", "pso_v_max",

@@ -30,13 +30,13 @@ K_CAP_LOG = int(60.0 / Q_LOG)  # e^-60 of the gap is left: tau == tau_max in flo
 
 @dataclass
 class PheromoneParams:
-    rho: float = 0.1
-    agefactor: float = 0.9
-    tau_max: float = 100.0
-    delta: float = 0.33
+    rho: float = 0.1  # evaporation rate: tau <- tau (1 - rho) per iteration
+    agefactor: float = 0.9  # aging: a deposit after h hops has strength agefactor^h
+    tau_max: float = 100.0  # limiting: the level an edge approaches and never exceeds
+    delta: float = 0.33  # smoothing: tau <- tau + s delta (tau_max - tau) per deposit
     tau_min: float = 1.0  # floor: an edge never reads below it, so choice never sees tau = 0
-    evaporation: bool = True
-    aging: bool = True
+    evaporation: bool = True  # control 1 on (false: no evaporation, for ablation)
+    aging: bool = True  # control 2 on (false: every deposit at full strength)
     limiting: bool = True  # limiting + smoothing (off: additive deposits of s * delta * tau_max, no cap)
     evaporation_period: float = 1.0  # seconds per iteration for evaporate(dt)
     max_seen: int = 4096  # deposit ids remembered for exactly-once merging

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import fields
 
 import numpy as np
 import rclpy
 import rclpy.executors
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -27,17 +27,19 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
-from collabots_ros.behaviour.assembly import SelfAssembly
+from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
 from collabots_ros.behaviour.controller import Controller
+from collabots_ros.behaviour.narration import PhaseLog
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.behaviour.perimeter import ProbePhase
-from collabots_ros.behaviour.perception import Advertised, ChirpHeard, Neighbour, Perception
-from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
+from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
+from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.neighbourhood import (FilterBox, Limits, Neighbourhood,
-                                         check_chirp, check_deposit, check_state)
+from collabots_ros.core.trail import Trail
+from collabots_ros.neighbourhood import FilterBox, Limits, Neighbourhood, SeenChirps, drop_stale
+from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import MovingFilter, Topic
-from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
+from collabots_ros.node_params import (ParameterError, ParamSpec, dataclass_from, dataclass_specs, declare_all,
+                                       read_only)
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
@@ -46,7 +48,9 @@ POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
 EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
-ROBOT_PARAMS: list[ParamSpec] = [
+# what `ros2 param set` changes on a running robot (validated in _on_set_parameters); the rest is read-only
+RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
+_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),
     ParamSpec("seed", 0, 0, 2**31 - 1, "seed of this robot's randomness (combined with robot_id)"),
     ParamSpec("comm_range", 1.5, 0.05, 100.0, "m; the robot hears only senders within this distance"),
@@ -64,45 +68,49 @@ ROBOT_PARAMS: list[ParamSpec] = [
     ParamSpec("arena_width", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (x from 0)"),
     ParamSpec("arena_height", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (y from 0)"),
     ParamSpec("map_spacing", 0.5, 0.05, 100.0, "m; spacing of the places of the topological map"),
-    ParamSpec("evaporation_period", 1.0, 0.05, 3600.0,
-              "s (own clock); one pheromone evaporation iteration tau <- tau (1 - rho)"),
 ]
+# the pheromone table's controls (PheromoneParams, paper's names), read-only: its state is quantised on them
+PHEROMONE_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
+    PheromoneParams, note="pheromone control (core/pheromone.py, the paper's symbol)"))
+ROBOT_PARAMS: list[ParamSpec] = (read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_NODE_PARAMS)
+                                 + PHEROMONE_PARAMS)
 
-# every behaviour parameter is a node parameter of the same name (defaults: BehaviourParams)
-BEHAVIOUR_PARAMS: list[ParamSpec] = dataclass_specs(BehaviourParams, note="behaviour (docs/behaviour.md)")
-
-
-def quat_to_yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+# layers 0-4: every BehaviourParams field, same name; runtime-settable but for what the controller copies
+# at start-up. The body's radius and steering (robot_radius, max_omega, k_heading) feed layer 5 too
+# (one body, one steering law): read-only, as layer 5 reads its parameters at start-up.
+SHARED_WITH_ASSEMBLY = ("robot_radius", "max_omega", "k_heading")
+_BEHAVIOUR: list[ParamSpec] = dataclass_specs(BehaviourParams, note="behaviour (docs/behaviour.md)")
+# layer 5: AssemblyParams' own fields as assembly_<field> (travel_speed alone would read as any speed)
+ASSEMBLY_PREFIX = "assembly_"
+ASSEMBLY_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
+    AssemblyParams, note="self-assembly (docs/assembly.md)", prefix=ASSEMBLY_PREFIX, skip=SHARED_WITH_ASSEMBLY))
+BEHAVIOUR_PARAMS: list[ParamSpec] = (read_only(_BEHAVIOUR, set(Controller.FIXED_AT_START) | set(SHARED_WITH_ASSEMBLY))
+                                     + ASSEMBLY_PARAMS)
+_BEHAVIOUR_NAMES = {s.name for s in _BEHAVIOUR}
 
 
 class RobotNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)], **node_kwargs)
         p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
+        self.values = p
         self.robot_id = int(p["robot_id"])
-        bp = {f.name: p[f.name] for f in fields(BehaviourParams)}
-        if bp["perimeter_radius"] is not None and bp["perimeter_radius"] < 0:
-            bp["perimeter_radius"] = None
-        try:
-            self.behaviour = BehaviourParams(**bp).validate()
-        except ValueError as e:
-            raise ParameterError(str(e)) from None
+        self.behaviour = dataclass_from(BehaviourParams, p)
         self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
         self.use_filter = bool(p["content_filter"])
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
-        # the discrete topological map and this robot's own pheromone table (collabots_ros.core)
+        # the discrete topological map, this robot's own pheromone table and its way to the target
         self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
                                            float(p["map_spacing"]))
-        self.pheromone = PheromoneTable(PheromoneParams(evaporation_period=float(p["evaporation_period"])),
-                                        owner=str(self.robot_id))
-        self.trail: list[int] = []  # places visited since the start, loop-erased
-        self.deposited = False
+        self.pheromone = PheromoneTable(dataclass_from(PheromoneParams, p), owner=str(self.robot_id))
+        self.trail = Trail(self.topomap, self.pheromone)
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # layer 5: its link requests go to the world's /world/link service, answers come back to it
-        self.assembly = SelfAssembly(self.robot_id) if bool(p["assembly"]) else None
+        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, prefix=ASSEMBLY_PREFIX))
+                         if bool(p["assembly"]) else None)
         self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly)
+        self.phase_log = PhaseLog()
         self.link_client = self.create_client(Link, "/world/link")
         self._link_pending: set[tuple[int, bool]] = set()
         expected_ns = f"/robot_{self.robot_id}"
@@ -132,7 +140,7 @@ class RobotNode(Node):
                                          Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
                                          Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
                                   self.box, self.use_filter)
-        self._chirps_seen: dict[tuple[int, int, int, int], float] = {}  # overlap of old and new filter
+        self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
         self.chirps: list[ChirpHeard] = []
@@ -141,13 +149,35 @@ class RobotNode(Node):
         self.create_timer(1.0 / float(p["state_rate"]), self._publish_state)
         self.create_timer(1.0 / float(p["status_rate"]), self._publish_status)
         self.create_timer(float(p["evaporation_period"]), lambda: self.pheromone.evaporate())
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
                                f"content filter {'on' if self.use_filter else 'off'}")
+
+    # --- parameters set at run time (read-only ones never get here: rclpy refuses them) ------------
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        new = {q.name: q.value for q in params if q.name in self.values}
+        v = {**self.values, **new}
+        try:
+            FilterBox(float(v["comm_range"]), float(v["filter_margin"]))  # validates
+            limits = Limits(max_robot_id=int(v["max_robot_id"]), position_limit=float(v["position_limit"]))
+            behaviour = dataclass_from(BehaviourParams, v) if _BEHAVIOUR_NAMES & set(new) else None
+        except ValueError as e:
+            return SetParametersResult(successful=False, reason=str(e))
+        if behaviour is not None:
+            self.controller.retune(behaviour)
+        if {"comm_range", "filter_margin"} & set(new):
+            self.box.resize(float(v["comm_range"]), float(v["filter_margin"]))  # re-subscribes on the next odom
+            self.hood.comm_range = float(v["comm_range"])
+        self.limits = limits
+        self.values = v
+        if new:
+            self.get_logger().info("set " + ", ".join(f"{k} {val}" for k, val in sorted(new.items())))
+        return SetParametersResult(successful=True)
 
     # --- sensors -------------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         self.odom = msg
-        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+        x, y = convert.odom_xy(msg)
         if not (math.isfinite(x) and math.isfinite(y)):
             return
         first = not self.swarm.started
@@ -163,151 +193,74 @@ class RobotNode(Node):
         self.scan = msg
 
     def _on_light(self, msg: Illuminance) -> None:
-        self.light = msg.illuminance if math.isfinite(msg.illuminance) else 0.0
+        self.light = convert.light_reading(msg)
 
     def _on_cliff(self, msg: Range) -> None:
-        self.cliff = float(msg.range) if math.isfinite(msg.range) and msg.range >= 0.0 else math.nan
+        self.cliff = convert.cliff_reading(msg)
 
     def _on_ground(self, msg: Bool) -> None:
         self.on_target = bool(msg.data)
 
     # --- neighbours ----------------------------------------------------------------------------
-    def _own_xy(self) -> tuple[float, float]:
-        pos = self.odom.pose.pose.position
-        return pos.x, pos.y
-
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _heard(self, sender: int, reason: str | None, x: float, y: float, now: float) -> bool:
+        """Counts the message: rejected (why), out of range, or delivered (True)."""
+        if reason:
+            self.hood.reject(reason)
+            return False
+        return self.hood.in_range(sender, x, y, *convert.odom_xy(self.odom), now)
 
     def _on_state(self, m: RobotState) -> None:
         if m.robot_id == self.robot_id:
             return
-        why = check_state(m.robot_id, m.x, m.y, m.velocity.linear.x, m.velocity.linear.y,
-                          m.velocity.angular.z, m.fitness, m.best_x, m.best_y, m.best_fitness, self.limits)
-        if why:
-            self.hood.reject(why)
-            return
-        if not self.hood.in_range(m.robot_id, m.x, m.y, *self._own_xy(), self._now()):
-            return
-        target_ok = m.target_known and math.isfinite(m.target_x) and math.isfinite(m.target_y)
-        self.neighbours[m.robot_id] = Neighbour(
-            robot_id=m.robot_id, x=m.x, y=m.y, vx=m.velocity.linear.x, vy=m.velocity.linear.y,
-            layer=m.layer, stamp=self._now(), fitness=m.best_fitness, best_x=m.best_x, best_y=m.best_y,
-            on_target=m.on_target, perimeter_angle=m.perimeter_angle if math.isfinite(m.perimeter_angle)
-            else math.nan, target_x=m.target_x if target_ok else math.nan,
-            target_y=m.target_y if target_ok else math.nan,
-            # links name robots by id: anything else is dropped, not trusted
-            links=tuple(int(i) for i in m.links[:16] if int(i) <= self.limits.max_robot_id and int(i) != m.robot_id),
-            heading_vote=m.heading_vote if math.isfinite(m.heading_vote) else math.nan)
+        now = self._now()
+        if self._heard(m.robot_id, convert.state_reject_reason(m, self.limits), m.x, m.y, now):
+            self.neighbours[m.robot_id] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
 
     def _on_chirp(self, m: Chirp) -> None:
         if m.sender_id == self.robot_id:
             return
-        why = check_chirp(m.sender_id, m.origin_id, m.x, m.y, m.target.x, m.target.y, m.target_radius,
-                          m.strength, self.limits)
-        if why:
-            self.hood.reject(why)
-            return
-        if not self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now()):
-            return
-        key, now = (m.sender_id, m.origin_id, m.seq, m.kind), self._now()
-        if key in self._chirps_seen:
-            return  # the same message through the retiring and the new subscription
-        self._chirps_seen[key] = now
-        if len(self._chirps_seen) > 512:
-            self._chirps_seen = {k: t for k, t in self._chirps_seen.items() if now - t < 10.0}
-        self.chirps.append(ChirpHeard(sender=m.sender_id, origin=m.origin_id, kind=m.kind, x=m.x, y=m.y,
-                                      target_x=m.target.x, target_y=m.target.y,
-                                      target_radius=m.target_radius, strength=m.strength, hops=m.hops,
-                                      seq=m.seq, stamp=self._now()))
+        now = self._now()
+        if (self._heard(m.sender_id, convert.chirp_reject_reason(m, self.limits), m.x, m.y, now)
+                and self.chirps_seen.first(convert.chirp_key(m), now)):
+            self.chirps.append(convert.chirp_heard(m, now))
 
     def _on_deposit(self, m: PheromoneDeposit) -> None:
         if m.sender_id == self.robot_id:
             return
-        why = check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
-                            n_places=self.topomap.n_places, lim=self.limits)
-        if why:
-            self.hood.reject(why)
-            return
-        if not self.hood.in_range(m.sender_id, m.x, m.y, *self._own_xy(), self._now()):
-            return
-        dep = Deposit(deposit_id=m.deposit_id, sender=str(m.sender_id),
-                      edges=list(zip(m.edge_from, m.edge_to)), amounts=list(m.amounts), hops=float(m.hops))
-        self.pheromone.merge(dep)  # exactly once per deposit_id; duplicates and rejects are counted
-
-    def _update_trail(self, x: float, y: float, state: Advertised) -> None:
-        """Remember the places travelled; on reaching the target, deposit on them and tell neighbours."""
-        place = self.topomap.nearest_place(x, y)
-        if place in self.trail:
-            del self.trail[self.trail.index(place) + 1:]  # loop-erase: a path, not a wander
-        else:
-            self.trail.append(place)
-        if self.deposited or not state.on_target or len(self.trail) < 2:
-            return
-        self.deposited = True
-        path = [self.trail[-1]]  # the longest run of linked places ending at the target
-        for a in reversed(self.trail[:-1]):
-            if path[0] not in self.topomap.neighbours(a):
-                break
-            path.insert(0, a)
-        if len(path) < 2:
-            return
-        dep = self.pheromone.deposit(path, hops=len(path) - 1)  # aging: agefactor^hops
-        msg = PheromoneDeposit(sender_id=self.robot_id, x=x, y=y, deposit_id=dep.deposit_id,
-                               seq=int(dep.deposit_id.split(":")[1]), path=path,
-                               edge_from=[a for a, _ in dep.edges], edge_to=[b for _, b in dep.edges],
-                               amounts=[float(a) for a in dep.amounts], hops=min(len(path) - 1, 65535))
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "world"
-        self.deposit_pub.publish(msg)
-        self.get_logger().info(f"deposited pheromone on a {len(path) - 1}-hop trail to the target")
+        reason = convert.deposit_reject_reason(m, self.topomap.n_places, self.limits)
+        if self._heard(m.sender_id, reason, m.x, m.y, self._now()):
+            self.pheromone.merge(convert.deposit_from_msg(m))  # exactly once per deposit_id; counted
 
     # --- control -------------------------------------------------------------------------------
-    def _perception(self) -> Perception:
-        o = self.odom
-        pos, tw = o.pose.pose.position, o.twist.twist
-        if self.scan is not None and self.scan.ranges:
-            ranges = np.asarray(self.scan.ranges, dtype=float)
-            angles = self.scan.angle_min + self.scan.angle_increment * np.arange(len(ranges))
-            range_max = float(self.scan.range_max)
-            ranges = np.where(np.isfinite(ranges), ranges, range_max)
-        else:
-            ranges, angles, range_max = np.zeros(0), np.zeros(0), 1.0
-        now = self._now()
-        chirps, self.chirps = self.chirps, []
-        return Perception(t=now, x=pos.x, y=pos.y, yaw=quat_to_yaw(o.pose.pose.orientation),
-                          vx=tw.linear.x, vy=tw.linear.y, omega=tw.angular.z, ranges=ranges,
-                          ray_angles=angles, range_max=range_max, light=self.light,
-                          on_target=self.on_target, neighbours=dict(self.neighbours), chirps=chirps,
-                          cliff=self.cliff)
-
     def _control(self) -> None:
         if self.odom is None:
             return
         now = self._now()
-        stale = [i for i, n in self.neighbours.items() if now - n.stamp > 4 * self.behaviour.neighbour_ttl]
-        for i in stale:
-            del self.neighbours[i]
-        action = self.controller.step(self._perception())
+        drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)
+        chirps, self.chirps = self.chirps, []
+        action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
+                                                         self.cliff, dict(self.neighbours), chirps))
         self.last_action = action
-        self._log_probe()
+        x, y = convert.odom_xy(self.odom)
+        log = self.get_logger()
+        if line := self.phase_log.probe(self.controller.memory, x, y, now):
+            log.info(line)
         if self.assembly is not None:
-            self._log_assembly()
+            if line := self.phase_log.assembly(self.assembly, x, y, now):
+                log.info(line)
             for other, attach in self.assembly.link_requests:
                 self._request_link(int(other), bool(attach))
-        self._update_trail(*self._own_xy(), action.state)
-        cmd = Twist()
-        cmd.linear.x, cmd.angular.z = float(action.v), float(action.omega)
-        self.cmd_pub.publish(cmd)
-        x, y = self._own_xy()
+        laid = self.trail.visit(x, y, action.state.on_target)
+        stamp = self.get_clock().now().to_msg()
+        if laid is not None:
+            self.deposit_pub.publish(convert.deposit_msg(self.robot_id, x, y, laid.deposit, laid.path, stamp))
+            log.info(f"deposited pheromone on a {len(laid.path) - 1}-hop trail to the target")
+        self.cmd_pub.publish(convert.twist(action.v, action.omega))
         for c in action.chirps:
-            msg = Chirp(sender_id=self.robot_id, x=x, y=y, origin_id=int(c.origin), seq=int(c.seq),
-                        kind=int(c.kind), target_radius=float(c.target_radius),
-                        strength=float(min(max(c.strength, 0.0), 1.0)), hops=int(min(c.hops, 255)))
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.header.frame_id = "world"
-            msg.target.x, msg.target.y = float(c.target_x), float(c.target_y)
-            self.chirp_pub.publish(msg)
+            self.chirp_pub.publish(convert.chirp_msg(self.robot_id, x, y, c, stamp))
 
     def _request_link(self, other: int, attach: bool) -> None:
         """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
@@ -315,7 +268,6 @@ class RobotNode(Node):
         if key in self._link_pending or not self.link_client.service_is_ready():
             return  # asked already, or the world's service is not matched yet: layer 5 asks again
         self._link_pending.add(key)
-        req = Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach)
 
         def done(fut) -> None:
             self._link_pending.discard(key)
@@ -325,72 +277,17 @@ class RobotNode(Node):
             self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
-        self.link_client.call_async(req).add_done_callback(done)
-
-    _assembly_phase = None
-
-    def _log_assembly(self) -> None:
-        """Layer 5's phase changes, with the call it follows (what a failed crossing is read from)."""
-        a = self.assembly
-        if a.phase == self._assembly_phase:
-            return
-        self._assembly_phase = a.phase
-        x, y = self._own_xy()
-        call = (f", call of robot {a.call.origin} meeting at ({a.call.mx:.2f}, {a.call.my:.2f})"
-                if a.call is not None else "")
-        self.get_logger().info(f"assembly {a.phase.value} at ({x:.2f}, {y:.2f}) t {self._now():.1f}{call}, "
-                               f"links {sorted(a.links)}")
-
-    _probe_key = (0, 0, False)
-
-    def _log_probe(self) -> None:
-        """The finder's probe, phase by phase, in the robot's log (what a failed run is read from)."""
-        m = self.controller.memory
-        pr = m.probe
-        key = (int(pr.phase), pr.retries, m.target is not None)
-        if key == self._probe_key:
-            return
-        self._probe_key = key
-        x, y = self._own_xy()
-        where = f"at ({x:.2f}, {y:.2f}) t {self._now():.1f}"
-        if pr.phase == ProbePhase.DONE and pr.estimate is not None:
-            cx, cy, r = pr.estimate
-            self.get_logger().info(f"probe done {where}: disc centre ({cx:.2f}, {cy:.2f}) r {r:.2f}, "
-                                   f"{pr.retries} retries")
-        else:
-            self.get_logger().info(f"probe {pr.phase.name.lower()} {where}, retries {pr.retries}, "
-                                   f"target {'known' if m.target is not None else 'unknown'}")
+        self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach)
+                                    ).add_done_callback(done)
 
     def _publish_state(self) -> None:
-        if self.odom is None:
-            return
-        o = self.odom
-        m = RobotState(robot_id=self.robot_id, x=o.pose.pose.position.x, y=o.pose.pose.position.y)
-        m.header.stamp = o.header.stamp
-        m.header.frame_id = "world"
-        m.pose = o.pose.pose
-        m.velocity = o.twist.twist
-        m.fitness = float(self.light)
-        a = self.last_action
-        st = a.state if a is not None else Advertised(on_target=self.on_target)
-        m.on_target = bool(st.on_target)  # a robot probing the disc claims it even while briefly off it
-        m.layer = int(a.layer) if a is not None else RobotState.LAYER_WANDER
-        m.best_x, m.best_y, m.best_fitness = float(st.best_x), float(st.best_y), float(st.fitness)
-        m.target_known = st.target_known
-        m.target_x, m.target_y = (float(st.target_x), float(st.target_y)) if m.target_known else (0.0, 0.0)
-        m.target_radius = float(st.target_radius) if m.target_known and math.isfinite(st.target_radius) else 0.0
-        m.perimeter_angle = float(st.perimeter_angle)
-        m.links = [int(i) for i in st.links]
-        m.heading_vote = float(st.heading_vote)
-        self.pose_pub.publish(m)
+        if self.odom is not None:
+            self.pose_pub.publish(convert.robot_state(self.robot_id, self.odom, self.light, self.last_action,
+                                                      self.on_target))
 
     def _publish_status(self) -> None:
-        h = self.hood
-        m = RobotStatus(robot_id=self.robot_id, delivered=h.delivered, out_of_range=h.out_of_range,
-                        rejected=h.rejected, filter_updates=self.box.updates,
-                        neighbours=h.recent(self._now()), heard=sorted(h.heard))
-        m.header.stamp = self.get_clock().now().to_msg()
-        self.status_pub.publish(m)
+        self.status_pub.publish(convert.robot_status(self.robot_id, self.hood, self.box.updates, self._now(),
+                                                     self.get_clock().now().to_msg()))
 
     def summary(self) -> str:
         h = self.hood

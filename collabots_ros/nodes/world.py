@@ -21,7 +21,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import SetParametersResult
+
 from collabots_msgs.msg import SwarmGroundTruth, WorldStatus
 from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
@@ -31,11 +32,14 @@ from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
+from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all, read_only
+from collabots_ros.nodes import convert
+from collabots_ros.nodes.convert import to_time
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 
-WORLD_NODE_PARAMS: list[ParamSpec] = [
+RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
+_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
     ParamSpec("robot_count", 0, 0, 500, "robots to spawn; 0 = the scenario's count"),
     ParamSpec("gui", False, None, None, "open the pybullet GUI (needs a display)"),
@@ -52,21 +56,13 @@ WORLD_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("wait_for_robots", 0.0, 0.0, 600.0,
               "wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
 ]
-# the physics/body parameters are WorldParams' fields, same names
-PHYSICS_PARAMS: list[ParamSpec] = dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)")
+WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_PARAMS)
+# the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
+PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
 
 SENSOR_QOS = qos_profile_sensor_data
 RAY_OFFSET = 0.002  # m; physics.proximity_many starts its rays this far outside the hull
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-
-def to_time(t: float) -> Time:
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
-
-
-def yaw_quat(yaw: float) -> tuple[float, float]:
-    return math.sin(yaw / 2.0), math.cos(yaw / 2.0)
 
 
 class Every:
@@ -105,8 +101,8 @@ class WorldNode(Node):
         self.ids = self.world.spawn_robots()
         self.rng = np.random.default_rng(int(p["seed"]))
         self.lock = threading.Lock()
-        self.commands: dict[int, tuple[float, float]] = {}
-        self.last_cmd_wall: dict[int, float] = {}
+        self.commands: dict[int, tuple[float, float]] = {}  # written by the spinner, taken by run(): self.lock
+        self.rtf_target = float(p["real_time_factor"])  # settable at run time
 
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.status_pub = self.create_publisher(WorldStatus, "/world/status", 10)
@@ -124,18 +120,28 @@ class WorldNode(Node):
         self.sched = {k: Every(p[f"{k}_rate"]) for k in ("odom", "proximity", "light", "ground",
                                                           "ground_truth", "status")}
         self.rejected_cmds = 0
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f"world up: scenario {scenario.name} ({scenario.source}), {len(self.ids)} robots, "
             f"time step {wp.time_step:.4f} s, real_time_factor {p['real_time_factor']}")
 
     # --- inputs ----------------------------------------------------------------------------------
+    def _on_set_parameters(self, params: list) -> SetParametersResult:
+        """Only real_time_factor gets here (the rest is read-only; rclpy checked its range)."""
+        for q in params:
+            if q.name == "real_time_factor":
+                self.rtf_target = float(q.value)  # run() re-anchors its pacing on the change
+                self.get_logger().info(f"real_time_factor set to {self.rtf_target}")
+        return SetParametersResult(successful=True)
+
     def _cmd_cb(self, rid: int):
         def cb(msg: Twist) -> None:
             v, w = msg.linear.x, msg.angular.z
             if not (math.isfinite(v) and math.isfinite(w)):
                 self.rejected_cmds += 1
                 return
-            self.commands[rid] = (v, w)
+            with self.lock:  # run() takes and clears the commands under it, in the main thread
+                self.commands[rid] = (v, w)
         return cb
 
     def _on_link(self, req: Link.Request, res: Link.Response) -> Link.Response:
@@ -163,57 +169,23 @@ class WorldNode(Node):
         for k, rid in enumerate(ids):
             odom_pub, scan_pub, light_pub, ground_pub, cliff_pub = self.pubs[rid]
             if due["odom"]:
-                x, y, yaw, vx, vy, wz = w.odometry(rid, self.rng)
-                m = Odometry()
-                m.header.stamp, m.header.frame_id, m.child_frame_id = stamp, "world", f"robot_{rid}/base_link"
-                m.pose.pose.position.x, m.pose.pose.position.y = x, y
-                m.pose.pose.orientation.z, m.pose.pose.orientation.w = yaw_quat(yaw)
-                m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z = vx, vy, wz
-                odom_pub.publish(m)
+                odom_pub.publish(convert.odometry(rid, stamp, *w.odometry(rid, self.rng)))
             if due["proximity"]:
-                s = LaserScan()
-                s.header.stamp, s.header.frame_id = stamp, f"robot_{rid}/base_link"
-                angles = w.ray_angles
-                s.angle_min = float(angles[0])
-                s.angle_increment = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
-                s.angle_max = float(angles[-1])
                 # ranges from the body centre (the rays start just outside the hull)
-                s.range_min, s.range_max = r, r + RAY_OFFSET + w.params.proximity_range
-                s.ranges = (scans[k] + r + RAY_OFFSET).astype(float).tolist()
-                scan_pub.publish(s)
+                scan_pub.publish(convert.proximity_scan(rid, stamp, w.ray_angles, scans[k] + r + RAY_OFFSET,
+                                                        r, r + RAY_OFFSET + w.params.proximity_range))
             if due["light"]:
-                li = Illuminance()
-                li.header.stamp, li.header.frame_id = stamp, f"robot_{rid}/base_link"
-                li.illuminance = w.light(rid, self.rng)
-                light_pub.publish(li)
+                light_pub.publish(convert.illuminance(rid, stamp, w.light(rid, self.rng)))
             if due["ground"]:
                 ground_pub.publish(Bool(data=w.ground(rid)))
-                c = Range()
-                c.header.stamp, c.header.frame_id = stamp, f"robot_{rid}/cliff"
-                c.radiation_type = Range.INFRARED
-                c.field_of_view = 0.0  # one ray, straight down the body's -z, cliff_ahead in front of the centre
-                # range = the floor's distance below the bottom face (the drop); max_range = nothing within reach
-                c.min_range, c.max_range = 0.0, float(w.params.cliff_range)
-                c.range = float(drops[k])
-                cliff_pub.publish(c)
+                cliff_pub.publish(convert.cliff_range(rid, stamp, drops[k], w.params.cliff_range))
         if due["ground_truth"]:
-            gt = w.ground_truth_all()
-            m = SwarmGroundTruth()
-            m.header.stamp, m.header.frame_id = stamp, "world"
-            m.robot_ids = ids
-            m.x, m.y, m.yaw = (gt[ids, 0].tolist(), gt[ids, 1].tolist(), gt[ids, 2].tolist())
-            m.vx, m.vy = gt[ids, 3].tolist(), gt[ids, 4].tolist()
-            self.truth_pub.publish(m)
+            self.truth_pub.publish(convert.ground_truth(stamp, ids, w.ground_truth_all()))
         return due["status"]
 
     def publish_status(self, t: float, wall: float, rtf: float, active: int) -> None:
-        m = WorldStatus(sim_time=t, wall_time=wall, real_time_factor=rtf,
-                        target_real_time_factor=float(self.p["real_time_factor"]),
-                        robots_spawned=len(self.ids), robots_active=active)
-        m.header.stamp = to_time(t)
-        links = sorted(self.world.links())
-        m.links_a, m.links_b = [a for a, _ in links], [b for _, b in links]
-        self.status_pub.publish(m)
+        self.status_pub.publish(convert.world_status(t, wall, rtf, self.rtf_target, len(self.ids), active,
+                                                     sorted(self.world.links())))
 
     def wait_for_robots(self, timeout: float) -> None:
         """Hold the clock until every robot node is up (it sends cmd_vel once it has odometry)."""
@@ -223,7 +195,8 @@ class WorldNode(Node):
         heard: set[int] = set()
         next_log = time.monotonic() + 5.0
         while rclpy.ok() and time.monotonic() < end:
-            heard |= set(self.commands)
+            with self.lock:
+                heard |= set(self.commands)
             if len(heard) >= len(self.ids):
                 break
             with self.lock:
@@ -244,10 +217,10 @@ class WorldNode(Node):
         tick = 1.0 / float(self.p["tick_rate"])
         steps_per_tick = max(1, round(tick / w.params.time_step))
         tick = steps_per_tick * w.params.time_step
-        rtf_target = float(self.p["real_time_factor"])
         duration = float(self.p["duration"])
         wall0 = time.monotonic()
         last_wall, last_sim = wall0, 0.0
+        rtf_target, anchor_wall, anchor_sim = self.rtf_target, wall0, 0.0  # pacing: sim t due at wall time
         while rclpy.ok():
             t = w.sim_time
             if duration and t >= duration:
@@ -269,8 +242,10 @@ class WorldNode(Node):
                 self.publish_status(t, now - wall0, rtf, active)
                 self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots active "
                                        f"{active}/{len(w.robot_ids)}")
+            if self.rtf_target != rtf_target:  # set at run time: pace from here on
+                rtf_target, anchor_wall, anchor_sim = self.rtf_target, time.monotonic(), t
             if rtf_target > 0:
-                lag = (wall0 + t / rtf_target) - time.monotonic()
+                lag = (anchor_wall + (t - anchor_sim) / rtf_target) - time.monotonic()
                 if lag > 0:
                     time.sleep(lag)
 

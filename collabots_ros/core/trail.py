@@ -1,0 +1,50 @@
+"""A robot's way to the target: the places it travelled (loop-erased), and one deposit on arrival.
+
+The robot remembers the topological-map places it passed since the start; coming back to a place
+erases the loop in between, so what is kept is a path, not a wander. The first time it reaches the
+target it lays pheromone on the longest run of linked places ending there (aging: agefactor^hops, in
+PheromoneTable.deposit) and the robot node sends that deposit to its neighbours.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from collabots_ros.core.pheromone import Deposit, PheromoneTable
+from collabots_ros.core.topomap import TopologicalMap
+
+
+@dataclass(frozen=True)
+class TrailDeposit:
+    path: list[int]  # places, the target's last
+    deposit: Deposit  # what was laid on the own table, for the neighbours
+
+
+class Trail:
+    def __init__(self, topomap: TopologicalMap, pheromone: PheromoneTable) -> None:
+        self.topomap, self.pheromone = topomap, pheromone
+        self.places: list[int] = []  # visited since the start, loop-erased
+        self.deposited = False
+
+    def visit(self, x: float, y: float, on_target: bool) -> TrailDeposit | None:
+        """Record the place at (x, y); on first reaching the target, deposit and return what was laid."""
+        place = self.topomap.nearest_place(x, y)
+        if place in self.places:
+            del self.places[self.places.index(place) + 1:]  # loop-erase
+        else:
+            self.places.append(place)
+        if self.deposited or not on_target or len(self.places) < 2:
+            return None
+        self.deposited = True  # once: a robot that reached the target has said what it knows
+        path = self.linked_run()
+        if len(path) < 2:
+            return None
+        return TrailDeposit(path, self.pheromone.deposit(path, hops=len(path) - 1))
+
+    def linked_run(self) -> list[int]:
+        """The longest run of linked places ending at the last one (nearest_place may jump a link)."""
+        path = [self.places[-1]]
+        for a in reversed(self.places[:-1]):
+            if path[0] not in self.topomap.neighbours(a):
+                break
+            path.insert(0, a)
+        return path
