@@ -3,18 +3,24 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState
+from msg_samples import samples
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
-from collabots_ros.behaviour.perception import Action, Advertised, ChirpHeard, ChirpKind, ChirpOut, Layer
+from collabots_ros.behaviour.perception import (
+    Action,
+    Advertised,
+    ChirpHeard,
+    ChirpKind,
+    ChirpOut,
+    Layer,
+)
 from collabots_ros.core.pheromone import PheromoneTable
 from collabots_ros.neighbourhood import Limits, Neighbourhood
 from collabots_ros.nodes import convert
-from msg_samples import samples
 
 
 def _odom(x=1.0, y=2.0, yaw=0.7, vx=0.1, vy=-0.2, wz=0.3, sec=4) -> Odometry:

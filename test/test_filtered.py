@@ -49,3 +49,18 @@ def test_without_filter_subscribes_once_and_never_again(ros_env):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_resized_box_resubscribes_at_the_next_position_without_moving(ros_env):
+    ctx, node = _node(ros_env)
+    try:
+        box = FilterBox(1.5, 0.5)
+        mf = MovingFilter(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], box, use_filter=True, grace=1.0)
+        assert mf.update(1.0, 1.0) and not mf.update(1.0, 1.0)
+        old = list(mf.current)
+        box.resize(3.0, 0.5)  # comm_range set at run time
+        assert mf.update(1.0, 1.0) and not set(mf.current) & set(old)
+        assert box.parameters() == ["-2.500000", "4.500000", "-2.500000", "4.500000"] and box.updates == 2
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

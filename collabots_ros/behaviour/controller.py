@@ -78,9 +78,9 @@ class Controller:
         ]
         best = None
         for n in m.neighbours:
-            if math.isfinite(n.fitness) and math.isfinite(n.best_x) and math.isfinite(n.best_y):
-                if best is None or n.fitness > best.fitness:
-                    best = n
+            if (math.isfinite(n.fitness) and math.isfinite(n.best_x) and math.isfinite(n.best_y)
+                    and (best is None or n.fitness > best.fitness)):
+                best = n
         m.n_best = None if best is None else (np.array([best.best_x, best.best_y]), float(best.fitness))
         claimants = [
             n for n in m.neighbours

@@ -69,7 +69,7 @@ class BehaviourParams:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> "BehaviourParams":
+    def validate(self) -> BehaviourParams:
         """Raise ValueError naming the first bad parameter; return self when all are valid (again, after
         a field was assigned)."""
         positive = (
@@ -91,7 +91,7 @@ class BehaviourParams:
             if value < 0:
                 raise ValueError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
         if not isinstance(self.max_hops, int):
-            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
+            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")  # noqa: TRY004 - one error type for every bad parameter
         if self.stop_distance >= self.avoid_distance:
             raise ValueError("BehaviourParams.stop_distance must be < avoid_distance")
         if self.wander_min_run > self.wander_max_run:

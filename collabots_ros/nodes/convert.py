@@ -9,23 +9,42 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from builtin_interfaces.msg import Time
-from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus, SwarmGroundTruth, WorldStatus
+from collabots_msgs.msg import (
+    Chirp,
+    PheromoneDeposit,
+    RobotState,
+    RobotStatus,
+    SwarmGroundTruth,
+    WorldStatus,
+)
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 
-from collabots_ros.behaviour.perception import Action, Advertised, ChirpHeard, ChirpOut, Neighbour, Perception
+from collabots_ros.behaviour.perception import (
+    Action,
+    Advertised,
+    ChirpHeard,
+    ChirpOut,
+    Neighbour,
+    Perception,
+)
 from collabots_ros.core.pheromone import Deposit
-from collabots_ros.neighbourhood import Limits, Neighbourhood, check_chirp, check_deposit, check_state
+from collabots_ros.neighbourhood import (
+    Limits,
+    Neighbourhood,
+    check_chirp,
+    check_deposit,
+    check_state,
+)
 
 MAX_LINKS = 16  # link ids read from one RobotState; a chain member has two
 
 
 # --- time and orientation ----------------------------------------------------------------------
 def to_time(t: float) -> Time:
-    sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)  # 12.9999999999 is 13 s, not 12
+    sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)  # 12.9999999999 is 13 s, not 12
     return Time(sec=sec, nanosec=nanosec)
 
 

@@ -14,16 +14,21 @@ import sys
 import numpy as np
 import rclpy
 import rclpy.executors
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
 from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
@@ -35,11 +40,23 @@ from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.core.trail import Trail
-from collabots_ros.neighbourhood import FilterBox, Limits, Neighbourhood, SeenChirps, drop_stale
+from collabots_ros.neighbourhood import (
+    FilterBox,
+    Limits,
+    Neighbourhood,
+    SeenChirps,
+    drop_stale,
+)
+from collabots_ros.node_params import (
+    ParameterError,
+    ParamSpec,
+    dataclass_from,
+    dataclass_specs,
+    declare_all,
+    read_only,
+)
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import MovingFilter, Topic
-from collabots_ros.node_params import (ParameterError, ParamSpec, dataclass_from, dataclass_specs, declare_all,
-                                       read_only)
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
@@ -344,7 +361,7 @@ def main(args: list[str] | None = None) -> int:
             print(node.summary(), file=sys.stderr, flush=True)
             try:
                 node.cmd_pub.publish(Twist())  # leave the body stopped
-            except Exception:  # noqa: BLE001 - the context may already be gone at shutdown
+            except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
                 pass
             node.destroy_node()
         rclpy.try_shutdown()

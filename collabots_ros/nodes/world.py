@@ -17,22 +17,26 @@ import time
 import numpy as np
 import rclpy
 import rclpy.executors
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-
-from rcl_interfaces.msg import SetParametersResult
-
 from collabots_msgs.msg import SwarmGroundTruth, WorldStatus
 from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all, read_only
+from collabots_ros.node_params import (
+    ParameterError,
+    ParamSpec,
+    dataclass_specs,
+    declare_all,
+    read_only,
+)
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.sim.physics import World, WorldParams
@@ -255,7 +259,7 @@ def _spin_quietly(executor) -> None:
         executor.spin()
     except (ExternalShutdownException, KeyboardInterrupt, rclpy.executors.ShutdownException):
         pass
-    except Exception:  # noqa: BLE001 - the context going away under the spinner at shutdown
+    except Exception:
         if rclpy.ok():
             raise
 
