@@ -88,7 +88,7 @@ _NODE_PARAMS: list[ParamSpec] = [
 ]
 # the pheromone table's controls (PheromoneParams, paper's names), read-only: its state is quantised on them
 PHEROMONE_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
-    PheromoneParams, note="pheromone control (core/pheromone.py, the paper's symbol)"))
+    PheromoneParams, note="pheromone (core/pheromone.py)"))
 ROBOT_PARAMS: list[ParamSpec] = (read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_NODE_PARAMS)
                                  + PHEROMONE_PARAMS)
 

@@ -285,6 +285,8 @@ def main(args: list[str] | None = None) -> int:
             node.world.close()
             print(f"world: stopped at sim time {node.world.sim_time:.1f} s", file=sys.stderr, flush=True)
         executor.shutdown(timeout_sec=1.0)
+        if spinner is not None:
+            spinner.join(timeout=2.0)  # a spinner still inside rcl at exit aborts the process ("terminate called")
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
