@@ -107,16 +107,17 @@ def dataclass_specs(cls, instance=None, note: str = "", prefix: str = "", skip: 
     return specs
 
 
-def dataclass_from(cls, values: dict[str, Any], prefix: str = "", instance=None):
+def dataclass_from(cls, values: dict[str, Any], prefix: str = "", shared: tuple[str, ...] = ()):
     """The dataclass built from parameter values (the inverse of dataclass_specs; -1 = derived = None).
 
-    A field with no parameter prefix + name takes the plain name (a parameter shared with another
-    dataclass). The dataclass validates itself; its ValueError becomes a ParameterError.
+    Field f is read from parameter prefix + f, or plain f for the fields in `shared` (a parameter feeding
+    two dataclasses); a field with no parameter keeps its default. The dataclass validates itself; its
+    ValueError becomes a ParameterError.
     """
-    defaults = instance if instance is not None else cls()
+    defaults = cls()
     kwargs = {}
     for f in dataclasses.fields(cls):
-        v = values.get(prefix + f.name, values.get(f.name))
+        v = values.get(f.name if f.name in shared else prefix + f.name)
         if v is None:
             continue
         if getattr(defaults, f.name) is None and isinstance(v, (int, float)) and v < 0:

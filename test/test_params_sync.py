@@ -56,18 +56,20 @@ def test_dataclass_from_round_trips_defaults_and_names_the_bad_field():
         ASSEMBLY_PREFIX,
         BEHAVIOUR_PARAMS,
         ROBOT_PARAMS,
+        SHARED_WITH_ASSEMBLY,
     )
     values = {s.name: s.default for s in ROBOT_PARAMS + BEHAVIOUR_PARAMS}
     assert dataclass_from(BehaviourParams, values) == BehaviourParams()  # perimeter_radius -1 -> derived (None)
-    assert dataclass_from(AssemblyParams, values, prefix=ASSEMBLY_PREFIX) == AssemblyParams()
+    assert dataclass_from(AssemblyParams, values, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY) == AssemblyParams()
     got = dataclass_from(AssemblyParams, {**values, "max_omega": 2.5, "assembly_chirp_period": 3.0},
-                         prefix=ASSEMBLY_PREFIX)
+                         ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY)
     assert (got.max_omega, got.chirp_period) == (2.5, 3.0)  # shared by name, own by prefix
+    assert dataclass_from(AssemblyParams, {"chirp_period": 9.0}, ASSEMBLY_PREFIX).chirp_period == 1.0  # not behaviour's
     assert dataclass_from(BehaviourParams, {**values, "chirp_period": 3.0}).chirp_period == 3.0
     with pytest.raises(ParameterError, match="stop_distance"):
         dataclass_from(BehaviourParams, {**values, "stop_distance": 0.5})
     with pytest.raises(ParameterError, match="chain_min"):
-        dataclass_from(AssemblyParams, {**values, "assembly_chain_min": 1}, prefix=ASSEMBLY_PREFIX)
+        dataclass_from(AssemblyParams, {**values, "assembly_chain_min": 1}, ASSEMBLY_PREFIX)
     assert "read-only" not in defaults_yaml("robot", ROBOT_PARAMS)  # the mark is the table's, not the file's
 
 

@@ -124,7 +124,7 @@ class RobotNode(Node):
         self.trail = Trail(self.topomap, self.pheromone)
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # layer 5: its link requests go to the world's /world/link service, answers come back to it
-        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, prefix=ASSEMBLY_PREFIX))
+        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY))
                          if bool(p["assembly"]) else None)
         self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly)
         self.phase_log = PhaseLog()
