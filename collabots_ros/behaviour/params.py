@@ -1,4 +1,8 @@
-"""Every parameter of the collective behaviour, with defaults (SI units: m, s, rad)."""
+"""Every parameter of the collective behaviour, with defaults (SI units: m, s, rad).
+
+Validated at construction (__post_init__, ValueError naming the field), as AssemblyParams is: an invalid
+BehaviourParams never exists.
+"""
 
 from __future__ import annotations
 
@@ -62,8 +66,12 @@ class BehaviourParams:
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
 
-    def validate(self) -> "BehaviourParams":
-        """Raise ValueError naming the first bad parameter; return self when all are valid."""
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> BehaviourParams:
+        """Raise ValueError naming the first bad parameter; return self when all are valid (again, after
+        a field was assigned)."""
         positive = (
             "max_speed", "max_omega", "robot_radius", "k_heading", "avoid_distance", "safety_cone",
             "neighbour_ttl", "levy_mu", "wander_min_run", "wander_max_run", "pso_period", "pso_v_max",
@@ -83,7 +91,7 @@ class BehaviourParams:
             if value < 0:
                 raise ValueError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
         if not isinstance(self.max_hops, int):
-            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
+            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")  # noqa: TRY004 - one error type for every bad parameter
         if self.stop_distance >= self.avoid_distance:
             raise ValueError("BehaviourParams.stop_distance must be < avoid_distance")
         if self.wander_min_run > self.wander_max_run:
