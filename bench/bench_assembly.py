@@ -18,12 +18,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams, gap_scenario  # noqa: E402
+from collabots_ros.sim.assembly_harness import (
+    AssemblyHarness,
+    HarnessParams,
+    gap_scenario,
+)
 
 
 def machine() -> str:
     try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
         model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
     except OSError:
         model = platform.processor() or "?"
@@ -32,11 +36,15 @@ def machine() -> str:
 
 def run(count: int, seed: int, assemble: bool, until: float, cliff: bool) -> tuple:
     need = 1 if count == 1 else 3
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     with AssemblyHarness(gap_scenario(count, seed), assemble=assemble, seed=seed,
                          params=HarnessParams(cliff=cliff)) as h:
         r = h.run(until, need)
-    return r.success, r.time, len(r.crossed), len(r.in_gap), r.max_links, time.perf_counter() - t0, r.cross_time
+    cpu = time.process_time() - t0
+    print(f"  robots {count} layer 5 {'on' if assemble else 'off'} seed {seed}: success {r.success} "
+          f"cross {r.cross_time:.1f} s, at target {r.time:.1f} s, crossed {len(r.crossed)}, in gap {len(r.in_gap)}, "
+          f"phases {sorted(r.phases.values())}, cpu {cpu:.1f} s", flush=True)
+    return r.success, r.time, len(r.crossed), len(r.in_gap), r.max_links, cpu, r.cross_time, r.found_time
 
 
 def median_or_dash(xs: list[float]) -> str:
@@ -53,28 +61,36 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     rows = []
+    load0 = os.getloadavg()
     cases = [(1, False), (1, True)] + [(n, a) for n in args.counts for a in (False, True)]
     for count, assemble in cases:
         res = [run(count, s, assemble, args.until, not args.no_cliff) for s in range(args.seeds)]
         ok = [r for r in res if r[0]]
         row = (count, "on" if assemble else "off", f"{len(ok)}/{len(res)}",
-               median_or_dash([r[6] for r in res]), median_or_dash([r[1] for r in ok]),
+               median_or_dash([r[6] for r in res]), median_or_dash([r[7] for r in res]),
+               median_or_dash([r[1] for r in ok]),
                f"{statistics.median(r[2] for r in res):g}",
                f"{statistics.median(r[3] for r in res):g}", f"{max(r[4] for r in res)}",
                f"{statistics.median(r[5] for r in res):.1f}")
         print(" | ".join(map(str, row)), flush=True)
         rows.append(row)
+    load1 = os.getloadavg()
     lines = [
         "## Self-assembly on gap.yaml (`python bench/bench_assembly.py`)", "",
-        f"Machine: {machine()}; {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.",
-        f"Real pybullet (dt 1/120), 10 Hz control, harness approach = light slope + weave, cliff sensor "
-        f"{'off' if args.no_cliff else 'on'}; seeds 0..{args.seeds - 1}; bound {args.until:g} s sim.",
-        "Success: 3 robots (1 for a lone robot) have stood on the target disc within the bound. Time to cross:"
-        " sim s until 3 robots (1) are past the trench, median over the seeds where they got there; time to"
-        " the light: median over successes. Crossed / fell in: medians over seeds; max links: the most at once"
-        " over all seeds. Wall time was measured while other jobs shared the 2 cores.", "",
-        "| robots | layer 5 | success | time to cross (s) | time to 3 on target (s) | crossed | fell into the gap | max links | wall s/run |",
-        "|---|---|---|---|---|---|---|---|---|",
+        (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
+         f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
+         f" {load1[2]:.1f} at the end."),
+        (f"Real pybullet (dt 1/120), the one simulation loop (sim.loop) at 10 Hz, each robot the real Controller"
+        f" (layers 0-4, layer 5 = SelfAssembly when on), cliff sensor {'off' if args.no_cliff else 'on'};"
+        f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts {' '.join(map(str, args.counts))}."),
+        ("Success: 3 robots (1 for a lone robot) have reached the target within the bound: on the disc or on its"
+        " perimeter ring (centre within ring radius + one body radius of the disc's centre; layer 4 rings the"
+        " disc, it does not park robots on it). Time to cross: sim s until 3 robots (1) are past the trench,"
+        " median over the seeds where they got there; found: sim s when the first robot stood on the disc"
+        " (median over the seeds where one did); time to the target: median over successes. Crossed / fell"
+        " in: medians over seeds; max links: the most at once over all seeds; CPU s per run (process time)."), "",
+        "| robots | layer 5 | success | time to cross (s) | found (s) | time to 3 at target (s) | crossed | fell into the gap | max links | CPU s/run |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ] + ["| " + " | ".join(map(str, r)) + " |" for r in rows]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")

@@ -17,11 +17,12 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from collabots_ros.behaviour.perception import Layer
 from collabots_ros.config_paths import find_config, find_scenario
 from collabots_ros.processes import DDS_ENV_KEYS, DomainLease, ProcessGroup, isolated_env
 
 PACKAGE = "collabots_ros"
-LAYER_NAMES = ("avoid", "wander", "guided", "congregate", "perimeter", "assembly")
+LAYER_NAMES = tuple(layer.name.lower() for layer in Layer)  # avoid, wander, guided, ... as in the Layer enum
 
 
 class UsageError(Exception):

@@ -62,6 +62,11 @@ def ring_radius(target: TargetEstimate, params: BehaviourParams) -> float:
     return target.radius + params.robot_radius + params.ring_margin
 
 
+def clamp(value: float, limit: float) -> float:
+    """value limited to [-limit, limit]: the one turn-rate (and speed) clamp of controller and bodies."""
+    return max(-limit, min(limit, value))
+
+
 def steer(vx: float, vy: float, yaw: float, params: BehaviourParams, reverse: bool = True) -> Wish:
     """Unicycle command following a world-frame velocity wish (v = |u| cos(e), omega = k e)."""
     speed = math.hypot(vx, vy)
@@ -73,8 +78,7 @@ def steer(vx: float, vy: float, yaw: float, params: BehaviourParams, reverse: bo
         err = wrap(err + math.pi)
         sign = -1.0
     v = sign * min(speed, params.max_speed) * max(math.cos(err), 0.0)
-    omega = max(-params.max_omega, min(params.max_omega, params.k_heading * err))
-    return Wish(v, omega)
+    return Wish(v, clamp(params.k_heading * err, params.max_omega))
 
 
 MIN_TURN_RATE = 0.6  # rad/s; one 10 Hz tick turns 0.06 rad, inside the 0.1 rad alignment band
@@ -89,7 +93,7 @@ def steer_heading(
         # a floor on the turn rate: a body on rough ground does not turn at k e = 0.2 rad/s, and a
         # finder that never aligns within `align` never starts its leg (seen over the runtime)
         omega = math.copysign(max(abs(params.k_heading * err), MIN_TURN_RATE), err)
-        return Wish(0.0, max(-params.max_omega, min(params.max_omega, omega)))
+        return Wish(0.0, clamp(omega, params.max_omega))
     return steer(speed * math.cos(heading), speed * math.sin(heading), yaw, params, reverse=False)
 
 
@@ -132,7 +136,7 @@ def protect(w: Wish, p: Perception, m: Memory, params: BehaviourParams) -> Wish:
     side = -1.0 if bearing >= 0.0 else 1.0
     if w.v < 0:
         side = -side
-    omega = max(-params.max_omega, min(params.max_omega, w.omega + side * turn))
+    omega = clamp(w.omega + side * turn, params.max_omega)
     return Wish(v, omega)
 
 

@@ -34,6 +34,7 @@ from collabots_ros.config_paths import find_scenario
 from collabots_ros.node_params import ParameterError, ParamSpec, dataclass_specs, declare_all
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.sim.sensors import RAY_OFFSET
 
 WORLD_NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
@@ -56,7 +57,6 @@ WORLD_NODE_PARAMS: list[ParamSpec] = [
 PHYSICS_PARAMS: list[ParamSpec] = dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)")
 
 SENSOR_QOS = qos_profile_sensor_data
-RAY_OFFSET = 0.002  # m; physics.proximity_many starts its rays this far outside the hull
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 

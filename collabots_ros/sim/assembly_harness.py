@@ -1,33 +1,34 @@
-"""A no-ROS harness: N robots with a simple light-approach behaviour plus layer 5 (SelfAssembly) in the
-real pybullet World. For tests and benchmarks of self-assembly on a gap.
+"""A no-ROS harness for self-assembly on a gap: N robots, each with the real Controller and layer 5
+(SelfAssembly), in the real pybullet World, stepped by the one simulation loop (sim.loop.SimLoop).
 
-Per control tick (10 Hz) it does what the robot and world nodes do over ROS, with one tick of latency:
-sensors -> Perception (odometry, proximity from the body centre, light, ground), RobotStates and chirps
-heard from robots within comm_range last tick, layer 5 first then the approach; link requests go to
-World.attach / World.detach and the answer back to SelfAssembly.link_result; commands to set_command.
-Ground truth is used only for the measurement (RunResult), never by a robot.
+`WorldBodies` is the loop's pybullet backend: it reads each robot's sensors as the world node publishes
+them (odometry, proximity from the body centre, light, ground, cliff), drives World.set_command, and
+executes link requests with World.attach / World.detach (the /world/link service over ROS). Ground truth
+is used only by the medium's range check and the measurement (RunResult), never by a robot.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 import yaml
 
-from collabots_ros.behaviour.assembly import AssemblyNeighbour, AssemblyParams, LightSlope, Phase, SelfAssembly
-from collabots_ros.behaviour.layers import Memory, Wish
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpOut, Layer, Perception
-from collabots_ros.behaviour.perimeter import wrap
+from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
+from collabots_ros.behaviour.controller import Controller
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perception import Perception
+from collabots_ros.sim.loop import SimLoop
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import Scenario
+from collabots_ros.sim.sensors import RAY_OFFSET
 
-__all__ = ["HarnessParams", "Phototaxis", "RunResult", "AssemblyHarness", "gap_scenario"]
+__all__ = ["AssemblyHarness", "HarnessParams", "RunResult", "WorldBodies", "gap_scenario"]
 
 GAP_YAML = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "gap.yaml"
-_RAY_OFFSET = 0.002  # the world's rays start 2 mm outside the hull
 
 
 def gap_scenario(count: int, seed: int, path: Path = GAP_YAML, start_radius: float | None = None) -> Scenario:
@@ -45,101 +46,76 @@ def gap_scenario(count: int, seed: int, path: Path = GAP_YAML, start_radius: flo
 class HarnessParams:
     control_period: float = 0.1  # s, 10 Hz like the robot node
     comm_range: float = 4.0  # m, RobotState and chirps are heard within this distance
-    approach_speed: float = 0.2  # m/s
-    k_heading: float = 2.0
-    weave: float = 0.35  # rad: heading weave, so the own light samples span both directions
-    weave_period: float = 5.0  # s
-    avoid_distance: float = 0.15  # m clearance where the approach starts slowing
-    stop_distance: float = 0.03  # m clearance where it stops
-    k_avoid: float = 1.5  # rad/s of turn away from the nearest thing ahead, at contact
-    settle_time: float = 1.5  # s a robot keeps driving once on the disc, so it does not block the disc's edge
-    follow_gap: float = 0.0  # m; > 0: keep this far behind any heard robot ahead along the light (a scout leads)
     cliff: bool = True  # robots carry the world's cliff (drop) sensor; False: no cliff sensor (nan)
 
     def __post_init__(self) -> None:
-        for name in ("control_period", "comm_range", "approach_speed", "weave_period", "avoid_distance"):
+        for name in ("control_period", "comm_range"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"HarnessParams.{name}: must be > 0 (got {getattr(self, name)!r})")
-        if not 0 <= self.stop_distance < self.avoid_distance:
-            raise ValueError(f"HarnessParams.stop_distance: must be in [0, avoid_distance) (got {self.stop_distance!r})")
 
 
-@dataclass
-class Phototaxis:
-    """Stand-in for layers 1-2: drive up the light slope (own + heard samples), weaving; slow before
-    anything ahead. It cannot see a drop: its rays are horizontal."""
+class WorldBodies:
+    """The pybullet World as a Physics backend of sim.loop.SimLoop, with link bookkeeping."""
 
-    params: HarnessParams
-    phase: float = 0.0  # weave phase of this robot
-    slope: LightSlope = field(default_factory=LightSlope)
-    on_since: float = math.nan  # sim time the ground sensor started reading the disc
+    def __init__(self, world: World, control_period: float, rng: np.random.Generator, cliff: bool) -> None:
+        self.world, self.rng, self.cliff = world, rng, cliff
+        self.per_tick = max(1, round(control_period / world.params.time_step))
+        self.attach_ok = self.attach_refused = self.detach_ok = 0
+        self.refusals: list[str] = []
 
-    def propose(self, p: Perception, m: Memory) -> Wish:
-        hp = self.params
-        self.slope.add(p.t, p.x, p.y, p.light)
-        for n in m.neighbours:
-            self.slope.add(n.stamp, n.x, n.y, n.fitness)
-        if not p.on_target:
-            self.on_since = math.nan
-        elif not math.isfinite(self.on_since):
-            self.on_since = p.t
-        if p.on_target and p.t - self.on_since >= hp.settle_time:
-            return Wish(0.0, 0.0)  # the ground sensor reads the proper area: stay (after making room)
-        h = self.slope.heading(p.t)
-        h = p.yaw if not math.isfinite(h) else h
-        h += hp.weave * math.sin(2 * math.pi * p.t / hp.weave_period + self.phase)
-        err = wrap(h - p.yaw)
-        v = hp.approach_speed * max(math.cos(err), 0.0)
-        if hp.follow_gap > 0 and math.isfinite(h):
-            # caution on unknown terrain: only the front-most robot explores, the others stay follow_gap behind
-            ux, uy = math.cos(h), math.sin(h)
-            ahead = [(n.x - p.x) * ux + (n.y - p.y) * uy for n in m.neighbours]
-            lead = max(ahead, default=-math.inf)
-            if lead > -hp.follow_gap / 2:
-                v *= max(0.0, min(1.0, (hp.follow_gap - lead) / (hp.follow_gap / 2)))
-        return Wish(v, max(-1.5, min(1.5, hp.k_heading * err)))
+    @property
+    def t(self) -> float:
+        return self.world.sim_time
 
+    def robot_ids(self) -> list[int]:
+        return list(self.world.robot_ids)
 
-def protect(w: Wish, p: Perception, m: Memory, hp: HarnessParams, radius: float) -> Wish:
-    """Scale forward speed by the clearance ahead (rays and heard robots within 1 rad of the travel) and turn
-    away from the nearest such obstacle's side, harder when closer (as layer 0's filter does)."""
-    if w.v == 0.0:
-        return w
-    ahead = 0.0 if w.v > 0 else math.pi
-    clear, bearing = math.inf, 0.0
-    for rng, ang in zip(p.ranges.tolist(), p.ray_angles.tolist()):
-        off = wrap(ang - ahead)
-        if rng < p.range_max and abs(off) <= 1.0 and rng - radius < clear:
-            clear, bearing = rng - radius, off
-    for n in m.neighbours:
-        b = wrap(math.atan2(n.y - p.y, n.x - p.x) - p.yaw - ahead)
-        if abs(b) <= 1.0 and math.hypot(n.x - p.x, n.y - p.y) - 2 * radius < clear:
-            clear, bearing = math.hypot(n.x - p.x, n.y - p.y) - 2 * radius, b
-    if clear >= hp.avoid_distance:
-        return w
-    scale = max(0.0, min(1.0, (clear - hp.stop_distance) / (hp.avoid_distance - hp.stop_distance)))
-    side = (-1.0 if bearing >= 0.0 else 1.0) * (1.0 if w.v > 0 else -1.0)
-    turn = hp.k_avoid * (1.0 - max(0.0, clear) / hp.avoid_distance)
-    return Wish(w.v * scale, max(-1.5, min(1.5, w.omega + side * turn)))
+    def sense(self, ids: list[int]) -> list[Perception]:
+        w = self.world
+        if not ids:
+            return []
+        r = w.params.robot_radius
+        scans = w.proximity_many(ids, self.rng) + r + RAY_OFFSET  # from the body centre, as the world node sends
+        range_max = r + RAY_OFFSET + w.params.proximity_range
+        drops = w.cliff_many(ids) if self.cliff else np.full(len(ids), math.nan)
+        out = []
+        for k, rid in enumerate(ids):
+            x, y, yaw, vx, vy, wz = w.odometry(rid, self.rng)
+            out.append(Perception(t=w.sim_time, x=x, y=y, yaw=yaw, vx=vx, vy=vy, omega=wz, ranges=scans[k],
+                                  ray_angles=np.asarray(w.ray_angles), range_max=range_max,
+                                  light=w.light(rid, self.rng), on_target=w.ground(rid), cliff=float(drops[k])))
+        return out
 
+    def where(self, ids: list[int]) -> dict[int, tuple[float, float]]:
+        return {rid: self.world.ground_truth(rid)[:2] for rid in ids}
 
-@dataclass
-class Agent:
-    robot_id: int
-    approach: Phototaxis
-    assembly: SelfAssembly | None
-    memory: Memory
-    state: AssemblyNeighbour | None = None  # what it published last tick
-    outbox: list[ChirpOut] = field(default_factory=list)
-    layer: int = int(Layer.GUIDED)
+    def actuate(self, robot_id: int, v: float, omega: float) -> None:
+        self.world.set_command(robot_id, v, omega)
+
+    def link(self, a: int, b: int, attach: bool) -> bool:
+        if attach:
+            ok, reason = self.world.attach(a, b)
+            self.attach_ok += ok
+            self.attach_refused += not ok
+            if not ok:
+                self.refusals.append(reason)
+            return ok
+        ok = self.world.detach(a, b)
+        self.detach_ok += ok
+        return ok
+
+    def advance(self) -> None:
+        self.world.step(self.per_tick)
 
 
 @dataclass
 class RunResult:
     success: bool
-    time: float  # sim s when the need-th robot reached the target (or the end of the run)
+    time: float  # sim s when the need-th robot reached the target: on its disc or its ring (or the end of the run)
     cross_time: float  # sim s when the need-th robot got past the gap (nan if fewer did)
-    on_target: list[int]  # robots that reached the target disc (ground sensor) at some time
+    found_time: float  # sim s when the first robot stood on the target disc (nan if none did)
+    at_target: list[int]  # robots that reached the target (on the disc or on its ring) at some time
+    on_target: list[int]  # robots that stood on the target disc (ground sensor) at some time
     crossed: list[int]  # robots whose centre is past the gap's far edge
     in_gap: list[int]  # robots below the ground (fell into the trench)
     attach_ok: int
@@ -150,27 +126,32 @@ class RunResult:
 
 
 class AssemblyHarness:
-    """Runs the robots of a scenario (World from pybullet) with or without layer 5."""
+    """Runs the robots of a scenario (World from pybullet), each with the real Controller, with or without
+    layer 5."""
 
     def __init__(self, scenario: Scenario, *, assemble: bool = True, seed: int = 0,
                  world_params: WorldParams | None = None, assembly_params: AssemblyParams | None = None,
-                 params: HarnessParams | None = None) -> None:
+                 params: HarnessParams | None = None, behaviour: BehaviourParams | None = None) -> None:
         self.params = params if params is not None else HarnessParams()
         self.world = World(scenario, world_params)
-        self.rng = np.random.default_rng(seed)
         ids = self.world.spawn_robots()
         self.world.step(round(0.2 / self.world.params.time_step))  # settle onto the terrain
-        self.per_tick = max(1, round(self.params.control_period / self.world.params.time_step))
         ap = assembly_params if assembly_params is not None else AssemblyParams(
             robot_radius=self.world.params.robot_radius, contact_range=self.world.contact_range())
-        self.agents: dict[int, Agent] = {
-            rid: Agent(rid, Phototaxis(self.params, phase=float(self.rng.uniform(0, 2 * math.pi))),
-                       SelfAssembly(rid, ap) if assemble else None, Memory(robot_id=rid))
-            for rid in ids}
-        self.attach_ok = self.attach_refused = self.detach_ok = 0
+        bp = behaviour if behaviour is not None else BehaviourParams()
+        # layer 4 rings the disc at R = radius + robot radius + ring_margin: a robot within R + one body
+        # of a target's centre has reached it (on the disc or on its perimeter)
+        self._reach = [(t.center[0], t.center[1], (bp.perimeter_radius if bp.perimeter_radius is not None else
+                        t.radius + bp.robot_radius + bp.ring_margin) + bp.robot_radius) for t in scenario.targets]
+        self.assemblies: dict[int, SelfAssembly] = {rid: SelfAssembly(rid, ap) for rid in ids} if assemble else {}
+        controllers = {rid: Controller(rid, bp, np.random.default_rng([seed, rid]),
+                                       assembly=self.assemblies.get(rid)) for rid in ids}
+        self.bodies = WorldBodies(self.world, self.params.control_period, np.random.default_rng(seed),
+                                  self.params.cliff)
+        self.loop = SimLoop(self.bodies, controllers, self.params.comm_range)
         self.max_links = 0
-        self.refusals: list[str] = []
-        self.reached: dict[int, float] = {}  # robot -> sim time it first stood on the target disc
+        self.reached: dict[int, float] = {}  # robot -> sim time it first reached a target (disc or ring)
+        self.stood: dict[int, float] = {}  # robot -> sim time it first stood on the target disc
         self.crossed_at: dict[int, float] = {}  # robot -> sim time its centre first got past the gap
         self._edge = self.far_edge() + self.world.params.robot_radius
 
@@ -178,15 +159,20 @@ class AssemblyHarness:
     def t(self) -> float:
         return self.world.sim_time
 
+    @property
+    def controllers(self) -> dict[int, Controller]:
+        return self.loop.controllers
+
     def remove(self, robot_id: int) -> None:
         """The robot disappears for good (its node died): its body and links go."""
         self.world.remove_robot(robot_id)
-        del self.agents[robot_id]
+        self.loop.remove(robot_id)
+        self.assemblies.pop(robot_id, None)
 
     def close(self) -> None:
         self.world.close()
 
-    def __enter__(self) -> "AssemblyHarness":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -194,69 +180,17 @@ class AssemblyHarness:
 
     # -- one control tick ------------------------------------------------------------------------
     def tick(self) -> None:
-        w, hp, t = self.world, self.params, self.world.sim_time
-        ids = list(self.agents)
-        if not ids:
-            w.step(self.per_tick)
-            return
-        r = w.params.robot_radius
-        scans = w.proximity_many(ids, self.rng) + r + _RAY_OFFSET
-        range_max = r + _RAY_OFFSET + w.params.proximity_range
-        drops = w.cliff_many(ids) if hp.cliff else np.full(len(ids), math.nan)
-        truth = {rid: w.ground_truth(rid)[:2] for rid in ids}  # the radio medium's range check only
-        sent = [(a.robot_id, a.state, a.outbox) for a in self.agents.values()]
-        for k, rid in enumerate(ids):
-            a = self.agents[rid]
-            x, y, yaw, vx, vy, wz = w.odometry(rid, self.rng)
-            heard = [(s, st, out) for s, st, out in sent if s != rid
-                     and math.dist(truth[s], truth[rid]) <= hp.comm_range]
-            chirps = [ChirpHeard(sender=s, origin=c.origin, kind=c.kind, x=st.x, y=st.y, target_x=c.target_x,
-                                 target_y=c.target_y, target_radius=c.target_radius, strength=c.strength,
-                                 hops=c.hops, seq=c.seq, stamp=t - hp.control_period)
-                      for s, st, out in heard if st is not None for c in out]
-            p = Perception(t=t, x=x, y=y, yaw=yaw, vx=vx, vy=vy, omega=wz, ranges=scans[k],
-                           ray_angles=np.asarray(w.ray_angles), range_max=range_max, light=w.light(rid, self.rng),
-                           on_target=w.ground(rid), cliff=float(drops[k]), chirps=chirps)
-            a.memory.neighbours = [st for _, st, _ in heard if st is not None]
-            wish, layer = None, int(Layer.GUIDED)
-            if a.assembly is not None:
-                wish = a.assembly.propose(p, a.memory)
-                if wish is not None:
-                    layer = int(Layer.ASSEMBLY)
-            base = a.approach.propose(p, a.memory)  # runs every tick (keeps its samples current)
-            if wish is None:
-                wish = protect(base, p, a.memory, hp, r)
-            elif a.assembly is not None and a.assembly.phase is Phase.GOTO:
-                wish = protect(wish, p, a.memory, hp, r)
-            w.set_command(rid, wish.v, wish.omega)
-            links, vote = a.assembly.advertised() if a.assembly is not None else ((), math.nan)
-            a.state = AssemblyNeighbour(robot_id=rid, x=x, y=y, vx=vx, vy=vy, layer=layer, stamp=t,
-                                        fitness=p.light, links=links, heading_vote=vote)
-            a.outbox = list(a.assembly.outbox) if a.assembly is not None else []
-            a.layer = layer
-            if a.assembly is not None:
-                self._links(a.assembly)
+        w = self.world
+        self.loop.step()
         self.max_links = max(self.max_links, len(w.links()))
-        w.step(self.per_tick)
-        for rid in self.agents:
-            if rid not in self.reached and w.ground(rid):
+        for rid in w.robot_ids:
+            x, y = w.ground_truth(rid)[:2]
+            if rid not in self.stood and w.ground(rid):
+                self.stood[rid] = w.sim_time
+            if rid not in self.reached and any(math.hypot(x - cx, y - cy) <= reach for cx, cy, reach in self._reach):
                 self.reached[rid] = w.sim_time
-            if rid not in self.crossed_at and w.ground_truth(rid)[0] > self._edge:
+            if rid not in self.crossed_at and x > self._edge:
                 self.crossed_at[rid] = w.sim_time
-
-    def _links(self, s: SelfAssembly) -> None:
-        """Execute the robot's link requests at the world (the /world/link service over ROS)."""
-        for other, attach in s.link_requests:
-            if attach:
-                ok, reason = self.world.attach(s.robot_id, other)
-                self.attach_ok += ok
-                self.attach_refused += not ok
-                if not ok:
-                    self.refusals.append(reason)
-            else:
-                ok = self.world.detach(s.robot_id, other)
-                self.detach_ok += ok
-            s.link_result(other, attach, ok)
 
     # -- measurement (ground truth) --------------------------------------------------------------
     def far_edge(self) -> float:
@@ -264,22 +198,25 @@ class AssemblyHarness:
         return max((z.center[0] + z.width / 2 for z in gaps), default=math.inf)
 
     def result(self, need: int) -> RunResult:
-        w, ids = self.world, list(self.agents)
-        on = sorted(self.reached)
+        w, b = self.world, self.bodies
+        ids = list(w.robot_ids)
+        at = sorted(self.reached)
         edge = self.far_edge()
-        done = len(on) >= need
+        done = len(at) >= need
         across = sorted(self.crossed_at.values())
         return RunResult(success=done, time=sorted(self.reached.values())[need - 1] if done else w.sim_time,
                          cross_time=across[need - 1] if len(across) >= need else math.nan,
-                         on_target=on,
+                         found_time=min(self.stood.values(), default=math.nan),
+                         at_target=at, on_target=sorted(self.stood),
                          crossed=[rid for rid in ids if w.ground_truth(rid)[0] > edge + w.params.robot_radius],
                          in_gap=[rid for rid in ids if w.position3(rid)[2] < -0.02],
-                         attach_ok=self.attach_ok, attach_refused=self.attach_refused, detach_ok=self.detach_ok,
+                         attach_ok=b.attach_ok, attach_refused=b.attach_refused, detach_ok=b.detach_ok,
                          max_links=self.max_links,
-                         phases={rid: (a.assembly.phase.value if a.assembly else "-") for rid, a in self.agents.items()})
+                         phases={rid: (self.assemblies[rid].phase.value if rid in self.assemblies else "-")
+                                 for rid in ids})
 
     def run(self, until: float, need: int) -> RunResult:
-        """Tick until `need` robots are on the target disc or sim time `until`."""
+        """Tick until `need` robots have reached the target (disc or ring) or sim time `until`."""
         while self.world.sim_time < until:
             self.tick()
             if len(self.reached) >= need:

@@ -1,41 +1,39 @@
-"""The pybullet world: terrain, walls, obstacles, difficult zones, robot bodies, sensors and links.
+"""The pybullet world: robot bodies, their sensors, the drive and self-assembly links, on a scenario's
+static world (sim.terrain: floor, walls, obstacles, difficult zones).
 
 The World is physics and sensors only; it takes no decision for a robot. A thin ROS node calls
 `set_command` when a cmd_vel arrives and `step` every tick, and reads the sensors for each robot.
-
-Drive model (why not wheels): each robot is one rigid cylinder whose body has zero contact friction;
-its "wheels" are a traction model that, every physics step, applies a horizontal force along the
-body's own axes which tracks an acceleration-limited velocity reference. The force is capped by the
-motor (max_drive_force) and by friction (traction_mu * N, N = the normal force the ground really
-exerts on the body this step). So a robot over a gap (N = 0) has no traction and falls, and a robot
-on a slope steeper than asin(max_drive_force / (m g)) slides back: nothing is ever teleported.
+The drive law (why not wheels: a traction force capped by the motor and by mu N) is sim.drive, pure
+numpy; this class reads the bodies' states for it and applies its forces. Sensor formulas: sim.sensors.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+from typing import Self
 
 import numpy as np
 import pybullet as p
 
-from collabots_ros.sim import sensors
-from collabots_ros.sim.scenario import GapZone, Scenario, SlopeZone
+from collabots_ros.behaviour.layers import clamp
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.sim import sensors, terrain
+from collabots_ros.sim.drive import GRAVITY, DriveLimits, drive
+from collabots_ros.sim.scenario import Scenario
 
-__all__ = ["WorldParams", "World", "GRAVITY"]
+__all__ = ["GRAVITY", "World", "WorldParams"]
 
-GRAVITY = 9.81
 _RAY_BATCH = 8192  # stay below pybullet's per-call ray limit
 # m, the bevel of the body's bottom edge: 2 cm in, 5 mm up (14 deg). A 45 deg 1 x 1 cm chamfer stopped
 # 7 of 80 straight runs on 3 mm roughness: a terrain vertex against a 45 deg face needs m g tan 45 = 4.9 N
 # of push, over max_drive_force; at 14 deg it is 1.2 N (docs/simulation.md)
 _BEVEL_IN, _BEVEL_UP = 0.02, 0.005
-_LIP_RELIEF = 0.003  # m, heightfield samples under a gap's lip boxes sink this far below the box tops
 
 
 @dataclass(frozen=True)
 class WorldParams:
     time_step: float = 1.0 / 120.0  # measured stable; 2x cheaper than 1/240 (docs/simulation.md)
-    robot_radius: float = 0.08
+    robot_radius: float = BehaviourParams.robot_radius  # m; the one default of body and controller
     robot_height: float = 0.06
     robot_mass: float = 0.5
     max_speed: float = 0.25
@@ -120,11 +118,8 @@ class World:
         if gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
         self.ray_angles: np.ndarray = sensors.ray_angles(int(pr.proximity_rays))
-        self._static: set[int] = set()
-        self._build_terrain()
-        self._build_walls()
-        self._build_obstacles()
-        self._build_zones()
+        built = terrain.build(scenario, c)
+        self._static, self._wall_top = set(built.static), built.wall_top
         self._steps = 0
         n = scenario.robots.count
         self._bodies = np.full(n, -1, dtype=int)
@@ -137,148 +132,11 @@ class World:
         self._w_ref = np.zeros(n)
         self._reaction = np.zeros((n, 3))  # static-contact reaction force per robot, last step
         self._integ = np.zeros((n, 3))  # PI integrators: forward speed, sideways slip, yaw rate
-        self._inertia_z = 0.0
-        self._inertia_xy = 0.0
+        self._limits = DriveLimits(**{f.name: getattr(pr, f.name) for f in fields(DriveLimits)
+                                      if f.name not in ("inertia_z", "inertia_xy")}, inertia_z=0.0, inertia_xy=0.0)
         self._links: dict[tuple[int, int], int] = {}
         self._spawned = False
         self._index_bodies()
-
-    # -- construction ----------------------------------------------------------------------------
-    def _heightfield(self) -> tuple[np.ndarray, float, float]:
-        """Heights (ny, nx) sampled at x = i*cx, y = j*cy; gaps carved, roughness cleared near zones."""
-        sc = self.scenario
-        t = sc.terrain
-        nx = ny = t.resolution + 1
-        cx, cy = sc.arena.width / t.resolution, sc.arena.height / t.resolution
-        rng = np.random.default_rng(sc.seed)
-        # roughness = amplitude: heights uniform in [-roughness, +roughness], one draw per sample
-        h = rng.uniform(-t.roughness, t.roughness, size=(ny, nx)) if t.roughness > 0 else np.zeros((ny, nx))
-        xs = np.arange(nx) * cx
-        ys = np.arange(ny) * cy
-        gx, gy = np.meshgrid(xs, ys)
-        for z in t.difficult_zones:
-            x0, x1, y0, y1 = z.extent()
-            if isinstance(z, SlopeZone):  # flat under the ramp and plateau so the ramp foot has no step
-                px0, px1, py0, py1 = self._plateau_extent(z)
-                x0, x1, y0, y1 = min(x0, px0), max(x1, px1), min(y0, py0), max(y1, py1)
-            near = (gx > x0 - 3 * cx) & (gx < x1 + 3 * cx) & (gy > y0 - 3 * cy) & (gy < y1 + 3 * cy)
-            h[near] = 0.0
-        for z in t.difficult_zones:
-            if isinstance(z, GapZone):
-                x0, x1, y0, y1 = z.extent()
-                # one cell beyond the opening: the sloped cell walls end up under the lip boxes
-                inside = (gx > x0 - cx) & (gx < x1 + cx) & (gy > y0 - cy) & (gy < y1 + cy)
-                # the crease where the floor meets a carved cell lies under a lip box, flush with its top: a
-                # body on the lip touched it and was held there (pushed towards the trench, up to 1.6 N);
-                # sink the samples under the lips a little so only the box's flat top carries the body
-                if z.axis == "x":
-                    under = (((gx > x0 - 2 * cx) & (gx <= x0 - cx)) | ((gx >= x1 + cx) & (gx < x1 + 2 * cx))) \
-                        & (gy >= y0) & (gy <= y1)
-                else:
-                    under = (((gy > y0 - 2 * cy) & (gy <= y0 - cy)) | ((gy >= y1 + cy) & (gy < y1 + 2 * cy))) \
-                        & (gx >= x0) & (gx <= x1)
-                h[under & ~inside] = np.minimum(h[under & ~inside], -_LIP_RELIEF)
-                h[inside] = -z.depth
-        return h, cx, cy
-
-    def _build_terrain(self) -> None:
-        c = self._cid
-        h, cx, cy = self._heightfield()
-        ny, nx = h.shape
-        hmin, hmax = float(h.min()), float(h.max())
-        if hmax - hmin < 1e-9:
-            shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-            body = p.createMultiBody(0, shape, basePosition=[0, 0, hmin], physicsClientId=c)
-        else:
-            # heightfield data index = i + j*numRows: i runs along x (rows), j along y (columns)
-            # internal-edge filtering: without it a body sliding across a triangle seam meets the seam's
-            # edge as a wall (2 of 30 straight runs stuck on 3 mm roughness; 0 of 30 with it)
-            shape = p.createCollisionShape(
-                p.GEOM_HEIGHTFIELD, meshScale=[cx, cy, 1.0], heightfieldData=h.ravel().tolist(),
-                numHeightfieldRows=nx, numHeightfieldColumns=ny, flags=p.GEOM_CONCAVE_INTERNAL_EDGE,
-                physicsClientId=c)
-            # pybullet centres the heightfield on its height range: lift it by the mid height
-            arena = self.scenario.arena
-            body = p.createMultiBody(0, shape, basePosition=[arena.width / 2, arena.height / 2, (hmin + hmax) / 2],
-                                     physicsClientId=c)
-        self._terrain_body = body
-        self._static.add(body)
-        self._cell = (cx, cy)
-
-    def _box(self, lo: tuple[float, float, float], hi: tuple[float, float, float],
-             orientation: tuple[float, float, float, float] = (0, 0, 0, 1), center: np.ndarray | None = None) -> int:
-        half = [(b - a) / 2 for a, b in zip(lo, hi)]
-        pos = [(a + b) / 2 for a, b in zip(lo, hi)] if center is None else list(center)
-        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._cid)
-        body = p.createMultiBody(0, shape, basePosition=pos, baseOrientation=list(orientation),
-                                 physicsClientId=self._cid)
-        self._static.add(body)
-        return body
-
-    def _build_walls(self) -> None:
-        a = self.scenario.arena
-        top = 0.5 + max([z.rise for z in self.scenario.terrain.difficult_zones if isinstance(z, SlopeZone)],
-                        default=0.0)
-        t, lo = 0.1, -1.0
-        self._wall_top = top
-        self._box((-t, -t, lo), (0, a.height + t, top))
-        self._box((a.width, -t, lo), (a.width + t, a.height + t, top))
-        self._box((0, -t, lo), (a.width, 0, top))
-        self._box((0, a.height, lo), (a.width, a.height + t, top))
-
-    def _build_obstacles(self) -> None:
-        c = self._cid
-        sink = 0.05  # buried a little so roughness leaves no slit under the obstacle
-        for ob in self.scenario.terrain.obstacles:
-            hz = (ob.height + sink) / 2
-            if ob.shape == "box":
-                assert ob.size is not None
-                body = self._box((ob.center[0] - ob.size[0] / 2, ob.center[1] - ob.size[1] / 2, -sink),
-                                 (ob.center[0] + ob.size[0] / 2, ob.center[1] + ob.size[1] / 2, ob.height))
-            else:
-                shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=2 * hz, physicsClientId=c)
-                body = p.createMultiBody(0, shape, basePosition=[ob.center[0], ob.center[1], hz - sink],
-                                         physicsClientId=c)
-                self._static.add(body)
-
-    def _plateau_extent(self, z: SlopeZone) -> tuple[float, float, float, float]:
-        x0, x1, y0, y1 = z.extent()
-        a = self.scenario.arena
-        return (x1, a.width, y0, y1) if z.axis == "x" else (x0, x1, y1, a.height)
-
-    def _build_zones(self) -> None:
-        cx, cy = self._cell
-        for z in self.scenario.terrain.difficult_zones:
-            x0, x1, y0, y1 = z.extent()
-            if isinstance(z, GapZone):
-                bottom = -z.depth - 0.05
-                if z.axis == "x":  # vertical lips at x0 and x1 hide the heightfield's sloped cells
-                    self._box((x0 - 2 * cx, y0, bottom), (x0, y1, 0.0))
-                    self._box((x1, y0, bottom), (x1 + 2 * cx, y1, 0.0))
-                else:
-                    self._box((x0, y0 - 2 * cy, bottom), (x1, y0, 0.0))
-                    self._box((x0, y1, bottom), (x1, y1 + 2 * cy, 0.0))
-                continue
-            th = math.radians(z.angle_deg)
-            run = z.length
-            slant = run / math.cos(th)
-            thick = 0.1
-            if z.axis == "x":
-                q = p.getQuaternionFromEuler([0, -th, 0])  # +x end raised
-                normal = np.array([-math.sin(th), 0, math.cos(th)])
-                top_mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2, z.rise / 2])
-                half_len = (slant / 2, (y1 - y0) / 2)
-            else:
-                q = p.getQuaternionFromEuler([th, 0, 0])  # +y end raised
-                normal = np.array([0, -math.sin(th), math.cos(th)])
-                top_mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2, z.rise / 2])
-                half_len = ((x1 - x0) / 2, slant / 2)
-            centre = top_mid - normal * thick / 2
-            lo = (-half_len[0], -half_len[1], -thick / 2)
-            hi = (half_len[0], half_len[1], thick / 2)
-            self._box(lo, hi, orientation=q, center=centre)
-            px0, px1, py0, py1 = self._plateau_extent(z)
-            self._box((px0, py0, -0.05), (px1, py1, z.rise))
 
     # -- robots ----------------------------------------------------------------------------------
     def ground_height(self, x: float, y: float) -> float:
@@ -318,7 +176,7 @@ class World:
         self._index_bodies()
         if body >= 0:
             inertia = p.getDynamicsInfo(body, -1, physicsClientId=c)[2]
-            self._inertia_xy, self._inertia_z = float(inertia[0]), float(inertia[2])
+            self._limits = replace(self._limits, inertia_xy=float(inertia[0]), inertia_z=float(inertia[2]))
         return list(range(len(pts)))
 
     def _robot_shape(self) -> int:
@@ -363,9 +221,6 @@ class World:
         fresh = self._alive & ((self.sim_time - self._stamp) <= self.params.cmd_timeout)
         return [int(i) for i in np.flatnonzero(fresh)]
 
-    def body_id(self, robot_id: int) -> int:
-        return self._check(robot_id)
-
     def remove_robot(self, robot_id: int) -> None:
         """The robot disappears (its node is gone for good); its links go with it."""
         body = self._check(robot_id)
@@ -382,8 +237,8 @@ class World:
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"set_command: v and omega must be finite (got v={v!r}, omega={omega!r})")
         pr = self.params
-        self._v_cmd[robot_id] = float(np.clip(v, -pr.max_speed, pr.max_speed))
-        self._w_cmd[robot_id] = float(np.clip(omega, -pr.max_omega, pr.max_omega))
+        self._v_cmd[robot_id] = clamp(float(v), pr.max_speed)
+        self._w_cmd[robot_id] = clamp(float(omega), pr.max_omega)
         self._stamp[robot_id] = self.sim_time if stamp is None else float(stamp)
 
     # -- stepping --------------------------------------------------------------------------------
@@ -428,62 +283,19 @@ class World:
         ids = np.flatnonzero(self._alive)
         if len(ids) == 0:
             return
-        pr, dt, c = self.params, self.params.time_step, self._cid
+        pr, c = self.params, self._cid
         # a robot whose commands stop coming stops: target (0, 0) after cmd_timeout
         fresh = (self.sim_time - self._stamp[ids]) <= pr.cmd_timeout
-        v_goal = np.where(fresh, self._v_cmd[ids], 0.0)
-        w_goal = np.where(fresh, self._w_cmd[ids], 0.0)
-        # acceleration limits on the reference: |dv/dt| <= max_accel, |domega/dt| <= max_alpha
-        dv = np.clip(v_goal - self._v_ref[ids], -pr.max_accel * dt, pr.max_accel * dt)
-        dw = np.clip(w_goal - self._w_ref[ids], -pr.max_alpha * dt, pr.max_alpha * dt)
-        self._v_ref[ids] += dv
-        self._w_ref[ids] += dw
         pos, rot, lin, ang = self._states(ids)
-        ex, ey, ez = rot[:, :, 0], rot[:, :, 1], rot[:, :, 2]
-        u = np.einsum("ki,ki->k", lin, ex)  # forward speed
-        s = np.einsum("ki,ki->k", lin, ey)  # sideways slip
-        r = np.einsum("ki,ki->k", ang, ez)  # yaw rate about the body axis
-        m, iz = pr.robot_mass, self._inertia_z
-        # N = the reaction along the body's up axis: walls push sideways, and the wheels of a robot
-        # lying on its back touch nothing, so neither gives traction
-        normal = np.maximum(np.einsum("ki,ki->k", self._reaction[ids], ez), 0.0)
-        grip = pr.traction_mu * normal  # friction limit |F| <= mu N
-        # wheel speed loops are PI (Ti = 4 tau: critically damped), so slopes and bumps cause no creep:
-        # F = m/tau (e + 1/Ti int e dt) + m g e_z, the last term holding the frictionless body against gravity
-        err = np.stack([self._v_ref[ids] - u, -s, self._w_ref[ids] - r], axis=1)
-        integ = self._integ[ids] + err * dt
-        ti = 4.0 * pr.motor_tau
-        pi = (err + integ / ti) / pr.motor_tau
-        # feed-forward of the reference's own acceleration (m dv_ref/dt) keeps the PI from winding up on ramps
-        f_long = m * pi[:, 0] + m * GRAVITY * ex[:, 2] + m * dv / dt
-        f_lat = m * pi[:, 1] + m * GRAVITY * ey[:, 2]
-        f_long_c = np.clip(f_long, -pr.max_drive_force, pr.max_drive_force)
-        total = np.hypot(f_long_c, f_lat)
-        scale = np.where(total > grip, grip / np.maximum(total, 1e-12), 1.0)  # friction circle
-        f_long_c, f_lat_c = f_long_c * scale, f_lat * scale
-        # wheels at +-radius: a differential force pair gives yaw torque <= grip * radius
-        tq_cap = grip * pr.robot_radius
-        tq = iz * (pi[:, 2] + dw / dt)
-        torque = np.clip(tq, -tq_cap, tq_cap)
-        # anti-windup: keep integrating only where the actuator is not saturated; airborne wheels reset
-        sat = np.stack([f_long_c != f_long, f_lat_c != f_lat, torque != tq], axis=1)
-        integ = np.where(sat, self._integ[ids], integ)
-        integ[grip <= 0.0] = 0.0
-        self._integ[ids] = integ
-        f_long, f_lat = f_long_c, f_lat_c
-        force = f_long[:, None] * ex + f_lat[:, None] * ey
-        # wheel friction also damps roll and pitch: a frictionless disc spinning on its face wobbles
-        tilt_rate = ang - r[:, None] * ez
-        damp = -(self._inertia_xy / pr.motor_tau) * tilt_rate
-        dn = np.linalg.norm(damp, axis=1)
-        damp *= np.where(dn > tq_cap, tq_cap / np.maximum(dn, 1e-12), 1.0)[:, None]
-        tvec = torque[:, None] * ez + damp
+        out = drive(self._limits, np.where(fresh, self._v_cmd[ids], 0.0), np.where(fresh, self._w_cmd[ids], 0.0),
+                    self._v_ref[ids], self._w_ref[ids], self._integ[ids], rot, lin, ang, self._reaction[ids])
+        self._v_ref[ids], self._w_ref[ids], self._integ[ids] = out.v_ref, out.w_ref, out.integ
         for k, rid in enumerate(ids):
-            if grip[k] <= 0.0:
+            if out.grip[k] <= 0.0:
                 continue
             body = int(self._bodies[rid])
-            p.applyExternalForce(body, -1, force[k].tolist(), pos[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
-            p.applyExternalTorque(body, -1, tvec[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalForce(body, -1, out.force[k].tolist(), pos[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
+            p.applyExternalTorque(body, -1, out.torque[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
 
     # -- ground truth (for the measurement component only) ---------------------------------------
     def ground_truth(self, robot_id: int) -> tuple[float, float, float, float, float, float]:
@@ -548,7 +360,7 @@ class World:
         for k, rid in enumerate(ids):
             centers[k], quats[k] = p.getBasePositionAndOrientation(int(self._bodies[rid]), physicsClientId=c)
         start, end = sensors.ray_segments(centers, _quat_to_matrices(quats), self.ray_angles,
-                                          pr.robot_radius + 0.002, pr.proximity_range)
+                                          pr.robot_radius + sensors.RAY_OFFSET, pr.proximity_range)
         frac = np.ones(len(start))
         for lo in range(0, len(start), _RAY_BATCH):
             hits = p.rayTestBatch(start[lo:lo + _RAY_BATCH].tolist(), end[lo:lo + _RAY_BATCH].tolist(),
@@ -646,7 +458,7 @@ class World:
             except p.error:
                 pass
 
-    def __enter__(self) -> "World":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -5,13 +5,23 @@ sensor, proximity ray geometry and the noise each reading carries.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from collabots_ros.sim.scenario import Target
 
-__all__ = ["ray_angles", "ray_segments", "cliff_segments", "light_intensity", "in_target", "noisy_ranges"]
+RAY_OFFSET = 0.002  # m; proximity rays start this far outside the hull, so they never hit the own body
+
+__all__ = [
+    "RAY_OFFSET",
+    "cliff_segments",
+    "in_target",
+    "light_intensity",
+    "noisy_ranges",
+    "ray_angles",
+    "ray_segments",
+]
 
 
 def ray_angles(n: int) -> np.ndarray:

@@ -7,7 +7,11 @@ import math
 import pytest
 
 from collabots_ros.behaviour.assembly import Phase
-from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams, gap_scenario
+from collabots_ros.sim.assembly_harness import (
+    AssemblyHarness,
+    HarnessParams,
+    gap_scenario,
+)
 from collabots_ros.sim.physics import World
 from collabots_ros.sim.scenario import Scenario
 
@@ -46,18 +50,18 @@ def test_robot_removed_while_linked_leaves_the_others_free():
     with AssemblyHarness(line_scenario([2.0, 1.83, 1.66]), seed=0) as h:
         w = h.world
         for body in range(3):
-            h.agents[body].assembly.phase = Phase.MEMBER
-            h.agents[body].assembly.heading_vote = 0.0
+            h.assemblies[body].phase = Phase.MEMBER
+            h.assemblies[body].heading_vote = 0.0
         for a, b in ((0, 1), (1, 2)):
             ok, reason = w.attach(a, b)
             assert ok, reason
-            h.agents[a].assembly.link_result(b, True, True)
-            h.agents[b].assembly.link_result(a, True, True)
+            h.assemblies[a].link_result(b, True, True)
+            h.assemblies[b].link_result(a, True, True)
         h.remove(1)
         assert w.links() == set()
         for _ in range(30):  # link_ttl = 2 s of silence from robot 1
             h.tick()
-        assert h.agents[0].assembly.links == set() and h.agents[2].assembly.links == set()
+        assert h.assemblies[0].links == set() and h.assemblies[2].links == set()
         # and the two ends now move independently
         def dist() -> float:
             return math.dist(w.ground_truth(0)[:2], w.ground_truth(2)[:2])
@@ -107,10 +111,11 @@ def test_cliff_sensor_reads_no_drop_against_a_wall_or_an_obstacle():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lone_robot_never_reaches_the_light_across_the_gap(seed: int):
-    """With its cliff sensor it stops at the lip and calls; nobody comes, so it never gets across."""
+    """With its cliff sensor it stops at the lip and calls; nobody comes, so it never gets across (searching
+    alone, it reaches the lip at 21-99 s in these seeds)."""
     with AssemblyHarness(gap_scenario(1, seed), assemble=True, seed=seed) as h:
-        r = h.run(40.0, need=1)
-        s = h.agents[0].assembly
+        r = h.run(120.0, need=1)
+        s = h.assemblies[0]
         assert not r.success and r.on_target == [] and r.crossed == []
         assert r.in_gap == []  # held at the lip by the cliff guard
         assert s.calling and s.call is not None and s.call.origin == 0
@@ -118,12 +123,12 @@ def test_lone_robot_never_reaches_the_light_across_the_gap(seed: int):
 
 def test_lone_robot_without_layer_5_or_a_cliff_sensor_falls_in():
     with AssemblyHarness(gap_scenario(1, 0), assemble=False, seed=0) as h:
-        r = h.run(30.0, need=1)
-        assert not r.success and r.in_gap == [0]  # phototaxis alone drives into the trench
+        r = h.run(120.0, need=1)  # searching alone, it drives in at 87 s
+        assert not r.success and r.in_gap == [0]  # layers 0-4 alone drive into the trench
     with AssemblyHarness(gap_scenario(1, 1), seed=1, params=HarnessParams(cliff=False)) as h:
         r = h.run(30.0, need=1)
         assert not r.success and r.in_gap == [0]
-        assert h.agents[0].assembly.phase is Phase.CALLER  # stranded in the trench, it only chirps
+        assert h.assemblies[0].phase is Phase.CALLER  # stranded in the trench, it only chirps
 
 
 def test_swarm_self_assembles_crosses_the_gap_and_reaches_the_light():

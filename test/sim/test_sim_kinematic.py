@@ -3,9 +3,13 @@ import math
 
 import numpy as np
 
-from collabots_ros.behaviour.kinematic import Disc, KinematicSwarm, WorldParams, scatter
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.metrics.formation import mean_speed, mean_velocity_magnitude, ordering_factor
+from collabots_ros.metrics.formation import (
+    mean_speed,
+    mean_velocity_magnitude,
+    ordering_factor,
+)
+from collabots_ros.sim.kinematic import Disc, KinematicSwarm, WorldParams, scatter
 
 TOL_R, TOL_ANGLE = 0.08, 0.25  # m, rad (spacing for 8 robots is 0.785 rad)
 
@@ -22,7 +26,7 @@ def delta(sw):
 
 
 def every_second(cond):
-    return lambda sw: int(round(sw.t * 10)) % 10 == 0 and cond(sw)
+    return lambda sw: round(sw.t * 10) % 10 == 0 and cond(sw)
 
 
 def formed_and_stopped(sw):
