@@ -132,9 +132,9 @@ def test_lone_robot_without_layer_5_or_a_cliff_sensor_falls_in():
 
 
 def test_swarm_self_assembles_crosses_the_gap_and_reaches_the_light():
-    """6 robots, seed 2: the first robot held at the lip calls; a chain forms by local rules behind it,
-    crosses, detaches, and 3 robots reach the disc; nobody falls in (seed 0 is one of the failures:
-    the chain's lead jams on the far lip, docs/assembly.md)."""
+    """6 robots, seed 2, each the real Controller with layer 5: the first robot held at the lip calls; a chain
+    forms by local rules behind it, crosses, detaches, and 3 robots reach the target (its disc or the ring
+    layer 4 forms round it); nobody falls in (docs/assembly.md for the other seeds)."""
     seed = 2
     with AssemblyHarness(gap_scenario(6, seed), seed=seed) as h:
         r = h.run(100.0, need=3)
