@@ -41,6 +41,7 @@ from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.sim.sensors import RAY_OFFSET
 
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 _NODE_PARAMS: list[ParamSpec] = [
@@ -65,7 +66,6 @@ WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _N
 PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
 
 SENSOR_QOS = qos_profile_sensor_data
-RAY_OFFSET = 0.002  # m; physics.proximity_many starts its rays this far outside the hull
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
