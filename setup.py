@@ -1,8 +1,20 @@
-from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
 PACKAGE = "collabots_ros"
+
+
+def share_tree(top: str) -> list[tuple[str, list[str]]]:
+    """Every file under top/ (any depth) to share/<pkg>/top/..., as (install dir, files) pairs."""
+    pairs = []
+    for d, dirs, files in os.walk(top):
+        dirs[:] = sorted(x for x in dirs if x != "__pycache__")
+        keep = sorted(os.path.join(d, f) for f in files if not f.endswith(".pyc"))
+        if keep:
+            pairs.append((os.path.join("share", PACKAGE, d), keep))
+    return pairs
+
 
 setup(
     name=PACKAGE,
@@ -11,9 +23,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
-        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+        *share_tree("config"),
+        *share_tree("launch"),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

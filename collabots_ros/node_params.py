@@ -99,3 +99,82 @@ def defaults_yaml(node_name: str, specs: list[ParamSpec]) -> str:
         text = ("true" if v else "false") if isinstance(v, bool) else repr(v)
         lines.append(f"    {s.name}: {text}")
     return "\n".join(lines) + "\n"
+
+
+# names every rclpy node has besides its own table
+STANDARD_PARAMS = ("use_sim_time",)
+
+
+def node_matches(pattern: str, fqn: str) -> bool:
+    """A params-file section name against a node's fully qualified name, with rcl's wildcards:
+    `*` one name token, `**` any number of them; a name without a leading '/' is taken from the root."""
+    import re
+    pattern = pattern if pattern.startswith("/") else "/" + pattern
+    rx = "".join("(/[^/]+)*" if tok == "**" else "/[^/]+" if tok == "*" else "/" + re.escape(tok)
+                 for tok in pattern.strip("/").split("/"))
+    return re.fullmatch(rx, fqn) is not None
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, name + "."))  # nested keys are dotted parameter names
+        else:
+            out[name] = v
+    return out
+
+
+def check_value(s: ParamSpec, v: Any, where: str) -> Any:
+    """v as the node would hold it for spec s (an integer is a valid double), or ParameterError."""
+    want = type(s.default)
+    if isinstance(s.default, float) and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    if type(v) is not want:
+        raise ParameterError(f"{where}: {s.name}: expected {want.__name__}, got {v!r}")
+    if s.lo is not None and not isinstance(v, (bool, str)) and not s.lo <= v <= s.hi:
+        raise ParameterError(f"{where}: {s.name}: value {v!r} out of range [{s.lo}, {s.hi}]")
+    return v
+
+
+def load_params_file(path, node_fqn: str, specs: list[ParamSpec], overrides: list[str] = ()) -> dict[str, Any]:
+    """Every parameter of a node as it will run: the table's defaults, then each section of the ROS 2 params
+    file that applies to node_fqn (in file order, a later one wins), then `NAME:=VALUE` overrides (as
+    `--ros-args -p`, the value read as YAML). Checked against the table: an unknown name, a wrong type or a
+    value out of range is a ParameterError naming the file and the parameter."""
+    from pathlib import Path
+
+    import yaml
+    table = {s.name: s for s in specs}
+    values = {s.name: s.default for s in specs}
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot read the params file ({e.strerror or e})") from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f"{path}: not YAML ({' '.join(str(e).split())[:120]})") from None
+    if not isinstance(doc, dict):
+        raise ParameterError(f"{path}: a params file maps node names to {{ros__parameters: ...}}")
+    given: list[tuple[str, str, Any]] = []
+    for section, body in doc.items():
+        params = body.get("ros__parameters") if isinstance(body, dict) else None
+        if not isinstance(params, dict):
+            raise ParameterError(f"{path}: section '{section}' has no ros__parameters mapping")
+        if node_matches(str(section), node_fqn):
+            given += [(f"{path}", k, v) for k, v in _flatten(params).items()]
+    for o in overrides:
+        key, sep, text = o.partition(":=")
+        if not sep or not key.strip():
+            raise ParameterError(f"parameter override wants NAME:=VALUE (got {o!r})")
+        try:
+            given.append((f"-p {o}", key.strip(), yaml.safe_load(text)))
+        except yaml.YAMLError:
+            raise ParameterError(f"-p {o}: the value is not YAML") from None
+    for where, name, v in given:
+        if name in table:
+            values[name] = check_value(table[name], v, where)
+        elif name not in STANDARD_PARAMS:
+            raise ParameterError(f"{where}: unknown parameter '{name}' for {node_fqn}")
+    return values

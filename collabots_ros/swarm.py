@@ -137,25 +137,11 @@ class Swarm:
         self.robot_children: dict[int, object] = {}
         self.stop_reason = ""
         self._signalled = 0
-
-    def robot_param(self, name: str, default):
-        """A robot parameter as the robots get it: the last --robot-param override, else the params file
-        (the measurement uses the same comm_range and ring as the robots)."""
-        import yaml
-        for p in reversed(self.a.robot_param):
-            key, _, value = p.partition(":=")
-            if key.strip() == name:
-                return type(default)(yaml.safe_load(value))
-        path = self.a.params_file or str(find_config("robot.yaml"))
-        try:
-            doc = yaml.safe_load(Path(path).read_text()) or {}
-            for section in doc.values():
-                v = (section or {}).get("ros__parameters", {}).get(name)
-                if v is not None:
-                    return type(default)(v)
-        except (OSError, yaml.YAMLError, AttributeError, ValueError):
-            pass
-        return default
+        from collabots_ros.node_params import load_params_file
+        from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+        # the robots' parameters as robot 0 gets them: the measurement uses the same comm_range and ring
+        self.robot_values = load_params_file(a.params_file or find_config("robot.yaml"), "/robot_0/robot",
+                                             ROBOT_PARAMS + BEHAVIOUR_PARAMS, a.robot_param)
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -211,6 +197,8 @@ class Swarm:
         from rclpy.executors import SingleThreadedExecutor
 
         from collabots_ros.behaviour.params import BehaviourParams
+        from collabots_ros.behaviour.chirp import TargetEstimate
+        from collabots_ros.behaviour.layers import ring_radius
         from collabots_ros.nodes.measure import MeasureNode, Topology
         from collabots_ros.sim.physics import WorldParams
 
@@ -222,18 +210,16 @@ class Swarm:
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
         target = self.scenario.targets[0]
-        bp = BehaviourParams()
-        radius = self.robot_param("perimeter_radius", -1.0)
-        ring = radius if radius > 0 else (target.radius + self.robot_param("robot_radius", bp.robot_radius)
-                                          + self.robot_param("ring_margin", bp.ring_margin))
+        bp = BehaviourParams.from_values(self.robot_values)
+        ring = ring_radius(TargetEstimate(target.center[0], target.center[1], target.radius, 0.0), bp)
         topo = Topology(target.center[0], target.center[1], ring, tolerance_r=0.1,
-                        tolerance_angle_frac=0.5, v_max=self.robot_param("max_speed", bp.max_speed))
+                        tolerance_angle_frac=0.5, v_max=bp.max_speed)
         died: list[str] = []
         killed: set[int] = set()
         wall0 = time.monotonic()
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_param("comm_range", 1.5),
+        node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
                            context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
@@ -364,13 +350,14 @@ def report(res: RunResult, samples) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from collabots_ros.node_params import ParameterError
     from collabots_ros.sim.scenario import ScenarioError
     try:
         a = parse_args(argv)
         if a.demo and a.record is None:
             a.record = str(Path(a.out) / "demo.mcap")
         swarm = Swarm(a)
-    except (UsageError, ScenarioError, FileNotFoundError) as e:
+    except (UsageError, ScenarioError, ParameterError, FileNotFoundError) as e:
         print(f"swarm: {e}", file=sys.stderr)
         return 2
     res = swarm.run()

@@ -25,7 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(os.environ.get("COLLABOTS_VENV", ROOT / ".venv"))
 LOCK = ROOT / "requirements.lock"
 PACKAGE = "collabots_ros"
-# where the ROS wheels were built; their CMake export files name these paths (PLATFORM.md)
+# the ROS wheels were built under /opt/python/cp311-cp311, and their CMake export files
+# (<venv>/share/*/cmake/*Export.cmake) name that machine's include paths: CMake's generate step
+# fails on them until they point at this interpreter's headers and numpy's
 WHEEL_PY_INCLUDE = "/opt/python/cp311-cp311/include/python3.11"
 WHEEL_NUMPY_INCLUDE = "/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include"
 
@@ -65,6 +67,18 @@ def run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, text=True, **kw)
 
 
+def pip(args: list[str], what: str) -> None:
+    """pip, quiet: its output is kept and shown only when it fails.
+
+    Here pip warns once per package about the machine's extra index locations it cannot read ("Location
+    'file:///opt/pypi...' is ignored"), some 200 lines that would bury what the set-up is doing."""
+    r = run([str(venv_python()), "-m", "pip", *args, "--disable-pip-version-check"], capture_output=True)
+    if r.returncode:
+        lines = [ln for ln in (r.stdout + r.stderr).splitlines() if "is ignored: it is neither" not in ln]
+        sys.stderr.write("\n".join(lines[-40:]) + "\n")
+        raise SetupError(f"{what} failed (exit {r.returncode}); pip's last lines are above")
+
+
 def require_tools() -> None:
     for tool, why in (("cmake", "to build msg_defs"), ("cc", "a C compiler, to build msg_defs"),
                       ("c++", "a C++ compiler, to build msg_defs"), ("make", "to build msg_defs")):
@@ -87,9 +101,7 @@ def ensure_venv() -> None:
         if r.returncode:
             raise SetupError(f"could not create the venv at {VENV} (python3 -m venv failed)")
     say(f"installing pinned packages from {LOCK.name} (first run: about a minute)")
-    r = run([str(venv_python()), "-m", "pip", "install", "-q", "-r", str(LOCK)])
-    if r.returncode:
-        raise SetupError(f"pip install -r {LOCK.name} failed (exit {r.returncode}); see pip's message above")
+    pip(["install", "-q", "-r", str(LOCK)], f"pip install -r {LOCK.name}")
     patch_wheel_cmake(VENV)
     write_stamp("requirements", key)
 
@@ -188,12 +200,31 @@ def ensure_package() -> None:
     if stamp_ok("package", key) and (VENV / "lib" / PACKAGE).is_dir():
         return
     say("installing collabots_ros (editable) into the venv")
-    r = run([str(venv_python()), "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-             "-e", str(ROOT)])
-    if r.returncode:
-        raise SetupError(f"pip install -e . failed (exit {r.returncode}); see pip's message above")
+    pip(["install", "-q", "--no-deps", "--no-build-isolation", "-e", str(ROOT)], "pip install -e .")
     install_ament_layout()
     write_stamp("package", key)
+
+
+# the data files an ament_python package installs into share/<pkg>/ (setup.py's data_files say the same)
+SHARE_TREES = ("config", "launch")
+
+
+def ensure_share() -> None:
+    """share/collabots_ros/{config,launch} as links to the source tree, as colcon's --symlink-install makes
+    them: ros2 launch and get_package_share_directory() find every file, and a file added or changed in
+    config/ is there at once. Checked on every run (a stat or two); a copied tree is replaced by the link."""
+    share = VENV / "share" / PACKAGE
+    share.mkdir(parents=True, exist_ok=True)
+    for name in SHARE_TREES:
+        src, dest = ROOT / name, share / name
+        if dest.is_symlink() and dest.resolve() == src.resolve():
+            continue
+        if dest.is_symlink() or dest.is_file():
+            dest.unlink()
+        elif dest.is_dir():
+            shutil.rmtree(dest)
+        dest.symlink_to(src, target_is_directory=True)
+        say(f"linked {dest.relative_to(VENV)} -> {src}")
 
 
 def install_ament_layout() -> None:
@@ -242,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
         ensure_venv()
         ensure_msgs()
         ensure_package()
+        ensure_share()
     except SetupError as e:
         print(f"setup error: {e}", file=sys.stderr)
         return 1

@@ -13,7 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from collabots_ros.cli import params_markdown  # noqa: E402
+from collabots_ros.cli.params import params_markdown  # noqa: E402
 from collabots_ros.node_params import defaults_yaml  # noqa: E402
 from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS  # noqa: E402
 from collabots_ros.nodes.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS  # noqa: E402

@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from collabots_ros.behaviour.chirp import TargetEstimate
-from collabots_ros.behaviour.gradient import LightGradient
+from collabots_ros.behaviour.gradient import LightSlope
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, ring_velocity, wrap
@@ -211,7 +211,7 @@ class GuidedSearchLayer:
     layer: int = Layer.GUIDED
     pso_patience: float = 5.0
     particle: Particle | None = None
-    gradient: LightGradient | None = None
+    gradient: LightSlope | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
     last_update: float = -math.inf
     best_seen: float = -math.inf
@@ -224,7 +224,8 @@ class GuidedSearchLayer:
             dim=2, params=PSOParams(w=prm.pso_w, c1=prm.pso_c1, c2=prm.pso_c2, v_max=prm.pso_v_max),
             rng=self.rng, maximize=True,
         )
-        self.gradient = LightGradient(window=prm.grad_window)
+        # own samples only, ridge 0.01 m^2: runs shorter than ~0.1 m tell no slope
+        self.gradient = LightSlope(window=prm.grad_window, ridge=0.01)
 
     def separation(self, p: Perception, m: Memory) -> np.ndarray:
         """v_sep = k_separation sum_j (x - x_j)/d_j (1 - d_j/separation), heard neighbours only."""

@@ -6,6 +6,10 @@ import math
 from dataclasses import dataclass, fields
 
 
+class BehaviourError(ValueError):
+    """A behaviour parameter or input the layers cannot work with; the message names it."""
+
+
 @dataclass
 class BehaviourParams:
     # motion limits and body
@@ -62,7 +66,15 @@ class BehaviourParams:
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
 
-    def validate(self) -> "BehaviourParams":
+    @classmethod
+    def from_values(cls, values: dict) -> BehaviourParams:
+        """From node parameter values (more names are ignored); perimeter_radius < 0 means derived (None)."""
+        bp = {f.name: values[f.name] for f in fields(cls) if f.name in values}
+        if bp.get("perimeter_radius") is not None and bp["perimeter_radius"] < 0:
+            bp["perimeter_radius"] = None
+        return cls(**bp)
+
+    def validate(self) -> BehaviourParams:
         """Raise ValueError naming the first bad parameter; return self when all are valid."""
         positive = (
             "max_speed", "max_omega", "robot_radius", "k_heading", "avoid_distance", "safety_cone",
@@ -77,23 +89,23 @@ class BehaviourParams:
             if f.name == "perimeter_radius" and value is None:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"BehaviourParams.{f.name} must be a finite number, got {value!r}")
+                raise BehaviourError(f"BehaviourParams.{f.name} must be a finite number, got {value!r}")
             if f.name in positive and value <= 0:
-                raise ValueError(f"BehaviourParams.{f.name} must be > 0, got {value}")
+                raise BehaviourError(f"BehaviourParams.{f.name} must be > 0, got {value}")
             if value < 0:
-                raise ValueError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
+                raise BehaviourError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
         if not isinstance(self.max_hops, int):
-            raise ValueError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
+            raise BehaviourError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
         if self.stop_distance >= self.avoid_distance:
-            raise ValueError("BehaviourParams.stop_distance must be < avoid_distance")
+            raise BehaviourError("BehaviourParams.stop_distance must be < avoid_distance")
         if self.wander_min_run > self.wander_max_run:
-            raise ValueError("BehaviourParams.wander_min_run must be <= wander_max_run")
+            raise BehaviourError("BehaviourParams.wander_min_run must be <= wander_max_run")
         if self.chirp_decay > 1.0:
-            raise ValueError(f"BehaviourParams.chirp_decay must be in (0, 1], got {self.chirp_decay}")
+            raise BehaviourError(f"BehaviourParams.chirp_decay must be in (0, 1], got {self.chirp_decay}")
         if not 0.0 < self.estimate_gain <= 1.0:
-            raise ValueError(f"BehaviourParams.estimate_gain must be in (0, 1], got {self.estimate_gain}")
+            raise BehaviourError(f"BehaviourParams.estimate_gain must be in (0, 1], got {self.estimate_gain}")
         if self.settle_hysteresis < 1.0:
-            raise ValueError(f"BehaviourParams.settle_hysteresis must be >= 1, got {self.settle_hysteresis}")
+            raise BehaviourError(f"BehaviourParams.settle_hysteresis must be >= 1, got {self.settle_hysteresis}")
         if self.perimeter_radius is not None and self.perimeter_radius <= self.robot_radius:
-            raise ValueError("BehaviourParams.perimeter_radius must be > robot_radius")
+            raise BehaviourError("BehaviourParams.perimeter_radius must be > robot_radius")
         return self

@@ -12,10 +12,12 @@ do, c = (s^2 - (L/2)^2) / (2 s) with s = |A - M|, but it is ill-conditioned when
 from __future__ import annotations
 
 import math
-
-import numpy as np
 from dataclasses import dataclass, field
 from enum import IntEnum
+
+import numpy as np
+
+from collabots_ros.behaviour.params import BehaviourError
 
 TWO_PI = 2.0 * math.pi
 
@@ -29,7 +31,7 @@ def diameter_estimate(a: tuple[float, float], b: tuple[float, float]) -> tuple[f
     """Disc (cx, cy, r) from the two boundary points of a diameter: C = (A + B) / 2, r = |A - B| / 2."""
     r = 0.5 * math.hypot(b[0] - a[0], b[1] - a[1])
     if r <= 0.0:
-        raise ValueError("diameter_estimate: the two boundary points coincide")
+        raise BehaviourError("diameter_estimate: the two boundary points coincide")
     return 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), r
 
 
@@ -53,7 +55,7 @@ def circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
     of arc seen from their centroid).
     """
     if len(points) < 3:
-        raise ValueError("circle_fit needs at least 3 points")
+        raise BehaviourError("circle_fit needs at least 3 points")
     pts = np.asarray(points, dtype=float)
     A = np.column_stack([pts[:, 0], pts[:, 1], np.ones(len(pts))])
     b = -(pts[:, 0] ** 2 + pts[:, 1] ** 2)
@@ -62,11 +64,11 @@ def circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
     cx, cy = -d / 2.0, -e / 2.0
     r2 = cx * cx + cy * cy - f
     if not np.isfinite(r2) or r2 <= 0:
-        raise ValueError("circle_fit: degenerate points")
+        raise BehaviourError("circle_fit: degenerate points")
     ang = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
     gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi]))
     if 2 * math.pi - gaps.max() < math.radians(60):
-        raise ValueError("circle_fit: boundary points cover too little of the circle")
+        raise BehaviourError("circle_fit: boundary points cover too little of the circle")
     return float(cx), float(cy), float(math.sqrt(r2))
 
 
@@ -156,7 +158,7 @@ class TargetProbe:
                 self.estimate = circle_fit(self.crossings[-12:])
                 self.phase = ProbePhase.DONE
                 return
-            except ValueError:
+            except BehaviourError:
                 pass  # not enough of the boundary seen yet: probe on
         self.phase = ProbePhase.LEAVE if on_target else ProbePhase.IDLE
 
@@ -227,7 +229,7 @@ class TargetProbe:
                 else:
                     self.estimate = diameter_estimate(self.a, b)
                 self.phase = ProbePhase.DONE
-            except ValueError:
+            except BehaviourError:
                 self._retry(t, x, y, on_target)
             return None
         return None

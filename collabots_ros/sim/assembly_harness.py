@@ -71,7 +71,7 @@ class Phototaxis:
 
     params: HarnessParams
     phase: float = 0.0  # weave phase of this robot
-    slope: LightSlope = field(default_factory=LightSlope)
+    slope: LightSlope = field(default_factory=lambda: LightSlope(min_samples=8, drop_repeats=False))
     on_since: float = math.nan  # sim time the ground sensor started reading the disc
 
     def propose(self, p: Perception, m: Memory) -> Wish:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from collabots_ros.behaviour.gradient import LightGradient
+from collabots_ros.behaviour.gradient import LightSlope as LightGradient
 from collabots_ros.behaviour.layers import GuidedSearchLayer, Memory, Wish
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Neighbour, Perception

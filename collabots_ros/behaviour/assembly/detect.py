@@ -1,0 +1,90 @@
+"""When the terrain stops a robot, from its odometry, its cliff sensor and what it hears: no neighbour is
+needed to detect, and a heard robot close by explains a stop (that is traffic, not terrain).
+
+- at a cliff: the cliff sensor has read a drop ahead for `stuck_time`, the robot made no progress
+  meanwhile (the cliff guard holds it), and the light lies ahead (its own light slope, when known);
+- blocked: no progress for `stuck_time` after travelling (`moving_progress` in the `stuck_time` before),
+  with no heard robot within `block_clearance` (without a cliff sensor: fell into the trench);
+- pushing: the layer itself wished to drive forward on every tick of the last 2 `stuck_time`, so a stop
+  on the way to the meeting point is the terrain's doing, not the layer's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from collabots_ros.behaviour.assembly.params import AssemblyParams
+from collabots_ros.behaviour.gradient import LightSlope
+from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.perception import Neighbour, Perception
+from collabots_ros.behaviour.perimeter import wrap
+
+
+@dataclass
+class TerrainDetector:
+    params: AssemblyParams
+    track: deque = field(default_factory=deque)  # (t, x, y) odometry history for the stuck test
+    wished: deque = field(default_factory=deque)  # (t, v) the layer's own forward wishes while travelling
+    drop_since: float = math.nan  # sim time the cliff sensor started reading a drop ahead
+
+    def observe(self, p: Perception) -> bool:
+        """Record odometry and the cliff reading; True while the cliff sensor reads a drop ahead."""
+        prm = self.params
+        self.track.append((p.t, p.x, p.y))
+        while self.track and p.t - self.track[0][0] > 2.0 * prm.stuck_time + 0.2:
+            self.track.popleft()
+        drop = p.cliff > prm.cliff_drop  # nan (no cliff sensor) compares False
+        if not drop:
+            self.drop_since = math.nan
+        elif not math.isfinite(self.drop_since):
+            self.drop_since = p.t
+        return drop
+
+    def note_wish(self, t: float, v: float | None) -> None:
+        """The layer's forward wish while travelling to the call; None: not travelling (forget)."""
+        if v is None:
+            self.wished.clear()
+            return
+        self.wished.append((t, v))
+        while self.wished and t - self.wished[0][0] > 2.0 * self.params.stuck_time:
+            self.wished.popleft()
+
+    def stalled(self, p: Perception) -> bool:
+        """Less than stuck_progress travelled over the last stuck_time (False without that much history)."""
+        old = [(x, y) for t, x, y in self.track if t <= p.t - self.params.stuck_time]
+        return bool(old) and math.hypot(p.x - old[-1][0], p.y - old[-1][1]) < self.params.stuck_progress
+
+    def at_cliff(self, p: Perception, slope: LightSlope) -> bool:
+        """Held at a lip with the light ahead (an unknown light slope counts as ahead)."""
+        prm = self.params
+        if p.on_target or not math.isfinite(self.drop_since) or p.t - self.drop_since < prm.stuck_time:
+            return False
+        if not self.stalled(p):
+            return False
+        h = slope.heading(p.t)
+        return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+
+    def pushing(self, p: Perception) -> bool:
+        """This layer wished to drive forward on every tick of the last 2 stuck_time (not turning in place)."""
+        horizon = p.t - 2.0 * self.params.stuck_time
+        return bool(self.wished) and self.wished[0][0] <= horizon + 0.15 and all(v > 0.0 for _, v in self.wished)
+
+    def blocked(self, p: Perception, peers: dict[int, Neighbour], m: Memory, travelled: bool = True) -> bool:
+        """No progress for stuck_time (after travelling, if `travelled`), and no heard robot to explain it."""
+        prm = self.params
+        if p.on_target or m.target is not None or not self.track:
+            return False
+        t0 = p.t - prm.stuck_time
+        if self.track[0][0] > t0 - prm.stuck_time + 0.05:
+            return False  # not enough history yet
+        def at(t: float) -> tuple[float, float]:
+            k = min(range(len(self.track)), key=lambda i: abs(self.track[i][0] - t))
+            return self.track[k][1], self.track[k][2]
+        a, b = at(t0 - prm.stuck_time), at(t0)
+        recent = math.hypot(p.x - b[0], p.y - b[1])
+        before = math.hypot(b[0] - a[0], b[1] - a[1])
+        if recent >= prm.stuck_progress or (travelled and before < prm.moving_progress):
+            return False
+        return all(math.hypot(n.x - p.x, n.y - p.y) > prm.block_clearance for n in peers.values())

@@ -1,0 +1,196 @@
+"""SelfAssembly: layer 5 as a Behaviour (`.layer`, `.propose(p, m)`): senses, hears and makes calls, and
+hands the phase's step (phases.py) the detection (detect.py) and links (links.py) it keeps."""
+
+from __future__ import annotations
+
+import math
+
+from collabots_ros.behaviour.assembly import phases
+from collabots_ros.behaviour.assembly.detect import TerrainDetector
+from collabots_ros.behaviour.assembly.links import LinkBook
+from collabots_ros.behaviour.assembly.params import AssemblyParams
+from collabots_ros.behaviour.assembly.phases import Call, Phase
+from collabots_ros.behaviour.gradient import LightSlope
+from collabots_ros.behaviour.layers import Memory, Wish
+from collabots_ros.behaviour.perception import (
+    ChirpHeard,
+    ChirpKind,
+    ChirpOut,
+    Layer,
+    Neighbour,
+    Perception,
+)
+
+
+class SelfAssembly:
+    """Layer 5 behaviour (Behaviour protocol: `.layer`, `.propose(p, m)`) with its state machine."""
+
+    layer = int(Layer.ASSEMBLY)
+
+    def __init__(self, robot_id: int, params: AssemblyParams | None = None) -> None:
+        self.robot_id = int(robot_id)
+        self.params = params if params is not None else AssemblyParams()
+        self.phase = Phase.IDLE
+        self.call: Call | None = None
+        self.served: set[int] = set()  # origins whose call this robot has already answered by crossing
+        self.book = LinkBook(self.robot_id)
+        self.detect = TerrainDetector(self.params)
+        self.outbox: list[ChirpOut] = []  # own ASSEMBLE chirps to send this tick
+        self.heading_vote = math.nan
+        # own and heard samples, every one kept: heard readings arrive interleaved with the own
+        self.slope = LightSlope(window=self.params.heading_window, min_samples=8, drop_repeats=False)
+        self.seq = 0
+        self.last_chirp = -math.inf
+        self.called_at = math.nan
+        self.last_joiner = math.nan
+        self.cross_start = math.nan
+        self.dock_target: int | None = None
+        self.dock_heading = math.nan  # the chain's heading while docking: the new member's first vote
+        self.calling = False  # this robot's own call is out (it chirps while it is not yet crossing)
+        self.across = False  # the chain's rear-most member got past the line (the crossing succeeded)
+        self.back_until = -math.inf  # sim time until which the chain reverses (stalled, or giving up)
+        self.giving_up = False
+        self._seen_samples: set[tuple[int, float]] = set()  # (robot_id, stamp) of heard samples already added
+
+    # -- the links, as the robot node and the tests see them -------------------------------------------
+    @property
+    def links(self) -> set[int]:
+        return self.book.links
+
+    @links.setter
+    def links(self, ids: set[int]) -> None:
+        self.book.links = set(ids)
+
+    @property
+    def link_requests(self) -> list[tuple[int, bool]]:
+        """(other_id, attach) to send this tick."""
+        return self.book.requests
+
+    @property
+    def _link_heard(self) -> dict[int, float]:
+        return self.book.heard
+
+    @_link_heard.setter
+    def _link_heard(self, heard: dict[int, float]) -> None:
+        self.book.heard = dict(heard)
+
+    @property
+    def _links_seen(self) -> set[int]:
+        return self.book.seen
+
+    @_links_seen.setter
+    def _links_seen(self, ids: set[int]) -> None:
+        self.book.seen = set(ids)
+
+    # -- the robot node's side -----------------------------------------------------------------
+    @property
+    def unprotected(self) -> bool:
+        """Docking and the linked chain touch other robots on purpose: the protection filter must not stop them."""
+        return self.phase in (Phase.DOCK, Phase.MEMBER, Phase.CROSS, Phase.RELEASE)
+
+    def advertised(self) -> tuple[tuple[int, ...], float]:
+        """RobotState fields: links (sorted ids) and heading_vote (nan unless a chain member)."""
+        return tuple(sorted(self.links)), float(self.heading_vote)
+
+    def link_result(self, other: int, attach: bool, ok: bool) -> None:
+        """The world's answer to a link request (World.attach/detach or the /world/link service)."""
+        if self.book.result(int(other), attach, ok) and self.phase is Phase.DOCK:
+            self.phase, self.heading_vote = Phase.MEMBER, self.dock_heading
+
+    # -- Behaviour protocol ----------------------------------------------------------------------
+    def propose(self, p: Perception, m: Memory) -> Wish | None:
+        wish = self._propose(p, m)
+        travelling = self.phase is Phase.GOTO and wish is not None
+        self.detect.note_wish(p.t, wish.v if travelling else None)
+        return wish
+
+    def _propose(self, p: Perception, m: Memory) -> Wish | None:
+        self.book.requests, self.outbox = [], []
+        peers = {n.robot_id: n for n in m.neighbours if n.robot_id != self.robot_id}
+        self._sense(p, peers)
+        self.book.sync(p.t, peers, self.params.link_ttl)
+        self._hear_calls(p)
+        drop = self.detect.observe(p)
+        if self.phase is Phase.IDLE:
+            if self.detect.at_cliff(p, self.slope):
+                self._become_caller(p, stranded=False)
+            elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
+                self._become_caller(p, stranded=True)
+            elif self.call is not None:
+                self.phase = Phase.GOTO
+        self._chirp_call(p)
+        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else phases.step(self, p, peers, m)
+        if drop and self.phase not in (Phase.MEMBER, Phase.CROSS, Phase.RELEASE):
+            # the cliff guard: never drive over a drop on one's own wheels (turning in place is safe)
+            return Wish(0.0, 0.0 if wish is None else wish.omega)
+        return wish
+
+    def own_heading(self, p: Perception) -> float:
+        """The way across as this robot knows it: the call's crossing direction, else its light slope."""
+        c = self.call
+        if c is not None and math.isfinite(c.crossing):
+            return c.crossing
+        return self.slope.heading(p.t)
+
+    # -- sensing and calls -----------------------------------------------------------------------------
+    def _sense(self, p: Perception, peers: dict[int, Neighbour]) -> None:
+        self.slope.add(p.t, p.x, p.y, p.light)
+        for n in peers.values():
+            if (n.robot_id, n.stamp) not in self._seen_samples:
+                # a RobotState's fitness is its reading at (best_x, best_y) when it names them (the robot
+                # node's PSO best), else at its own position (the harness)
+                bx, by = (n.best_x, n.best_y) if math.isfinite(n.best_x) and math.isfinite(n.best_y) else (n.x, n.y)
+                self.slope.add(n.stamp, bx, by, n.fitness)
+        self._seen_samples = {(n.robot_id, n.stamp) for n in peers.values()}
+
+    def _hear_calls(self, p: Perception) -> None:
+        for c in p.chirps:
+            if c.kind != ChirpKind.ASSEMBLE or c.origin == self.robot_id or c.origin in self.served:
+                continue
+            if not (math.isfinite(c.target_x) and math.isfinite(c.target_y)):
+                continue
+            if self.phase in (Phase.CALLER, Phase.STUCK):
+                continue
+            if self.phase is Phase.DONE:
+                self.phase = Phase.IDLE  # a new call, not the one this robot crossed for
+            committed = bool(self.links) or self.phase in (Phase.CROSS, Phase.RELEASE)
+            if self.call is None or (c.origin < self.call.origin and not committed):
+                if self.call is not None and self.phase is Phase.MEMBER:
+                    self.phase, self.heading_vote = Phase.GOTO, math.nan  # an unlinked seed moves over
+                self.calling = False  # a lower origin's call wins over my own
+                self.call = Call(c.origin, c.target_x, c.target_y, p.t)  # the lowest origin wins
+            elif c.origin == self.call.origin:
+                self.call.heard = p.t
+            if c.origin == self.call.origin and not math.isfinite(self.call.crossing) and c.hops == 0:
+                # the caller meets its helpers on the line M -> lip, so M -> caller is the crossing direction
+                d = math.hypot(c.x - c.target_x, c.y - c.target_y)
+                if d > 0.5 * self.params.meet_back:
+                    self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
+
+    def _become_caller(self, p: Perception, stranded: bool) -> None:
+        """stranded: stopped by the terrain itself (fell in): it stays and only chirps. Otherwise (held at
+        a lip by its cliff sensor) it calls and then answers its own call like any joiner."""
+        prm = self.params
+        self.called_at, self.calling = p.t, True
+        self.phase = Phase.CALLER if stranded else Phase.GOTO
+        # meet behind me, against my heading: the hazard lies ahead
+        mx, my = p.x - prm.meet_back * math.cos(p.yaw), p.y - prm.meet_back * math.sin(p.yaw)
+        self.call = Call(self.robot_id, mx, my, p.t, crossing=p.yaw)
+
+    def _chirp_call(self, p: Perception) -> None:
+        """Chirp the own call every chirp_period while it is out and the chain has not left."""
+        prm, c = self.params, self.call
+        if not self.calling or c is None or c.origin != self.robot_id:
+            self.calling = False
+            return
+        if self.phase in (Phase.CROSS, Phase.RELEASE, Phase.DONE):
+            return
+        if p.t - self.called_at <= prm.call_duration and p.t - self.last_chirp >= prm.chirp_period:
+            self.last_chirp, self.seq = p.t, self.seq + 1
+            self.outbox.append(ChirpOut(kind=int(ChirpKind.ASSEMBLE), origin=self.robot_id, target_x=c.mx,
+                                        target_y=c.my, target_radius=0.0, strength=1.0, hops=0, seq=self.seq))
+
+
+def assemble_calls(chirps: list[ChirpHeard]) -> list[ChirpHeard]:
+    """The ASSEMBLE chirps among those heard (what ChirpRelay.assemble_calls keeps)."""
+    return [c for c in chirps if c.kind == ChirpKind.ASSEMBLE]

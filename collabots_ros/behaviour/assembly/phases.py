@@ -1,0 +1,232 @@
+"""The phases of layer 5 and what a robot does in each: the phase dispatch of SelfAssembly.
+
+Each step takes the layer (its state: phase, call, links, vote), the Perception and the heard peers, may
+move the layer to another phase, and returns the layer's wish (None: silent, lower layers drive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING
+
+from collabots_ros.behaviour.assembly.consensus import circular_mean, vote
+from collabots_ros.behaviour.layers import Memory, Wish
+from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
+from collabots_ros.behaviour.perimeter import wrap
+
+if TYPE_CHECKING:
+    from collabots_ros.behaviour.assembly.layer import SelfAssembly
+
+Peers = dict[int, Neighbour]
+
+
+class Phase(Enum):
+    IDLE = "idle"  # not assembling; lower layers drive
+    CALLER = "caller"  # blocked by the terrain: chirps the call (the layer stays silent otherwise)
+    GOTO = "goto"  # heading for the meeting point or the queue behind the chain's tail
+    DOCK = "dock"  # lined up behind the tail: driving into contact and asking for a link
+    MEMBER = "member"  # part of a standing chain (a seed is a member with no links)
+    CROSS = "cross"  # the chain drives the agreed heading
+    RELEASE = "release"  # across: detaching
+    STUCK = "stuck"  # blocked on the way to the meeting point: silent, so not counted as a joiner
+    DONE = "done"  # crossed; lower layers drive again, this call is ignored from now on
+
+
+@dataclass
+class Call:
+    origin: int
+    mx: float  # meeting point
+    my: float
+    heard: float
+    crossing: float = math.nan  # heading from M towards the caller's lip (the way the chain must go)
+
+
+def step(a: SelfAssembly, p: Perception, peers: Peers, m: Memory) -> Wish | None:
+    """The wish of the current phase (CALLER and STUCK are silent and never get here)."""
+    if (a.phase is Phase.GOTO and not math.isfinite(p.cliff) and a.detect.pushing(p)
+            and a.detect.blocked(p, peers, m, travelled=False)):
+        a.phase = Phase.STUCK  # e.g. fell into the trench before the call arrived
+        return None
+    run = STEPS.get(a.phase)
+    return run(a, p, peers) if run is not None else None  # IDLE, DONE: silent
+
+
+# -- who is who around the call -----------------------------------------------------------------------
+def members(a: SelfAssembly, peers: Peers) -> list[Neighbour]:
+    """Heard chain members (they advertise a heading vote) near this call's meeting point."""
+    c = a.call
+    assert c is not None
+    return [n for n in peers.values()
+            if math.isfinite(getattr(n, "heading_vote", math.nan))
+            and math.hypot(n.x - c.mx, n.y - c.my) <= a.params.chain_reach]
+
+
+def joiners(a: SelfAssembly, peers: Peers) -> list[Neighbour]:
+    """Heard robots answering this call: layer 5, not members (callers and stuck robots do not speak)."""
+    c, prm = a.call, a.params
+    assert c is not None
+    return [n for n in peers.values()
+            if n.layer == Layer.ASSEMBLY and not math.isfinite(getattr(n, "heading_vote", math.nan))
+            and not getattr(n, "links", ())
+            and math.hypot(n.x - c.mx, n.y - c.my) <= prm.chain_reach]
+
+
+# -- the phases ----------------------------------------------------------------------------------------
+def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
+    """GOTO and DOCK: seed a chain at M, or queue at the nearer end of the chain there and dock onto it."""
+    prm, c = a.params, a.call
+    assert c is not None
+    chain = members(a, peers)
+    if not chain:  # no chain here yet: seed one at M
+        a.dock_target = None
+        if math.hypot(c.mx - p.x, c.my - p.y) <= prm.arrive_radius:
+            h = a.own_heading(p)
+            a.heading_vote = p.yaw if not math.isfinite(h) else h
+            a.phase, a.last_joiner = Phase.MEMBER, p.t
+            return Wish(0.0, 0.0)
+        a.phase = Phase.GOTO
+        return goto(a, p, c.mx, c.my, prm.travel_speed)
+    heading = circular_mean([n.heading_vote for n in chain])
+    ux, uy = math.cos(heading), math.sin(heading)
+    if any(math.hypot(n.vx, n.vy) > 0.05 for n in chain):
+        return Wish(0.0, 0.0)  # the chain has left: wait clear of its path, then seed a new one at M
+    # dock at the nearer end of the chain (members advertise positions and the chain's heading),
+    # lined up on its axis, facing it: sigma = +1 the head, -1 the tail
+    proj = [n.x * ux + n.y * uy for n in chain]
+    mid = 0.5 * (max(proj) + min(proj))
+    sigma = 1.0 if p.x * ux + p.y * uy > mid else -1.0
+    end = max(chain, key=lambda n: sigma * (n.x * ux + n.y * uy))
+    gap = 2 * prm.robot_radius + 0.005
+    dx, dy = end.x + sigma * gap * ux, end.y + sigma * gap * uy  # dock point: touching the end
+    sx, sy = dx + sigma * prm.dock_standoff * ux, dy + sigma * prm.dock_standoff * uy
+    face = heading if sigma < 0 else wrap(heading + math.pi)
+    rank = sum(1 for n in joiners(a, peers)
+               if math.hypot(n.x - sx, n.y - sy) < math.hypot(p.x - sx, p.y - sy))
+    if a.phase is Phase.DOCK and a.dock_target == end.robot_id:
+        a.dock_heading = heading
+        err = wrap(face - p.yaw)
+        d = math.hypot(end.x - p.x, end.y - p.y)
+        if abs(err) > prm.align_tolerance and d > prm.contact_range:
+            return Wish(0.0, turn(a, err))
+        if d <= prm.contact_range - 0.01:
+            if abs(err) > 2.0 * prm.align_tolerance:
+                # a crooked link makes a chain that drives crabwise and twists: back off and retry
+                return Wish(-prm.dock_speed, turn(a, err))
+            a.book.request(p.t, end.robot_id, True, prm.link_retry)
+            return Wish(0.0, 0.0)
+        # drive at the dock point along the axis: correct the sideways offset through the heading, less
+        # and less near contact, so the joiner arrives square to the end
+        lat = -(p.x - dx) * math.sin(face) + (p.y - dy) * math.cos(face)
+        fade = max(0.0, min(1.0, (d - prm.contact_range) / 0.1))
+        want = face - fade * max(-0.25, min(0.25, 3.0 * lat))
+        return Wish(prm.dock_speed, turn(a, wrap(want - p.yaw)))
+    # later joiners wait beside the staging point (on their own side), out of the docking corridor
+    side = 1.0 if -(p.x - sx) * uy + (p.y - sy) * ux >= 0 else -1.0
+    qx, qy = sx - side * rank * prm.queue_spacing * uy, sy + side * rank * prm.queue_spacing * ux
+    if rank == 0 and math.hypot(sx - p.x, sy - p.y) <= prm.arrive_radius:
+        a.phase, a.dock_target = Phase.DOCK, end.robot_id
+        return Wish(0.0, turn(a, wrap(face - p.yaw)))
+    a.phase = Phase.GOTO
+    return goto(a, p, qx, qy, prm.travel_speed)
+
+
+def member(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
+    """MEMBER: vote, wait for joiners, set off when the chain is long enough or no one else comes."""
+    prm = a.params
+    update_vote(a, p, peers)
+    if not a.links and a.call is not None:
+        # an unlinked seed yields to a lower-id seed nearby (two arrived at once)
+        for n in members(a, peers):
+            if not getattr(n, "links", ()) and n.robot_id < a.robot_id:
+                a.phase, a.heading_vote = Phase.GOTO, math.nan
+                return join(a, p, peers)
+        err = wrap(a.heading_vote - p.yaw)
+        if abs(err) > 0.5 * prm.align_tolerance:
+            return Wish(0.0, turn(a, err))  # the seed faces the heading the chain will drive
+    if a.call is not None and joiners(a, peers):
+        a.last_joiner = p.t
+    size = len(a.book.component(peers))
+    waited = p.t - a.last_joiner if math.isfinite(a.last_joiner) else 0.0
+    if size >= prm.chain_length or (size >= prm.chain_min and waited > prm.join_wait):
+        a.phase, a.cross_start = Phase.CROSS, p.t
+        return cross(a, p, peers)
+    # a member that hears the chain moving goes with it
+    for rid in a.links:
+        n = peers.get(rid)
+        if n is not None and getattr(n, "layer", 0) == Layer.ASSEMBLY and math.hypot(n.vx, n.vy) > 0.08:
+            a.phase, a.cross_start = Phase.CROSS, p.t
+            return cross(a, p, peers)
+    return Wish(0.0, 0.0)
+
+
+def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
+    """CROSS: drive the agreed heading until the rear-most member is past the line; back off a stall."""
+    prm, c = a.params, a.call
+    update_vote(a, p, peers)
+    comp = a.book.component(peers)
+    h = a.heading_vote if math.isfinite(a.heading_vote) else p.yaw
+    ux, uy = math.cos(h), math.sin(h)
+    pos = [(p.x, p.y)] + [(peers[r].x, peers[r].y) for r in comp if r in peers]
+    rear = min(x * ux + y * uy for x, y in pos)
+    line = (c.mx * ux + c.my * uy + prm.meet_back + prm.pass_margin) if c is not None else -math.inf
+    a.across = rear >= line
+    backing = p.t < a.back_until
+    if rear >= line or not a.links or (a.giving_up and not backing):
+        a.phase, a.giving_up = Phase.RELEASE, False
+        return Wish(0.0, 0.0)
+    if not backing and p.t - a.cross_start > prm.cross_timeout:
+        # give up: first back the whole chain off the trench (detaching over it drops the lead in)
+        a.giving_up, a.back_until, backing = True, p.t + prm.back_time, True
+    elif not backing and p.t - a.cross_start > 2.0 * prm.stuck_time and a.detect.stalled(p):
+        # stalled (the lead against the far lip): every member sees the same stall, all back off together
+        a.back_until, backing = p.t + prm.back_time, True
+    # a rigid chain cannot turn on its wheels: drive along its axis, only trimming the heading;
+    # a member that docked at the head faces backwards and drives in reverse
+    sign = 1.0 if math.cos(wrap(h - p.yaw)) >= 0 else -1.0
+    axis = h if sign > 0 else wrap(h + math.pi)
+    omega = max(-0.3, min(0.3, prm.k_heading * wrap(axis - p.yaw)))
+    return Wish((-sign if backing else sign) * prm.chain_speed, omega)
+
+
+def release(a: SelfAssembly, p: Perception, peers: Peers) -> Wish | None:
+    """RELEASE: ask the world to detach every link; then DONE (across) or IDLE (the chain gave up)."""
+    for other in sorted(a.links):
+        a.book.request(p.t, other, False, a.params.link_retry)
+    if a.links:
+        return Wish(0.0, 0.0)
+    a.phase, a.heading_vote = Phase.DONE, math.nan
+    a.detect.track.clear()
+    if a.call is not None and a.across:
+        a.served.add(a.call.origin)
+    elif not a.across:
+        a.phase = Phase.IDLE  # the chain gave up short of the line: free to call or join again
+    a.call, a.calling, a.across = None, False, False
+    return None
+
+
+STEPS = {Phase.GOTO: join, Phase.DOCK: join, Phase.MEMBER: member, Phase.CROSS: cross, Phase.RELEASE: release}
+
+
+# -- pieces --------------------------------------------------------------------------------------------
+def update_vote(a: SelfAssembly, p: Perception, peers: Peers) -> None:
+    """The heading consensus among linked members; the own idea of the way counts until the chain drives."""
+    linked = [getattr(peers[r], "heading_vote", math.nan) for r in a.links if r in peers]
+    own = a.own_heading(p)
+    a.heading_vote = vote(a.heading_vote, p.yaw, linked, own if a.phase is not Phase.CROSS else math.nan,
+                          a.params.vote_self)
+
+
+def turn(a: SelfAssembly, err: float) -> float:
+    return max(-a.params.max_omega, min(a.params.max_omega, a.params.k_heading * err))
+
+
+def goto(a: SelfAssembly, p: Perception, x: float, y: float, speed: float) -> Wish:
+    dx, dy = x - p.x, y - p.y
+    d = math.hypot(dx, dy)
+    if d < 1e-6:
+        return Wish(0.0, 0.0)
+    err = wrap(math.atan2(dy, dx) - p.yaw)
+    v = min(speed, 1.0 * d) * max(math.cos(err), 0.0) if abs(err) < 1.2 else 0.0
+    return Wish(v, turn(a, err))

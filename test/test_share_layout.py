@@ -1,0 +1,76 @@
+"""The installed share/collabots_ros/ holds what ros2 launch and the config lookups need: config/ and
+launch/ as in the source tree, found through the ament index; setup.py's data_files install the same."""
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+import setuptools
+
+from collabots_ros import config_paths
+
+ROOT = Path(__file__).resolve().parent.parent
+TREES = ("config", "launch")
+
+
+def source_files(top: str) -> set[str]:
+    return {str(p.relative_to(ROOT)) for p in (ROOT / top).rglob("*")
+            if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+
+
+def test_share_found_through_the_ament_index_holds_config_and_launch(monkeypatch):
+    monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+    from ament_index_python.packages import get_package_share_directory
+    share = Path(get_package_share_directory("collabots_ros"))
+    assert share == Path(sys.prefix) / "share" / "collabots_ros"
+    assert (share / "package.xml").read_bytes() == (ROOT / "package.xml").read_bytes()
+    for top in TREES:
+        want = source_files(top)
+        assert want, top
+        got = {str(p.relative_to(share)) for p in (share / top).rglob("*")
+               if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+        assert got == want, (top, sorted(want ^ got))
+        for rel in want:  # the same content, not only the same names
+            assert (share / rel).read_bytes() == (ROOT / rel).read_bytes(), rel
+
+
+def test_config_lookups_go_through_the_index_then_the_source_tree(monkeypatch, tmp_path):
+    monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+    assert config_paths.share_dir() == Path(sys.prefix) / "share" / "collabots_ros"
+    assert config_paths.find_config("robot.yaml").read_bytes() == (ROOT / "config" / "robot.yaml").read_bytes()
+    assert config_paths.find_scenario("gap").name == "gap.yaml"
+    # another prefix on the index, holding its own config: that one is found first
+    other = tmp_path / "prefix"
+    (other / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
+    (other / "share" / "ament_index" / "resource_index" / "packages" / "collabots_ros").write_text("")
+    (other / "share" / "collabots_ros" / "config").mkdir(parents=True)
+    (other / "share" / "collabots_ros" / "config" / "robot.yaml").write_text("/**: {ros__parameters: {}}\n")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", f"{other}:{sys.prefix}")
+    assert config_paths.find_config("robot.yaml") == other / "share" / "collabots_ros" / "config" / "robot.yaml"
+    assert config_paths.find_config("world.yaml").read_bytes() == (ROOT / "config" / "world.yaml").read_bytes()
+
+
+def test_setup_py_data_files_install_every_config_and_launch_file(monkeypatch):
+    seen = {}
+    monkeypatch.setattr(setuptools, "setup", lambda **kw: seen.update(kw))
+    monkeypatch.chdir(ROOT)
+    runpy.run_path(str(ROOT / "setup.py"))
+    installed = {str(Path(d) / Path(f).name): f for d, files in seen["data_files"] for f in files}
+    assert installed["share/collabots_ros/package.xml"] == "package.xml"
+    assert installed["share/ament_index/resource_index/packages/collabots_ros"] == "resource/collabots_ros"
+    for top in TREES:
+        for rel in source_files(top):
+            assert installed.get(f"share/collabots_ros/{rel}") == rel, rel
+
+
+def test_launch_file_names_only_config_files_that_are_installed(monkeypatch):
+    text = (ROOT / "launch" / "swarm.launch.py").read_text()
+    monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+    share = config_paths.share_dir()
+    for name in ("world.yaml", "robot.yaml"):
+        assert f'"{name}"' in text and (share / "config" / name).is_file()
+    assert (share / "config" / "scenarios" / "default.yaml").is_file()
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
