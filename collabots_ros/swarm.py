@@ -196,9 +196,9 @@ class Swarm:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from collabots_ros.behaviour.params import BehaviourParams
         from collabots_ros.behaviour.chirp import TargetEstimate
         from collabots_ros.behaviour.layers import ring_radius
+        from collabots_ros.behaviour.params import BehaviourParams
         from collabots_ros.nodes.measure import MeasureNode, Topology
         from collabots_ros.sim.physics import WorldParams
 

@@ -90,7 +90,7 @@ def test_a_verb_or_sub_verb_is_one_file(tmp_path, monkeypatch, capsys):
 
 def test_the_console_entry_point_runs_as_a_module():
     r = subprocess.run([sys.executable, "-m", "collabots_ros.cli", "params", "nowhere"], capture_output=True,
-                       text=True, timeout=60)
+                       text=True, timeout=60, check=False)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert [ln for ln in r.stderr.splitlines() if ln.strip()] == [
         "collabots params: error: unknown node 'nowhere' (robot, world)"]

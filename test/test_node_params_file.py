@@ -5,7 +5,12 @@ from pathlib import Path
 
 import pytest
 
-from collabots_ros.node_params import ParameterError, ParamSpec, load_params_file, node_matches
+from collabots_ros.node_params import (
+    ParameterError,
+    ParamSpec,
+    load_params_file,
+    node_matches,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = [ParamSpec("robot_id", 0, 0, 1023, "id"), ParamSpec("comm_range", 1.5, 0.05, 100.0, "m"),
@@ -71,7 +76,8 @@ def test_config_robot_yaml_is_the_robot_table_defaults():
 
 def test_swarm_says_a_bad_robot_parameter_in_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "collabots_ros.swarm", "--robot-param", "comm_range:=-2",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=60,
+                       check=False)
     err = [ln for ln in r.stderr.splitlines() if ln.strip() and "pybullet build time" not in ln]
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert len(err) == 1 and "comm_range" in err[0] and "out of range" in err[0], err

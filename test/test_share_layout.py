@@ -74,3 +74,35 @@ def test_launch_file_names_only_config_files_that_are_installed(monkeypatch):
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def bootstrap_module(monkeypatch, venv: Path):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("collabots_bootstrap", ROOT / "tools" / "bootstrap.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setattr(mod, "VENV", venv)
+    return mod
+
+
+def test_setup_links_share_trees_idempotently_replacing_a_copy(monkeypatch, tmp_path, capsys):
+    boot = bootstrap_module(monkeypatch, tmp_path / "venv")
+    share = tmp_path / "venv" / "share" / "collabots_ros"
+    (share / "config").mkdir(parents=True)
+    (share / "config" / "stale.yaml").write_text("old copy\n")
+    boot.ensure_share()
+    assert "linked share/collabots_ros/config" in capsys.readouterr().out
+    for top in TREES:
+        assert (share / top).is_symlink() and (share / top).resolve() == (ROOT / top).resolve()
+    boot.ensure_share()  # nothing to do the second time, and nothing said
+    assert capsys.readouterr().out == ""
+
+
+def test_setup_pip_is_quiet_unless_it_fails(monkeypatch, capfd):
+    boot = bootstrap_module(monkeypatch, Path(sys.prefix))
+    boot.pip(["--version"], "pip --version")
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    with pytest.raises(boot.SetupError, match="pip no-such-command failed"):
+        boot.pip(["no-such-command"], "pip no-such-command")
+    assert "unknown command" in capfd.readouterr().err

@@ -64,7 +64,7 @@ def write_stamp(name: str, value: str) -> None:
 
 
 def run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(cmd, text=True, **kw)
+    return subprocess.run(cmd, text=True, check=False, **kw)
 
 
 def pip(args: list[str], what: str) -> None:
@@ -109,8 +109,8 @@ def ensure_venv() -> None:
 def patch_wheel_cmake(prefix: Path) -> None:
     """Point the wheels' CMake export files at this interpreter's headers (inside the venv only)."""
     py = venv_python(prefix)
-    out = run([str(py), "-c", "import sysconfig, numpy; print(sysconfig.get_paths()['include']); "
-               "print(numpy.get_include())"], capture_output=True)
+    out = run([str(py), "-c", ("import sysconfig, numpy; print(sysconfig.get_paths()['include']); "
+                               "print(numpy.get_include())")], capture_output=True)
     if out.returncode:
         raise SetupError("the venv's python cannot import numpy; delete .venv and run again")
     py_inc, np_inc = out.stdout.split()
@@ -236,9 +236,9 @@ def install_ament_layout() -> None:
     share.mkdir(parents=True, exist_ok=True)
     shutil.copy2(ROOT / "package.xml", share / "package.xml")
     out = run([str(venv_python()), "-c",
-               "from importlib.metadata import entry_points\n"
-               f"for e in entry_points(group='console_scripts'):\n"
-               f"    if e.value.startswith('{PACKAGE}.'): print(e.name, e.value)"],
+               ("from importlib.metadata import entry_points\n"
+                "for e in entry_points(group='console_scripts'):\n"
+                f"    if e.value.startswith('{PACKAGE}.'): print(e.name, e.value)")],
               capture_output=True)
     if out.returncode or not out.stdout.strip():
         raise SetupError("collabots_ros installed, but none of its console scripts were found")
