@@ -1,7 +1,9 @@
 """`ros2 launch collabots_ros swarm.launch.py robots:=12 scenario:=default` (needs launch_ros, i.e. a full
 ROS 2 install; the pip-wheel setup here has no launch, so `swarm` is the launcher used by the demo).
 
-The same layout as `swarm`: one world node, one process per robot in /robot_<id>, params from config/.
+The same layout as `swarm`: one world node, one process per robot in /robot_<id>, params from config/ of the
+package's share directory, found through the ament index (the set-up links config/ and launch/ there, a colcon
+or pip install copies them).
 """
 import os
 
