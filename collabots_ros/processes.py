@@ -1,7 +1,8 @@
 """Child processes of a swarm run: isolated DDS environment, start, watch, and a stop that always ends them.
 
-PLATFORM.md: under load some rclpy processes ignore SIGINT and SIGTERM during shutdown, so stopping
-escalates SIGINT -> SIGTERM -> SIGKILL, per process group, and checks that nothing is left.
+Under load some rclpy processes ignore SIGINT and SIGTERM during shutdown (seen with 50 robot
+processes on 2 cores), so stopping escalates SIGINT -> SIGTERM -> SIGKILL, per process group, and checks
+that nothing is left.
 No rclpy import: the launcher and the test harness use this before any node exists.
 """
 from __future__ import annotations
@@ -9,33 +10,110 @@ from __future__ import annotations
 import ctypes
 import fcntl
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Self
 
 DOMAIN_MIN, DOMAIN_MAX = 1, 101  # ROS_DOMAIN_ID range that stays clear of other port ranges
-# what isolated_env sets; a launcher applies the same to its own in-process participant.
-# Not settable here: Fast DDS's shared-memory transport. With the LOCALHOST discovery range rmw_fastrtps
-# itself configures shared memory + UDP loopback, over FASTDDS_BUILTIN_TRANSPORTS and XML profiles
-# (checked: segments still appear in /dev/shm). A process SIGKILLed while it holds a shared-memory port
-# mutex can block the others for good (seen once: the world froze in Port::regenerate_port).
-DDS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION")
+PACKAGE = "collabots_ros"
+# UDP only, never shared memory: a process SIGKILLed while it holds a Fast DDS shared-memory port mutex
+# can block the others for good (seen once: the world froze in Port::regenerate_port). The LOCALHOST
+# discovery range would make rmw_fastrtps add shared memory over any profile, so the range is
+# SYSTEM_DEFAULT and the profile (config/fastdds/) keeps traffic on 127.0.0.1 or on the network.
+LOCALHOST_PROFILE = "localhost_udp.xml"
+NETWORK_PROFILE = "network_udp.xml"
+# what isolated_env sets (or removes); a launcher applies the same to its own in-process participant
+DDS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION",
+                "FASTDDS_DEFAULT_PROFILES_FILE", "ROS_DISCOVERY_SERVER")
+# removed: each one would bring back shared memory or data-sharing, or point discovery elsewhere
+DDS_ENV_REMOVED = ("RMW_FASTRTPS_USE_QOS_FROM_XML", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_STATIC_PEERS",
+                   "ROS_SUPER_CLIENT", "FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_LOCALHOST_ONLY")
 
 
-def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """Environment for a child that only discovers peers on this host, in its own DDS domain."""
+def fastdds_profile(name: str) -> Path:
+    """A Fast DDS XML profile of config/fastdds/: the installed share (ament index) first, else the source tree."""
+    tried = []
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+        try:
+            tried.append(Path(get_package_share_directory(PACKAGE)) / "config" / "fastdds" / name)
+        except (PackageNotFoundError, ValueError, LookupError, OSError):  # no AMENT_PREFIX_PATH: not installed
+            pass
+    except ImportError:
+        pass
+    tried.append(Path(__file__).resolve().parent.parent / "config" / "fastdds" / name)
+    for p in tried:
+        if p.is_file():
+            return p
+    raise FileNotFoundError(f"Fast DDS profile '{name}' not found (tried {', '.join(map(str, tried))})")
+
+
+def isolated_env(domain_id: int, base: dict[str, str] | None = None, *, network: bool = False,
+                 discovery_server: str | None = None) -> dict[str, str]:
+    """Environment for a child in its own DDS domain, over UDP only.
+
+    network=False: peers on this host only (127.0.0.1). network=True: peers on every interface, for a
+    swarm split over hosts. discovery_server ("IP:PORT[;IP:PORT]"): discover through Fast DDS discovery
+    servers instead of multicast/unicast announcements.
+    """
     if not DOMAIN_MIN <= domain_id <= DOMAIN_MAX + 100:
         raise ValueError(f"domain id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {domain_id})")
     env = dict(os.environ if base is None else base)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
-    env.pop("ROS_DISCOVERY_SERVER", None)
+    for k in DDS_ENV_REMOVED + ("ROS_DISCOVERY_SERVER",):
+        env.pop(k, None)
+    profile = fastdds_profile(NETWORK_PROFILE if network else LOCALHOST_PROFILE)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="SYSTEM_DEFAULT",
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", FASTDDS_DEFAULT_PROFILES_FILE=str(profile),
+               PYTHONUNBUFFERED="1")
+    if discovery_server:
+        env["ROS_DISCOVERY_SERVER"] = discovery_server
     return env
+
+
+def apply_dds_env(env: dict[str, str], target=None) -> None:
+    """Make this process's own participants use env's DDS settings (before rclpy.init reads them)."""
+    target = os.environ if target is None else target
+    for k in DDS_ENV_KEYS + DDS_ENV_REMOVED:
+        if k in env:
+            target[k] = env[k]
+        else:
+            target.pop(k, None)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def discovery_server_cmd(listen: str, port: int, server_id: int = 0) -> list[str]:
+    """Fast DDS's discovery server on listen:port (the program `fastdds discovery` runs, called directly:
+    its Python front end needs psutil, which the wheels do not pull in)."""
+    for d in (Path(sys.prefix) / "bin", Path(sys.executable).parent):
+        exe = d / "fast-discovery-server"
+        if exe.is_file() and os.access(exe, os.X_OK):
+            break
+    else:
+        found = shutil.which("fast-discovery-server")
+        if found:
+            exe = Path(found)
+        else:
+            fastdds = shutil.which("fastdds")
+            if not fastdds:
+                raise FileNotFoundError("no Fast DDS discovery server found (fast-discovery-server or fastdds)")
+            return [fastdds, "discovery", "-i", str(server_id), "-l", listen, "-p", str(port)]
+    # 42 = the tool's "server" command, which `fastdds discovery` passes first
+    return [str(exe), "42", "-i", str(server_id), "-l", listen, "-p", str(port)]
 
 
 class DomainLease:
@@ -46,7 +124,7 @@ class DomainLease:
         self._fh: IO | None = None
         self._preferred = preferred
 
-    def __enter__(self) -> "DomainLease":
+    def __enter__(self) -> Self:
         order = list(range(DOMAIN_MIN, DOMAIN_MAX + 1))
         start = self._preferred if self._preferred is not None else os.getpid() % len(order)
         order = order[start % len(order):] + order[:start % len(order)]
@@ -103,11 +181,11 @@ class ProcessGroup:
     def start(self, name: str, cmd: list[str], env: dict[str, str] | None = None,
               capture: bool = True) -> Child:
         log_path = (self.log_dir / f"{name}.log") if (self.log_dir and capture) else None
-        out = open(log_path, "w") if log_path else (subprocess.DEVNULL if capture else None)
+        out = open(log_path, "w") if log_path else (subprocess.DEVNULL if capture else None)  # noqa: SIM115 (closed below, once Popen has it)
         try:
             proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=out,
                                     stderr=subprocess.STDOUT if capture else None,
-                                    start_new_session=True, preexec_fn=_die_with_parent)
+                                    start_new_session=True, preexec_fn=_die_with_parent)  # noqa: PLW1509 (one prctl call)
         finally:
             if log_path:
                 out.close()
@@ -149,7 +227,7 @@ class ProcessGroup:
             except subprocess.TimeoutExpired:
                 pass
 
-    def __enter__(self) -> "ProcessGroup":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -177,8 +255,3 @@ def _signal_group(proc: subprocess.Popen, sig: int) -> None:
         os.killpg(proc.pid, sig)
     except (ProcessLookupError, PermissionError):
         pass
-
-
-def python_cmd(module: str, *args: str) -> list[str]:
-    """Run one of our modules with the current interpreter (what the console script would do)."""
-    return [sys.executable, "-m", module, *args]

@@ -3,6 +3,11 @@ experiment's measurement. There is no controller in here: it starts, watches, me
 
     swarm --scenario default --robots 12 --duration 150
     swarm --demo                     # the README's main job
+
+A swarm split over hosts (one domain; see docs/deployment.md):
+
+    swarm --world-only  --network --domain-id 7 --discovery-server start=10.0.0.1:11811
+    swarm --robots-only --network --domain-id 7 --discovery-server 10.0.0.1:11811 --ids 0-9
 """
 from __future__ import annotations
 
@@ -18,7 +23,14 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from collabots_ros.config_paths import find_config, find_scenario
-from collabots_ros.processes import DDS_ENV_KEYS, DomainLease, ProcessGroup, isolated_env
+from collabots_ros.processes import (
+    DomainLease,
+    ProcessGroup,
+    apply_dds_env,
+    discovery_server_cmd,
+    free_udp_port,
+    isolated_env,
+)
 
 PACKAGE = "collabots_ros"
 LAYER_NAMES = ("avoid", "wander", "guided", "congregate", "perimeter", "assembly")
@@ -72,6 +84,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--progress", type=float, default=5.0, help="sim s between progress lines [5]")
     ap.add_argument("--demo", action="store_true", help="the default demo (see README)")
     ap.add_argument("--quiet", action="store_true")
+    hosts = ap.add_argument_group("a swarm over several hosts (docs/deployment.md)")
+    part = hosts.add_mutually_exclusive_group()
+    part.add_argument("--world-only", action="store_true",
+                      help="run the world (and the recorder, with --record) here, no robots")
+    part.add_argument("--robots-only", action="store_true", help="run only the robots of --ids here, no world")
+    hosts.add_argument("--ids", default=None, metavar="LIST",
+                       help="robot ids for --robots-only, e.g. 0-9 or 0,2,5-7 [all]")
+    hosts.add_argument("--network", action="store_true",
+                       help="DDS over every network interface (UDP), not 127.0.0.1 only")
+    hosts.add_argument("--discovery-server", default=None, metavar="SPEC",
+                       help="discover through a Fast DDS discovery server: IP:PORT of a running one, "
+                       "'start' (one of this run's, on 127.0.0.1) or 'start=IP:PORT' (listening there)")
+    hosts.add_argument("--world-timeout", type=float, default=20.0,
+                       help="--robots-only: wall s without the world's clock, once heard, that end the run [20]")
     a = ap.parse_args(argv)
     if a.robots < 0 or a.robots > 500:
         raise UsageError(f"--robots must be in 0..500 (got {a.robots})")
@@ -98,9 +124,53 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         except ValueError:
             raise UsageError(f"--kill wants ID@SIMTIME, e.g. 3@40 (got {k!r})") from None
     a.kills = kills
+    a.ids = parse_ids(a.ids) if a.ids is not None else None
+    if a.ids is not None and not a.robots_only:
+        raise UsageError("--ids goes with --robots-only")
+    if (a.world_only or a.robots_only) and a.domain_id is None:
+        raise UsageError("--world-only/--robots-only need --domain-id (every host must join the same domain)")
+    a.ds_listen, a.ds_address = parse_discovery_server(a.discovery_server)
+    if a.world_only and a.kills:
+        raise UsageError("--world-only runs no robots to --kill")
     if a.demo:
         a.until_formed = True
     return a
+
+
+def parse_ids(text: str) -> list[int]:
+    """'0-9' or '0,2,5-7' -> sorted robot ids."""
+    ids: set[int] = set()
+    try:
+        for part in filter(None, (x.strip() for x in text.split(","))):
+            lo, _, hi = part.partition("-")
+            lo_i, hi_i = int(lo), int(hi) if hi else int(lo)
+            if lo_i < 0 or hi_i < lo_i:
+                raise ValueError
+            ids.update(range(lo_i, hi_i + 1))
+    except ValueError:
+        raise UsageError(f"--ids wants ids or ranges like 0-9 or 0,2,5-7 (got {text!r})") from None
+    if not ids:
+        raise UsageError(f"--ids names no robot (got {text!r})")
+    return sorted(ids)
+
+
+def parse_discovery_server(spec: str | None) -> tuple[str | None, str | None]:
+    """(address to start a server on or None, address the participants use or None)."""
+    if spec is None:
+        return None, None
+    if spec == "start":
+        return "127.0.0.1:0", None  # port chosen at start
+    start = spec.startswith("start=")
+    addr = spec[len("start="):] if start else spec
+    host, _, port = addr.rpartition(":")
+    try:
+        ok = bool(host) and 0 < int(port) < 65536 and len(host.split(".")) == 4 and \
+            all(0 <= int(o) <= 255 for o in host.split("."))
+    except ValueError:
+        ok = False
+    if not ok:
+        raise UsageError(f"--discovery-server wants IP:PORT, 'start' or 'start=IP:PORT' (got {spec!r})")
+    return (addr, addr) if start else (None, addr)
 
 
 @dataclass
@@ -131,6 +201,13 @@ class Swarm:
         self.scenario_path = find_scenario(a.scenario)
         self.scenario = load_scenario(self.scenario_path)
         self.n = a.robots or self.scenario.robots.count
+        if a.ids is not None and a.ids[-1] >= self.n:
+            raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")
+        self.ids = [] if a.world_only else (a.ids if a.ids is not None else list(range(self.n)))
+        for rid, _ in a.kills:
+            if rid not in self.ids:
+                raise UsageError(f"--kill: robot {rid} is not run here (robots here: {self.ids})")
+        self.world = None
         self.out = Path(a.out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.procs = ProcessGroup(log_dir=self.out / "logs")
@@ -173,6 +250,24 @@ class Swarm:
             Path(a.record).parent.mkdir(parents=True, exist_ok=True)
             excl = [x for pat in a.record_exclude for x in ("--exclude", pat)]
             self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, *excl], env=env)
+        if not a.robots_only:
+            self.start_world(env)
+        self.start_robots(env)
+        (self.out / "pids.json").write_text(json.dumps({c.name: c.pid for c in self.procs.children}))
+
+    def start_discovery_server(self) -> str | None:
+        """Start this run's discovery server if asked; the address participants use (or None)."""
+        a = self.a
+        if a.ds_listen is None:
+            return a.ds_address
+        host, _, port = a.ds_listen.rpartition(":")
+        port = int(port) or free_udp_port(host)
+        self.procs.start("discovery_server", discovery_server_cmd(host, port))
+        time.sleep(0.5)  # let it bind before the first participant announces itself
+        return f"{host}:{port}"
+
+    def start_world(self, env: dict[str, str]) -> None:
+        a = self.a
         wparams = a.world_params_file or str(find_config("world.yaml"))
         world_cmd = executable("world") + [
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
@@ -180,9 +275,12 @@ class Swarm:
             "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}"]
         self.world = self.procs.start("world", world_cmd, env=env)
-        ids = list(range(self.n))
+
+    def start_robots(self, env: dict[str, str]) -> None:
+        a = self.a
+        ids = self.ids
         k = a.nodes_per_process
-        for lo in range(0, self.n, k):
+        for lo in range(0, len(ids), k):
             if self._signalled:
                 break  # Ctrl-C while starting: start no more
             group = ids[lo:lo + k]
@@ -200,7 +298,6 @@ class Swarm:
             for i in group:
                 self.robot_children[i] = child
             time.sleep(a.stagger)
-        (self.out / "pids.json").write_text(json.dumps({c.name: c.pid for c in self.procs.children}))
 
     def _on_signal(self, signum, frame) -> None:
         # a flag, not an exception: a KeyboardInterrupt raised inside rclpy's wait can be swallowed
@@ -212,13 +309,17 @@ class Swarm:
 
         from collabots_ros.behaviour.params import BehaviourParams
         from collabots_ros.nodes.measure import MeasureNode, Topology
-        from collabots_ros.sim.physics import WorldParams
 
         a = self.a
         lease = DomainLease(a.domain_id) if a.domain_id is None else None
         domain = lease.__enter__().domain_id if lease else a.domain_id
-        env = isolated_env(domain)
-        os.environ.update({k: env[k] for k in DDS_ENV_KEYS})
+        try:
+            ds = self.start_discovery_server()
+        except FileNotFoundError as e:
+            self.stop_reason = str(e)
+            ds = None
+        env = isolated_env(domain, network=a.network, discovery_server=ds)
+        apply_dds_env(env)  # the measurement's own participant, before rclpy.init
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
         target = self.scenario.targets[0]
@@ -238,16 +339,22 @@ class Swarm:
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = node.m
-        self.say(f"swarm: scenario {self.scenario.name}, {self.n} robots "
-                 f"({math.ceil(self.n / a.nodes_per_process)} robot processes), domain {domain}, "
+        part = ("world only, " if a.world_only else
+                f"robots {_ids_text(self.ids)} here, " if a.robots_only else "")
+        self.say(f"swarm: scenario {self.scenario.name}, {self.n} robots ({part}"
+                 f"{math.ceil(len(self.ids) / a.nodes_per_process)} robot processes), domain {domain}, "
                  f"duration {a.duration:g} sim s, logs in {self.out / 'logs'}")
+        self.say(f"       DDS: UDP only, {'every interface' if a.network else '127.0.0.1'}, "
+                 f"{'discovery server ' + ds if ds else 'SIMPLE discovery'}")
         self.say(f"       desired topology: ring r={ring:.2f} m around ({target.center[0]:g}, "
                  f"{target.center[1]:g}); formed when ordering factor >= {a.target_ordering:g}")
         try:
-            self.start(env)
+            if not self.stop_reason:
+                self.start(env)
             next_progress = 0.0
             held_since = None
-            while not self._signalled:
+            clock_seen = None  # (sim time, wall time) the world's clock was last seen to move
+            while not self._signalled and not self.stop_reason:
                 ex.spin_once(timeout_sec=0.1)
                 for c in self.procs.unexpected_exits():
                     c.expected_exit = True  # report once
@@ -282,9 +389,15 @@ class Swarm:
                         held_since = None
                 if s is not None and s.t >= a.duration:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"
+                if a.robots_only and m.sim_time > 0:
+                    now = time.monotonic()
+                    if clock_seen is None or m.sim_time > clock_seen[0]:
+                        clock_seen = (m.sim_time, now)
+                    elif now - clock_seen[1] > a.world_timeout:
+                        self.stop_reason = f"the world's clock stopped (nothing for {a.world_timeout:g} wall s)"
                 if self.stop_reason:
                     break
-            if self._signalled:
+            if self._signalled and not self.stop_reason:
                 self.stop_reason = ("interrupted (SIGTERM)" if self._signalled == signal.SIGTERM
                                     else "interrupted (Ctrl-C)")
         except KeyboardInterrupt:
@@ -308,7 +421,7 @@ class Swarm:
         return self.finish(m, wall, died)
 
     def finish(self, m, wall: float, died: list[str]) -> RunResult:
-        from collabots_ros.report import write_series, plot_series
+        from collabots_ros.report import plot_series, write_series
         csv = self.out / "series.csv"
         write_series(m.samples, csv)
         png = plot_series(m.samples, self.out / "ordering.png", title=f"{self.scenario.name}, "
@@ -330,6 +443,16 @@ class Swarm:
     def say(self, text: str) -> None:
         if not self.a.quiet:
             print(text, flush=True)
+
+
+def _ids_text(ids: list[int]) -> str:
+    runs: list[str] = []
+    for i in ids:
+        if runs and runs[-1].split("-")[-1] == str(i - 1):
+            runs[-1] = f"{runs[-1].split('-')[0]}-{i}"
+        else:
+            runs.append(str(i))
+    return ",".join(runs)
 
 
 def _teardown(ex, node, ctx) -> None:

@@ -4,16 +4,18 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from collabots_ros.processes import apply_dds_env
+
 
 @contextlib.contextmanager
 def probe_node(ros_env: dict[str, str], name: str = "test_probe"):
-    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    old = dict(os.environ)
+    apply_dds_env(ros_env)  # the children's transports and discovery (UDP only, no shared memory)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node(name, context=ctx)
@@ -26,10 +28,7 @@ def probe_node(ros_env: dict[str, str], name: str = "test_probe"):
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        if old is None:
-            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        else:
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+        apply_dds_env(old)
 
 
 def spin_until(ex, cond: Callable[[], bool], timeout: float) -> bool:

@@ -13,7 +13,7 @@ def test_two_processes_exchange_every_type(ros_env, procs, tmp_path):
     assert rc == 0, out
     for name in ("RobotState", "PheromoneDeposit", "Chirp", "RobotStatus", "WorldStatus", "Link_Response"):
         assert f"received {name}" in out
-    assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert ros_env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT" and "FASTDDS_DEFAULT_PROFILES_FILE" in ros_env
 
 
 def test_other_domain_hears_nothing(ros_env, procs):

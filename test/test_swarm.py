@@ -1,0 +1,40 @@
+"""The launcher's options for a swarm split over hosts (parsing only; the runs are in test/runtime)."""
+import pytest
+
+from collabots_ros.swarm import (
+    UsageError,
+    parse_args,
+    parse_discovery_server,
+    parse_ids,
+)
+
+
+def test_ids_lists_and_ranges():
+    assert parse_ids("0-3") == [0, 1, 2, 3]
+    assert parse_ids("5,0,2-3") == [0, 2, 3, 5]
+    for bad in ("", "a", "3-1", "-2", "1-b"):
+        with pytest.raises(UsageError):
+            parse_ids(bad)
+
+
+def test_discovery_server_spec():
+    assert parse_discovery_server(None) == (None, None)
+    assert parse_discovery_server("start") == ("127.0.0.1:0", None)
+    assert parse_discovery_server("start=10.1.2.3:11811") == ("10.1.2.3:11811", "10.1.2.3:11811")
+    assert parse_discovery_server("10.1.2.3:11811") == (None, "10.1.2.3:11811")
+    for bad in ("host:1", "10.1.2.3", "10.1.2.300:5", "start=1.2.3.4:0", "1.2.3.4:99999"):
+        with pytest.raises(UsageError):
+            parse_discovery_server(bad)
+
+
+def test_a_part_of_a_swarm_needs_a_domain_and_ids_need_robots_only():
+    with pytest.raises(UsageError, match="domain-id"):
+        parse_args(["--world-only"])
+    with pytest.raises(UsageError, match="robots-only"):
+        parse_args(["--ids", "0-3"])
+    with pytest.raises(UsageError, match="kill"):
+        parse_args(["--world-only", "--domain-id", "5", "--kill", "1@3"])
+    a = parse_args(["--robots-only", "--domain-id", "5", "--ids", "2-4", "--network"])
+    assert a.ids == [2, 3, 4] and a.network and a.robots_only
+    with pytest.raises(SystemExit):
+        parse_args(["--world-only", "--robots-only", "--domain-id", "5"])
