@@ -59,12 +59,13 @@ def fastdds_profile(name: str) -> Path:
 
 
 def isolated_env(domain_id: int, base: dict[str, str] | None = None, *, network: bool = False,
-                 discovery_server: str | None = None) -> dict[str, str]:
+                 discovery_server: str | None = None, sees_all: bool = False) -> dict[str, str]:
     """Environment for a child in its own DDS domain, over UDP only.
 
     network=False: peers on this host only (127.0.0.1). network=True: peers on every interface, for a
     swarm split over hosts. discovery_server ("IP:PORT[;IP:PORT]"): discover through Fast DDS discovery
-    servers instead of multicast/unicast announcements.
+    servers instead of multicast/unicast announcements. sees_all: with a server, learn of every
+    topic, not only of those it publishes or subscribes (a recorder discovering what to record).
     """
     if not DOMAIN_MIN <= domain_id <= DOMAIN_MAX + 100:
         raise ValueError(f"domain id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {domain_id})")
@@ -77,6 +78,8 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None, *, network:
                PYTHONUNBUFFERED="1")
     if discovery_server:
         env["ROS_DISCOVERY_SERVER"] = discovery_server
+        if sees_all:  # a plain client hears only of endpoints that match its own
+            env["ROS_SUPER_CLIENT"] = "TRUE"
     return env
 
 

@@ -249,7 +249,8 @@ class Swarm:
         if a.record:  # first, so that it is listening before the clock starts
             Path(a.record).parent.mkdir(parents=True, exist_ok=True)
             excl = [x for pat in a.record_exclude for x in ("--exclude", pat)]
-            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, *excl], env=env)
+            rec_env = dict(env, ROS_SUPER_CLIENT="TRUE") if env.get("ROS_DISCOVERY_SERVER") else env
+            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, *excl], env=rec_env)
         if not a.robots_only:
             self.start_world(env)
         self.start_robots(env)
