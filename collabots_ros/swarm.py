@@ -207,7 +207,10 @@ class Swarm:
         for rid, _ in a.kills:
             if rid not in self.ids:
                 raise UsageError(f"--kill: robot {rid} is not run here (robots here: {self.ids})")
+        if a.ds_listen:
+            discovery_server_cmd("127.0.0.1", 1)  # FileNotFoundError now, a usage error, not mid-run
         self.world = None
+        self.ds_child = None
         self.out = Path(a.out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.procs = ProcessGroup(log_dir=self.out / "logs")
@@ -263,7 +266,7 @@ class Swarm:
             return a.ds_address
         host, _, port = a.ds_listen.rpartition(":")
         port = int(port) or free_udp_port(host)
-        self.procs.start("discovery_server", discovery_server_cmd(host, port))
+        self.ds_child = self.procs.start("discovery_server", discovery_server_cmd(host, port))
         time.sleep(0.5)  # let it bind before the first participant announces itself
         return f"{host}:{port}"
 
@@ -314,11 +317,7 @@ class Swarm:
         a = self.a
         lease = DomainLease(a.domain_id) if a.domain_id is None else None
         domain = lease.__enter__().domain_id if lease else a.domain_id
-        try:
-            ds = self.start_discovery_server()
-        except FileNotFoundError as e:
-            self.stop_reason = str(e)
-            ds = None
+        ds = self.start_discovery_server()
         env = isolated_env(domain, network=a.network, discovery_server=ds)
         apply_dds_env(env)  # the measurement's own participant, before rclpy.init
         signal.signal(signal.SIGTERM, self._on_signal)
@@ -350,8 +349,7 @@ class Swarm:
         self.say(f"       desired topology: ring r={ring:.2f} m around ({target.center[0]:g}, "
                  f"{target.center[1]:g}); formed when ordering factor >= {a.target_ordering:g}")
         try:
-            if not self.stop_reason:
-                self.start(env)
+            self.start(env)
             next_progress = 0.0
             held_since = None
             clock_seen = None  # (sim time, wall time) the world's clock was last seen to move
@@ -364,6 +362,8 @@ class Swarm:
                              f"the others go on. Last lines:\n{c.log_tail(5)}")
                     if c is self.world:
                         self.stop_reason = "the world exited"
+                    if c is self.ds_child:
+                        self.stop_reason = "the discovery server exited (is its port free?)"
                 if self.stop_reason:
                     break
                 for rid, t_kill in a.kills:

@@ -137,7 +137,7 @@ def test_20_robot_kills_leave_world_and_other_robots_running(swarm6):
             victim = min((i for i in VICTIMS if robots[i].alive()), key=lambda i: robots[i].started, default=None)
             if victim is None:
                 continue
-            for pid in group_pids(robots[victim].pid):  # no goodbye: mid-run, likely mid-send
+            for pid in group_pids(robots[victim].pid):  # no goodbye, while it publishes
                 os.kill(pid, signal.SIGKILL)
             robots[victim].expected_exit = True
             robots[victim].proc.wait(timeout=10)
