@@ -7,7 +7,9 @@ down for --cut-for wall s, then up. From the world's log (wall stamp, sim time, 
 the world host's series (ordering factor) it reports: robots active before, during and after the cut,
 how long until all 8 command again, and the ordering factor around the cut. Writes docs/_bench_netfault.md.
 
-    sudo .venv/bin/python bench/bench_netfault.py [--cut-at 30] [--cut-for 8] [--duration 90]
+    sudo .venv/bin/python bench/bench_netfault.py [--cut-at 30 70] [--cut-for 8] [--duration 100]
+
+One run per --cut-at: by default one cut while the robots still gather and one after the perimeter formed.
 """
 from __future__ import annotations
 
@@ -49,11 +51,29 @@ def sim_at(timeline, wall: float) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cut-at", type=float, default=30.0, help="sim s at which host b's link goes down [30]")
+    ap.add_argument("--cut-at", type=float, nargs="+", default=[30.0, 70.0],
+                    help="sim s at which host b's link goes down, one run each [30 70]")
     ap.add_argument("--cut-for", type=float, default=8.0, help="wall s the link stays down [8]")
-    ap.add_argument("--duration", type=float, default=90.0, help="sim s of the run [90]")
+    ap.add_argument("--duration", type=float, default=100.0, help="sim s of each run [100]")
     ap.add_argument("--write", default=str(ROOT / "docs" / "_bench_netfault.md"))
     a = ap.parse_args()
+    parts = [f"""### A robot host cut off and back (bench/bench_netfault.py)
+
+Machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, Python {platform.python_version()}.
+Three network namespaces on a bridge: the world host (`swarm --world-only`, discovery server), robots 0-3
+on host a, robots 4-7 on host b (`swarm --robots-only`), perimeter8 at real time factor 1.0 asked,
+{a.duration:g} sim s per run. Host b's link (`ip link set eth0 down` in its namespace) down for
+{a.cut_for:g} wall s, then up. "Commanding": robots whose command the world got within its cmd_timeout
+(0.5 sim s), from the world's status line once a sim second; robots past it are braked by the world.
+"""]
+    for cut_at in a.cut_at:
+        parts.append(one_run(a, cut_at))
+        print(parts[-1], flush=True)
+    Path(a.write).write_text("\n".join(parts))
+    print(f"wrote {a.write}")
+
+
+def one_run(a: argparse.Namespace, cut_at: float) -> str:
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="bench_netfault_") as tmp_s, DomainLease() as lease, \
             TestNet(["world", "a", "b"]) as net:
@@ -75,7 +95,7 @@ def main() -> None:
             deadline = time.monotonic() + 600
             while time.monotonic() < deadline:
                 tl = world_timeline(wlog) if wlog.exists() else []
-                if tl and tl[-1][1] >= a.cut_at:
+                if tl and tl[-1][1] >= cut_at:
                     break
                 if not world.alive():
                     raise SystemExit(f"the world host ended early:\n{world.log_tail(20)}")
@@ -104,25 +124,18 @@ def main() -> None:
         return float(rows[-1]["delta"]) if rows else float("nan")
     dmax_after = max((float(r["delta"]) for r in series if float(r["t"]) > t_mend), default=float("nan"))
     died_b = "exited unexpectedly" in host_b
-    md = f"""### A robot host cut off and back (bench/bench_netfault.py)
+    split = " (robots 0-3 went on, 4-7 were braked by the world's cmd_timeout)" if set(during) == {4} else ""
+    window = [float(r["delta"]) for r in series if t_cut <= float(r["t"]) <= t_mend + 10.0]
+    return f"""Cut at sim {t_cut:.1f} s, up again at sim {t_mend:.1f} s (1-min load average {load0[0]:.1f} before,
+{load1[0]:.1f} after):
 
-Machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, Python {platform.python_version()}.
-Three network namespaces on a bridge: the world host (`swarm --world-only`, discovery server), robots 0-3
-on host a, robots 4-7 on host b (`swarm --robots-only`), perimeter8 at real time factor 1.0 asked,
-{a.duration:g} sim s. Host b's link down at sim {t_cut:.1f} s for {a.cut_for:g} wall s (up again at sim
-{t_mend:.1f} s). 1-min load average {load0[0]:.1f} before, {load1[0]:.1f} after.
-
-- Robots commanding the world (its status line, once a sim second): {before} before the cut,
-  {sorted(set(during))} while host b was cut off: the world's cmd_timeout stopped robots 4-7 where they
-  stood, robots 0-3 went on.
-- After the link came back: all 8 commanding again {f"after {rejoin[0]:.1f} wall s (sim {rejoin[1]:.1f} s)" if rejoin else "never, within the run"}.
-  Host b's robot processes {"exited (see its log)" if died_b else "kept running throughout (no process died)"}.
-- Ordering factor (world host's measurement): {delta_near(t_cut):.2f} at the cut, {delta_near(t_mend):.2f} when
-  the link came back, best {dmax_after:.2f} after it, {delta_near(1e9):.2f} at the end.
+- Robots commanding: {before} before the cut, {sorted(set(during))} while host b was cut off{split}; all 8 again
+  {f"{rejoin[0]:.1f} wall s after the link came back (sim {rejoin[1]:.1f} s)" if rejoin else "never, within the run"}.
+  Host b's robot processes {"exited (see its log)" if died_b else "kept running throughout"}.
+- Ordering factor (world host's measurement): {delta_near(t_cut):.2f} at the cut, lowest
+  {min(window, default=float("nan")):.2f} from the cut to 10 sim s after the link came back,
+  {delta_near(t_mend + 10.0):.2f} 10 sim s after it, best {dmax_after:.2f} after it, {delta_near(1e9):.2f} at the end.
 """
-    print(md)
-    Path(a.write).write_text(md)
-    print(f"wrote {a.write}")
 
 
 if __name__ == "__main__":

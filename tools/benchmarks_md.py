@@ -4,7 +4,7 @@ from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 ORDER = ["_bench_world.md", "_bench_swarm.md", "_bench_cft.md", "_bench_core.md", "_bench_bag.md", "_bench_assembly.md", "_bench_transport.md",
-         "_bench_discovery.md"]
+         "_bench_discovery.md", "_bench_netfault.md"]
 
 HEAD = """# Benchmarks
 
