@@ -1,7 +1,6 @@
 """The test hosts' guard: where namespaces cannot be made, the hosts test is skipped with the reason."""
-import pytest
-
 import netns
+import pytest
 
 
 def test_not_root_is_a_reason_not_a_failure(monkeypatch):
