@@ -64,7 +64,8 @@ class Limits:
     speed_limit: float = 10.0        # m/s
     omega_limit: float = 50.0        # rad/s
     fitness_limit: float = 1e6
-    max_path_len: int = 4096
+    max_path_len: int = 1024         # PheromoneDeposit's bound on path and edges (msg_defs)
+    max_deposit_id: int = 32         # PheromoneDeposit's bound on deposit_id
 
 
 def finite(*values: float) -> bool:
@@ -110,7 +111,7 @@ def check_chirp(sender: int, origin: int, x: float, y: float, tx: float, ty: flo
 
 
 def check_deposit(sender: int, x: float, y: float, edge_from: list[int], edge_to: list[int],
-                  amounts: list[float], n_places: int, lim: Limits) -> str | None:
+                  amounts: list[float], n_places: int, lim: Limits, deposit_id: str = "") -> str | None:
     if sender > lim.max_robot_id:
         return "unknown robot id"
     if not finite(x, y) or max(abs(x), abs(y)) > lim.position_limit:
@@ -119,6 +120,8 @@ def check_deposit(sender: int, x: float, y: float, edge_from: list[int], edge_to
         return "edge and amount lists differ in length"
     if len(amounts) > lim.max_path_len:
         return "path too long"
+    if len(deposit_id) > lim.max_deposit_id:
+        return "deposit id too long"
     if any(not math.isfinite(a) or a < 0 or a > 1.0 for a in amounts):
         return "amount not in [0, 1]"
     if any(i >= n_places or j >= n_places for i, j in zip(edge_from, edge_to)):

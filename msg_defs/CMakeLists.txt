@@ -3,10 +3,11 @@ project(collabots_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
-find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Header.msg"
   "msg/RobotState.msg"
   "msg/PheromoneDeposit.msg"
   "msg/Chirp.msg"
@@ -14,7 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WorldStatus.msg"
   "msg/SwarmGroundTruth.msg"
   "srv/Link.srv"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES builtin_interfaces geometry_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -225,7 +225,7 @@ class RobotNode(Node):
         if m.sender_id == self.robot_id:
             return
         why = check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
-                            n_places=self.topomap.n_places, lim=self.limits)
+                            n_places=self.topomap.n_places, lim=self.limits, deposit_id=m.deposit_id)
         if why:
             self.hood.reject(why)
             return
@@ -247,7 +247,7 @@ class RobotNode(Node):
         self.deposited = True
         path = [self.trail[-1]]  # the longest run of linked places ending at the target
         for a in reversed(self.trail[:-1]):
-            if path[0] not in self.topomap.neighbours(a):
+            if path[0] not in self.topomap.neighbours(a) or len(path) >= self.limits.max_path_len:
                 break
             path.insert(0, a)
         if len(path) < 2:
@@ -393,7 +393,7 @@ class RobotNode(Node):
         h = self.hood
         m = RobotStatus(robot_id=self.robot_id, delivered=h.delivered, out_of_range=h.out_of_range,
                         rejected=h.rejected, filter_updates=self.box.updates,
-                        neighbours=h.recent(self._now()), heard=sorted(h.heard))
+                        neighbours=h.recent(self._now()), heard=sorted(h.heard)[:1024])
         m.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(m)
 

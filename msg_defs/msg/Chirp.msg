@@ -4,7 +4,7 @@ uint8 COME_HITHER=0
 uint8 TARGET_FOUND=1
 uint8 ASSEMBLE=2
 
-std_msgs/Header header
+Header header
 uint32 sender_id                  # the robot that sent this copy (the relay)
 float64 x                         # sender position [m], world frame (content-filter field)
 float64 y

@@ -1,15 +1,15 @@
 # A virtual pheromone deposit on the topological map, published on /swarm/pheromone.
 # Receivers merge each deposit_id once; amounts are the sender's reinforcement strengths (agefactor^hops).
 
-std_msgs/Header header
+Header header
 uint32 sender_id
 float64 x                         # sender position [m], world frame (content-filter field)
 float64 y
-string deposit_id                 # "<sender_id>:<seq>", unique per deposit, for de-duplication
+string<=32 deposit_id             # "<sender_id>:<seq>", unique per deposit, for de-duplication
 uint32 seq
-uint32[] path                     # the places (topological-map node ids) of the reinforced path, in order
-uint32[] edge_from                # reinforced links: edge_from[k] -> edge_to[k]
-uint32[] edge_to
-float64[] amounts                 # reinforcement strength per link, 0 < amount <= 1
+uint32[<=1024] path               # the places (topological-map node ids) of the reinforced path, in order
+uint32[<=1024] edge_from          # reinforced links: edge_from[k] -> edge_to[k]
+uint32[<=1024] edge_to
+float64[<=1024] amounts           # reinforcement strength per link, 0 < amount <= 1
 uint16 hops                       # path length in hops when deposited (aging exponent)
 uint16 relay_hops                 # times this deposit has been relayed by neighbours

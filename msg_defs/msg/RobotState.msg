@@ -8,7 +8,7 @@ uint8 LAYER_CONGREGATE=3
 uint8 LAYER_PERIMETER=4
 uint8 LAYER_ASSEMBLY=5
 
-std_msgs/Header header            # stamp: sim time of the odometry reading; frame_id: world
+Header header                     # stamp: sim time of the odometry reading; frame_id: world
 uint32 robot_id
 float64 x                         # sender position [m], world frame (content-filter field)
 float64 y
@@ -31,5 +31,5 @@ float64 target_radius
 float64 perimeter_angle           # own angle on the ring around the target [rad]; NaN if not on the ring
 
 # self-assembly
-uint32[] links                    # ids of robots this robot is physically linked to
+uint32[<=16] links                # ids of robots this robot is physically linked to
 float64 heading_vote              # proposed collective heading [rad] (assembly consensus); NaN if none

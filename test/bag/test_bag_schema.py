@@ -27,14 +27,15 @@ def test_twist_definition_is_text_then_each_dependency_once():
 def test_robot_state_dependencies_depth_first_sorted_per_level():
     text = schema.message_definition("collabots_msgs/msg/RobotState")
     headers = [line for line in text.split("\n") if line.startswith("MSG: ")]
-    # RobotState's own deps sorted: geometry_msgs/Pose, geometry_msgs/Twist, std_msgs/Header; each expanded
-    # right after it (Pose -> Point, Quaternion; Twist -> Vector3; Header -> builtin_interfaces/Time)
-    assert headers == ["MSG: geometry_msgs/Pose", "MSG: geometry_msgs/Point", "MSG: geometry_msgs/Quaternion",
-                       "MSG: geometry_msgs/Twist", "MSG: geometry_msgs/Vector3", "MSG: std_msgs/Header",
-                       "MSG: builtin_interfaces/Time"]
+    # RobotState's own deps sorted: collabots_msgs/Header (spelled "Header" in the field, so prefixed with
+    # the package), geometry_msgs/Pose, geometry_msgs/Twist; each expanded right after it
+    # (Header -> builtin_interfaces/Time; Pose -> Point, Quaternion; Twist -> Vector3)
+    assert headers == ["MSG: collabots_msgs/Header", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/Pose",
+                       "MSG: geometry_msgs/Point", "MSG: geometry_msgs/Quaternion", "MSG: geometry_msgs/Twist",
+                       "MSG: geometry_msgs/Vector3"]
     assert text.startswith(msg("collabots_msgs", "RobotState"))
     parts = schema.split_definition(text, "collabots_msgs/msg/RobotState")
-    assert parts["std_msgs/msg/Header"] == msg("std_msgs", "Header")
+    assert parts["collabots_msgs/msg/Header"] == msg("collabots_msgs", "Header")
     assert parts["collabots_msgs/msg/RobotState"] == msg("collabots_msgs", "RobotState")
 
 

@@ -1,0 +1,126 @@
+"""A neighbour flooding /swarm/pheromone and /swarm/pose with oversized and malformed samples does not
+wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state.
+
+The attacker is raw CDR: our .msg definitions with every bound removed, serialised by rosbags (an
+independent CDR implementation), and published as bytes under our type names, so the samples are what
+an unbounded type of the same name puts on the wire (1 MB deposit_id, 100,000-element arrays), plus
+garbage: random payloads and length fields that point past the end.
+"""
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from collabots_msgs.msg import PheromoneDeposit, RobotState, RobotStatus
+from ros_probe import probe_node
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "test" / "data" / "flood.yaml"
+FLOOD_S = 8.0
+
+
+def unbounded_typestore():
+    ts = get_typestore(Stores.ROS2_KILTED)
+    types = {}
+    for name in ("Header", "PheromoneDeposit", "RobotState"):
+        text = (ROOT / "msg_defs" / "msg" / f"{name}.msg").read_text()
+        text = re.sub(r"\[<=\d+\]", "[]", re.sub(r"string<=\d+", "string", text))
+        types.update(get_types_from_msg(text, f"collabots_msgs/msg/{name}"))
+    ts.register(types)
+    return ts
+
+
+def attack_payloads() -> dict[str, list[bytes]]:
+    ts = unbounded_typestore()
+    T = ts.types
+    header = T["collabots_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0),
+                                            frame_id="w" * 100_000)
+    big = np.arange(100_000, dtype=np.uint32)
+    dep = T["collabots_msgs/msg/PheromoneDeposit"](
+        header=header, sender_id=7, x=1.2, y=1.0, deposit_id="A" * 1_000_000, seq=1, path=big,
+        edge_from=big, edge_to=big + 1, amounts=np.full(big.size, 0.5), hops=1, relay_hops=0)
+    vec = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=1.2, y=1.0, z=0.0),
+                                       orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
+    state = T["collabots_msgs/msg/RobotState"](
+        header=header, robot_id=8, x=1.2, y=1.0, pose=pose, velocity=T["geometry_msgs/msg/Twist"](linear=vec, angular=vec),
+        layer=1, fitness=0.0, best_x=1.2, best_y=1.0, best_fitness=0.0, on_target=False, target_known=False,
+        target_x=0.0, target_y=0.0, target_radius=0.0, perimeter_angle=0.0, links=big, heading_vote=0.0)
+    raw_dep = bytes(ts.serialize_cdr(dep, "collabots_msgs/msg/PheromoneDeposit"))
+    raw_state = bytes(ts.serialize_cdr(state, "collabots_msgs/msg/RobotState"))
+    rng = np.random.default_rng(13)
+    garbage = [b"\x00\x01\x00\x00" + rng.bytes(n) for n in (3, 64, 1000, 70_000)]
+    # a well-formed prefix whose next length field claims 4 GB
+    garbage.append(raw_dep[:24] + b"\xff\xff\xff\xff" + b"\x00" * 64)
+    return {"pheromone": [raw_dep, *garbage], "pose": [raw_state, *garbage]}
+
+
+def cpu_seconds(pgid: int) -> float:
+    """user + system CPU of every process in the group (the venv's python re-executes itself once)."""
+    total = 0
+    for p in os.listdir("/proc"):
+        if not p.isdigit():
+            continue
+        try:
+            st = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(st[2]) == pgid:
+            total += int(st[11]) + int(st[12])
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+@pytest.mark.timeout(180)
+def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
+    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    payloads = attack_payloads()
+    assert len(payloads["pheromone"][0]) > 3_000_000 and len(payloads["pose"][0]) > 400_000
+    procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
+                          "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"], env=ros_env)
+    robots = [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
+                                         "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
+                                         "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
+                                         "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
+              for i in range(2)]
+    status: list[RobotStatus] = []
+    states: list[float] = []  # wall times of robot 0's own RobotState
+    with probe_node(ros_env, "attacker") as node:
+        node.create_subscription(RobotStatus, "/robot_0/status", status.append, 10)
+        node.create_subscription(RobotState, "/swarm/pose",
+                                 lambda m: states.append(time.monotonic()) if m.robot_id == 0 else None, POSE_QOS)
+        dep_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)
+        pose_pub = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
+        assert node.spin_until(lambda: status and 1 in status[-1].heard, 90), "robot 0 never heard robot 1"
+        node.spin_until(lambda: False, 1.0)  # the attacker's writers match the robots' readers
+        before = status[-1]
+        cpu0, t0 = cpu_seconds(robots[0].pid), time.monotonic()
+        k = 0
+        while time.monotonic() - t0 < FLOOD_S:
+            for topic, pub in (("pheromone", dep_pub), ("pose", pose_pub)):
+                pub.publish(payloads[topic][k % len(payloads[topic])])
+            k += 1
+            node.spin_until(lambda: False, 0.05)
+        flood_wall = time.monotonic() - t0
+        flood_cpu = cpu_seconds(robots[0].pid) - cpu0
+        # afterwards robot 0 still reports, hears robot 1 and publishes its own state
+        n_status, n_states = len(status), len(states)
+        t1 = time.monotonic()
+        assert node.spin_until(lambda: len(status) >= n_status + 3 and len(states) >= n_states + 10, 20), \
+            (len(status) - n_status, len(states) - n_states)
+        after = status[-1]
+    assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
+    assert after.delivered > before.delivered and after.neighbours >= 1 and 1 in after.heard, after
+    # robot 0's state kept flowing during the flood too (5 Hz nominal)
+    during = [t for t in states if t0 <= t <= t0 + flood_wall]
+    assert len(during) >= 2 * FLOOD_S, (len(during), flood_wall)
+    # the oversized deposits reached the node and were refused by its checks, counted
+    assert after.rejected > before.rejected, (before.rejected, after.rejected)
+    assert flood_cpu / flood_wall < 0.9, f"robot 0 used {flood_cpu:.1f} s CPU in {flood_wall:.1f} s of flood"
+    print(f"flood: {k} rounds in {flood_wall:.1f} s; robot 0 CPU {flood_cpu / flood_wall:.2f} core, "
+          f"rejected {after.rejected - before.rejected}, states during flood {len(during)}, "
+          f"recovery {time.monotonic() - t1:.1f} s, load {os.getloadavg()[0]:.1f}")
