@@ -1,6 +1,7 @@
 """`collabots`: the project's verbs.
 
     collabots bag info FILE [--recover]       like `ros2 bag info`
+    collabots bag check FILE ...              verify chunk CRCs, indexes and the summary (exit 1: damaged)
     collabots bag recover DAMAGED OUT         copy the complete chunks of a cut or damaged bag
     collabots experiment ordering [...]       the paper's Table 1 over several seeds, plus the stopping study
     collabots params [robot|world]            every node parameter as a Markdown table
@@ -14,9 +15,12 @@ from pathlib import Path
 
 
 def _bag(argv: list[str]) -> int:
-    if not argv or argv[0] not in ("info", "recover"):
-        print("usage: collabots bag {info FILE [--recover] | recover DAMAGED OUT}", file=sys.stderr)
+    if not argv or argv[0] not in ("info", "check", "recover"):
+        print("usage: collabots bag {info FILE [--recover] | check FILE ... | recover DAMAGED OUT}", file=sys.stderr)
         return 2
+    if argv[0] == "check":
+        from collabots_ros.bag.check import main as check_main
+        return check_main(argv[1:])
     if argv[0] == "info":
         from collabots_ros.bag.info import main as info_main
         return info_main(argv[1:])

@@ -1,7 +1,10 @@
 """`collabots bag info FILE`: what `ros2 bag info` prints, for our MCAP bags and anyone's.
 
-A damaged file is one line on stderr saying what is wrong and what can still be read (exit 1);
-`--recover` prints the information of the readable part instead. Never a traceback.
+Every file is checked first, record by record (collabots_ros.bag.check: chunk CRCs, message indexes,
+summary CRC, trailing magic), and the output says so ("Integrity:"); `--no-check` skips that and says
+it did. A damaged file is one line on stderr saying what is wrong and what can still be read (exit 1);
+`--recover` prints the information of the salvaged part instead (exit 0). A file that is missing or
+not MCAP at all: one line, exit 2. Never a traceback.
 """
 from __future__ import annotations
 
@@ -9,7 +12,9 @@ import argparse
 import sys
 from datetime import datetime, timezone
 
-from collabots_ros.bag.reader import BagError, BagReader
+from collabots_ros.bag import BagError
+from collabots_ros.bag.check import FileCheck, check_file
+from collabots_ros.bag.reader import BagReader, bag_files
 
 INDENT = " " * 19  # ros2 bag info aligns values at column 19
 
@@ -30,7 +35,7 @@ def stamp(ns: int) -> str:
     return f"{when}.{nsec:09d} ({sec}.{nsec:09d})"
 
 
-def format_info(reader: BagReader) -> str:
+def format_info(reader: BagReader, checks: list[FileCheck] | None = None) -> str:
     files = [f.path.name for f in reader.files]
     distro = next((md.get("serialized_metadata", "") for f in reader.files
                    for name, md in f.metadata.items() if name == "rosbag2"), "")
@@ -58,10 +63,22 @@ def format_info(reader: BagReader) -> str:
         f"{'End:':<19}{stamp(reader.end_time) if reader.message_count else 'n/a'}",
         f"{'Messages:':<19}{reader.message_count}",
     ]
+    if checks is None:
+        lines.append(f"{'Integrity:':<19}not checked (--no-check)")
+    elif all(c.healthy for c in checks):
+        lines.append(f"{'Integrity:':<19}checked: {sum(c.chunks for c in checks)} chunks intact, chunk CRCs"
+                     f"{', summary CRC' if all(c.summary_crc_checked for c in checks) else ''} and indexes verified")
+    else:
+        lines.append(f"{'Integrity:':<19}damaged: " + "; ".join(f"{c.path.name}: {'; '.join(c.problems)}"
+                                                              for c in checks if not c.healthy))
     if reader.recovered:
         damaged = sum(f.damaged_chunks for f in reader.files)
+        partial = sum(f.partial_chunks for f in reader.files)
         lines.append(f"{'Recovered:':<19}{sum(f.chunks for f in reader.files)} complete chunks"
+                     + (f", {partial} cut-off chunk" if partial else "")
                      + (f", {damaged} damaged chunks skipped" if damaged else ""))
+        for f in reader.files:
+            lines.extend(f"{INDENT}left out: {f.path.name}: {d}" for d in f.dropped)
     label = "Topic information: "
     for i, t in enumerate(topics):
         lines.append(f"{label if i == 0 else ' ' * len(label)}Topic: {t.name} | Type: {t.type} | "
@@ -83,21 +100,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("bag", nargs="+", help="a .mcap file, a rosbag2 bag directory, or several .mcap files")
     parser.add_argument("--recover", action="store_true",
                         help="describe the readable part of a damaged file instead of failing")
+    parser.add_argument("--no-check", action="store_true",
+                        help="do not verify chunk CRCs and indexes first (faster on large files)")
     args = parser.parse_args(argv)
     try:
-        reader = BagReader(args.bag[0] if len(args.bag) == 1 else args.bag, recover=args.recover)
-        print(format_info(reader))
+        target = args.bag[0] if len(args.bag) == 1 else args.bag
+        checks = None if args.no_check else [check_file(f) for f in bag_files(target)]
+        damaged = [c for c in checks or [] if not c.healthy]
+        if damaged and not args.recover:
+            for c in damaged:
+                print(f"bag info: {c.line()}; `collabots bag info --recover` describes it, "
+                      f"`collabots bag recover` salvages it", file=sys.stderr)
+            return 1
+        try:
+            reader = BagReader(target, recover=args.recover)
+        except BagError as exc:
+            if not (checks is None and "readable with recovery" in str(exc)):
+                raise
+            print(f"bag info: {exc}", file=sys.stderr)
+            return 1
+        print(format_info(reader, checks))
     except BagError as exc:
         print(f"bag info: {exc}", file=sys.stderr)
-        return 1
+        return 2
     except BrokenPipeError:  # `| head` closed the pipe: nothing left to say
         return 0
     except OSError as exc:
         print(f"bag info: {exc.filename or args.bag[0]}: {exc.strerror or exc}", file=sys.stderr)
-        return 1
+        return 2
     except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
         print(f"bag info: {args.bag[0]}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
-        return 1
+        return 2
     return 0
 
 

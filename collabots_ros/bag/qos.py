@@ -10,6 +10,8 @@ from typing import Any
 
 import yaml
 
+from collabots_ros.bag import BagError
+
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
 KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
         "liveliness_lease_duration", "avoid_ros_namespace_conventions")
@@ -62,13 +64,13 @@ def parse_profiles(text: str) -> list[dict[str, Any]]:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ValueError(f"offered_qos_profiles is not YAML: {str(exc).splitlines()[0]}") from None
+        raise BagError(f"offered_qos_profiles is not YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, list):
-        raise ValueError("offered_qos_profiles must be a YAML list of profiles")
+        raise BagError("offered_qos_profiles must be a YAML list of profiles")
     out = []
     for entry in data:
         if not isinstance(entry, dict):
-            raise ValueError("offered_qos_profiles: each profile must be a mapping")
+            raise BagError("offered_qos_profiles: each profile must be a mapping")
         p = default_profile()
         for key in KEYS:
             if key not in entry:
@@ -80,7 +82,7 @@ def parse_profiles(text: str) -> list[dict[str, Any]]:
                     value = names[value] if 0 <= value < len(names) else "unknown"
                 value = str(value).lower()
                 if value not in names:
-                    raise ValueError(f"offered_qos_profiles: unknown {key} policy {value!r}")
+                    raise BagError(f"offered_qos_profiles: unknown {key} policy {value!r}")
             elif key in DURATIONS:
                 value = {"sec": int(value["sec"]), "nsec": int(value["nsec"])}
             elif key == "depth":

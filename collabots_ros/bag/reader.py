@@ -1,17 +1,22 @@
 """BagReader: messages, topics and statistics of an MCAP bag (ours or any rosbag2-style one).
 
 Opens a bare .mcap, a rosbag2 bag directory (its .mcap files in metadata.yaml order) or a list of
-files. A finalized file is read through its summary (chunk indexes, statistics). A file without a
-valid summary (cut off, killed hard, corrupt) raises BagError with what could still be read, unless
-opened with recover=True: then the file is scanned record by record and every complete, intact chunk
-is used; damaged chunks are skipped and the scan stops at the first record that runs past the end.
+files. A finalized file is read through its summary (chunk indexes, statistics) once its trailing magic
+and summary CRC check out; chunk CRCs are checked as chunks are read (a damaged one raises BagError).
+A file without a valid summary (cut off, killed hard, corrupt) raises BagError with what could still be
+read, unless opened with recover=True: then the summary is not trusted and the file is salvaged
+(collabots_ros.bag.check): every intact chunk wherever it lies, the complete messages of a chunk cut
+off by the end, never a schema that does not parse. `collabots bag check` verifies a whole file.
 No rclpy import.
 """
 from __future__ import annotations
 
 import heapq
 import io
+import mmap
 import os
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
@@ -21,16 +26,14 @@ from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
-from mcap.stream_reader import MAGIC_SIZE, breakup_chunk, read_magic
+from mcap.records import Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import MAGIC_SIZE, read_magic
 
+from collabots_ros.bag import BagError
+from collabots_ros.bag import check as bag_check
 from collabots_ros.bag import qos as bag_qos
 
 _RECORD_HEAD = 9  # opcode (1) + length (8)
-
-
-class BagError(Exception):
-    """A bag that cannot be read as asked; str() is one line meant for the user."""
 
 
 @dataclass
@@ -67,6 +70,8 @@ class FileSummary:
     compression: set[str] = field(default_factory=set)
     recovered: bool = False
     damaged_chunks: int = 0
+    partial_chunks: int = 0  # cut off by the end of the file; their complete messages are kept
+    dropped: list[str] = field(default_factory=list)  # what recovery left out, and why
     problem: str = ""  # why the file needed recovery ("" if it is intact)
     channels: dict[int, Channel] = field(default_factory=dict)
     schemas: dict[int, Schema] = field(default_factory=dict)
@@ -204,11 +209,13 @@ class BagReader:
         fs = FileSummary(path=path, size=path.stat().st_size)
         try:
             self._read_summary(fs)
-            return fs
+            if not recover:
+                return fs
         except BagError:
             raise
         except Exception as exc:  # noqa: BLE001 - any failure to read the summary means: damaged file
             fs.problem = f"not finalized or damaged, no valid summary ({_reason(exc)})"
+        # recovery never trusts a summary: a summary can be intact while chunks are overwritten
         scanned = scan(path)
         if not recover:
             raise BagError(f"{path}: {fs.problem or 'damaged'}; still readable with recovery: "
@@ -224,6 +231,7 @@ class BagReader:
                 read_magic(ReadDataStream(f))
             except Exception as exc:  # noqa: BLE001 - too short, wrong magic
                 raise BagError(f"{fs.path}: not an MCAP file ({_reason(exc)})") from None
+            _check_footer(f, fs.size)
             f.seek(0)
             reader = SeekingReader(f, validate_crcs=True)
             header = reader.get_header()
@@ -246,42 +254,65 @@ class BagReader:
                     pass
 
 
+def _check_footer(f, size: int) -> None:
+    """The trailing magic and the summary CRC (cheap: the summary only); McapError if either is wrong."""
+    if size < 2 * MAGIC_SIZE + 29:
+        raise McapError("too short for a finalized file")
+    f.seek(size - MAGIC_SIZE - 29)
+    tail = f.read(29 + MAGIC_SIZE)
+    if tail[29:] != bag_check.MAGIC:
+        raise McapError("the trailing magic is missing or damaged")
+    if tail[0] != Opcode.FOOTER:
+        raise McapError("no footer record before the trailing magic")
+    summary_start, _, crc = struct.unpack_from("<QQI", tail, _RECORD_HEAD)
+    if crc:
+        start = summary_start or size - MAGIC_SIZE - 29
+        if start > size - MAGIC_SIZE - 29:
+            raise McapError("the footer points past itself")
+        f.seek(start)
+        if zlib.crc32(f.read(size - MAGIC_SIZE - 29 + _RECORD_HEAD + 16 - start)) != crc:
+            raise McapError("summary CRC mismatch (the summary section was altered)")
+
+
 def scan(path: Path) -> FileSummary:
-    """Recovery: walk the file record by record, keeping every intact chunk's schemas, channels and
-    messages; a chunk that fails to decompress or its CRC is skipped; stop where a record is cut off."""
+    """Recovery: every intact chunk wherever it lies (collabots_ros.bag.check.find_chunks), the complete
+    messages of a chunk cut off by the end of the file, and the records outside chunks up to the first
+    damage. Damaged chunks are counted and skipped; a schema that does not parse is dropped with the
+    messages of its channels (fs.dropped says which)."""
     fs = FileSummary(path=path, size=path.stat().st_size, recovered=True, _messages=[])
     with open(path, "rb") as f:
-        try:
-            read_magic(ReadDataStream(f))
-        except Exception as exc:  # noqa: BLE001
-            fs.problem = f"not an MCAP file ({_reason(exc)})"
+        if f.read(MAGIC_SIZE) != bag_check.MAGIC:
+            fs.problem = "not an MCAP file (no MCAP magic at the start)"
             return fs
-        pos = MAGIC_SIZE
-        while pos + _RECORD_HEAD <= fs.size:
-            f.seek(pos)
-            head = f.read(_RECORD_HEAD)
-            opcode, length = head[0], int.from_bytes(head[1:], "little")
-            end = pos + _RECORD_HEAD + length
-            if end > fs.size:
-                break  # the record was cut off: everything after is gone
-            body = f.read(length)
-            pos = end
-            try:
-                records = _records(opcode, body, fs)
-            except Exception:  # noqa: BLE001 - any decoding failure means this one record is damaged
-                if opcode == Opcode.CHUNK:
+        if fs.size <= MAGIC_SIZE:
+            return fs
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+            outside = _scan_top_level(buf, fs)
+            for chunk in bag_check.find_chunks(buf, fs.size):
+                if chunk.ok:
+                    fs.chunks += 1
+                elif chunk.partial:
+                    fs.partial_chunks += 1
+                else:
                     fs.damaged_chunks += 1
                     continue
-                break  # outside chunks a bad record means we lost our place in the stream
-            if opcode == Opcode.FOOTER:
-                break
-            for rec in records:
-                if isinstance(rec, Schema):
-                    fs.schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    fs.channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    fs._messages.append(rec)
+                fs.compression.add(chunk.compression or "none")
+                for rec in chunk.records:
+                    _keep(rec, fs)
+    for rec in outside:  # a chunk's records have its CRC behind them; those outside only fill gaps
+        _keep(rec, fs)
+    for sid, sc in list(fs.schemas.items()):
+        why = bag_check._schema_problem(sc)
+        if why:
+            del fs.schemas[sid]
+            fs.dropped.append(f"schema {sc.name!r} ({why})")
+    usable = {cid for cid, ch in fs.channels.items() if ch.schema_id in fs.schemas or ch.schema_id == 0}
+    lost = len(fs._messages)
+    fs._messages = [m for m in fs._messages if m.channel_id in usable]
+    lost -= len(fs._messages)
+    if lost:
+        fs.dropped.append(f"{lost} messages whose channel or schema is missing or damaged")
+    fs.channels = {cid: ch for cid, ch in fs.channels.items() if cid in usable}
     msgs = fs._messages
     fs.message_count = len(msgs)
     if msgs:
@@ -291,25 +322,45 @@ def scan(path: Path) -> FileSummary:
     return fs
 
 
-def _records(opcode: int, body: bytes, fs: FileSummary) -> list:
-    stream = ReadDataStream(io.BytesIO(body))
-    if opcode == Opcode.CHUNK:
-        chunk = Chunk.read(stream)
-        records = breakup_chunk(chunk, validate_crc=True)
-        fs.chunks += 1
-        fs.compression.add(chunk.compression or "none")
-        return records
-    if opcode == Opcode.HEADER:
-        header = Header.read(stream)
-        fs.profile, fs.library = header.profile, header.library
-        return []
-    if opcode == Opcode.SCHEMA:
-        return [Schema.read(stream)]
-    if opcode == Opcode.CHANNEL:
-        return [Channel.read(stream)]
-    if opcode == Opcode.MESSAGE:
-        return [Message.read(stream, len(body))]
-    return []
+def _keep(rec, fs: FileSummary) -> None:
+    if isinstance(rec, Schema):
+        fs.schemas.setdefault(rec.id, rec)
+    elif isinstance(rec, Channel):
+        fs.channels.setdefault(rec.id, rec)
+    elif isinstance(rec, Message):
+        fs._messages.append(rec)
+
+
+def _scan_top_level(buf, fs: FileSummary) -> list:
+    """Header, metadata and messages outside chunks, and the schemas and channels outside chunks (the
+    summary repeats them) returned to fill gaps; up to the first damage or the footer."""
+    pos, outside = MAGIC_SIZE, []
+    while pos + _RECORD_HEAD <= fs.size:
+        opcode, length = buf[pos], int.from_bytes(buf[pos + 1:pos + _RECORD_HEAD], "little")
+        end = pos + _RECORD_HEAD + length
+        if not 0x01 <= opcode <= 0x0F or end > fs.size or opcode == Opcode.FOOTER:
+            break
+        if opcode != Opcode.CHUNK:
+            stream = ReadDataStream(io.BytesIO(bytes(buf[pos + _RECORD_HEAD:end])))
+            try:
+                if opcode == Opcode.HEADER:
+                    header = Header.read(stream)
+                    fs.profile, fs.library = header.profile, header.library
+                elif opcode == Opcode.SCHEMA:
+                    outside.append(Schema.read(stream))
+                elif opcode == Opcode.CHANNEL:
+                    ch = Channel.read(stream)
+                    if ch.topic.startswith("/") and ch.topic.isprintable():
+                        outside.append(ch)
+                elif opcode == Opcode.MESSAGE:
+                    _keep(Message.read(stream, length), fs)
+                elif opcode == Opcode.METADATA:
+                    md = Metadata.read(stream)
+                    fs.metadata[md.name] = md.metadata
+            except Exception:  # noqa: BLE001 - a damaged record: we lost our place in the stream
+                break
+        pos = end
+    return outside
 
 
 def _reason(exc: BaseException) -> str:

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from collabots_ros.bag import BagError
+
 SEPARATOR = "=" * 80
 SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
@@ -28,7 +30,7 @@ _TYPE_NAME = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 _MAX_DEPTH = 50
 
 
-class MissingTypeError(LookupError):
+class MissingTypeError(BagError, LookupError):
     """A message type is not installed here (no .msg file or no Python module)."""
 
 
@@ -42,7 +44,7 @@ class TypeName:
     def parse(cls, text: str) -> "TypeName":
         m = _TYPE_NAME.match(text)
         if not m:
-            raise ValueError(f"type name {text!r} is not 'pkg/msg/Type' or 'pkg/Type'")
+            raise BagError(f"type name {text!r} is not 'pkg/msg/Type' or 'pkg/Type'")
         return cls(m.group(1), m.group(2) or "msg", m.group(3))
 
     def __str__(self) -> str:
@@ -91,9 +93,9 @@ def message_definition(type_name: str) -> str:
 
     def append(name: str, depth: int) -> str:
         if depth <= 0:
-            raise ValueError(f"message definition of {type_name} nests deeper than {_MAX_DEPTH} levels")
+            raise BagError(f"message definition of {type_name} nests deeper than {_MAX_DEPTH} levels")
         tn = TypeName.parse(name)
-        text = _interface_file(tn, ".msg").read_text()
+        text = msg_text(name)
         out = text
         for dep in msg_dependencies(text, tn.package):
             if dep in seen:
@@ -112,7 +114,7 @@ def split_definition(schema_text: str, type_name: str) -> dict[str, str]:
     for part in parts[1:]:
         header, _, body = part.partition("\n")
         if not header.startswith("MSG: "):
-            raise ValueError(f"schema of {type_name}: expected 'MSG: pkg/Type' after the separator, got {header!r}")
+            raise BagError(f"schema of {type_name}: expected 'MSG: pkg/Type' after the separator, got {header!r}")
         out[str(TypeName.parse(header[5:].strip()))] = body
     return out
 
@@ -140,3 +142,19 @@ def import_message_type(type_name: str) -> type:
         return getattr(module, tn.name)
     except (ImportError, AttributeError) as exc:
         raise MissingTypeError(f"message type {tn} is not installed ({exc})") from None
+
+
+def check_schema_text(type_name: str, data: bytes) -> str | None:
+    """Why a ros2msg schema is unusable (not UTF-8, not a type name, a part that does not parse as .msg
+    text), or None. The parser is rosbags', independent of ours and of rosidl."""
+    from rosbags.typesys import get_types_from_msg
+
+    try:
+        text = data.decode("utf-8")
+        for name, part in split_definition(text, type_name).items():
+            get_types_from_msg(part, name)
+    except UnicodeDecodeError as exc:
+        return f"not UTF-8 text (byte 0x{data[exc.start]:02x} at {exc.start})"
+    except Exception as exc:  # noqa: BLE001 - whatever the parser says, the schema is unusable
+        return f"does not parse ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+    return None

@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
+from collabots_ros.bag import BagError
+
 # The swarm's topics (recorded by default): see docs/recording.md
 SWARM_TOPICS = ("/clock", "/swarm/*", "/world/status", "/world/ground_truth", "/robot_*/odom", "/robot_*/cmd_vel",
                 "/robot_*/status", "/robot_*/proximity", "/robot_*/light", "/robot_*/ground")
@@ -16,7 +18,7 @@ SWARM_TOPICS = ("/clock", "/swarm/*", "/world/status", "/world/ground_truth", "/
 
 def _check_name(name: str, what: str) -> None:
     if not name.startswith("/") or "//" in name or (len(name) > 1 and name.endswith("/")):
-        raise ValueError(f"{what} {name!r} must be an absolute topic name like /robot_1/odom")
+        raise BagError(f"{what} {name!r} must be an absolute topic name like /robot_1/odom")
 
 
 @dataclass
@@ -46,7 +48,7 @@ class Remap:
         for text in texts:
             src, sep, dst = text.partition(":=")
             if not sep:
-                raise ValueError(f"remap {text!r} must be FROM:=TO")
+                raise BagError(f"remap {text!r} must be FROM:=TO")
             _check_name(src, "remap source")
             _check_name(dst, "remap target")
             rules.append((src, dst))

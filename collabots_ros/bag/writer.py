@@ -18,6 +18,7 @@ import mcap
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from collabots_ros.bag import BagError
 from collabots_ros.bag import qos as bag_qos
 from collabots_ros.bag import schema as bag_schema
 
@@ -55,11 +56,11 @@ class BagWriter:
                  chunk_size: int = DEFAULT_CHUNK_SIZE, split_size: int = 0, split_duration: float = 0.0,
                  ros_distro: str | None = None):
         if compression not in COMPRESSIONS:
-            raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)} (got {compression!r})")
+            raise BagError(f"compression must be one of {sorted(COMPRESSIONS)} (got {compression!r})")
         if chunk_size <= 0:
-            raise ValueError(f"chunk_size must be > 0 bytes (got {chunk_size})")
+            raise BagError(f"chunk_size must be > 0 bytes (got {chunk_size})")
         if split_size < 0 or split_duration < 0:
-            raise ValueError("split_size and split_duration must be >= 0 (0 = no split)")
+            raise BagError("split_size and split_duration must be >= 0 (0 = no split)")
         self.path = Path(path)
         self.compression = compression
         self.chunk_size = int(chunk_size)
@@ -68,12 +69,12 @@ class BagWriter:
         self.ros_distro = ros_distro or os.environ.get("ROS_DISTRO", "kilted")
         self.single_file = self.path.suffix == ".mcap"
         if self.single_file and (self.split_size or self.split_duration_ns):
-            raise ValueError(f"output {self.path}: splitting needs a bag directory, not a .mcap file path")
+            raise BagError(f"output {self.path}: splitting needs a bag directory, not a .mcap file path")
         if self.single_file:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         else:
             if self.path.exists() and any(self.path.iterdir()):
-                raise ValueError(f"output directory {self.path} already exists and is not empty")
+                raise BagError(f"output directory {self.path} already exists and is not empty")
             self.path.mkdir(parents=True, exist_ok=True)
         self.topics: dict[str, TopicSpec] = {}
         self.files: list[FileStats] = []
@@ -99,7 +100,7 @@ class BagWriter:
         if name in self.topics:
             return self.topics[name]
         if not name.startswith("/"):
-            raise ValueError(f"topic name {name!r} must be absolute (start with '/')")
+            raise BagError(f"topic name {name!r} must be absolute (start with '/')")
         bag_schema.TypeName.parse(type_name)
         spec = TopicSpec(
             name=name, type=type_name, offered_qos_profiles=list(offered_qos_profiles),
@@ -116,9 +117,9 @@ class BagWriter:
               sequence: int = 0) -> None:
         """Append one serialized message; log_time = receive time [ns], publish_time = send time [ns]."""
         if self._closed:
-            raise ValueError("BagWriter is closed")
+            raise BagError("BagWriter is closed")
         if topic not in self._channel_ids:
-            raise ValueError(f"topic {topic!r} was not added (call add_topic first)")
+            raise BagError(f"topic {topic!r} was not added (call add_topic first)")
         if self._should_split(log_time):
             self._split()
         assert self._writer is not None

@@ -4,6 +4,8 @@ replay BAG [BAG ...] [--rate R] [--start-offset S] [--loop] [--topics T ...] [--
        [--remap FROM:=TO ...] [--clock HZ] [--delay S] [--wait-for-subscribers S] [--recover]
 Any rosbag2-style MCAP with cdr messages whose types are installed plays; QoS per topic from the
 recorded offered_qos_profiles (rosbag2's adapt_offer_to_recorded_offers). Ctrl-C stops cleanly (exit 0).
+A bag that cannot be played: one line, exit 1; one that turns out damaged part-way (a chunk failing its
+CRC) stops there with one line saying how many messages were published before it, exit 1.
 """
 from __future__ import annotations
 
@@ -17,9 +19,10 @@ import rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from collabots_ros.bag import BagError
 from collabots_ros.bag import qos as bag_qos
-from collabots_ros.bag.reader import BagError, BagReader, Topic
-from collabots_ros.bag.schema import MissingTypeError, import_message_type
+from collabots_ros.bag.reader import BagReader, Topic
+from collabots_ros.bag.schema import import_message_type
 from collabots_ros.bag.topics import Remap, TopicFilter
 from collabots_ros.nodes.recorder import qos_from_dict, split_ros_args
 
@@ -40,7 +43,7 @@ class PlayStats:
 
 
 def check_types(topics: list[Topic]) -> dict[str, type]:
-    """Message classes per topic; one ValueError naming every missing or unplayable type."""
+    """Message classes per topic; one BagError naming every missing or unplayable type."""
     classes, missing, bad = {}, [], []
     for t in topics:
         if t.serialization_format != "cdr":
@@ -48,12 +51,12 @@ def check_types(topics: list[Topic]) -> dict[str, type]:
             continue
         try:
             classes[t.name] = import_message_type(t.type)
-        except (MissingTypeError, ValueError):
+        except BagError:  # MissingTypeError, or a type name that does not parse
             missing.append(f"{t.type or '<no schema>'} ({t.name})")
     if bad:
-        raise ValueError(f"only cdr messages can be played; not: {', '.join(bad)}")
+        raise BagError(f"only cdr messages can be played; not: {', '.join(bad)}")
     if missing:
-        raise ValueError(f"message types not installed: {', '.join(sorted(missing))}")
+        raise BagError(f"message types not installed: {', '.join(sorted(missing))}")
     return classes
 
 
@@ -172,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         remap = Remap.parse(args.remap)
         topics = [t for t in reader.topics.values() if selection.matches(t.name) and t.message_count]
         if not topics:
-            raise ValueError("no messages to play on the selected topics")
+            raise BagError("no messages to play on the selected topics")
         classes = check_types(topics)
     except (BagError, ValueError, OSError) as exc:
         print(f"replay: {exc}", file=sys.stderr)
@@ -200,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[replay] published {stats.published} messages; lateness p50 {stats.percentile(50):.3f} ms, "
               f"p99 {stats.percentile(99):.3f} ms{' (stopped)' if stop else ''}", flush=True)
     except BagError as exc:
-        print(f"replay: {exc}", file=sys.stderr)
+        print(f"replay: {exc}; published {stats.published} messages before that", file=sys.stderr)
         return 1
     finally:
         node.destroy_node()

@@ -129,16 +129,21 @@ def test_a_cut_file_yields_its_complete_chunks_and_a_corrupt_chunk_is_skipped(tm
     assert info.main([str(cut), "--recover"]) == 0
     assert f"Messages:          {len(got)}" in capsys.readouterr().out
 
-    # flip bytes inside the first chunk: it fails its CRC, the others still come back
+    # flip bytes inside the second chunk: it fails its CRC, every chunk after it still comes back
     with open(path, "rb") as f:
-        first = make_reader(f).get_summary().chunk_indexes[0]
-    bad = bytearray(data)
-    mid = first.chunk_start_offset + first.chunk_length // 2
-    bad[mid:mid + 8] = bytes(8) if bad[mid:mid + 8] != bytes(8) else b"\xff" * 8
-    damaged = tmp_path / "damaged.mcap"
-    damaged.write_bytes(bytes(bad[: len(data) * 3 // 4]))
-    rec = BagReader(damaged, recover=True)
-    assert rec.files[0].damaged_chunks == 1 and rec.message_count > 0
+        index = make_reader(f).get_summary().chunk_indexes
+    for k, expect_messages in ((1, True), (0, False)):
+        bad = bytearray(data)
+        mid = index[k].chunk_start_offset + index[k].chunk_length // 2
+        bad[mid:mid + 8] = bytes(8) if bad[mid:mid + 8] != bytes(8) else b"\xff" * 8
+        damaged = tmp_path / f"damaged{k}.mcap"
+        damaged.write_bytes(bytes(bad[: len(data) * 3 // 4]))
+        rec = BagReader(damaged, recover=True)
+        assert rec.files[0].damaged_chunks == 1
+        if expect_messages:
+            assert rec.message_count > len(got) // 2 and rec.files[0].chunks > 10
+        else:  # the first chunk held every schema and channel and the summary is cut off: nothing to name
+            assert rec.message_count == 0 and "channel or schema is missing" in rec.files[0].dropped[0]
 
     out_path = tmp_path / "recovered.mcap"
     assert recover.main([str(cut), str(out_path)]) == 0
@@ -160,7 +165,7 @@ def test_bag_info_prints_counts_and_rejects_garbage(tmp_path, capsys):
     garbage.write_bytes(b"this is not an mcap file at all" * 10)
     for args in ([str(garbage)], [str(tmp_path / "missing.mcap")], [str(tmp_path / "empty_dir")]):
         (tmp_path / "empty_dir").mkdir(exist_ok=True)
-        assert info.main(args) == 1
+        assert info.main(args) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("bag info: ") and "Traceback" not in err
 
