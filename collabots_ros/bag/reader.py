@@ -17,9 +17,10 @@ import mmap
 import os
 import struct
 import zlib
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
 import yaml
 from mcap.data_stream import ReadDataStream
@@ -287,7 +288,7 @@ def scan(path: Path) -> FileSummary:
         if fs.size <= MAGIC_SIZE:
             return fs
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-            outside = _scan_top_level(buf, fs)
+            outside = _scan_top_level(buf, fs) + _summary_records(buf, fs.size)
             for chunk in bag_check.find_chunks(buf, fs.size):
                 if chunk.ok:
                     fs.chunks += 1
@@ -361,6 +362,33 @@ def _scan_top_level(buf, fs: FileSummary) -> list:
                 break
         pos = end
     return outside
+
+
+def _summary_records(buf, size: int) -> list:
+    """The schemas and channels of the summary section, found through the footer: the walk from the
+    start may have stopped at damage before it. Empty if there is no footer or the summary is altered."""
+    foot = size - MAGIC_SIZE - 29
+    if foot <= MAGIC_SIZE or buf[foot] != Opcode.FOOTER:
+        return []
+    summary_start, _, crc = struct.unpack_from("<QQI", buf, foot + _RECORD_HEAD)
+    if not MAGIC_SIZE <= summary_start < foot or (crc and zlib.crc32(buf[summary_start:foot + _RECORD_HEAD + 16]) != crc):
+        return []
+    out, pos = [], summary_start
+    while pos + _RECORD_HEAD <= foot:
+        opcode, length = buf[pos], int.from_bytes(buf[pos + 1:pos + _RECORD_HEAD], "little")
+        end = pos + _RECORD_HEAD + length
+        if end > foot:
+            break
+        stream = ReadDataStream(io.BytesIO(bytes(buf[pos + _RECORD_HEAD:end])))
+        try:
+            if opcode == Opcode.SCHEMA:
+                out.append(Schema.read(stream))
+            elif opcode == Opcode.CHANNEL:
+                out.append(Channel.read(stream))
+        except Exception:  # noqa: BLE001 - the CRC matched, so this is a writer's oddity: stop here
+            break
+        pos = end
+    return out
 
 
 def _reason(exc: BaseException) -> str:
