@@ -103,6 +103,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return a
 
 
+def strict_json(value):
+    """value with every NaN and infinity as None: result.json is standard JSON (null, not Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 @dataclass
 class RunResult:
     scenario: str
@@ -324,7 +335,7 @@ class Swarm:
                         final_positions={str(k): [round(c, 3) for c in v] for k, v in sorted(m.final_positions.items())},
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record)
-        (self.out / "result.json").write_text(json.dumps(asdict(res), indent=2))
+        (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 
     def say(self, text: str) -> None:

@@ -119,12 +119,14 @@ class MeasureNode(Node):
         self.m = Measurement(topology)
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
+        self.bodies: set[int] = set()  # robot ids the world has bodies for: anything else is not a robot
         self.create_subscription(SwarmGroundTruth, "/world/ground_truth", self._on_truth, 10)
         self.create_subscription(WorldStatus, "/world/status", self._on_status, 10)
         self.create_subscription(RobotState, "/swarm/pose", self._on_pose,
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def _on_truth(self, msg: SwarmGroundTruth) -> None:
+        self.bodies.update(int(rid) for rid in msg.robot_ids)
         keep = [k for k, rid in enumerate(msg.robot_ids) if rid not in self.exclude]
         xy = np.column_stack([np.asarray(msg.x)[keep], np.asarray(msg.y)[keep]]) if keep else np.zeros((0, 2))
         vxy = np.column_stack([np.asarray(msg.vx)[keep], np.asarray(msg.vy)[keep]]) if keep else np.zeros((0, 2))
@@ -140,8 +142,8 @@ class MeasureNode(Node):
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
 
     def _on_pose(self, msg: RobotState) -> None:
-        if msg.robot_id in self.exclude:
-            return
+        if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
+            return  # a dead robot, or an id no robot has (a spoofed pose)
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)
