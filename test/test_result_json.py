@@ -3,8 +3,8 @@ import json
 import math
 
 import rclpy
-
 from collabots_msgs.msg import RobotState, SwarmGroundTruth
+
 from collabots_ros.nodes.measure import Measurement, MeasureNode, Topology
 from collabots_ros.swarm import strict_json
 

@@ -11,11 +11,11 @@ import time
 from pathlib import Path
 
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-
 from bag_publisher import make, read_dump, topic_of
-from collabots_ros.bag.reader import BagError, BagReader
+from rclpy.serialization import deserialize_message
 from test_bag_file import T0, third_party_bag
+
+from collabots_ros.bag.reader import BagError, BagReader
 
 HERE = Path(__file__).resolve().parent
 PUBLISHER = str(HERE / "bag_publisher.py")
@@ -181,3 +181,40 @@ def test_replay_errors_are_one_line_and_ctrl_c_stops(tmp_path, ros_env, procs):
     started = time.monotonic()
     assert interrupt(child) == 0
     assert time.monotonic() - started < 3.0 and "(stopped)" in child.log_tail(2)
+
+
+def test_replay_of_a_bag_damaged_part_way_says_how_far_it_got(tmp_path, ros_env, procs):
+    from mcap.reader import make_reader
+    bag = tmp_path / "mid.mcap"
+    third_party_bag(bag, count=30)  # a chunk per message or two, intact summary
+    with open(bag, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    data = bytearray(bag.read_bytes())
+    mid = chunks[len(chunks) // 2]
+    at = mid.chunk_start_offset + mid.chunk_length - 8  # inside the compressed records: the CRC fails
+    data[at:at + 4] = bytes(b ^ 0xFF for b in data[at:at + 4])
+    bag.write_bytes(bytes(data))
+    child = procs.start("damaged", replay_cmd(bag, "--rate", "10"), env=ros_env)
+    assert finish(child) == 1
+    err = [line for line in child.log_tail(20).splitlines() if line.startswith("replay: ")]
+    assert len(err) == 1 and "mid.mcap" in err[0] and "Traceback" not in child.log_tail(20), child.log_tail(20)
+    published = int(err[0].split("published ")[1].split()[0])
+    assert 0 < published < 30, err[0]
+
+
+def test_the_kept_bag_recorded_before_the_bounds_plays_into_todays_types(ros_env, procs):
+    """bags/default_demo.mcap holds std_msgs/Header and unbounded arrays: the same CDR layout, so the
+    installed (bounded) types take its bytes."""
+    from collabots_msgs.msg import RobotState
+    from ros_probe import probe_node
+    kept = HERE.parent.parent / "bags" / "default_demo.mcap"
+    got: list = []
+    with probe_node(ros_env, "kept_listener") as node:
+        from collabots_ros.nodes.robot import POSE_QOS
+        node.create_subscription(RobotState, "/swarm/pose", got.append, POSE_QOS)
+        child = procs.start("kept", replay_cmd(kept, "--rate", "40", "--topics", "/swarm/pose",
+                                               "--wait-for-subscribers", "10"), env=ros_env)
+        assert node.spin_until(lambda: len(got) >= 200, 60), (len(got), child.log_tail(5))
+    assert {m.robot_id for m in got} <= set(range(12)) and all(m.header.frame_id == "world" for m in got)
+    assert all(len(m.links) <= 16 for m in got)
+    assert finish(child) == 0

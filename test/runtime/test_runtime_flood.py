@@ -14,10 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
 from collabots_msgs.msg import PheromoneDeposit, RobotState, RobotStatus
 from ros_probe import probe_node
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "test" / "data" / "flood.yaml"
