@@ -7,17 +7,28 @@ a minute among 6 processes re-filtering at 10 Hz; none with static filters). Ins
 new set of subscriptions; the old set keeps delivering for `grace` seconds, until remote writers have
 matched the new readers, and is then destroyed. Messages inside both boxes during that overlap arrive
 twice: receivers de-duplicate (deposit ids, chirp (sender, origin, seq), pose is latest-wins).
+
+The subscriptions take serialized bytes (raw) and deserialise them here: a sample that fails to
+deserialise inside rmw's take is never removed from the reader, so the executor takes it again forever
+(a robot wedged in Executor._take_subscription, Fast CDR throwing in read_encapsulation; reproduced by
+test/runtime/test_runtime_flood.py). Raw, a sample larger than any bounded swarm message or one that
+does not deserialise is refused before a callback sees it, and counted through on_reject.
 """
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.subscription_content_filter_options import ContentFilterOptions
 
 from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
+
+# above the largest bounded swarm message (PheromoneDeposit, about 20.6 KB: docs/messages.md)
+MAX_SAMPLE_BYTES = 32 * 1024
 
 
 @dataclass
@@ -32,8 +43,11 @@ class MovingFilter:
     """Subscriptions on `topics` that admit only senders inside `box` (or everything, filter off)."""
 
     def __init__(self, node: Node, topics: list[Topic], box: FilterBox, use_filter: bool = True,
-                 grace: float = 1.0, clock: Callable[[], float] = time.monotonic):
+                 grace: float = 1.0, clock: Callable[[], float] = time.monotonic,
+                 on_reject: Callable[[str], None] = lambda reason: None):
         self.node, self.topics, self.box, self.use_filter = node, topics, box, use_filter
+        self.on_reject = on_reject
+        self._callbacks = [self._guarded(t) for t in topics]
         self.grace, self.clock = grace, clock
         self.current: list = []
         self.retiring: list[tuple[float, list]] = []  # (destroy after, subscriptions)
@@ -51,14 +65,27 @@ class MovingFilter:
         params = self.box.recentre(x, y)
         opts = (ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=params)
                 if self.use_filter else None)
-        new = [self.node.create_subscription(t.msg_type, t.name, t.callback, t.qos, content_filter_options=opts)
-               for t in self.topics]
+        new = [self.node.create_subscription(t.msg_type, t.name, cb, t.qos, content_filter_options=opts, raw=True)
+               for t, cb in zip(self.topics, self._callbacks)]
         if self.use_filter and not all(s.is_cft_enabled for s in new):
             self.filter_enabled = False
         if self.current:
             self.retiring.append((self.clock() + self.grace, self.current))
         self.current = new
         return True
+
+    def _guarded(self, topic: Topic) -> Callable[[bytes], None]:
+        def take(data: bytes) -> None:
+            if len(data) > MAX_SAMPLE_BYTES:
+                self.on_reject("oversized sample")
+                return
+            try:
+                msg = deserialize_message(data, topic.msg_type)
+            except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
+                self.on_reject("malformed sample")
+                return
+            topic.callback(msg)
+        return take
 
     def _retire_expired(self) -> None:
         now = self.clock()

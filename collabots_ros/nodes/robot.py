@@ -131,7 +131,7 @@ class RobotNode(Node):
         self.swarm = MovingFilter(self, [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
                                          Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
                                          Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
-                                  self.box, self.use_filter)
+                                  self.box, self.use_filter, on_reject=self.hood.reject)
         self._chirps_seen: dict[tuple[int, int, int, int], float] = {}  # overlap of old and new filter
 
         self.neighbours: dict[int, Neighbour] = {}

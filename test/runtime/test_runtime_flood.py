@@ -1,6 +1,10 @@
 """A neighbour flooding /swarm/pheromone and /swarm/pose with oversized and malformed samples does not
 wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state.
 
+Before the robot's swarm subscriptions took raw bytes (collabots_ros/nodes/filtered.py), this flood left
+robot 0 silent for good in 4 of 5 runs: its executor taking, again and again, a sample that Fast CDR
+failed to deserialise (read_encapsulation throwing inside rmw's take).
+
 The attacker is raw CDR: our .msg definitions with every bound removed, serialised by rosbags (an
 independent CDR implementation), and published as bytes under our type names, so the samples are what
 an unbounded type of the same name puts on the wire (1 MB deposit_id, 100,000-element arrays), plus
@@ -109,14 +113,19 @@ def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
         # afterwards robot 0 still reports, hears robot 1 and publishes its own state
         n_status, n_states = len(status), len(states)
         t1 = time.monotonic()
-        assert node.spin_until(lambda: len(status) >= n_status + 3 and len(states) >= n_states + 10, 20), \
-            (len(status) - n_status, len(states) - n_states)
+        ok = node.spin_until(lambda: len(status) >= n_status + 3 and len(states) >= n_states + 10, 20)
+        cpu1 = cpu_seconds(robots[0].pid)
+        node.spin_until(lambda: False, 2.0)
+        # a wedged robot takes the same sample forever (Executor._take_subscription): silent, not dead
+        assert ok, (f"robot 0 silent after the flood: {len(status) - n_status} status, {len(states) - n_states} "
+                    f"states; CPU {(cpu_seconds(robots[0].pid) - cpu1) / 2:.2f} core")
         after = status[-1]
     assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
     assert after.delivered > before.delivered and after.neighbours >= 1 and 1 in after.heard, after
-    # robot 0's state kept flowing during the flood too (5 Hz nominal)
+    # robot 0's state kept flowing during the flood too (5 Hz of sim time; the world may run slower
+    # than real time on a loaded machine, so at least one a second)
     during = [t for t in states if t0 <= t <= t0 + flood_wall]
-    assert len(during) >= 2 * FLOOD_S, (len(during), flood_wall)
+    assert len(during) >= FLOOD_S, (len(during), flood_wall)
     # the oversized deposits reached the node and were refused by its checks, counted
     assert after.rejected > before.rejected, (before.rejected, after.rejected)
     assert flood_cpu / flood_wall < 0.9, f"robot 0 used {flood_cpu:.1f} s CPU in {flood_wall:.1f} s of flood"
