@@ -47,6 +47,7 @@ class ChunkFound:
     end: int  # offset after the record (may lie past the end of a cut file)
     records: list = field(default_factory=list)  # parsed inner records (intact or partial prefix)
     compression: str = ""
+    crc: bool = False  # the writer stored a CRC (0 means none: the chunk cannot be verified)
     ok: bool = False
     partial: bool = False  # cut off by the end of the file: records is the decodable prefix
     problem: str = ""
@@ -60,6 +61,7 @@ class FileCheck:
     problems: list[str] = field(default_factory=list)
     chunks: int = 0
     damaged_chunks: int = 0
+    unverified_chunks: int = 0  # intact as far as they decode, but written without a CRC
     messages: int = 0  # messages in intact chunks (and outside chunks)
     summary_crc_checked: bool = False
 
@@ -141,7 +143,7 @@ def read_chunk(buf, offset: int, size: int) -> ChunkFound | None:
     rlen = _u64(buf, rec_at)
     if length != _CHUNK_FIXED + clen + 8 + rlen:
         return None  # not a chunk: the lengths of a real one agree
-    chunk = ChunkFound(offset, offset + _HEAD + length)
+    chunk = ChunkFound(offset, offset + _HEAD + length, crc=bool(crc))
     compression = chunk.compression = bytes(buf[at + 32:at + 32 + clen]).decode()
     partial = chunk.end > size
     data = bytes(buf[rec_at + 8:min(chunk.end, size)])
@@ -242,6 +244,7 @@ def _check(path: Path, buf, size: int) -> FileCheck:
             chunk_offsets.add(pos)
             if chunk.ok:
                 fc.chunks += 1
+                fc.unverified_chunks += not chunk.crc
                 fc.messages += sum(isinstance(r, Message) for r in chunk.records)
                 for r in chunk.records:
                     if isinstance(r, Schema) and (why := _schema_problem(r)):
@@ -340,7 +343,8 @@ def main(argv: list[str] | None = None) -> int:
                 fc = check_file(f)
                 if fc.healthy:
                     print(f"{f}: intact ({fc.chunks} chunks, {fc.messages} messages, chunk CRCs"
-                          f"{' and summary CRC' if fc.summary_crc_checked else ''} verified)")
+                          f"{' and summary CRC' if fc.summary_crc_checked else ''} verified"
+                          f"{f'; {fc.unverified_chunks} chunks have no CRC' if fc.unverified_chunks else ''})")
                 else:
                     print(f"bag check: {fc.line()}", file=sys.stderr)
                     rc = max(rc, 1)

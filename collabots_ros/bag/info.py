@@ -66,8 +66,10 @@ def format_info(reader: BagReader, checks: list[FileCheck] | None = None) -> str
     if checks is None:
         lines.append(f"{'Integrity:':<19}not checked (--no-check)")
     elif all(c.healthy for c in checks):
+        unverified = sum(c.unverified_chunks for c in checks)
         lines.append(f"{'Integrity:':<19}checked: {sum(c.chunks for c in checks)} chunks intact, chunk CRCs"
-                     f"{', summary CRC' if all(c.summary_crc_checked for c in checks) else ''} and indexes verified")
+                     f"{', summary CRC' if all(c.summary_crc_checked for c in checks) else ''} and indexes verified"
+                     + (f" ({unverified} chunks written without a CRC: decoded, not verified)" if unverified else ""))
     else:
         lines.append(f"{'Integrity:':<19}damaged: " + "; ".join(f"{c.path.name}: {'; '.join(c.problems)}"
                                                               for c in checks if not c.healthy))
