@@ -176,6 +176,17 @@ def parse_discovery_server(spec: str | None) -> tuple[str | None, str | None]:
     return (addr, addr) if start else (None, addr)
 
 
+def strict_json(value):
+    """value with every NaN and infinity as None: result.json is standard JSON (null, not Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 @dataclass
 class RunResult:
     scenario: str
@@ -444,7 +455,7 @@ class Swarm:
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
                         arena_png=self._arena_png(m))
-        (self.out / "result.json").write_text(json.dumps(asdict(res), indent=2))
+        (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 
     def _arena_png(self, m) -> str | None:

@@ -20,8 +20,9 @@ class TrailDeposit:
 
 
 class Trail:
-    def __init__(self, topomap: TopologicalMap, pheromone: PheromoneTable) -> None:
+    def __init__(self, topomap: TopologicalMap, pheromone: PheromoneTable, max_len: int = 1024) -> None:
         self.topomap, self.pheromone = topomap, pheromone
+        self.max_len = max_len  # places in one deposit at most (PheromoneDeposit's bound): the part nearest the target
         self.places: list[int] = []  # visited since the start, loop-erased
         self.deposited = False
 
@@ -44,7 +45,7 @@ class Trail:
         """The longest run of linked places ending at the last one (nearest_place may jump a link)."""
         path = [self.places[-1]]
         for a in reversed(self.places[:-1]):
-            if path[0] not in self.topomap.neighbours(a):
+            if path[0] not in self.topomap.neighbours(a) or len(path) >= self.max_len:
                 break
             path.insert(0, a)
         return path

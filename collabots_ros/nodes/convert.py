@@ -94,7 +94,7 @@ def chirp_heard(m: Chirp, stamp: float) -> ChirpHeard:
 
 def deposit_reject_reason(m: PheromoneDeposit, n_places: int, lim: Limits) -> str | None:
     return check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
-                         n_places=n_places, lim=lim)
+                         n_places=n_places, lim=lim, deposit_id=m.deposit_id)
 
 
 def deposit_from_msg(m: PheromoneDeposit) -> Deposit:
@@ -190,7 +190,7 @@ def deposit_msg(robot_id: int, x: float, y: float, dep: Deposit, path: list[int]
 def robot_status(robot_id: int, hood: Neighbourhood, filter_updates: int, now: float, stamp: Time) -> RobotStatus:
     m = RobotStatus(robot_id=robot_id, delivered=hood.delivered, out_of_range=hood.out_of_range,
                     rejected=hood.rejected, filter_updates=filter_updates, neighbours=hood.recent(now),
-                    heard=sorted(hood.heard))
+                    heard=sorted(hood.heard)[:1024])  # RobotStatus's bound
     m.header.stamp = stamp
     return m
 

@@ -121,7 +121,7 @@ class RobotNode(Node):
         self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
                                            float(p["map_spacing"]))
         self.pheromone = PheromoneTable(dataclass_from(PheromoneParams, p), owner=str(self.robot_id))
-        self.trail = Trail(self.topomap, self.pheromone)
+        self.trail = Trail(self.topomap, self.pheromone, max_len=self.limits.max_path_len)
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # layer 5: its link requests go to the world's /world/link service, answers come back to it
         self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY))
@@ -156,7 +156,7 @@ class RobotNode(Node):
         self.swarm = MovingFilter(self, [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
                                          Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
                                          Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
-                                  self.box, self.use_filter)
+                                  self.box, self.use_filter, on_reject=self.hood.reject)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
