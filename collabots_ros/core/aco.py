@@ -3,7 +3,15 @@
 Choice rule (the paper's control 4):  P_ij = tau_ij^alpha * eta_ij^beta / sum_k tau_ik^alpha * eta_ik^beta
 over the allowed next places k (unblocked links, not yet visited), with
 eta_ij = extra(j) / (weight_ij + h(j)): the link's own effort plus, when the target is known, an
-estimate h(j) of the effort left from j (A*-style; the topological analogue of a light reading).
+estimate h(j) of the effort left from j (A*-style; the topological analogue of a light reading), or,
+with the progress heuristic, eta_ij = extra(j) / (weight_ij + h(j) - h(i) + unit): the effort a step
+costs beyond the progress it makes (scale-free: the same at 5 or 500 cells from the target).
+
+The colony walks all its ants at once over padded neighbour arrays (TopologicalMap.adjacency):
+tau^alpha * eta^beta is one array per iteration, a step is a handful of numpy operations for every ant.
+Adaptations for maps larger than a few dozen places (each switchable; docs/paper.md has the
+measurements): ants backtrack at dead ends, aging by normalised hops, the progress heuristic, an
+elitist (best-so-far) deposit, a step cap relative to the best trail.
 """
 from __future__ import annotations
 
@@ -13,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from collabots_ros.core.pheromone import PheromoneTable
+from collabots_ros.core.pheromone import PheromoneTable, normalised_hops
 from collabots_ros.core.topomap import TopologicalMap
 
 EtaExtra = Mapping[int, float] | Callable[[int], float] | None
@@ -28,11 +36,11 @@ class AlphaSchedule:
     consecutive iterations with an unchanged greedy trail.
     """
 
-    alpha_min: float = 0.5
-    alpha_max: float = 2.0
-    rise: float = 10.0
-    stable: int = 0
-    _last: tuple[int, ...] | None = None
+    alpha_min: float = 0.5  # alpha right after the start or a change
+    alpha_max: float = 2.0  # alpha approached while the trail stays the same
+    rise: float = 10.0  # iterations of an unchanged trail for 63 % of the rise
+    stable: int = 0  # state: consecutive iterations with an unchanged greedy trail
+    _last: tuple[int, ...] | None = None  # state: the last greedy trail
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.alpha_min <= self.alpha_max and math.isfinite(self.alpha_max)):
@@ -58,13 +66,19 @@ class AlphaSchedule:
 
 @dataclass
 class ACOParams:
-    alpha: float = 1.0
-    beta: float = 5.0
-    adaptive_alpha: bool = False
-    schedule: AlphaSchedule = field(default_factory=AlphaSchedule)
+    alpha: float = 1.0  # pheromone exponent of the choice rule
+    beta: float = 3.0  # heuristic exponent of the choice rule
+    adaptive_alpha: bool = False  # alpha follows `schedule` (low after a change, rising while stable)
+    schedule: AlphaSchedule = field(default_factory=AlphaSchedule)  # the adaptive-alpha state
     deposit: str = "best"  # "best": the iteration's shortest arrival deposits; "all": every arrival does
     goal_heuristic: bool = True  # eta includes the straight-line distance to the known target
-    max_steps: int | None = None  # default: number of places
+    max_steps: int | None = None  # an ant's move budget (forward and back); default: number of places
+    backtrack: bool = True  # at a dead end an ant steps back along its path (places stay tabu); off: it dies
+    progress_heuristic: bool = True  # eta = 1 / (w + h(j) - h(i) + unit) instead of 1 / (w + h(j))
+    aging_hops: str = "normalised"  # "normalised": h = L / straight-line distance; "length": L in hops
+    elitist: bool = True  # the best path found so far deposits too, every iteration (max-min style)
+    step_cap: float = 3.0  # once a trail is known an ant gives up after step_cap x its hops (0: never)
+    shortcut: bool = True  # local search on the deposited path: jump to a later place on it over one link
 
     def __post_init__(self) -> None:
         if not (self.alpha >= 0.0 and math.isfinite(self.alpha)):
@@ -73,6 +87,21 @@ class ACOParams:
             raise ValueError(f"beta must be finite and >= 0, got {self.beta}")
         if self.deposit not in ("all", "best"):
             raise ValueError(f"deposit must be 'all' or 'best', got {self.deposit!r}")
+        if self.aging_hops not in ("normalised", "length"):
+            raise ValueError(f"aging_hops must be 'normalised' or 'length', got {self.aging_hops!r}")
+        if self.max_steps is not None and not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise ValueError(f"max_steps must be None or an int >= 1, got {self.max_steps!r}")
+        if not (self.step_cap == 0.0 or (self.step_cap >= 1.0 and math.isfinite(self.step_cap))):
+            raise ValueError(f"step_cap must be 0 (off) or finite and >= 1, got {self.step_cap}")
+
+    @classmethod
+    def literal(cls, **overrides) -> ACOParams:
+        """The paper read literally: ants die at dead ends, aging by path length, eta = 1/(w + h(j)),
+        only the iteration's best deposits, no step cap."""
+        base = dict(backtrack=False, progress_heuristic=False, aging_hops="length", elitist=False, step_cap=0.0,
+                    shortcut=False)
+        base.update(overrides)
+        return cls(**base)
 
 
 def _extra(eta_extra: EtaExtra, j: int) -> float:
@@ -93,24 +122,34 @@ def choice_probabilities(
     beta: float,
     eta_extra: EtaExtra = None,
     h: Remaining = None,
+    unit: float | None = None,
 ) -> tuple[list[int], np.ndarray]:
-    """Allowed next places and P_ij = tau^alpha * eta^beta / sum (computed in log space, never NaN)."""
+    """Allowed next places and P_ij = tau^alpha * eta^beta / sum (computed in log space, never NaN).
+
+    With `unit` given (and h), eta is the progress form extra / (weight + h(j) - h(current) + unit)."""
     candidates = [j for j in topomap.neighbours(current) if j not in visited]
     if not candidates:
         return [], np.zeros(0)
-    logs = []
-    for j in candidates:
-        tau = table.tau(current, j)
-        rest = h(j) if h is not None else 0.0
-        if not (rest >= 0.0 and math.isfinite(rest)):
-            raise ValueError(f"h (remaining effort) for place {j} must be finite and >= 0, got {rest}")
-        eta = _extra(eta_extra, j) / (topomap.weight(current, j) + rest)
-        lt = alpha * math.log(tau) if tau > 0.0 else (-math.inf if alpha > 0.0 else 0.0)
-        logs.append(lt + beta * math.log(eta))
-    top = max(logs)
+    tau = np.array([table.tau(current, j) for j in candidates])
+    weight = np.array([topomap.weight(current, j) for j in candidates])
+    extra = np.array([_extra(eta_extra, j) for j in candidates])
+    rest = np.zeros(len(candidates))
+    if h is not None:
+        rest = np.array([h(j) for j in candidates], dtype=float)
+        bad = ~((rest >= 0.0) & np.isfinite(rest))
+        if bad.any():
+            j = candidates[int(np.argmax(bad))]
+            raise ValueError(f"h (remaining effort) for place {j} must be finite and >= 0, got {rest[bad][0]}")
+    effort = weight + rest
+    if unit is not None and h is not None:
+        effort = np.maximum(effort - float(h(current)), 0.0) + unit  # >= unit: the step's excess effort
+    with np.errstate(divide="ignore"):
+        lt = alpha * np.log(tau) if alpha > 0.0 else np.zeros(len(candidates))
+    logs = lt + beta * np.log(extra / effort)
+    top = logs.max()
     if top == -math.inf:  # every candidate at tau = 0: fall back to uniform
         return candidates, np.full(len(candidates), 1.0 / len(candidates))
-    w = np.exp(np.array(logs) - top)
+    w = np.exp(logs - top)
     return candidates, w / w.sum()
 
 
@@ -124,18 +163,34 @@ def choose_next(
     rng: np.random.Generator,
     eta_extra: EtaExtra = None,
     h: Remaining = None,
+    unit: float | None = None,
 ) -> int | None:
     """Sample the next place by the pheromone-heuristic rule; None at a dead end."""
-    candidates, p = choice_probabilities(table, topomap, current, visited, alpha, beta, eta_extra, h)
+    candidates, p = choice_probabilities(table, topomap, current, visited, alpha, beta, eta_extra, h, unit)
     if not candidates:
         return None
-    u = rng.random()
-    c = 0.0
-    for j, pj in zip(candidates, p):
-        c += pj
-        if u < c:
-            return j
-    return candidates[-1]
+    k = int(np.searchsorted(np.cumsum(p), rng.random(), side="right"))
+    return candidates[min(k, len(candidates) - 1)]
+
+
+def shortcut_path(topomap: TopologicalMap, path: list[int]) -> list[int]:
+    """Local search on one path: from each place jump to the latest later place of the path that one link
+    reaches more cheaply than the path does (the path stays simple, its weight never grows)."""
+    if len(path) < 3:
+        return list(path)
+    cum = np.concatenate(([0.0], np.cumsum([topomap.weight(a, b) for a, b in zip(path, path[1:])])))
+    pos = {p: k for k, p in enumerate(path)}
+    out, i = [path[0]], 0
+    last = len(path) - 1
+    while i < last:
+        nxt = i + 1
+        for j in topomap.neighbours(path[i]):
+            k = pos.get(j, -1)
+            if k > nxt and topomap.weight(path[i], j) < cum[k] - cum[i]:
+                nxt = k
+        out.append(path[nxt])
+        i = nxt
+    return out
 
 
 def greedy_trail(
@@ -163,6 +218,7 @@ def branching_factor(
     beta: float,
     lam: float = 0.05,
     h: Remaining = None,
+    unit: float | None = None,
 ) -> float:
     """lambda-branching factor of the choice rule along a route (stagnation measure, Dorigo & Gambardella).
 
@@ -176,7 +232,7 @@ def branching_factor(
     counts = []
     for i in trail[:-1]:
         visited.add(i)
-        candidates, p = choice_probabilities(table, topomap, i, visited, alpha, beta, None, h)
+        candidates, p = choice_probabilities(table, topomap, i, visited, alpha, beta, None, h, unit)
         if candidates:
             counts.append(int(np.count_nonzero(p >= lam * p.max())))
     return float(np.mean(counts)) if counts else math.nan
@@ -191,10 +247,53 @@ class IterationStats:
     trail_length: float  # greedy max-tau trail from source to target (inf if it gets lost)
     branching: float
     success_rate: float
+    arrived: int = 0  # ants that reached the target
+    dead_ends: int = 0  # ants that died in a dead end (backtrack off) or backtracked to the source with nothing left
+    length_capped: int = 0  # ants stopped by the move budget (max_steps, or step_cap x the best trail's hops)
+    backtracks: int = 0  # backward moves of all ants (each one a dead end survived)
+    max_tau: float = 0.0  # strongest pheromone on the map after this iteration's deposits
+
+
+@dataclass
+class ColonyRun:
+    """What run() returns: per-iteration stats and the colony's answer (iterates like the stats list)."""
+
+    stats: list[IterationStats]
+    trail: list[int]  # greedy max-tau trail at the end ([] if it gets lost): what a robot would follow
+    trail_length: float
+    best_path: list[int]  # shortest ant path found so far
+    best_length: float
+
+    def __iter__(self):
+        return iter(self.stats)
+
+    def __len__(self) -> int:
+        return len(self.stats)
+
+    def __getitem__(self, k):
+        return self.stats[k]
+
+
+@dataclass
+class _Walk:
+    status: np.ndarray  # per ant: 1 arrived, 2 dead end, 3 length cap
+    stack: np.ndarray  # (ants, n) places of each ant's path, first `depth` valid
+    hop_weight: np.ndarray  # (ants, n) weight of the hop into stack[a, k]
+    depth: np.ndarray
+    backtracks: int
+
+    def path(self, a: int) -> list[int]:
+        return self.stack[a, :self.depth[a]].tolist()
+
+    def length(self, a: int) -> float:
+        return float(self.hop_weight[a, 1:self.depth[a]].sum())
+
+
+ARRIVED, DEAD_END, LENGTH_CAP = 1, 2, 3
 
 
 class AntColony:
-    """Ants travel source -> target, choose by the rule above, deposit on success (aged by travel)."""
+    """Ants travel source -> target, choose by the rule above, deposit on success (aged, see ACOParams)."""
 
     def __init__(
         self,
@@ -213,6 +312,8 @@ class AntColony:
         weights = [k.weight for k in topomap.links()]
         # age unit: one unobstructed hop; an ant's age is its travel effort in hops (= time at const speed)
         self.hop_unit = min(weights) if weights else 1.0
+        self._eta_key: tuple | None = None
+        self._eta_pow: np.ndarray | None = None
 
     @property
     def alpha(self) -> float:
@@ -224,6 +325,7 @@ class AntColony:
         self.best_length = self.topomap.path_length(self.best_path) if self.best_path else math.inf
         if math.isinf(self.best_length):
             self.best_path = []
+        self._eta_key = None
 
     def remaining(self, target: int) -> Remaining:
         """h(j): straight-line distance to the target, a lower bound on effort since cost multipliers >= 1."""
@@ -233,47 +335,200 @@ class AntColony:
         xy = self.topomap.position
         return lambda j: math.dist(xy(j), goal)
 
-    def construct(self, source: int, target: int, alpha: float, beta: float) -> list[int] | None:
-        """One ant's walk; None if it hits a dead end or runs out of steps."""
-        max_steps = self.params.max_steps or self.topomap.n_places
-        h = self.remaining(target)
-        path = [source]
-        visited = {source}
-        current = source
-        for _ in range(max_steps):
-            if current == target:
-                return path
-            nxt = choose_next(self.table, self.topomap, current, visited, alpha, beta, self.rng, h=h)
-            if nxt is None:
-                return None
-            path.append(nxt)
-            visited.add(nxt)
-            current = nxt
-        return path if current == target else None
+    @property
+    def unit(self) -> float | None:
+        """The progress heuristic's offset (the shortest link), None when it is off."""
+        p = self.params
+        return self.hop_unit if (p.progress_heuristic and p.goal_heuristic) else None
 
-    def run(self, source: int, target: int, n_ants: int, iterations: int) -> list[IterationStats]:
+    # ---- vectorised choice ----------------------------------------------------------------------
+    def eta_power(self, target: int, beta: float) -> np.ndarray:
+        """eta_ij^beta for every (place, neighbour slot), each row scaled to max 1 (P is per row)."""
+        adj = self.topomap.adjacency()
+        key = (target, beta, id(adj), self.params.goal_heuristic, self.params.progress_heuristic)
+        if self._eta_key == key:
+            return self._eta_pow
+        w = adj.weight
+        valid = adj.nbr >= 0
+        if self.params.goal_heuristic:
+            xy = np.asarray([self.topomap.position(i) for i in range(self.topomap.n_places)], dtype=float)
+            h = np.hypot(*(xy - np.asarray(self.topomap.position(target))).T)
+            effort = w + np.where(valid, h[np.maximum(adj.nbr, 0)], 0.0)
+            if self.unit is not None:
+                effort = np.maximum(effort - h[:, None], 0.0) + self.unit
+        else:
+            effort = w
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.where(valid, 1.0 / effort, 0.0)
+            top = eta.max(axis=1, keepdims=True)
+            eta = np.where(top > 0, eta / np.where(top > 0, top, 1.0), 0.0)
+        self._eta_pow = eta ** beta if beta != 1.0 else eta
+        self._eta_pow[~valid] = 0.0
+        self._eta_key = key
+        return self._eta_pow
+
+    def edge_tau(self) -> np.ndarray:
+        """tau of every link, indexed like TopologicalMap.adjacency().edges."""
+        adj = self.topomap.adjacency()
+        return self.table.tau_array(adj.index, len(adj.edges))
+
+    def choice_weights(self, target: int, alpha: float, beta: float, tau: np.ndarray | None = None) -> np.ndarray:
+        """tau^alpha * eta^beta for every (place, neighbour slot): one array per iteration."""
+        adj = self.topomap.adjacency()
+        tau = (self.edge_tau() if tau is None else tau)[np.maximum(adj.edge, 0)]
+        if alpha != 1.0:
+            tau = tau ** alpha
+        return tau * self.eta_power(target, beta)
+
+    def _walk(self, source: int, target: int, weights: np.ndarray, n_ants: int, max_moves: int) -> _Walk:
+        adj = self.topomap.adjacency()
+        nbr, wgt = adj.nbr, adj.weight
+        n, k = nbr.shape
+        a_idx = np.arange(n_ants)
+        visited = np.zeros((n_ants, n + 1), dtype=bool)  # column n: the padding slot, always "visited"
+        visited[:, n] = True
+        visited[:, source] = True
+        nbr_safe = np.where(nbr >= 0, nbr, n)
+        stack = np.zeros((n_ants, n), dtype=np.int64)
+        hop_w = np.zeros((n_ants, n))
+        stack[:, 0] = source
+        depth = np.ones(n_ants, dtype=np.int64)
+        cur = np.full(n_ants, source, dtype=np.int64)
+        status = np.zeros(n_ants, dtype=np.int64)
+        backtracks = 0
+        if source == target:
+            status[:] = ARRIVED
+            return _Walk(status, stack, hop_w, depth, 0)
+        active = a_idx
+        for _ in range(max_moves):
+            if active.size == 0:
+                break
+            c = cur[active]
+            nb = nbr_safe[c]
+            rows = np.where(visited[active[:, None], nb], 0.0, weights[c])
+            cs = np.cumsum(rows, axis=1)
+            total = cs[:, -1]
+            ok = total > 0.0
+            if ok.all():
+                fwd, fc, fnb, fcs, ftot = active, c, nb, cs, total
+            else:
+                fwd, fc, fnb, fcs, ftot = active[ok], c[ok], nb[ok], cs[ok], total[ok]
+            if fwd.size:
+                u = self.rng.random(fwd.size) * ftot
+                pick = np.minimum((fcs <= u[:, None]).sum(axis=1), k - 1)
+                r = np.arange(fwd.size)
+                nxt = fnb[r, pick]
+                d = depth[fwd]
+                stack[fwd, d] = nxt
+                hop_w[fwd, d] = wgt[fc, pick]
+                depth[fwd] = d + 1
+                visited[fwd, nxt] = True
+                cur[fwd] = nxt
+                status[fwd[nxt == target]] = ARRIVED
+            if not ok.all():
+                stuck = active[~ok]
+                if self.params.backtrack:
+                    backtracks += stuck.size
+                    depth[stuck] -= 1
+                    out = depth[stuck] == 0  # backed up past the source: nothing left to try
+                    status[stuck[out]] = DEAD_END
+                    back = stuck[~out]
+                    cur[back] = stack[back, depth[back] - 1]
+                else:
+                    status[stuck] = DEAD_END
+            active = active[status[active] == 0]
+        status[active] = LENGTH_CAP
+        return _Walk(status, stack, hop_w, depth, backtracks)
+
+    def _greedy(self, source: int, target: int, tau: np.ndarray) -> tuple[list[int], float]:
+        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index."""
+        adj = self.topomap.adjacency()
+        path, seen, cur = [source], {source}, source
+        total = 0.0
+        while cur != target:
+            best = None
+            for slot in range(adj.nbr.shape[1]):
+                j = int(adj.nbr[cur, slot])
+                if j < 0 or j in seen:
+                    continue
+                key = (tau[adj.edge[cur, slot]], -adj.weight[cur, slot], -j)
+                if best is None or key > best[0]:
+                    best = (key, j, adj.weight[cur, slot])
+            if best is None:
+                return [], math.inf
+            _, cur, w = best
+            path.append(cur)
+            seen.add(cur)
+            total += float(w)
+        return path, total
+
+    def _branching(self, trail: list[int], weights: np.ndarray, lam: float = 0.05) -> float:
+        """branching_factor on the arrays (the same rule the ants use)."""
+        if len(trail) < 2:
+            return math.nan
+        adj = self.topomap.adjacency()
+        pos = np.full(self.topomap.n_places + 1, np.iinfo(np.int64).max)
+        pos[trail] = np.arange(len(trail))
+        rows = np.asarray(trail[:-1])
+        nb = np.where(adj.nbr[rows] >= 0, adj.nbr[rows], self.topomap.n_places)
+        tabu = pos[nb] <= np.arange(len(rows))[:, None]
+        w = np.where(tabu, 0.0, weights[rows])
+        top = w.max(axis=1)
+        has = top > 0
+        if not has.any():
+            return math.nan
+        return float(np.mean(np.count_nonzero(w[has] >= lam * top[has, None], axis=1)))
+
+    def _hops(self, length: float, source: int, target: int) -> float:
+        if self.params.aging_hops == "length":
+            return length / self.hop_unit
+        return normalised_hops(length, math.dist(self.topomap.position(source), self.topomap.position(target)))
+
+    def construct(self, source: int, target: int, alpha: float, beta: float) -> list[int] | None:
+        """One ant's walk; None if it dies in a dead end or runs out of moves."""
+        walk = self._walk(source, target, self.choice_weights(target, alpha, beta), 1, self._max_moves())
+        return walk.path(0) if walk.status[0] == ARRIVED else None
+
+    def _max_moves(self) -> int:
+        cap = self.params.max_steps or self.topomap.n_places
+        if self.params.step_cap and self.best_path:
+            cap = min(cap, max(1, math.ceil(self.params.step_cap * (len(self.best_path) - 1))))
+        return cap
+
+    def run(self, source: int, target: int, n_ants: int, iterations: int) -> ColonyRun:
         if n_ants < 1 or iterations < 0:
             raise ValueError(f"need n_ants >= 1 and iterations >= 0, got {n_ants}, {iterations}")
+        self.topomap._check_place(source)
+        self.topomap._check_place(target)
         stats: list[IterationStats] = []
         beta = self.params.beta
+        trail, trail_len = greedy_trail(self.table, self.topomap, source, target)
         for _ in range(iterations):
             alpha = self.alpha
-            found = []
-            for _ in range(n_ants):
-                path = self.construct(source, target, alpha, beta)
-                if path is not None:
-                    found.append((self.topomap.path_length(path), path))
+            weights = self.choice_weights(target, alpha, beta)
+            walk = self._walk(source, target, weights, n_ants, self._max_moves())
+            found = [(walk.length(a), walk.path(a)) for a in np.flatnonzero(walk.status == ARRIVED)]
+            arrived = len(found)
             self.table.evaporate()
             if self.params.deposit == "best" and found:
                 found_dep = [min(found, key=lambda t: t[0])]
             else:
-                found_dep = found
-            for length, path in found_dep:
-                self.table.deposit(path, hops=length / self.hop_unit)
+                found_dep = list(found)
+            if self.params.shortcut:
+                found_dep = [(self.topomap.path_length(q), q) for q in
+                             (shortcut_path(self.topomap, p) for _, p in found_dep)]
+                found = found + found_dep
             it_best = min((t[0] for t in found), default=math.inf)
             if it_best < self.best_length:
                 self.best_length, self.best_path = min(found, key=lambda t: t[0])
-            trail, trail_len = greedy_trail(self.table, self.topomap, source, target)
+            if self.params.elitist and self.best_path and all(p != self.best_path for _, p in found_dep):
+                found_dep.append((self.best_length, self.best_path))
+            for length, path in found_dep:
+                if len(path) >= 2:
+                    self.table.deposit(path, hops=self._hops(length, source, target))
+            tau = self.edge_tau()
+            weights = self.choice_weights(target, alpha, beta, tau)
+            trail, trail_len = self._greedy(source, target, tau)
             if self.params.adaptive_alpha:
                 self.params.schedule.observe(trail)
             stats.append(
@@ -283,9 +538,14 @@ class AntColony:
                     it_best,
                     self.best_length,
                     trail_len,
-                    branching_factor(self.table, self.topomap, trail, alpha, beta, h=self.remaining(target)),
-                    len(found) / n_ants,
+                    self._branching(trail, weights),
+                    arrived / n_ants,
+                    arrived=arrived,
+                    dead_ends=int(np.count_nonzero(walk.status == DEAD_END)),
+                    length_capped=int(np.count_nonzero(walk.status == LENGTH_CAP)),
+                    backtracks=walk.backtracks,
+                    max_tau=float(tau.max()) if tau.size else self.table.params.tau_min,
                 )
             )
             self.iteration += 1
-        return stats
+        return ColonyRun(stats, trail, trail_len, list(self.best_path), self.best_length)

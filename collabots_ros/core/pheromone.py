@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from collabots_ros.core.topomap import Edge, edge_key
 
@@ -30,13 +32,13 @@ K_CAP_LOG = int(60.0 / Q_LOG)  # e^-60 of the gap is left: tau == tau_max in flo
 
 @dataclass
 class PheromoneParams:
-    rho: float = 0.1
-    agefactor: float = 0.9
-    tau_max: float = 100.0
-    delta: float = 0.33
+    rho: float = 0.1  # evaporation: tau <- tau * (1 - rho) per period (paper: pstrength * 0.9)
+    agefactor: float = 0.9  # aging: a deposit after h hops has strength agefactor ** h (paper: 0.9)
+    tau_max: float = 100.0  # limiting: the level a trail approaches and never passes (paper: tmax = 100)
+    delta: float = 0.33  # smoothing: tau += s * delta * (tau_max - tau) per deposit (paper: 0.33)
     tau_min: float = 1.0  # floor: an edge never reads below it, so choice never sees tau = 0
-    evaporation: bool = True
-    aging: bool = True
+    evaporation: bool = True  # control 1 on/off (ablation)
+    aging: bool = True  # control 2 on/off (ablation): off = every deposit at full strength
     limiting: bool = True  # limiting + smoothing (off: additive deposits of s * delta * tau_max, no cap)
     evaporation_period: float = 1.0  # seconds per iteration for evaporate(dt)
     max_seen: int = 4096  # deposit ids remembered for exactly-once merging
@@ -56,6 +58,18 @@ class PheromoneParams:
             raise ValueError(f"evaporation_period must be finite and > 0, got {self.evaporation_period}")
         if not (isinstance(self.max_seen, int) and self.max_seen >= 1):
             raise ValueError(f"max_seen must be an int >= 1, got {self.max_seen}")
+
+
+def normalised_hops(length: float, lower_bound: float) -> float:
+    """Aging exponent of a deposit on a path of `length` whose ends are `lower_bound` apart (straight
+    line, or any admissible bound): h = length / lower_bound >= 1, so s = agefactor ** h is 0.9 for a
+    straight path and 0.81 for a detour of twice the distance, on a 5-cell or a 500-cell route alike.
+    The literal h = path length in hops makes every long route's deposit vanish (0.9 ** 55 = 0.3 %)."""
+    if not (math.isfinite(length) and length > 0.0):
+        raise ValueError(f"length must be finite and > 0, got {length}")
+    if not (math.isfinite(lower_bound) and lower_bound >= 0.0):
+        raise ValueError(f"lower_bound must be finite and >= 0, got {lower_bound}")
+    return length / lower_bound if lower_bound > 0.0 else 1.0
 
 
 @dataclass(frozen=True)
@@ -83,6 +97,8 @@ class PheromoneTable:
         self.rejected = 0
         self.duplicates = 0
         self.merged = 0
+        self._floor_k = self._k_from_level(self.params.tau_min)
+        self._hot: set[Edge] = set()  # edges whose state differs from the floor: all evaporation touches
 
     # ---- reading ------------------------------------------------------------------------------
     def tau(self, i: int, j: int) -> float:
@@ -145,8 +161,18 @@ class PheromoneTable:
         if not p.evaporation or n == 0.0 or p.rho == 0.0:
             return
         factor = (1.0 - p.rho) ** n
-        for e, level in self._level.items():
-            self._store(e, self._k_from_level(max(level * factor, p.tau_min)))
+        for e in list(self._hot):  # an edge at the floor stays there: skipping it changes no state
+            self._store(e, self._k_from_level(max(self._level[e] * factor, p.tau_min)))
+
+    def tau_array(self, index: Mapping[Edge, int], n: int) -> np.ndarray:
+        """tau of every edge of `index` (edge -> 0..n-1) as an array, floor where nothing was laid."""
+        out = np.full(n, self.params.tau_min)
+        floor = self.params.tau_min
+        for e in self._hot:
+            k = index.get(e)
+            if k is not None:
+                out[k] = max(self._level[e], floor)
+        return out
 
     # ---- internals ----------------------------------------------------------------------------
     def _increment(self, s: float) -> int:
@@ -170,6 +196,10 @@ class PheromoneTable:
             level = k * Q_ADD
         self._k[e] = k
         self._level[e] = level
+        if k == self._floor_k:
+            self._hot.discard(e)
+        else:
+            self._hot.add(e)
 
     def _k_from_level(self, level: float) -> int:
         p = self.params

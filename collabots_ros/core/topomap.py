@@ -10,10 +10,52 @@ import heapq
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 Edge = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """Where a grid-built map's places sit: cells[row, col] = place index, -1 for a blocked cell."""
+
+    x0: float
+    y0: float
+    spacing: float
+    cells: np.ndarray
+
+
+@dataclass(frozen=True)
+class Adjacency:
+    """Neighbour lists as padded arrays, row i = place i; padding has nbr -1, weight inf, edge -1."""
+
+    nbr: np.ndarray     # (n, K) int: neighbour place
+    weight: np.ndarray  # (n, K) float: link weight (inf: padding or blocked)
+    edge: np.ndarray    # (n, K) int: index into `edges`
+    edges: list[Edge]   # canonical (min, max) keys, one per link
+    index: dict[Edge, int]
+
+    @classmethod
+    def build(cls, topomap: TopologicalMap) -> Adjacency:
+        n = topomap.n_places
+        rows = [[(j, link) for j, link in topomap._adj[i].items() if not link.blocked] for i in range(n)]
+        k = max((len(r) for r in rows), default=0) or 1
+        nbr = np.full((n, k), -1, dtype=np.int64)
+        weight = np.full((n, k), np.inf)
+        edge = np.full((n, k), -1, dtype=np.int64)
+        edges: list[Edge] = []
+        index: dict[Edge, int] = {}
+        for i, row in enumerate(rows):
+            for c, (j, link) in enumerate(row):
+                key = edge_key(i, j)
+                e = index.get(key)
+                if e is None:
+                    e = index[key] = len(edges)
+                    edges.append(key)
+                nbr[i, c], weight[i, c], edge[i, c] = j, link.weight, e
+        return cls(nbr, weight, edge, edges, index)
 
 
 def edge_key(i: int, j: int) -> Edge:
@@ -51,6 +93,8 @@ class TopologicalMap:
         self._links: dict[Edge, Link] = {}
         self._adj: list[dict[int, Link]] = []
         self._xy_array: np.ndarray | None = None
+        self._lattice: Lattice | None = None  # set by grid constructors: O(1) cell <-> place
+        self._arrays: Adjacency | None = None  # cached padded neighbour arrays (the colony's hot path)
 
     # ---- construction -------------------------------------------------------------------------
     def add_place(self, x: float, y: float) -> int:
@@ -61,6 +105,8 @@ class TopologicalMap:
         self._xy.append((float(x), float(y)))
         self._adj.append({})
         self._xy_array = None
+        self._lattice = None  # a place off the lattice: cells no longer map 1:1
+        self._arrays = None
         return index
 
     def add_link(self, i: int, j: int, cost: float = 1.0, length: float | None = None) -> Link:
@@ -78,6 +124,7 @@ class TopologicalMap:
         self._links[edge_key(i, j)] = link
         self._adj[i][j] = link
         self._adj[j][i] = link
+        self._arrays = None
         return link
 
     @classmethod
@@ -103,14 +150,50 @@ class TopologicalMap:
             raise ValueError(f"grid bounds must satisfy x_min <= x_max and y_min <= y_max")
         nx = int(math.floor((x_max - x_min) / spacing + 1e-9)) + 1
         ny = int(math.floor((y_max - y_min) / spacing + 1e-9)) + 1
+        free = np.ones((ny, nx), dtype=bool)
+        if blocked is not None:
+            for gy in range(ny):
+                for gx in range(nx):
+                    free[gy, gx] = not blocked(x_min + gx * spacing, y_min + gy * spacing)
+        return cls._from_lattice(free, x_min, y_min, spacing, cost, diagonal)
+
+    @classmethod
+    def from_occupancy(
+        cls,
+        free: np.ndarray,
+        spacing: float = 1.0,
+        origin: tuple[float, float] = (0.0, 0.0),
+        cost: Callable[[float, float, float, float], float] | None = None,
+        diagonal: bool = True,
+    ) -> TopologicalMap:
+        """Map from an occupancy grid: free[row, col] True where a robot can be; cell (row, col) is the
+        place at (origin_x + col * spacing, origin_y + row * spacing). Same link rules as grid()."""
+        arr = np.asarray(free)
+        if arr.ndim != 2 or arr.size == 0:
+            raise ValueError(f"occupancy grid must be a non-empty 2-D array, got shape {arr.shape}")
+        if arr.dtype != bool:
+            raise ValueError(f"occupancy grid must be a bool array (True = free), got dtype {arr.dtype}")
+        if not (spacing > 0.0 and math.isfinite(spacing)):
+            raise ValueError(f"spacing must be finite and > 0, got {spacing}")
+        return cls._from_lattice(arr, float(origin[0]), float(origin[1]), float(spacing), cost, diagonal)
+
+    @classmethod
+    def from_movingai(cls, path: str | Path, spacing: float = 1.0, diagonal: bool = True) -> TopologicalMap:
+        """Map from a Moving AI benchmark .map file (octile; '.', 'G', 'S' free): place of cell (x, y) =
+        column x, row y, as the .scen files count them."""
+        from collabots_ros.core.movingai import read_map
+
+        return cls.from_occupancy(read_map(path), spacing=spacing, diagonal=diagonal)
+
+    @classmethod
+    def _from_lattice(cls, free, x_min, y_min, spacing, cost, diagonal) -> TopologicalMap:
+        ny, nx = free.shape
         topomap = cls()
         index: dict[tuple[int, int], int] = {}
-        for gy in range(ny):
-            for gx in range(nx):
-                x, y = x_min + gx * spacing, y_min + gy * spacing
-                if blocked is not None and blocked(x, y):
-                    continue
-                index[(gx, gy)] = topomap.add_place(x, y)
+        cells = np.full((ny, nx), -1, dtype=np.int64)
+        for gy, gx in zip(*np.nonzero(free)):
+            gx, gy = int(gx), int(gy)
+            index[(gx, gy)] = cells[gy, gx] = topomap.add_place(x_min + gx * spacing, y_min + gy * spacing)
         steps = [(1, 0), (0, 1)] + ([(1, 1), (1, -1)] if diagonal else [])
         for (gx, gy), a in index.items():
             for dx, dy in steps:
@@ -128,6 +211,7 @@ class TopologicalMap:
                     if not (multiplier >= 1.0):
                         raise ValueError(f"cost must return a multiplier >= 1 or inf, got {multiplier}")
                 topomap.add_link(a, b, cost=multiplier)
+        topomap._lattice = Lattice(x_min, y_min, spacing, cells)
         return topomap
 
     # ---- queries ------------------------------------------------------------------------------
@@ -166,19 +250,56 @@ class TopologicalMap:
         return [j for j, link in self._adj[i].items() if not link.blocked]
 
     def nearest_place(self, x: float, y: float) -> int:
-        """A robot localises to its nearest place (Euclidean)."""
+        """A robot localises to its nearest place (Euclidean): O(1) on a lattice map when the nearest
+        lattice point is a place, a vectorised scan otherwise (off-lattice maps, inside obstacles)."""
         if not self._places:
             raise ValueError("nearest_place on an empty map")
+        lat = self._lattice
+        if lat is not None and math.isfinite(x) and math.isfinite(y):
+            ny, nx = lat.cells.shape
+            gx = min(max(math.floor((x - lat.x0) / lat.spacing + 0.5), 0), nx - 1)
+            gy = min(max(math.floor((y - lat.y0) / lat.spacing + 0.5), 0), ny - 1)
+            i = int(lat.cells[gy, gx])
+            if i >= 0:
+                return i
         if self._xy_array is None:
             self._xy_array = np.asarray(self._xy, dtype=float)
         d2 = np.sum((self._xy_array - np.array([x, y], dtype=float)) ** 2, axis=1)
         return int(np.argmin(d2))
 
+    def place_at_cell(self, col: int, row: int) -> int | None:
+        """Place of lattice cell (col, row) (Moving AI x, y), None if the cell is blocked: O(1)."""
+        lat = self._require_lattice()
+        ny, nx = lat.cells.shape
+        if not (0 <= col < nx and 0 <= row < ny):
+            raise ValueError(f"cell ({col}, {row}) outside the {nx} x {ny} lattice")
+        i = int(lat.cells[row, col])
+        return i if i >= 0 else None
+
+    def cell_of(self, i: int) -> tuple[int, int]:
+        """Lattice cell (col, row) of place i: O(1)."""
+        lat = self._require_lattice()
+        x, y = self.position(i)
+        return round((x - lat.x0) / lat.spacing), round((y - lat.y0) / lat.spacing)
+
+    @property
+    def lattice(self) -> Lattice | None:
+        """Cell <-> place table of a grid-built map (None once places were added off the lattice)."""
+        return self._lattice
+
+    def adjacency(self) -> Adjacency:
+        """Padded neighbour arrays (cached until a link changes): the vectorised colony reads these."""
+        if self._arrays is None:
+            self._arrays = Adjacency.build(self)
+        return self._arrays
+
     def block_link(self, i: int, j: int) -> None:
         self.link(i, j).blocked = True
+        self._arrays = None
 
     def unblock_link(self, i: int, j: int) -> None:
         self.link(i, j).blocked = False
+        self._arrays = None
 
     def path_length(self, path: Iterable[int]) -> float:
         """Sum of link weights along a place sequence; inf if a hop is blocked or missing."""
@@ -219,6 +340,11 @@ class TopologicalMap:
         while path[-1] != a:
             path.append(prev[path[-1]])
         return path[::-1], dist[b]
+
+    def _require_lattice(self) -> Lattice:
+        if self._lattice is None:
+            raise ValueError("this map was not built on a lattice (grid, from_occupancy, from_movingai)")
+        return self._lattice
 
     def _check_place(self, i: int) -> None:
         if not (isinstance(i, (int, np.integer)) and 0 <= i < len(self._places)):

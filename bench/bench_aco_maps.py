@@ -1,0 +1,279 @@
+"""ACO on public grid benchmark maps (Moving AI format): trail quality, convergence, CPU, ablation.
+
+Run: python bench/bench_aco_maps.py [--quick] [--iterations 100] [--ants 10]
+Per map: 10 start/goal pairs spread over the map's optimal lengths (from its .scen file in
+bench/data/maps/), the greedy max-tau trail after the run against the optimum (within 5 %), the first
+iteration from which it stays within 5 %, CPU time of one colony iteration against one run of the
+core's own Dijkstra (TopologicalMap.shortest_path) on the same pair, and why ants failed. Then every
+adaptation switched off in turn (ablation). Writes docs/_bench_aco_maps.md and its section of
+docs/benchmarks.md. `--make-scen` regenerates the spread-pair .scen files of maps that have none.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from collabots_ros.core.aco import ACOParams, AntColony  # noqa: E402
+from collabots_ros.core.movingai import Scenario, read_map, read_scen, write_scen  # noqa: E402
+from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable  # noqa: E402
+from collabots_ros.core.topomap import TopologicalMap  # noqa: E402
+
+DATA = ROOT / "bench" / "data" / "maps"
+MAPS = [  # (name, kind); 64x64 maps carry the CPU target
+    ("maze-32-32-2", "maze"), ("maze-32-32-4", "maze"),
+    ("room-32-32-4", "rooms"), ("room-64-64-8", "rooms"), ("room-64-64-16", "rooms"),
+    ("random-32-32-10", "random"), ("random-64-64-10", "random"), ("random-64-64-20", "random"),
+    ("den312d", "game"),
+]
+QUICK_MAPS = ["maze-32-32-2", "room-64-64-8", "random-64-64-10", "den312d"]
+CASES: list[tuple[str, dict, dict]] = [  # (name, ACOParams overrides, PheromoneParams overrides)
+    ("adapted (defaults)", {}, {}),
+    ("no backtracking (ants die in dead ends)", {"backtrack": False}, {}),
+    ("aging by path length (literal)", {"aging_hops": "length"}, {}),
+    ("eta = 1/(w + h(j)) (no progress form)", {"progress_heuristic": False}, {}),
+    ("no elitist deposit", {"elitist": False}, {}),
+    ("no step cap", {"step_cap": 0.0}, {}),
+    ("no shortcut local search", {"shortcut": False}, {}),
+    ("paper literal (all five off)", {"literal": True}, {}),
+    ("evaporation off", {}, {"evaporation": False}),
+    ("limiting+smoothing off", {}, {"limiting": False}),
+]
+QUICK_CASES = ["adapted (defaults)", "aging by path length (literal)", "paper literal (all five off)"]
+
+
+def scen_path(name: str) -> Path:
+    own = DATA / f"{name}-random-1.scen"
+    return own if own.is_file() else DATA / f"{name}-spread.scen"
+
+
+def spread_pairs(name: str, topomap: TopologicalMap, k: int = 10) -> list[Scenario]:
+    """k scenarios at evenly spaced ranks of optimal length (shortest and longest included)."""
+    scen = sorted(read_scen(scen_path(name)), key=lambda s: s.optimal)
+    idx = np.unique(np.round(np.linspace(0, len(scen) - 1, k)).astype(int))
+    return [scen[i] for i in idx]
+
+
+def make_scen(name: str, seed: int = 0, k: int = 10) -> Path:
+    """Spread pairs for a map without a .scen here: random free cells, optimal lengths by the core's
+    Dijkstra, then k pairs at evenly spaced quantiles of length."""
+    m = TopologicalMap.from_movingai(DATA / f"{name}.map")
+    free = read_map(DATA / f"{name}.map")
+    rng = np.random.default_rng(seed)
+    cand = []
+    for _ in range(400):
+        a, b = (int(v) for v in rng.integers(m.n_places, size=2))
+        _, d = m.shortest_path(a, b)
+        if math.isfinite(d) and d > 0:
+            cand.append((d, a, b))
+    cand.sort()
+    idx = np.unique(np.round(np.linspace(0, len(cand) - 1, k)).astype(int))
+    out = []
+    for i in idx:
+        d, a, b = cand[i]
+        (sx, sy), (gx, gy) = m.cell_of(a), m.cell_of(b)
+        out.append(Scenario(int(d // 4), f"{name}.map", free.shape[1], free.shape[0], (sx, sy), (gx, gy), d))
+    path = DATA / f"{name}-spread.scen"
+    write_scen(path, out)
+    return path
+
+
+def converged_at(lengths: list[float], best: float, tol: float = 0.05) -> float:
+    """First iteration from which the greedy trail stays within tol of the optimum (nan: never)."""
+    k = len(lengths)
+    while k > 0 and lengths[k - 1] <= best * (1 + tol):
+        k -= 1
+    return float(k) if k < len(lengths) else math.nan
+
+
+def dijkstra_cpu(m: TopologicalMap, a: int, b: int, repeats: int = 5) -> tuple[float, float]:
+    times, d = [], math.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        _, d = m.shortest_path(a, b)
+        times.append(time.process_time() - t0)
+    return float(np.median(times)), d
+
+
+def run_pair(m, a, b, optimum, ap: ACOParams, pp: PheromoneParams, ants: int, iterations: int, seed: int) -> dict:
+    colony = AntColony(m, PheromoneTable(pp), ap, np.random.default_rng(seed))
+    t0 = time.process_time()
+    result = colony.run(a, b, ants, iterations)
+    cpu = (time.process_time() - t0) / max(iterations, 1)
+    st = result.stats
+    n = ants * len(st)
+    return {
+        "ratio": result.trail_length / optimum,
+        "conv": converged_at([x.trail_length for x in st], optimum),
+        "cpu": cpu,
+        "arrived": sum(x.arrived for x in st) / n,
+        "dead": sum(x.dead_ends for x in st) / n,
+        "cap": sum(x.length_capped for x in st) / n,
+        "max_tau": max((x.max_tau for x in st), default=math.nan),
+    }
+
+
+def params_for(ao: dict, po: dict) -> tuple[ACOParams, PheromoneParams]:
+    ao = dict(ao)
+    ap = ACOParams.literal() if ao.pop("literal", False) else ACOParams(**ao)
+    return ap, PheromoneParams(**po)
+
+
+def nanmed(xs) -> float:
+    xs = [x for x in xs if not math.isnan(x)]
+    return float(np.median(xs)) if xs else math.nan
+
+
+def machine() -> str:
+    model = "?"
+    try:
+        for ln in Path("/proc/cpuinfo").read_text().splitlines():
+            if ln.startswith("model name"):
+                model = ln.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases (a smoke run, minutes -> seconds)")
+    ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--ants", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--make-scen", action="store_true", help="regenerate *-spread.scen for maps without a .scen")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_aco_maps.md"))
+    ap.add_argument("--no-docs", action="store_true", help="print only, write nothing")
+    args = ap.parse_args()
+    if args.iterations < 1 or args.ants < 1:
+        print("bench_aco_maps: --iterations and --ants must be >= 1", file=sys.stderr)
+        return 2
+    maps = [(n, k) for n, k in MAPS if not args.quick or n in QUICK_MAPS]
+    cases = [c for c in CASES if not args.quick or c[0] in QUICK_CASES]
+    n_pairs = 3 if args.quick else 10
+    if args.make_scen:
+        for name, _ in MAPS:
+            if not (DATA / f"{name}-random-1.scen").is_file():
+                print(f"wrote {make_scen(name)}", flush=True)
+    load0 = os.getloadavg()
+    print(f"machine: {machine()}; load {load0[0]:.2f}", flush=True)
+    t_start = time.perf_counter()
+    per_case: dict[str, dict[str, list[dict]]] = {c[0]: {} for c in cases}
+    info = {}
+    for name, kind in maps:
+        m = TopologicalMap.from_movingai(DATA / f"{name}.map")
+        pairs = spread_pairs(name, m)
+        if args.quick:
+            pairs = [pairs[0], pairs[len(pairs) // 2], pairs[-1]]
+        dij, mismatch, jobs = [], 0, []
+        for s in pairs:
+            a, b = m.place_at_cell(*s.start), m.place_at_cell(*s.goal)
+            cpu, d = dijkstra_cpu(m, a, b)
+            mismatch += abs(d - s.optimal) > 1e-6 * max(1.0, s.optimal)
+            dij.append(cpu)
+            jobs.append((a, b, d))
+        free = read_map(DATA / f"{name}.map")
+        info[name] = dict(kind=kind, size=f"{free.shape[1]}x{free.shape[0]}", places=m.n_places,
+                          opt=(min(j[2] for j in jobs), max(j[2] for j in jobs)), dij=dij, mismatch=mismatch)
+        for case, ao, po in cases:
+            aparams, pparams = params_for(ao, po)
+            t0 = time.perf_counter()
+            res = [run_pair(m, a, b, d, params_for(ao, po)[0], pparams, args.ants, args.iterations, args.seed + i)
+                   for i, (a, b, d) in enumerate(jobs)]
+            for r, dcpu in zip(res, dij):
+                r["cost"] = r["cpu"] / dcpu if dcpu > 0 else math.nan
+            per_case[case][name] = res
+            ok = sum(r["ratio"] <= 1.05 for r in res)
+            print(f"  {name:16s} {case:42s} within 5%: {ok}/{len(res)}  conv {nanmed([r['conv'] for r in res]):5.1f}"
+                  f"  it/Dijkstra {nanmed([r['cost'] for r in res]):5.2f}  ({time.perf_counter() - t0:.1f} s)",
+                  flush=True)
+    load1 = os.getloadavg()
+    total = time.perf_counter() - t_start
+    lines = table(per_case, info, maps, cases, n_pairs, args, load0, load1, total)
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if not args.no_docs and not args.quick:
+        Path(args.out).write_text(text)
+        update_benchmarks_md(text)
+        print(f"wrote {args.out} and its section of docs/benchmarks.md")
+    return 0
+
+
+def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> list[str]:
+    head = cases[0][0]
+    lines = [
+        "## ACO on public grid maps (bench/bench_aco_maps.py)",
+        "",
+        f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {load1[0]:.1f} at the end "
+        f"(2 cores shared: CPU time is measured, not wall time). {time.strftime('%Y-%m-%d', time.gmtime())}.",
+        "",
+        f"Maps: Moving AI MAPF benchmark grids (bench/data/maps/README.md), 8-connected, diagonals sqrt 2, "
+        f"no corner cutting. {n_pairs} start/goal pairs per map at evenly spaced ranks of optimal length "
+        f"(from the map's .scen), {args.ants} ants x {args.iterations} iterations, seed {args.seed}+pair. "
+        "Within 5 %: the greedy max-tau trail after the last iteration (what a robot following the "
+        "pheromone gets) against the optimum. Converged: first iteration from which that trail stays "
+        "within 5 % (median over pairs that converge). CPU: one colony iteration (process time / "
+        "iterations, stats included) over one run of the core's Dijkstra (`shortest_path`, stops at the "
+        "goal, median of 5) on the same pair; median over pairs. Ants: shares of all ant walks.",
+        "",
+        "| map | kind | size | places | optimal lengths | within 5 % | converged (median it.) "
+        "| iteration CPU ms | Dijkstra CPU ms | iteration / Dijkstra | arrived | dead ends | length cap |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, _ in maps:
+        res, inf = per_case[head][name], info[name]
+        ok = sum(r["ratio"] <= 1.05 for r in res)
+        lines.append(
+            f"| {name} | {inf['kind']} | {inf['size']} | {inf['places']} | {inf['opt'][0]:.1f}-{inf['opt'][1]:.1f} "
+            f"| {ok}/{len(res)} | {nanmed([r['conv'] for r in res]):.1f} | {1e3 * nanmed([r['cpu'] for r in res]):.2f} "
+            f"| {1e3 * float(np.median(inf['dij'])):.2f} | {nanmed([r['cost'] for r in res]):.2f} "
+            f"| {np.mean([r['arrived'] for r in res]):.0%} | {np.mean([r['dead'] for r in res]):.0%} "
+            f"| {np.mean([r['cap'] for r in res]):.0%} |")
+    bad = [n for n, _ in maps if info[n]["mismatch"]]
+    lines += ["", "The core's Dijkstra matched the .scen optimal length on every pair." if not bad else
+              f"Dijkstra differs from the .scen optimum on: {', '.join(bad)}.", ""]
+    lines += [
+        "Ablation: each adaptation (or paper control) switched off alone; pairs within 5 % per map, and the "
+        "median iteration / Dijkstra CPU ratio over all pairs.",
+        "",
+        "| case | " + " | ".join(n for n, _ in maps) + " | total | converged (median it.) | iteration / Dijkstra |",
+        "|---|" + "---|" * (len(maps) + 3),
+    ]
+    for case, _, _ in cases:
+        cells, tot, allr = [], 0, []
+        for name, _ in maps:
+            res = per_case[case][name]
+            ok = sum(r["ratio"] <= 1.05 for r in res)
+            tot += ok
+            allr += res
+            cells.append(f"{ok}/{len(res)}")
+        lines.append(f"| {case} | " + " | ".join(cells) + f" | {tot}/{len(allr)} | "
+                     f"{nanmed([r['conv'] for r in allr]):.1f} | {nanmed([r['cost'] for r in allr]):.2f} |")
+    lines += ["", f"Total bench time {total:.0f} s."]
+    return lines
+
+
+def update_benchmarks_md(section: str) -> None:
+    """Replace (or append) this benchmark's section of docs/benchmarks.md, leaving the others alone."""
+    path = ROOT / "docs" / "benchmarks.md"
+    text = path.read_text() if path.is_file() else "# Benchmarks\n"
+    head = "## ACO on public grid maps (bench/bench_aco_maps.py)"
+    pat = re.compile(re.escape(head) + r".*?(?=\n## |\n### |\Z)", re.S)
+    body = section.strip() + "\n"
+    text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip() + "\n\n" + body
+    path.write_text(text)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
