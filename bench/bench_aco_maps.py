@@ -57,6 +57,15 @@ def scen_path(name: str) -> Path:
     return own if own.is_file() else DATA / f"{name}-spread.scen"
 
 
+def ablation_order(n: int) -> list[int]:
+    """Pair indices for the ablation: shortest, longest, middle, then the rest spread."""
+    out: list[int] = []
+    for i in [0, n - 1, n // 2] + list(np.round(np.linspace(0, n - 1, n)).astype(int)):
+        if 0 <= i < n and int(i) not in out:
+            out.append(int(i))
+    return out
+
+
 def spread_pairs(name: str, topomap: TopologicalMap, k: int = 10) -> list[Scenario]:
     """k scenarios at evenly spaced ranks of optimal length (shortest and longest included)."""
     scen = sorted(read_scen(scen_path(name)), key=lambda s: s.optimal)
@@ -114,6 +123,7 @@ def run_pair(m, a, b, optimum, ap: ACOParams, pp: PheromoneParams, ants: int, it
     n = ants * len(st)
     return {
         "ratio": result.trail_length / optimum,
+        "best_ratio": result.best_length / optimum,
         "conv": converged_at([x.trail_length for x in st], optimum),
         "cpu": cpu,
         "arrived": sum(x.arrived for x in st) / n,
@@ -148,10 +158,11 @@ def machine() -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases (a smoke run, minutes -> seconds)")
+    ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases, 1 ablation pair (smoke run)")
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--ants", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--ablation-pairs", type=int, default=3, help="pairs per map for the ablation rows (shortest, middle, longest first)")
     ap.add_argument("--make-scen", action="store_true", help="regenerate *-spread.scen for maps without a .scen")
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_aco_maps.md"))
     ap.add_argument("--no-docs", action="store_true", help="print only, write nothing")
@@ -162,6 +173,8 @@ def main() -> int:
     maps = [(n, k) for n, k in MAPS if not args.quick or n in QUICK_MAPS]
     cases = [c for c in CASES if not args.quick or c[0] in QUICK_CASES]
     n_pairs = 3 if args.quick else 10
+    if args.quick:
+        args.ablation_pairs = 1
     if args.make_scen:
         for name, _ in MAPS:
             if not (DATA / f"{name}-random-1.scen").is_file():
@@ -186,12 +199,15 @@ def main() -> int:
         free = read_map(DATA / f"{name}.map")
         info[name] = dict(kind=kind, size=f"{free.shape[1]}x{free.shape[0]}", places=m.n_places,
                           opt=(min(j[2] for j in jobs), max(j[2] for j in jobs)), dij=dij, mismatch=mismatch)
-        for case, ao, po in cases:
+        order = ablation_order(len(jobs))[:max(1, args.ablation_pairs)]
+        info[name]["ablation"] = order
+        for ci, (case, ao, po) in enumerate(cases):
             aparams, pparams = params_for(ao, po)
             t0 = time.perf_counter()
-            res = [run_pair(m, a, b, d, params_for(ao, po)[0], pparams, args.ants, args.iterations, args.seed + i)
-                   for i, (a, b, d) in enumerate(jobs)]
-            for r, dcpu in zip(res, dij):
+            which = range(len(jobs)) if ci == 0 else order
+            res = [run_pair(m, *jobs[i], aparams, pparams, args.ants, args.iterations, args.seed + i) for i in which]
+            dij_case = [dij[i] for i in which]
+            for r, dcpu in zip(res, dij_case):
                 r["cost"] = r["cpu"] / dcpu if dcpu > 0 else math.nan
             per_case[case][name] = res
             ok = sum(r["ratio"] <= 1.05 for r in res)
@@ -244,16 +260,19 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
     lines += ["", "The core's Dijkstra matched the .scen optimal length on every pair." if not bad else
               f"Dijkstra differs from the .scen optimum on: {', '.join(bad)}.", ""]
     lines += [
-        "Ablation: each adaptation (or paper control) switched off alone; pairs within 5 % per map, and the "
-        "median iteration / Dijkstra CPU ratio over all pairs.",
+        f"Ablation: each adaptation (or paper control) switched off alone, on {args.ablation_pairs} pairs per map "
+        "(the shortest, the longest and the middle one of the pairs above, same seeds); pairs within 5 % per "
+        "map, and medians over all those pairs.",
         "",
         "| case | " + " | ".join(n for n, _ in maps) + " | total | converged (median it.) | iteration / Dijkstra |",
         "|---|" + "---|" * (len(maps) + 3),
     ]
-    for case, _, _ in cases:
+    for ci, (case, _, _) in enumerate(cases):
         cells, tot, allr = [], 0, []
         for name, _ in maps:
             res = per_case[case][name]
+            if ci == 0:
+                res = [res[i] for i in info[name]["ablation"]]
             ok = sum(r["ratio"] <= 1.05 for r in res)
             tot += ok
             allr += res

@@ -67,7 +67,7 @@ class AlphaSchedule:
 @dataclass
 class ACOParams:
     alpha: float = 1.0  # pheromone exponent of the choice rule
-    beta: float = 3.0  # heuristic exponent of the choice rule
+    beta: float = 4.0  # heuristic exponent of the choice rule
     adaptive_alpha: bool = False  # alpha follows `schedule` (low after a change, rising while stable)
     schedule: AlphaSchedule = field(default_factory=AlphaSchedule)  # the adaptive-alpha state
     deposit: str = "best"  # "best": the iteration's shortest arrival deposits; "all": every arrival does
