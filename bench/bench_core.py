@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from collabots_ros.core.aco import ACOParams  # noqa: E402
 from collabots_ros.core.pheromone import PheromoneParams  # noqa: E402
 from collabots_ros.core.pso import BENCHMARKS, PSOParams, pso_minimize  # noqa: E402
-from collabots_ros.core.trials import reroute_trial  # noqa: E402
+from collabots_ros.core.trials import STAGNANT, reroute_trial  # noqa: E402
 
 def converged_at(lengths: list[float], best: float, tol: float = 0.05) -> float:
     """First iteration from which the greedy trail stays within tol of the shortest path (nan: never)."""

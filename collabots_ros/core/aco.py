@@ -72,7 +72,7 @@ class ACOParams:
     schedule: AlphaSchedule = field(default_factory=AlphaSchedule)  # the adaptive-alpha state
     deposit: str = "best"  # "best": the iteration's shortest arrival deposits; "all": every arrival does
     goal_heuristic: bool = True  # eta includes the straight-line distance to the known target
-    max_steps: int | None = None  # an ant's move budget (forward and back); default: number of places
+    max_steps: int | None = None  # an ant's move budget (forward and back); default: 2 x places (a full backtracking walk)
     backtrack: bool = True  # at a dead end an ant steps back along its path (places stay tabu); off: it dies
     progress_heuristic: bool = True  # eta = 1 / (w + h(j) - h(i) + unit) instead of 1 / (w + h(j))
     aging_hops: str = "normalised"  # "normalised": h = L / straight-line distance; "length": L in hops
@@ -490,7 +490,7 @@ class AntColony:
         return walk.path(0) if walk.status[0] == ARRIVED else None
 
     def _max_moves(self) -> int:
-        cap = self.params.max_steps or self.topomap.n_places
+        cap = self.params.max_steps or 2 * self.topomap.n_places  # each place entered and left at most once
         if self.params.step_cap and self.best_path:
             cap = min(cap, max(1, math.ceil(self.params.step_cap * (len(self.best_path) - 1))))
         return cap

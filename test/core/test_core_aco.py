@@ -125,3 +125,106 @@ def test_ablation_no_evaporation_no_limiting_stagnates_earlier_and_reroutes_wors
     print(f"re-routing failures out of {len(on)}: on {fail_on}, off {fail_off}")
     assert stag_off < stag_on
     assert fail_off > fail_on
+
+
+# ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
+from collabots_ros.core.aco import AntColony, ColonyRun, shortcut_path  # noqa: E402
+
+
+def test_vectorised_choice_weights_are_the_rule_of_choice_probabilities():
+    m = TopologicalMap.grid(0, 0, 4, 3, 1.0, blocked=lambda x, y: (x, y) == (2, 1))
+    t = PheromoneTable()
+    t.deposit([0, 1, 2, 3], hops=0)
+    t.deposit([0, 6], hops=2)
+    target = m.nearest_place(4, 3)
+    for progress in (False, True):
+        colony = AntColony(m, t, ACOParams(alpha=1.5, beta=3.0, progress_heuristic=progress))
+        w = colony.choice_weights(target, 1.5, 3.0)
+        adj = m.adjacency()
+        for i in range(m.n_places):
+            places, p = choice_probabilities(t, m, i, {i}, 1.5, 3.0, h=colony.remaining(target), unit=colony.unit)
+            row = {int(j): w[i, k] for k, j in enumerate(adj.nbr[i]) if j >= 0}
+            total = sum(row.values())
+            assert {j: row[j] / total for j in places} == pytest.approx(dict(zip(places, p)), rel=1e-9)
+
+
+def test_progress_heuristic_by_hand():
+    m, c, a, b = _line_map()  # c=(0,0), a=(1,0), b=(0,2); target a: h(c)=1, h(a)=0, h(b)=sqrt5
+    t = PheromoneTable()
+    h = lambda j: math.dist(m.position(j), m.position(a))  # noqa: E731
+    places, p = choice_probabilities(t, m, c, {c}, 1.0, 1.0, h=h, unit=1.0)
+    # excess effort: to a 1 + 0 - 1 = 0, to b 2 + sqrt5 - 1; eta = 1 / (excess + unit)
+    ea, eb = 1.0 / 1.0, 1.0 / (2.0 + math.sqrt(5) - 1.0 + 1.0)
+    assert dict(zip(places, p)) == pytest.approx({a: ea / (ea + eb), b: eb / (ea + eb)})
+
+
+def _dead_end_map():
+    """Source 0 at the junction of a dead-end spur (0-1-2-3) and the way to the target (0-4-5)."""
+    m = TopologicalMap()
+    for x, y in [(0, 0), (1, 0), (2, 0), (3, 0), (0, 1), (0, 2)]:
+        m.add_place(x, y)
+    for i, j in [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5)]:
+        m.add_link(i, j)
+    return m
+
+
+def test_backtracking_ants_survive_dead_ends_and_stats_say_why_ants_fail():
+    m = _dead_end_map()
+    # no heuristic, the spur and the way on equally likely: half the ants enter the spur
+    ap = dict(goal_heuristic=False, beta=0.0, elitist=False, shortcut=False, step_cap=0.0)
+    dying = AntColony(m, PheromoneTable(), ACOParams(backtrack=False, **ap), np.random.default_rng(0))
+    st = dying.run(0, 5, 400, 1).stats[0]
+    assert st.arrived + st.dead_ends == 400 and st.length_capped == 0 and st.backtracks == 0
+    assert st.dead_ends == pytest.approx(200, abs=40)
+    back = AntColony(m, PheromoneTable(), ACOParams(backtrack=True, **ap), np.random.default_rng(0))
+    run = back.run(0, 5, 400, 1)
+    st = run.stats[0]
+    assert st.arrived == 400 and st.dead_ends == 0
+    assert run.best_path == [0, 4, 5] and run.best_length == 2.0  # the spur was popped off the path
+    assert st.backtracks == pytest.approx(200 * 3, rel=0.25)  # a spur visit costs 3 steps back
+    capped = AntColony(m, PheromoneTable(), ACOParams(backtrack=True, max_steps=3, **ap), np.random.default_rng(0))
+    st = capped.run(0, 5, 400, 1).stats[0]
+    assert st.arrived + st.length_capped == 400 and st.length_capped == pytest.approx(200, abs=40)
+
+
+def test_run_returns_the_trail_and_normalised_aging_deposits_by_hand():
+    m = TopologicalMap.grid(0, 0, 5, 0, 1.0)  # a corridor 0 - 1 - ... - 5
+    t = PheromoneTable()
+    colony = AntColony(m, t, ACOParams(elitist=False), np.random.default_rng(0))
+    run = colony.run(0, 5, 3, 1)
+    assert isinstance(run, ColonyRun) and run.trail == [0, 1, 2, 3, 4, 5] and run.trail_length == 5.0
+    assert len(run) == 1 and run[0].arrived == 3
+    # straight route: hops = 5 / 5 = 1, s = 0.9, one deposit from nothing: 0.9 * 0.33 * 100
+    assert t.tau(2, 3) == pytest.approx(0.9 * 33.0, rel=1e-9)
+    literal = PheromoneTable()
+    AntColony(m, literal, ACOParams.literal(), np.random.default_rng(0)).run(0, 5, 3, 1)
+    assert literal.tau(2, 3) == pytest.approx(0.9 ** 5 * 33.0, rel=1e-9)  # hops = path length
+
+
+def test_elitist_deposit_reinforces_the_best_so_far_each_iteration():
+    m = TopologicalMap.grid(0, 0, 3, 0, 1.0)
+    t = PheromoneTable()
+    colony = AntColony(m, t, ACOParams(elitist=True), np.random.default_rng(0))
+    colony.run(0, 3, 1, 1)
+    one = t.tau(0, 1)
+    colony.best_path = [0, 1, 2, 3]  # same path: deposits once per iteration, not twice
+    colony.run(0, 3, 1, 1)
+    assert t.tau(0, 1) == pytest.approx(one * 0.9 + 0.9 * 0.33 * (100 - one * 0.9), rel=1e-9)
+
+
+def test_shortcut_path_never_lengthens_and_cuts_corners():
+    m = TopologicalMap.grid(0, 0, 2, 2, 1.0)
+    p = [m.nearest_place(x, y) for x, y in [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)]]
+    q = shortcut_path(m, p)
+    assert q[0] == p[0] and q[-1] == p[-1]
+    assert m.path_length(q) == pytest.approx(2 + math.sqrt(2))  # (1,0) -> (2,1) on the diagonal
+    assert shortcut_path(m, p[:2]) == p[:2]
+
+
+def test_aco_params_validation():
+    with pytest.raises(ValueError, match="aging_hops"):
+        ACOParams(aging_hops="relay")
+    with pytest.raises(ValueError, match="step_cap"):
+        ACOParams(step_cap=0.5)
+    with pytest.raises(ValueError, match="max_steps"):
+        ACOParams(max_steps=0)

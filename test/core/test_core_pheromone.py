@@ -143,3 +143,32 @@ def test_merge_is_order_independent_and_idempotent(spec, rnd, limiting):
         b.merge(d)
     assert a.as_dict() == b.as_dict()  # exact equality, not approx
     assert b.duplicates == len(deps)
+
+
+# ---- scale: normalised aging, the array view, evaporation of hot edges only ----------------------
+def test_normalised_hops_keep_a_long_straight_route_as_strong_as_a_short_one():
+    from collabots_ros.core.pheromone import normalised_hops
+
+    assert normalised_hops(55.0, 55.0) == 1.0 and normalised_hops(5.0, 5.0) == 1.0
+    assert normalised_hops(110.0, 55.0) == 2.0
+    t = PheromoneTable()
+    d = t.deposit([0, 1], hops=normalised_hops(110.0, 55.0))
+    assert d.amounts == [pytest.approx(0.81)]  # 0.9 ** 2, where path-length aging gives 0.9 ** 110
+    assert t.tau(0, 1) == pytest.approx(0.81 * 33.0, rel=1e-9)
+    with pytest.raises(ValueError):
+        normalised_hops(0.0, 1.0)
+
+
+def test_tau_array_and_evaporation_match_the_per_edge_rule():
+    t = PheromoneTable()
+    t.deposit([0, 1, 2], hops=1)
+    t.set_tau(2, 3, 0.5)  # below the floor: evaporation lifts it to the floor, as before
+    index = {(0, 1): 0, (1, 2): 1, (2, 3): 2, (3, 4): 3}
+    before = t.tau_array(index, 4)
+    assert before.tolist() == pytest.approx([29.7, 29.7, 1.0, 1.0])
+    for _ in range(60):
+        t.evaporate()
+    assert t.tau_array(index, 4).tolist() == pytest.approx([1.0] * 4)
+    assert t.as_dict()[(2, 3)] == pytest.approx(1.0)
+    t.deposit([0, 1])
+    assert t.tau(0, 1) == pytest.approx(1.0 + 0.33 * 99.0, rel=1e-9)  # from the floor, like every edge

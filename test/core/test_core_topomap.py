@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from collabots_ros.core.topomap import TopologicalMap
@@ -62,3 +63,47 @@ def test_block_unblock_nearest_and_errors():
         m.block_link(b, b)
     with pytest.raises(ValueError, match="multiplier"):
         TopologicalMap.grid(0, 0, 1, 1, 1.0, cost=lambda *a: 0.2)
+
+
+# ---- occupancy grids: cells <-> places without a search ------------------------------------------
+def test_from_occupancy_places_links_and_cells():
+    free = np.array([[True, True, False],
+                     [True, True, True]])
+    m = TopologicalMap.from_occupancy(free, spacing=0.5, origin=(1.0, 2.0))
+    assert m.n_places == 5
+    a = m.place_at_cell(0, 0)
+    assert m.position(a) == (1.0, 2.0) and m.cell_of(a) == (0, 0)
+    assert m.place_at_cell(2, 0) is None  # blocked cell
+    c = m.place_at_cell(2, 1)
+    assert m.position(c) == (2.0, 2.5) and m.cell_of(c) == (2, 1)
+    b = m.place_at_cell(1, 0)
+    assert m.weight(a, m.place_at_cell(1, 1)) == pytest.approx(0.5 * math.sqrt(2))
+    assert not m.has_link(b, c)  # the diagonal would cut the blocked corner (2, 0)
+    with pytest.raises(ValueError, match="bool"):
+        TopologicalMap.from_occupancy(np.ones((2, 2), dtype=int))
+    with pytest.raises(ValueError, match="outside"):
+        m.place_at_cell(3, 0)
+
+
+def test_nearest_place_on_a_lattice_equals_the_exhaustive_search():
+    rng = np.random.default_rng(3)
+    free = rng.random((12, 15)) > 0.3
+    m = TopologicalMap.from_occupancy(free, spacing=0.7, origin=(-1.0, 0.5))
+    xy = np.array([m.position(i) for i in range(m.n_places)])
+    for x, y in rng.uniform([-3, -2], [12, 10], size=(400, 2)):
+        d2 = ((xy - (x, y)) ** 2).sum(axis=1)
+        assert d2[m.nearest_place(x, y)] == pytest.approx(d2.min())
+    assert m.lattice is not None
+    m.add_place(100.0, 100.0)  # off the lattice: falls back to the scan, still right
+    assert m.lattice is None and m.nearest_place(99.0, 99.0) == m.n_places - 1
+
+
+def test_adjacency_arrays_follow_links_and_blocks():
+    m = TopologicalMap.grid(0, 0, 2, 0, 1.0)  # 0 - 1 - 2
+    adj = m.adjacency()
+    assert sorted(int(j) for j in adj.nbr[1] if j >= 0) == [0, 2]
+    assert adj.edges[adj.edge[1, list(adj.nbr[1]).index(2)]] == (1, 2)
+    m.block_link(1, 2)
+    adj2 = m.adjacency()
+    assert adj2 is not adj and sorted(int(j) for j in adj2.nbr[1] if j >= 0) == [0]
+    assert np.isinf(adj2.weight[2]).all()
