@@ -45,11 +45,11 @@ CASES: list[tuple[str, dict, dict]] = [  # (name, ACOParams overrides, Pheromone
     ("no elitist deposit", {"elitist": False}, {}),
     ("no step cap", {"step_cap": 0.0}, {}),
     ("no shortcut local search", {"shortcut": False}, {}),
-    ("paper literal (all five off)", {"literal": True}, {}),
+    ("paper literal (all six off)", {"literal": True}, {}),
     ("evaporation off", {}, {"evaporation": False}),
     ("limiting+smoothing off", {}, {"limiting": False}),
 ]
-QUICK_CASES = ["adapted (defaults)", "aging by path length (literal)", "paper literal (all five off)"]
+QUICK_CASES = ["adapted (defaults)", "aging by path length (literal)", "paper literal (all six off)"]
 
 
 def scen_path(name: str) -> Path:
@@ -58,9 +58,9 @@ def scen_path(name: str) -> Path:
 
 
 def ablation_order(n: int) -> list[int]:
-    """Pair indices for the ablation: shortest, longest, middle, then the rest spread."""
+    """Pair indices for the ablation: longest, middle, shortest, then the rest spread."""
     out: list[int] = []
-    for i in [0, n - 1, n // 2] + list(np.round(np.linspace(0, n - 1, n)).astype(int)):
+    for i in [n - 1, n // 2, 0] + list(np.round(np.linspace(0, n - 1, n)).astype(int)):
         if 0 <= i < n and int(i) not in out:
             out.append(int(i))
     return out
@@ -162,7 +162,8 @@ def main() -> int:
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--ants", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--ablation-pairs", type=int, default=3, help="pairs per map for the ablation rows (shortest, middle, longest first)")
+    ap.add_argument("--ablation-pairs", type=int, default=2,
+                    help="pairs per map for the ablation rows (longest, middle, shortest first)")
     ap.add_argument("--make-scen", action="store_true", help="regenerate *-spread.scen for maps without a .scen")
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_aco_maps.md"))
     ap.add_argument("--no-docs", action="store_true", help="print only, write nothing")
@@ -261,7 +262,7 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
               f"Dijkstra differs from the .scen optimum on: {', '.join(bad)}.", ""]
     lines += [
         f"Ablation: each adaptation (or paper control) switched off alone, on {args.ablation_pairs} pairs per map "
-        "(the shortest, the longest and the middle one of the pairs above, same seeds); pairs within 5 % per "
+        "(the longest, then the middle, then the shortest of the pairs above, same seeds); pairs within 5 % per "
         "map, and medians over all those pairs.",
         "",
         "| case | " + " | ".join(n for n, _ in maps) + " | total | converged (median it.) | iteration / Dijkstra |",

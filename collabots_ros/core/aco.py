@@ -72,7 +72,7 @@ class ACOParams:
     schedule: AlphaSchedule = field(default_factory=AlphaSchedule)  # the adaptive-alpha state
     deposit: str = "best"  # "best": the iteration's shortest arrival deposits; "all": every arrival does
     goal_heuristic: bool = True  # eta includes the straight-line distance to the known target
-    max_steps: int | None = None  # an ant's move budget (forward and back); default: 2 x places (a full backtracking walk)
+    max_steps: int | None = None  # an ant's moves (forward and back); default 2 x places: a full backtracking walk
     backtrack: bool = True  # at a dead end an ant steps back along its path (places stay tabu); off: it dies
     progress_heuristic: bool = True  # eta = 1 / (w + h(j) - h(i) + unit) instead of 1 / (w + h(j))
     aging_hops: str = "normalised"  # "normalised": h = L / straight-line distance; "length": L in hops

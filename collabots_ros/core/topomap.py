@@ -147,7 +147,7 @@ class TopologicalMap:
         if not (spacing > 0.0 and math.isfinite(spacing)):
             raise ValueError(f"spacing must be finite and > 0, got {spacing}")
         if not (x_max >= x_min and y_max >= y_min):
-            raise ValueError(f"grid bounds must satisfy x_min <= x_max and y_min <= y_max")
+            raise ValueError("grid bounds must satisfy x_min <= x_max and y_min <= y_max")
         nx = int(math.floor((x_max - x_min) / spacing + 1e-9)) + 1
         ny = int(math.floor((y_max - y_min) / spacing + 1e-9)) + 1
         free = np.ones((ny, nx), dtype=bool)

@@ -15,7 +15,7 @@ from collabots_ros.core.aco import (
 )
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.core.trials import STAGNANT, reroute_trial
+from collabots_ros.core.trials import reroute_trial
 
 SEEDS = range(10)
 
@@ -28,6 +28,7 @@ def run_scenario(seed: int, pheromone: PheromoneParams, iterations: int = 50) ->
         "ratio_after_block": trial.ratio_after_block,
         "stagnation": trial.stagnation(iterations),
         "branching": [x.branching for x in trial.stats],
+        "max_tau": max(x.max_tau for x in trial.stats),
     }
 
 
@@ -115,16 +116,21 @@ def test_blocking_a_trail_link_reroutes_within_5_percent(results):
     assert sum(r <= 1.05 for r in ratios) >= 9
 
 
-def test_ablation_no_evaporation_no_limiting_stagnates_earlier_and_reroutes_worse(results):
+def test_ablation_no_evaporation_no_limiting_stagnates_and_reroutes_worse(results):
+    """Without evaporation and limiting, tau grows without bound, the choice narrows onto the trail
+    (lower lambda-branching) and re-routing after a block fails more often. (The stagnation
+    *iteration* is 0 either way since the progress heuristic concentrates the choice at once.)"""
     on, off = results
-    stag_on = float(np.median([r["stagnation"] for r in on]))
-    stag_off = float(np.median([r["stagnation"] for r in off]))
+    branch_on = float(np.median([np.nanmean(r["branching"][10:]) for r in on]))
+    branch_off = float(np.median([np.nanmean(r["branching"][10:]) for r in off]))
     fail_on = sum(not r["ratio_after_block"] <= 1.05 for r in on)
     fail_off = sum(not r["ratio_after_block"] <= 1.05 for r in off)
-    print(f"median stagnation iteration (branching <= {STAGNANT}): on {stag_on}, off {stag_off}")
+    print(f"median mean branching (it. 10+): on {branch_on:.3f}, off {branch_off:.3f}")
     print(f"re-routing failures out of {len(on)}: on {fail_on}, off {fail_off}")
-    assert stag_off < stag_on
+    print(f"max tau: on {max(r['max_tau'] for r in on):.1f}, off {min(r['max_tau'] for r in off):.1f} (least)")
+    assert branch_off < branch_on
     assert fail_off > fail_on
+    assert max(r["max_tau"] for r in on) <= 100.0 < min(r["max_tau"] for r in off)
 
 
 # ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
