@@ -18,7 +18,7 @@ test: setup
 	if [ $$rc -eq 5 ]; then echo "no tests collected"; rc=0; fi; exit $$rc
 
 bench: setup
-	@$(PY) bench/bench_core.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
+	@$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
 	$(PY) bench/bench_swarm.py && $(PY) bench/cft_stress.py --write docs/_bench_cft.md && $(PY) bench/bench_assembly.py && $(PY) tools/benchmarks_md.py
 
 # the recording kept in bags/ (default scenario, sensors left out to keep it small)

@@ -289,9 +289,14 @@ def update_benchmarks_md(section: str) -> None:
     path = ROOT / "docs" / "benchmarks.md"
     text = path.read_text() if path.is_file() else "# Benchmarks\n"
     head = "## ACO on public grid maps (bench/bench_aco_maps.py)"
-    pat = re.compile(re.escape(head) + r".*?(?=\n## |\n### |\Z)", re.S)
+    pat = re.compile(re.escape(head) + r".*?(?=\n## |\n### |\Z)", re.DOTALL)
     body = section.strip() + "\n"
-    text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip() + "\n\n" + body
+    if pat.search(text):
+        text = pat.sub(lambda _: body, text)
+    else:  # where tools/benchmarks_md.py puts it: after the swarm-core section
+        core = re.search(r"## Swarm core \(bench/bench_core.py\).*?(?=\n## |\Z)", text, re.DOTALL)
+        cut = core.end() if core else len(text)
+        text = text[:cut].rstrip() + "\n\n" + body + ("\n" + text[cut:].lstrip("\n") if text[cut:].strip() else "")
     path.write_text(text)
 
 

@@ -3,7 +3,8 @@
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-ORDER = ["_bench_world.md", "_bench_swarm.md", "_bench_cft.md", "_bench_core.md", "_bench_bag.md", "_bench_assembly.md"]
+ORDER = ["_bench_world.md", "_bench_swarm.md", "_bench_cft.md", "_bench_core.md", "_bench_aco_maps.md", "_bench_bag.md",
+         "_bench_assembly.md"]
 
 HEAD = """# Benchmarks
 

@@ -234,3 +234,21 @@ def test_aco_params_validation():
         ACOParams(step_cap=0.5)
     with pytest.raises(ValueError, match="max_steps"):
         ACOParams(max_steps=0)
+
+
+def test_colony_solves_pairs_of_a_public_benchmark_map():
+    """random-32-32-10 (Moving AI), three pairs of the map's own .scen from short to long: the
+    greedy trail ends within 5 % of the benchmark's optimal length, and every ant arrives."""
+    from pathlib import Path
+
+    from collabots_ros.core.movingai import read_scen
+
+    data = Path(__file__).resolve().parents[2] / "bench" / "data" / "maps"
+    m = TopologicalMap.from_movingai(data / "random-32-32-10.map")
+    scen = sorted(read_scen(data / "random-32-32-10-random-1.scen"), key=lambda s: s.optimal)
+    for s in (scen[50], scen[250], scen[-1]):
+        colony = AntColony(m, PheromoneTable(), ACOParams(), np.random.default_rng(7))
+        run = colony.run(m.place_at_cell(*s.start), m.place_at_cell(*s.goal), 10, 40)
+        print(f"optimal {s.optimal:.2f}: trail {run.trail_length:.2f}")
+        assert run.trail_length <= 1.05 * s.optimal
+        assert run.stats[-1].arrived == 10
