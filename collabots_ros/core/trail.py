@@ -2,14 +2,15 @@
 
 The robot remembers the topological-map places it passed since the start; coming back to a place
 erases the loop in between, so what is kept is a path, not a wander. The first time it reaches the
-target it lays pheromone on the longest run of linked places ending there (aging: agefactor^hops, in
-PheromoneTable.deposit) and the robot node sends that deposit to its neighbours.
+target it lays pheromone on the longest run of linked places ending there (aging: agefactor^h with
+h = path length / straight distance, in PheromoneTable.deposit) and the robot node sends that deposit to its neighbours.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from collabots_ros.core.pheromone import Deposit, PheromoneTable
+from collabots_ros.core.pheromone import Deposit, PheromoneTable, normalised_hops
 from collabots_ros.core.topomap import TopologicalMap
 
 
@@ -39,7 +40,10 @@ class Trail:
         path = self.linked_run()
         if len(path) < 2:
             return None
-        return TrailDeposit(path, self.pheromone.deposit(path, hops=len(path) - 1))
+        # aging by the path's length over the straight distance (docs/paper.md, "ACO on real maps"), as the colony does
+        hops = normalised_hops(self.topomap.path_length(path),
+                               math.dist(self.topomap.position(path[0]), self.topomap.position(path[-1])))
+        return TrailDeposit(path, self.pheromone.deposit(path, hops=hops))
 
     def linked_run(self) -> list[int]:
         """The longest run of linked places ending at the last one (nearest_place may jump a link)."""

@@ -27,9 +27,18 @@ def test_deposit_once_on_reaching_the_target_with_aging():
     path = [m.nearest_place(x, 0.0) for x in (0.0, 0.5, 1.0, 1.5)]
     assert laid is not None and laid.path == path
     assert laid.deposit.edges == [(path[0], path[1]), (path[1], path[2]), (path[2], path[3])]
-    assert laid.deposit.amounts == pytest.approx([0.9 ** 3] * 3)  # aging: agefactor^hops, hops = 3
+    # aging normalised by the straight distance: a straight run ages as one hop, whatever its length
+    assert laid.deposit.amounts == pytest.approx([0.9] * 3)
     assert t.pheromone.tau(path[0], path[1]) > t.pheromone.params.tau_min
     assert t.visit(1.5, 0.0, on_target=True) is None and t.visit(2.0, 0.0, on_target=True) is None  # once
+
+
+def test_a_detour_ages_more_than_a_straight_run():
+    m, t = _trail()
+    for x, y in [(0.0, 0.0), (0.0, 0.5), (0.5, 0.5), (1.0, 0.5)]:  # up, then along: 1.5 m for 1.12 m straight
+        t.visit(x, y, on_target=False)
+    laid = t.visit(1.0, 0.0, on_target=True)  # and down: 2.0 m of path for 1.0 m straight
+    assert laid.deposit.amounts == pytest.approx([0.9 ** 2.0] * 4)
 
 
 def test_only_the_linked_run_ending_at_the_target_is_laid():
