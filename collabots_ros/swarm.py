@@ -372,6 +372,10 @@ class Swarm:
                 ex.spin_once(timeout_sec=0.1)
                 for c in self.procs.unexpected_exits():
                     c.expected_exit = True  # report once
+                    if c is self.world and c.proc.returncode == 0:
+                        # it ran its duration (duration + 5 sim s) before our samples got there: a loaded machine
+                        self.stop_reason = "the world ended its run"
+                        continue
                     died.append(f"{c.name} (exit {c.proc.returncode})")
                     self.say(f"swarm: {c.name} exited unexpectedly with code {c.proc.returncode}; "
                              f"the others go on. Last lines:\n{c.log_tail(5)}")
