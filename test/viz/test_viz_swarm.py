@@ -13,6 +13,7 @@ def test_swarm_run_records_markers_and_writes_the_arena_picture(tmp_path, ros_en
     out, bag = tmp_path / "run", tmp_path / "run.mcap"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "2", "--duration", "6",
            "--domain-id", ros_env["ROS_DOMAIN_ID"], "--out", str(out), "--record", str(bag), "--quiet",
+           "--real-time-factor", "1.0",  # paced: as fast as possible, the world can end before the measurement matched it
            "--record-exclude", "/robot_*/proximity"]
     r = subprocess.run(cmd, check=False, env=ros_env, capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
