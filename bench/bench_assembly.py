@@ -2,10 +2,12 @@
 against robot count, with and without layer 5; writes docs/_bench_assembly.md.
 
 Usage: python bench/bench_assembly.py [--seeds 5] [--until 150] [--counts 3 4 6 8] [--no-cliff]
+                                     [--layer5 both|on|off] [--jobs 1] [--append]
 """
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import math
 import os
@@ -58,13 +60,20 @@ def main() -> None:
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
     ap.add_argument("--counts", type=int, nargs="+", default=[3, 4, 6, 8])
     ap.add_argument("--no-cliff", action="store_true", help="robots without the cliff (drop) sensor")
+    ap.add_argument("--layer5", choices=("both", "on", "off"), default="both", help="which cases to run")
+    ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (processes); CPU time is per run")
+    ap.add_argument("--append", action="store_true", help="append the table to --out instead of replacing it")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     rows = []
     load0 = os.getloadavg()
-    cases = [(1, False), (1, True)] + [(n, a) for n in args.counts for a in (False, True)]
+    modes = {"both": (False, True), "on": (True,), "off": (False,)}[args.layer5]
+    cases = [(n, a) for n in [1, *args.counts] for a in modes]
+    with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = {(count, assemble, s): pool.submit(run, count, s, assemble, args.until, not args.no_cliff)
+                   for count, assemble in cases for s in range(args.seeds)}
     for count, assemble in cases:
-        res = [run(count, s, assemble, args.until, not args.no_cliff) for s in range(args.seeds)]
+        res = [futures[(count, assemble, s)].result() for s in range(args.seeds)]
         ok = [r for r in res if r[0]]
         row = (count, "on" if assemble else "off", f"{len(ok)}/{len(res)}",
                median_or_dash([r[6] for r in res]), median_or_dash([r[7] for r in res]),
@@ -82,7 +91,8 @@ def main() -> None:
          f" {load1[2]:.1f} at the end."),
         (f"Real pybullet (dt 1/120), the one simulation loop (sim.loop) at 10 Hz, each robot the real Controller"
         f" (layers 0-4, layer 5 = SelfAssembly when on), cliff sensor {'off' if args.no_cliff else 'on'};"
-        f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts {' '.join(map(str, args.counts))}."),
+        f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts 1 {' '.join(map(str, args.counts))};"
+         f" layer 5 {args.layer5}; {args.jobs} run(s) in parallel."),
         ("Success: 3 robots (1 for a lone robot) have reached the target within the bound: on the disc or on its"
         " perimeter ring (centre within ring radius + one body radius of the disc's centre; layer 4 rings the"
         " disc, it does not park robots on it). Time to cross: sim s until 3 robots (1) are past the trench,"
@@ -92,7 +102,8 @@ def main() -> None:
         "| robots | layer 5 | success | time to cross (s) | found (s) | time to 3 at target (s) | crossed | fell into the gap | max links | CPU s/run |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ] + ["| " + " | ".join(map(str, r)) + " |" for r in rows]
-    Path(args.out).write_text("\n".join(lines) + "\n")
+    old = Path(args.out).read_text() + "\n" if args.append and Path(args.out).exists() else ""
+    Path(args.out).write_text(old + "\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 
 
