@@ -18,7 +18,9 @@ import numpy as np
 import yaml
 
 from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
+from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.controller import Controller
+from collabots_ros.behaviour.layers import ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Perception
 from collabots_ros.sim.loop import SimLoop
@@ -141,8 +143,8 @@ class AssemblyHarness:
         bp = behaviour if behaviour is not None else BehaviourParams()
         # layer 4 rings the disc at R = radius + robot radius + ring_margin: a robot within R + one body
         # of a target's centre has reached it (on the disc or on its perimeter)
-        self._reach = [(t.center[0], t.center[1], (bp.perimeter_radius if bp.perimeter_radius is not None else
-                        t.radius + bp.robot_radius + bp.ring_margin) + bp.robot_radius) for t in scenario.targets]
+        self._reach = [(t.center[0], t.center[1], ring_radius(TargetEstimate(*t.center, t.radius, 0.0), bp)
+                        + bp.robot_radius) for t in scenario.targets]
         self.assemblies: dict[int, SelfAssembly] = {rid: SelfAssembly(rid, ap) for rid in ids} if assemble else {}
         controllers = {rid: Controller(rid, bp, np.random.default_rng([seed, rid]),
                                        assembly=self.assemblies.get(rid)) for rid in ids}

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.layers import clamp
+from collabots_ros.behaviour.layers import clamp, ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.sim.loop import SimLoop
@@ -223,7 +224,4 @@ class KinematicSwarm:
 
     def true_ring_radius(self) -> float:
         """The ring radius the swarm should form, computed from the true target radius."""
-        p = self.params
-        if p.perimeter_radius is not None:
-            return p.perimeter_radius
-        return self.target.r + p.robot_radius + p.ring_margin
+        return ring_radius(TargetEstimate(self.target.x, self.target.y, self.target.r, 0.0), self.params)
