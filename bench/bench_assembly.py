@@ -85,7 +85,8 @@ def main() -> None:
         rows.append(row)
     load1 = os.getloadavg()
     lines = [
-        "## Self-assembly on gap.yaml (`python bench/bench_assembly.py`)", "",
+        (f"## Self-assembly on gap.yaml{'' if args.layer5 == 'both' else ', layer 5 ' + args.layer5}"
+         f" (`python bench/bench_assembly.py{'' if args.layer5 == 'both' else ' --layer5 ' + args.layer5}`)"), "",
         (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end."),
