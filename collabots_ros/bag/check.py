@@ -185,7 +185,7 @@ def find_chunks(buf, size: int, start: int = len(MAGIC)) -> list[ChunkFound]:
     return found
 
 
-def _schema_problem(sc: Schema) -> str | None:
+def schema_problem(sc: Schema) -> str | None:
     if sc.encoding != SCHEMA_ENCODING:
         return None  # not ours to parse (ros2idl, protobuf, ...): kept as it is
     return check_schema_text(sc.name, sc.data)
@@ -247,7 +247,7 @@ def _check(path: Path, buf, size: int) -> FileCheck:
                 fc.unverified_chunks += not chunk.crc
                 fc.messages += sum(isinstance(r, Message) for r in chunk.records)
                 for r in chunk.records:
-                    if isinstance(r, Schema) and (why := _schema_problem(r)):
+                    if isinstance(r, Schema) and (why := schema_problem(r)):
                         fc.add("schema", f"{r.name!r} in the chunk at offset {pos}: {why}")
             else:
                 fc.damaged_chunks += 1
@@ -301,7 +301,7 @@ def _check_record(fc: FileCheck, opcode: int, body: bytes, pos: int, last_chunk:
         Header.read(stream)
     elif opcode == Opcode.SCHEMA:
         sc = Schema.read(stream)
-        if why := _schema_problem(sc):
+        if why := schema_problem(sc):
             fc.add("schema", f"{sc.name!r} at offset {pos}: {why}")
     elif opcode == Opcode.CHANNEL:
         Channel.read(stream)
@@ -335,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
                     "intact, 1 if one is damaged, 2 if one cannot be checked (missing, not MCAP).")
     parser.add_argument("bag", nargs="+", help=".mcap files or rosbag2 bag directories")
     args = parser.parse_args(argv)
-    from collabots_ros.bag.reader import bag_files
+    from collabots_ros.bag.paths import bag_files
     rc = 0
     for arg in args.bag:
         try:

@@ -14,7 +14,8 @@ from datetime import datetime, timezone
 
 from collabots_ros.bag import BagError
 from collabots_ros.bag.check import FileCheck, check_file
-from collabots_ros.bag.reader import BagReader, bag_files
+from collabots_ros.bag.paths import bag_files
+from collabots_ros.bag.reader import BagReader
 
 INDENT = " " * 19  # ros2 bag info aligns values at column 19
 

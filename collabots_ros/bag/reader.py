@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
@@ -32,6 +31,7 @@ from mcap.stream_reader import MAGIC_SIZE, read_magic
 
 from collabots_ros.bag import BagError
 from collabots_ros.bag import check as bag_check
+from collabots_ros.bag.paths import bag_files
 from collabots_ros.bag import qos as bag_qos
 
 _RECORD_HEAD = 9  # opcode (1) + length (8)
@@ -79,41 +79,6 @@ class FileSummary:
     channel_counts: dict[int, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     _messages: list[Message] | None = None  # recovered messages (no index to seek by)
-
-
-def bag_files(path: str | os.PathLike | Iterable[str | os.PathLike]) -> list[Path]:
-    """The .mcap files of a bag argument: a file, a rosbag2 directory, or several files."""
-    if not isinstance(path, (str, os.PathLike)):
-        files = [Path(p) for p in path]
-        if not files:
-            raise BagError("no bag files given")
-        for f in files:
-            if not f.is_file():
-                raise BagError(f"{f}: no such file")
-        return files
-    p = Path(path)
-    if p.is_file():
-        return [p]
-    if p.is_dir():
-        meta = p / "metadata.yaml"
-        if meta.is_file():
-            try:
-                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-                names = list(info["relative_file_paths"])
-            except (yaml.YAMLError, KeyError, TypeError) as exc:
-                raise BagError(f"{meta}: not a rosbag2 metadata.yaml ({type(exc).__name__})") from None
-            files = [p / n for n in names]
-            missing = [f.name for f in files if not f.is_file()]
-            if missing:
-                raise BagError(f"{p}: files listed in metadata.yaml are missing: {', '.join(missing)}")
-            if any(f.suffix != ".mcap" for f in files):
-                raise BagError(f"{p}: only MCAP storage is supported (files: {', '.join(names)})")
-            return files
-        files = sorted(p.glob("*.mcap"), key=lambda f: (len(f.name), f.name))
-        if not files:
-            raise BagError(f"{p}: a directory with no .mcap file and no metadata.yaml")
-        return files
-    raise BagError(f"{p}: no such file or directory")
 
 
 class BagReader:
@@ -303,7 +268,7 @@ def scan(path: Path) -> FileSummary:
     for rec in outside:  # a chunk's records have its CRC behind them; those outside only fill gaps
         _keep(rec, fs)
     for sid, sc in list(fs.schemas.items()):
-        why = bag_check._schema_problem(sc)
+        why = bag_check.schema_problem(sc)
         if why:
             del fs.schemas[sid]
             fs.dropped.append(f"schema {sc.name!r} ({why})")

@@ -5,7 +5,6 @@ needs from them. Robot 1 runs with content_filter:=false as the receiver-side-on
 """
 import math
 import sys
-import time
 from pathlib import Path
 
 import pytest
