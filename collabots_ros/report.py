@@ -48,10 +48,11 @@ def plot_series(samples: Sequence, path: Path, title: str = "") -> Path | None:
     ax1.legend(loc="best", fontsize=8)
     ax1.set_title(title or "run")
     plot_relation(ax2, [(s.delta, s.v_norm) for s in samples])
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Write a matplotlib figure as PNG (its folder made) and close it."""
     import matplotlib.pyplot as plt
     fig.tight_layout()
     path = Path(path)
@@ -96,4 +97,4 @@ def plot_experiment(runs: Sequence[Sequence], study: Sequence[dict], path: Path)
     ax3.plot(xs, [r["median_v"] for r in study], "s--", color="tab:red", label="|V|/v_max when reached")
     ax3.set_ylabel("|V| / v_max", color="tab:red")
     ax2.set_title("stopping at a desired ordering factor")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -7,3 +7,12 @@ class BagError(ValueError):
     str() is one line meant for the user and names the file where there is one. A ValueError, so
     callers that validate arguments catch it with the rest.
     """
+
+
+def error_line(prog: str, path, exc: BaseException) -> str:
+    """The one line a bag verb prints for a failure (no traceback for a user's bad or damaged file)."""
+    if isinstance(exc, BagError):
+        return f"{prog}: {exc}"
+    if isinstance(exc, OSError):
+        return f"{prog}: {exc.filename or path}: {exc.strerror or exc}"
+    return f"{prog}: {path}: unreadable ({type(exc).__name__}: {exc})"

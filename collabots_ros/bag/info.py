@@ -12,7 +12,7 @@ import argparse
 import sys
 from datetime import datetime, timezone
 
-from collabots_ros.bag import BagError
+from collabots_ros.bag import BagError, error_line
 from collabots_ros.bag.check import FileCheck, check_file
 from collabots_ros.bag.paths import bag_files
 from collabots_ros.bag.reader import BagReader
@@ -123,16 +123,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bag info: {exc}", file=sys.stderr)
             return 1
         print(format_info(reader, checks))
-    except BagError as exc:
-        print(f"bag info: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # `| head` closed the pipe: nothing left to say
         return 0
-    except OSError as exc:
-        print(f"bag info: {exc.filename or args.bag[0]}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
     except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
-        print(f"bag info: {args.bag[0]}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
+        print(error_line("bag info", args.bag[0], exc), file=sys.stderr)
         return 2
     return 0
 

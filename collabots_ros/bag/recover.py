@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from collabots_ros.bag import BagError
+from collabots_ros.bag import BagError, error_line
 from collabots_ros.bag.qos import parse_profiles
 from collabots_ros.bag.reader import BagReader
 from collabots_ros.bag.writer import BagWriter
@@ -50,14 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         n, topics, reader = recover(args.bag, args.output, args.compression)
-    except BagError as exc:
-        print(f"bag recover: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"bag recover: {exc.filename or args.bag}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
     except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
-        print(f"bag recover: {args.bag}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
+        print(error_line("bag recover", args.bag, exc), file=sys.stderr)
         return 2
     files = reader.files
     skipped = sum(f.damaged_chunks for f in files)

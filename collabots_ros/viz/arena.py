@@ -124,9 +124,10 @@ def arena_picture(scene_markers: Sequence, width_m: float, height_m: float, trac
     kills (x) and the physical links at the end."""
     if not trace.trajectories:
         return None
-    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
+
+    from collabots_ros.report import save_figure
 
     fig, ax = scene_axes(width_m, height_m)
     draw_markers(ax, scene_markers)
@@ -156,9 +157,4 @@ def arena_picture(scene_markers: Sequence, width_m: float, height_m: float, trac
              Line2D([], [], color=palette.LINK, lw=2.5, label=f"link ({len(trace.ever_linked)} ever)")]
     layer_legend(ax, extra)
     ax.set_title(title or "arena", fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
