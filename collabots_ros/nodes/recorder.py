@@ -79,6 +79,17 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return ours, ros
 
 
+def command_line(argv: list[str] | None, parse_args) -> tuple[argparse.Namespace, list[str], list[int]]:
+    """(our parsed arguments, argv for rclpy.init, stop): SIGINT/SIGTERM append to stop instead of raising,
+    so a recording or a replay ends between two messages, its file complete."""
+    ours, ros_argv = split_ros_args(list(sys.argv if argv is None else argv))
+    args = parse_args(ours)
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    return args, ros_argv, stop
+
+
 class Recorder(Node):
     """Discovers matching topics periodically and writes every raw message it receives."""
 
@@ -165,12 +176,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    ours, ros_argv = split_ros_args(argv)
-    args = parse_args(ours)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    args, ros_argv, stop = command_line(argv, parse_args)
     output = args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
     try:
         selection = TopicFilter(include=() if args.all else tuple(args.topics or TopicFilter().include),

@@ -10,7 +10,6 @@ CRC) stops there with one line saying how many messages were published before it
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -24,7 +23,7 @@ from collabots_ros.bag import qos as bag_qos
 from collabots_ros.bag.reader import BagReader, Topic
 from collabots_ros.bag.schema import import_message_type
 from collabots_ros.bag.topics import Remap, TopicFilter
-from collabots_ros.nodes.recorder import qos_from_dict, split_ros_args
+from collabots_ros.nodes.recorder import command_line, qos_from_dict
 
 QUEUE_DEPTH = 100  # rosbag2 offers keep_last 10; deeper so a burst of a reliable topic is not overwritten
 _SLICE = 0.05  # longest uninterrupted sleep [s]: bounds the reaction to Ctrl-C and the /clock jitter
@@ -162,12 +161,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    ours, ros_argv = split_ros_args(argv)
-    args = parse_args(ours)
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    args, ros_argv, stop = command_line(argv, parse_args)
     try:
         reader = BagReader(args.bag[0] if len(args.bag) == 1 else args.bag, recover=args.recover)
         exclude = tuple(args.exclude) + (("/clock",) if args.clock > 0 else ())
