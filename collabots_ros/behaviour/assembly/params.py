@@ -5,15 +5,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from collabots_ros.behaviour.params import BehaviourError
+from collabots_ros.behaviour.params import BehaviourError, BehaviourParams
 from collabots_ros.behaviour.perception import Neighbour
+
+_BODY = BehaviourParams()
 
 
 @dataclass(frozen=True)
 class AssemblyParams:
-    robot_radius: float = 0.08  # m
-    max_omega: float = 1.5  # rad/s
-    k_heading: float = 2.0  # omega = k_heading * heading error
+    # the body and its steering law are the controller's: one default each (BehaviourParams)
+    robot_radius: float = _BODY.robot_radius  # m
+    max_omega: float = _BODY.max_omega  # rad/s
+    k_heading: float = _BODY.k_heading  # omega = k_heading * heading error
     travel_speed: float = 0.2  # m/s to the meeting point
     chain_speed: float = 0.2  # m/s of the linked chain
     dock_speed: float = 0.06  # m/s for the last centimetres into contact

@@ -12,7 +12,7 @@ from enum import Enum
 from typing import TYPE_CHECKING
 
 from collabots_ros.behaviour.assembly.consensus import circular_mean, vote
-from collabots_ros.behaviour.layers import Memory, Wish
+from collabots_ros.behaviour.layers import Memory, Wish, clamp
 from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
 from collabots_ros.behaviour.perimeter import wrap
 
@@ -219,7 +219,7 @@ def update_vote(a: SelfAssembly, p: Perception, peers: Peers) -> None:
 
 
 def turn(a: SelfAssembly, err: float) -> float:
-    return max(-a.params.max_omega, min(a.params.max_omega, a.params.k_heading * err))
+    return clamp(a.params.k_heading * err, a.params.max_omega)
 
 
 def goto(a: SelfAssembly, p: Perception, x: float, y: float, speed: float) -> Wish:
