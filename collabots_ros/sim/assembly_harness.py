@@ -23,6 +23,7 @@ from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.layers import ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Perception
+from collabots_ros.sim import SimError
 from collabots_ros.sim.loop import SimLoop
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import Scenario
@@ -36,7 +37,7 @@ GAP_YAML = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "gap.y
 def gap_scenario(count: int, seed: int, path: Path = GAP_YAML, start_radius: float | None = None) -> Scenario:
     """gap.yaml with another robot count and seed (the seed moves the sampled starts and headings)."""
     if count < 1:
-        raise ValueError(f"gap_scenario: count must be >= 1 (got {count})")
+        raise SimError(f"gap_scenario: count must be >= 1 (got {count})")
     d = yaml.safe_load(Path(path).read_text())
     d["seed"], d["robots"]["count"] = int(seed), int(count)
     if start_radius is not None:
@@ -53,7 +54,7 @@ class HarnessParams:
     def __post_init__(self) -> None:
         for name in ("control_period", "comm_range"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"HarnessParams.{name}: must be > 0 (got {getattr(self, name)!r})")
+                raise SimError(f"HarnessParams.{name}: must be > 0 (got {getattr(self, name)!r})")
 
 
 class WorldBodies:

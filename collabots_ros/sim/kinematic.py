@@ -19,6 +19,7 @@ from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.layers import clamp, ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Perception
+from collabots_ros.sim import SimError
 from collabots_ros.sim.loop import SimLoop
 
 __all__ = ["Disc", "KinematicSwarm", "KinematicWorld", "WorldParams", "scatter"]
@@ -46,9 +47,9 @@ class WorldParams:
     def validate(self) -> WorldParams:
         for name in ("dt", "arena_half", "comm_range", "range_max", "light_scale"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"WorldParams.{name} must be > 0, got {getattr(self, name)}")
+                raise SimError(f"WorldParams.{name} must be > 0, got {getattr(self, name)}")
         if self.n_rays < 1:
-            raise ValueError(f"WorldParams.n_rays must be >= 1, got {self.n_rays}")
+            raise SimError(f"WorldParams.n_rays must be >= 1, got {self.n_rays}")
         return self
 
 

@@ -28,6 +28,7 @@ from collabots_ros.behaviour.perception import (
     Neighbour,
     Perception,
 )
+from collabots_ros.sim import SimError
 
 __all__ = ["Medium", "Physics", "SimLoop"]
 
@@ -69,7 +70,7 @@ class Medium:
 
     def __init__(self, comm_range: float) -> None:
         if not comm_range > 0:
-            raise ValueError(f"comm_range: must be > 0 (got {comm_range!r})")
+            raise SimError(f"comm_range: must be > 0 (got {comm_range!r})")
         self.comm_range = float(comm_range)
         self._sent: dict[int, _Sent] = {}  # sender -> what it sent last tick
         self._heard: dict[int, dict[int, Neighbour]] = {}  # receiver -> latest RobotState per sender

@@ -17,7 +17,7 @@ import pybullet as p
 
 from collabots_ros.behaviour.layers import clamp
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.sim import sensors, terrain
+from collabots_ros.sim import SimError, sensors, terrain
 from collabots_ros.sim.drive import GRAVITY, DriveLimits, drive
 from collabots_ros.sim.scenario import Scenario
 
@@ -61,24 +61,24 @@ class WorldParams:
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"WorldParams.{f.name}: must be a finite number (got {v!r})")
+                raise SimError(f"WorldParams.{f.name}: must be a finite number (got {v!r})")
         positive = ("time_step", "robot_radius", "robot_height", "robot_mass", "max_speed", "max_omega",
                     "max_accel", "max_alpha", "proximity_range", "cmd_timeout", "traction_mu",
                     "max_drive_force", "motor_tau", "link_max_force", "cliff_ahead", "cliff_range")
         for name in positive:
             if getattr(self, name) <= 0:
-                raise ValueError(f"WorldParams.{name}: must be > 0 (got {getattr(self, name)!r})")
+                raise SimError(f"WorldParams.{name}: must be > 0 (got {getattr(self, name)!r})")
         for name in ("odom_noise", "light_noise", "proximity_noise", "attach_tolerance"):
             if getattr(self, name) < 0:
-                raise ValueError(f"WorldParams.{name}: must be >= 0 (got {getattr(self, name)!r})")
+                raise SimError(f"WorldParams.{name}: must be >= 0 (got {getattr(self, name)!r})")
         if self.time_step > 0.02:
-            raise ValueError(f"WorldParams.time_step: must be <= 0.02 s for stable contacts (got {self.time_step})")
+            raise SimError(f"WorldParams.time_step: must be <= 0.02 s for stable contacts (got {self.time_step})")
         if int(self.proximity_rays) != self.proximity_rays or self.proximity_rays < 1:
-            raise ValueError(f"WorldParams.proximity_rays: must be an integer >= 1 (got {self.proximity_rays!r})")
+            raise SimError(f"WorldParams.proximity_rays: must be an integer >= 1 (got {self.proximity_rays!r})")
         for name in ("solver_iterations", "solver_iterations_unlinked"):
             v = getattr(self, name)
             if int(v) != v or v < 1:
-                raise ValueError(f"WorldParams.{name}: must be an integer >= 1 (got {v!r})")
+                raise SimError(f"WorldParams.{name}: must be an integer >= 1 (got {v!r})")
 
 
 def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
@@ -105,7 +105,7 @@ class World:
         self.params = params if params is not None else WorldParams()
         pr = self.params
         if scenario.robots.min_spacing < 2 * pr.robot_radius:
-            raise ValueError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
+            raise SimError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
                              f"{2 * pr.robot_radius:g} so bodies do not spawn overlapping "
                              f"(got {scenario.robots.min_spacing:g})")
         self._cid = p.connect(p.GUI if gui else p.DIRECT)
@@ -150,13 +150,13 @@ class World:
         Headings are `yaws` when given (one per robot), else drawn from the scenario seed.
         """
         if self._spawned:
-            raise ValueError("spawn_robots: robots already spawned")
+            raise SimError("spawn_robots: robots already spawned")
         pr, c = self.params, self._cid
         pts = self.scenario.start_positions()
         if yaws is None:
             yaws = np.random.default_rng(self.scenario.seed + 1).uniform(-math.pi, math.pi, len(pts))
         elif len(yaws) != len(pts):
-            raise ValueError(f"spawn_robots: yaws must have one entry per robot ({len(pts)}, got {len(yaws)})")
+            raise SimError(f"spawn_robots: yaws must have one entry per robot ({len(pts)}, got {len(yaws)})")
         shape = self._robot_shape()
         body = -1
         for rid, ((x, y), yaw) in enumerate(zip(pts, yaws)):
@@ -205,7 +205,7 @@ class World:
 
     def _check(self, robot_id: int) -> int:
         if not (0 <= int(robot_id) < len(self._alive)) or not self._alive[int(robot_id)]:
-            raise ValueError(f"robot_id {robot_id}: no such robot (alive: {self.robot_ids})")
+            raise SimError(f"robot_id {robot_id}: no such robot (alive: {self.robot_ids})")
         return int(self._bodies[int(robot_id)])
 
     @property
@@ -235,7 +235,7 @@ class World:
         """Commanded (v, omega), clipped to max_speed / max_omega; `stamp` = sim time it was sent [now]."""
         self._check(robot_id)
         if not (math.isfinite(v) and math.isfinite(omega)):
-            raise ValueError(f"set_command: v and omega must be finite (got v={v!r}, omega={omega!r})")
+            raise SimError(f"set_command: v and omega must be finite (got v={v!r}, omega={omega!r})")
         pr = self.params
         self._v_cmd[robot_id] = clamp(float(v), pr.max_speed)
         self._w_cmd[robot_id] = clamp(float(omega), pr.max_omega)
@@ -244,7 +244,7 @@ class World:
     # -- stepping --------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         if n < 0:
-            raise ValueError(f"step: n must be >= 0 (got {n})")
+            raise SimError(f"step: n must be >= 0 (got {n})")
         for _ in range(int(n)):
             self._drive()
             p.stepSimulation(physicsClientId=self._cid)

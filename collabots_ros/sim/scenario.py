@@ -14,6 +14,8 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import yaml
 
+from collabots_ros.sim import SimError
+
 __all__ = [
     "ScenarioError",
     "Arena",
@@ -32,7 +34,7 @@ __all__ = [
 Vec2 = tuple[float, float]
 
 
-class ScenarioError(ValueError):
+class ScenarioError(SimError):
     """A scenario file or dict that does not match the schema; the message names the key path."""
 
 

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from collabots_ros.sim import SimError
 from collabots_ros.sim.scenario import Target
 
 RAY_OFFSET = 0.002  # m; proximity rays start this far outside the hull, so they never hit the own body
@@ -27,7 +28,7 @@ __all__ = [
 def ray_angles(n: int) -> np.ndarray:
     """n evenly spaced bearings in the robot frame, 0 = straight ahead, counter-clockwise."""
     if n < 1:
-        raise ValueError(f"proximity_rays: must be >= 1 (got {n})")
+        raise SimError(f"proximity_rays: must be >= 1 (got {n})")
     return 2.0 * np.pi * np.arange(n) / n
 
 
