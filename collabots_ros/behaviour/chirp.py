@@ -1,16 +1,39 @@
-"""Come-hither chirps: relay by hop count, and the target estimate they carry.
+"""Come-hither chirps: plausibility, relay by hop count, and the target estimate they carry.
 
 A chirp spreads through the swarm by relay only: each robot re-chirps each (origin, seq) at most
 once, with hops + 1 (never beyond max_hops) and strength * chirp_decay.
+
+Before a chirp is used or relayed it must be plausible (docs/behaviour.md, "Trusting a chirp"):
+- its sender is a robot heard on /swarm/pose (a fresh RobotState) near where the chirp says it is;
+- a hops-0 chirp comes from its origin;
+- a target chirp is backed by the sender's own RobotState (it advertises the same target area);
+- an ASSEMBLE meeting point lies inside the arena this robot knows and near the sender.
+A target learnt from chirps is *confirmed* once two distinct heard senders backed it (or this robot's
+own ground sensor touched it, or it probed it); until then it may be approached and ringed, but it is
+never committed (it fades out with the calls), this robot does not originate calls for it and relays
+it at half strength. Estimates of several origins are combined by their median, not taken from the
+first.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass, field
 
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, ChirpOut
+from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, ChirpOut, Neighbour
+
+# a chirp's sender position may differ from its last RobotState by this plus 2 * max_speed * age
+POSITION_SLACK = 0.3  # m: odometry noise and one state period of motion
+# a sender's advertised target agrees with the chirp's when their centres are within max(radius, this)
+TARGET_AGREEMENT = 0.3  # m
+# a sender's RobotState older than this many neighbour_ttl does not vouch for its chirps
+STATE_AGE_TTLS = 4.0
+# an ASSEMBLE meeting point lies at most this far from the sender per hop (the caller meets meet_back behind)
+MEET_REACH = 3.0  # m
+UNCONFIRMED_RELAY = 0.5  # relay strength factor of a call this robot has not confirmed
+CONFIRMING_SENDERS = 2  # distinct heard senders that confirm a target
 
 
 @dataclass
@@ -22,6 +45,13 @@ class TargetEstimate:
     radius: float
     heard: float  # last time (s) a chirp confirmed it, or the time it was probed
     committed: bool = False  # probed it or reached its ring: never expires
+    told: bool = False  # learnt from chirps (False: this robot's own probe)
+    senders: dict[int, float] = field(default_factory=dict)  # heard senders that backed it -> last time
+    grounded: bool = False  # this robot's own ground sensor touched the disc of this estimate
+
+    @property
+    def confirmed(self) -> bool:
+        return not self.told or self.grounded or len(self.senders) >= CONFIRMING_SENDERS
 
 
 def fuse_estimate(
@@ -37,7 +67,7 @@ def fuse_estimate(
     if not (math.isfinite(chirp.target_radius) and chirp.target_radius > 0):
         return target
     if target is None:
-        return TargetEstimate(chirp.target_x, chirp.target_y, chirp.target_radius, t)
+        return TargetEstimate(chirp.target_x, chirp.target_y, chirp.target_radius, t, told=True)
     if math.hypot(chirp.target_x - target.x, chirp.target_y - target.y) > target.radius:
         return target
     target.x += gain * (chirp.target_x - target.x)
@@ -47,24 +77,79 @@ def fuse_estimate(
     return target
 
 
+@dataclass(frozen=True)
+class Arena:
+    """The rectangle this robot knows it lives in (world frame, m)."""
+
+    x_min: float
+    y_min: float
+    x_max: float
+    y_max: float
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.x_min <= x <= self.x_max and self.y_min <= y <= self.y_max
+
+
+def implausible(c: ChirpHeard, neighbours: dict[int, Neighbour], t: float, params: BehaviourParams,
+                arena: Arena | None) -> str | None:
+    """Why a chirp must not be used or relayed (a reason to count), or None. Static checks (finite
+    values, ids, strength) are the node's (neighbourhood.check_chirp); these need what the robot heard."""
+    n = neighbours.get(c.sender)
+    if n is None or t - n.stamp > STATE_AGE_TTLS * params.neighbour_ttl:
+        return "chirp sender not heard on /swarm/pose"
+    age = abs(t - n.stamp)
+    if math.hypot(c.x - n.x, c.y - n.y) > POSITION_SLACK + 2.0 * params.max_speed * age:
+        return "chirp sender not where its RobotState says"
+    if c.hops == 0 and c.origin != c.sender:
+        return "hops-0 chirp not from its origin"
+    if c.kind == ChirpKind.ASSEMBLE:
+        if arena is not None and not arena.contains(c.target_x, c.target_y):
+            return "meeting point outside the arena"
+        if math.hypot(c.target_x - c.x, c.target_y - c.y) > MEET_REACH * (c.hops + 1):
+            return "meeting point far from the sender"
+    return None
+
+
+def backed(c: ChirpHeard, n: Neighbour) -> bool | None:
+    """Does the sender's RobotState advertise the chirp's target area? None: it advertises none (yet)."""
+    if not (math.isfinite(n.target_x) and math.isfinite(n.target_y)):
+        return None
+    return math.hypot(c.target_x - n.target_x, c.target_y - n.target_y) <= max(c.target_radius, TARGET_AGREEMENT)
+
+
 @dataclass
 class ChirpRelay:
     """One robot's chirp memory: which calls it already relayed, and its own call sequence."""
 
     robot_id: int
     params: BehaviourParams
+    arena: Arena | None = None  # None: no arena check (the distance to the sender is still checked)
     seq: int = 0
     last_own: float = -math.inf
     seen: dict[tuple[int, int], float] = field(default_factory=dict)
     assemble_calls: list[ChirpHeard] = field(default_factory=list)  # for the assembly layer (5)
+    accepted: list[ChirpHeard] = field(default_factory=list)  # this tick's plausible chirps
+    origins: dict[int, tuple[float, float, float, float]] = field(default_factory=dict)  # origin -> x, y, r, t
+    rejected: dict[str, int] = field(default_factory=dict)  # reason -> count (since start)
+    unbacked: int = 0  # target chirps held back: the sender's RobotState advertised no target yet
+    fresh_rejections: list[str] = field(default_factory=list)  # this tick's, for the node's counters
+
+    def _reject(self, reason: str) -> None:
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self.fresh_rejections.append(reason)
 
     def receive(
-        self, t: float, chirps: list[ChirpHeard], target: TargetEstimate | None
+        self, t: float, chirps: list[ChirpHeard], target: TargetEstimate | None,
+        neighbours: dict[int, Neighbour] | None = None,
     ) -> tuple[list[ChirpOut], TargetEstimate | None]:
-        """Relay the new chirps once each and fold their target estimate into ``target``."""
+        """Check, relay the new plausible chirps once each, and fold their target estimates into ``target``.
+
+        ``neighbours`` are the RobotStates heard (Perception.neighbours); None skips the plausibility
+        checks (a caller that has made them)."""
         p = self.params
         relays: list[ChirpOut] = []
-        self.assemble_calls = []
+        self.assemble_calls, self.accepted, self.fresh_rejections = [], [], []
+        told: list[ChirpHeard] = []
         # strongest first: the shortest relay path of a call is the one relayed
         for c in sorted(chirps, key=lambda c: -c.strength):
             key = (c.origin, c.seq)
@@ -72,24 +157,68 @@ class ChirpRelay:
                 continue
             if t - c.stamp > p.chirp_ttl or c.strength < p.min_strength:
                 continue
+            is_target = c.kind in (ChirpKind.COME_HITHER, ChirpKind.TARGET_FOUND)
+            if neighbours is not None:
+                reason = implausible(c, neighbours, t, p, self.arena)
+                if reason is None and is_target:
+                    ok = backed(c, neighbours[c.sender])
+                    if ok is None:
+                        self.unbacked += 1  # not seen: a later copy (next seq) may be backed
+                        continue
+                    if not ok:
+                        reason = "target chirp not backed by the sender's RobotState"
+                if reason is not None:
+                    self._reject(reason)
+                    continue
             self.seen[key] = t
-            if c.kind in (ChirpKind.COME_HITHER, ChirpKind.TARGET_FOUND):
-                target = fuse_estimate(target, c, t, p.estimate_gain)
+            self.accepted.append(c)
+            strength = c.strength * p.chirp_decay
+            if is_target:
+                if math.isfinite(c.target_radius) and c.target_radius > 0:
+                    told.append(c)
+                    self.origins[c.origin] = (c.target_x, c.target_y, c.target_radius, t)
             elif c.kind == ChirpKind.ASSEMBLE:
                 self.assemble_calls.append(c)
             if c.hops + 1 <= p.max_hops:
                 relays.append(
                     ChirpOut(
                         kind=int(c.kind), origin=c.origin, target_x=c.target_x, target_y=c.target_y,
-                        target_radius=c.target_radius, strength=c.strength * p.chirp_decay,
-                        hops=c.hops + 1, seq=c.seq,
+                        target_radius=c.target_radius, strength=strength, hops=c.hops + 1, seq=c.seq,
                     )
                 )
+        target = self._fold(t, told, target)
+        if target is not None and target.told and not target.confirmed:
+            for r in relays:
+                if r.kind != ChirpKind.ASSEMBLE:
+                    r.strength *= UNCONFIRMED_RELAY
         # forget keys long after any copy of them could still be travelling
         horizon = t - 4.0 * p.chirp_ttl
         if len(self.seen) > 256:
             self.seen = {k: s for k, s in self.seen.items() if s >= horizon}
+        self.origins = {o: e for o, e in self.origins.items() if t - e[3] <= p.chirp_ttl}
         return relays, target
+
+    def _fold(self, t: float, told: list[ChirpHeard], target: TargetEstimate | None) -> TargetEstimate | None:
+        """The median of the fresh origins' estimates in this target's area (a robot's own probe stays)."""
+        if not told:
+            return target
+        if target is None:
+            first = told[0]
+            target = TargetEstimate(first.target_x, first.target_y, first.target_radius, t, told=True)
+        area = [c for c in told if math.hypot(c.target_x - target.x, c.target_y - target.y) <= target.radius]
+        if not area:
+            return target  # calls about a different area: ignored, never averaged with this one
+        target.heard = t
+        for c in area:
+            target.senders[c.sender] = t
+        target.senders = {s: h for s, h in target.senders.items() if t - h <= self.params.chirp_ttl}
+        if target.told:
+            est = [e for e in self.origins.values()
+                   if math.hypot(e[0] - target.x, e[1] - target.y) <= target.radius]
+            target.x = statistics.median(e[0] for e in est)
+            target.y = statistics.median(e[1] for e in est)
+            target.radius = statistics.median(e[2] for e in est)
+        return target
 
     def own_chirp(self, t: float, target: TargetEstimate) -> ChirpOut | None:
         """A new come-hither call (hops 0, strength 1) once every chirp_period."""

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import ChirpRelay
+from collabots_ros.behaviour.chirp import Arena, ChirpRelay
 from collabots_ros.behaviour.layers import (
     AssemblyLayer,
     AvoidLayer,
@@ -43,6 +43,7 @@ class Controller:
         rng: np.random.Generator,
         *,
         assembly: Behaviour | None = None,
+        arena: Arena | None = None,
     ) -> None:
         self.robot_id = int(robot_id)
         self.params = params.validate()
@@ -51,7 +52,7 @@ class Controller:
             robot_id=self.robot_id,
             probe=TargetProbe(probe_timeout=params.probe_timeout, probe_max_chord=params.probe_max_chord),
         )
-        self.relay = ChirpRelay(self.robot_id, params)
+        self.relay = ChirpRelay(self.robot_id, params, arena)
         self.layers: list[Behaviour] = [
             AvoidLayer(params),
             WanderLayer(params, rng),
@@ -87,8 +88,14 @@ class Controller:
             if n.on_target and not (math.isfinite(n.target_x) and math.isfinite(n.target_y))
         ]
         m.claimant = min(claimants, key=lambda n: n.robot_id) if claimants else None
-        relays, m.target = self.relay.receive(p.t, p.chirps, m.target)
-        if m.target is not None and not m.target.committed and p.t - m.target.heard > prm.chirp_ttl:
+        relays, m.target = self.relay.receive(p.t, p.chirps, m.target, p.neighbours)
+        p.chirps = list(self.relay.accepted)  # layer 5 hears only plausible calls
+        t = m.target
+        if t is not None and p.on_target and math.hypot(p.x - t.x, p.y - t.y) <= t.radius + prm.robot_radius:
+            t.grounded = True  # own ground sensor on this estimate's disc: confirmed
+        if t is not None and not t.confirmed:
+            t.committed = False  # an unconfirmed call is approached, never committed to
+        if t is not None and not t.committed and p.t - t.heard > prm.chirp_ttl:
             m.target = None  # the call faded out: back to searching
         return relays
 
@@ -102,7 +109,7 @@ class Controller:
         unprotected = layer == 5 and bool(getattr(top, "unprotected", False))
         safe = wish if unprotected else protect(wish, p, m, self.params)  # protection has the last word
         chirps.extend(getattr(top, "outbox", []))  # layer 5's own ASSEMBLE calls
-        if m.target is not None and (m.on_ring or m.target.committed):
+        if m.target is not None and m.target.confirmed and (m.on_ring or m.target.committed):
             own = self.relay.own_chirp(p.t, m.target)
             if own is not None:
                 chirps.append(own)

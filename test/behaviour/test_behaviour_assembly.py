@@ -190,8 +190,8 @@ def test_plugs_into_the_controller_as_layer_5():
     c = Controller(0, BehaviourParams(), np.random.default_rng(0), assembly=s)
     act = c.step(Perception(t=0.0, x=1.0, y=1.0, yaw=0.0, ranges=np.full(8, 1.0),
                             ray_angles=np.linspace(0, 2 * math.pi, 8, endpoint=False),
-                            chirps=[call(7, 2.0, 1.0)]))
-    assert act.layer == Layer.ASSEMBLY and act.v > 0
+                            chirps=[call(7, 2.0, 1.0)], neighbours={7: Neighbour(7, 0.0, 0.0)}))
+    assert act.layer == Layer.ASSEMBLY and act.v > 0  # the caller is heard where its chirp says
     assert s.phase is Phase.GOTO
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from collabots_ros.behaviour.chirp import ChirpRelay, TargetEstimate, fuse_estimate
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Perception
+from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Neighbour, Perception
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, diameter_estimate
 
 P = BehaviourParams()
@@ -20,7 +20,8 @@ def heard(origin=7, seq=1, hops=0, strength=1.0, stamp=0.0, tx=1.0, ty=2.0, tr=0
 def test_relay_once_with_hops_and_decay():
     r = ChirpRelay(0, P)
     out, tgt = r.receive(0.1, [heard(hops=2, strength=0.5)], None)
-    assert len(out) == 1 and out[0].hops == 3 and out[0].strength == pytest.approx(0.4)
+    # 0.5 * chirp_decay, halved again: a call heard from one sender only is not confirmed
+    assert len(out) == 1 and out[0].hops == 3 and out[0].strength == pytest.approx(0.2)
     assert (out[0].origin, out[0].seq, out[0].target_x) == (7, 1, 1.0)
     assert (tgt.x, tgt.y, tgt.radius) == (1.0, 2.0, 0.3)
     again, _ = r.receive(0.2, [heard(hops=1, strength=0.8)], tgt)  # same (origin, seq) by another path
@@ -118,6 +119,7 @@ def test_controller_wanders_then_answers_a_call_and_relays_it():
     a = c.step(p)
     assert a.layer == Layer.WANDER and a.chirps == []
     p.t, p.chirps = 0.1, [heard(origin=9, hops=0, stamp=0.0, tx=3.0, ty=0.0, tr=0.3)]
+    p.neighbours = {9: Neighbour(9, 0.0, 0.0, stamp=0.1, target_x=3.0, target_y=0.0)}  # the caller, heard
     a = c.step(p)
     assert a.layer == Layer.CONGREGATE
     assert [(o.origin, o.hops) for o in a.chirps] == [(9, 1)]
@@ -148,13 +150,19 @@ def test_relay_chain_calls_an_isolated_robot_only_through_a_relay():
         links = {"A": ["B"], "B": ["A", "C"], "C": ["B"]}  # who hears whom
         pos = {"A": (0.4, 0.0), "B": (2.0, 0.0), "C": (4.0, 0.0)}
         inbox = {k: [] for k in ctl}
+        states = {k: {} for k in ctl}  # the RobotStates each robot heard last tick
         called_at, hops = {}, {}
         for k in range(30):
             t = 0.1 * k
             outbox = {}
             for name, c in ctl.items():
-                p = Perception(t=t, x=pos[name][0], y=pos[name][1], yaw=0.0, chirps=inbox[name])
-                outbox[name] = c.step(p).chirps
+                p = Perception(t=t, x=pos[name][0], y=pos[name][1], yaw=0.0, chirps=inbox[name],
+                               neighbours=states[name])
+                a = c.step(p)
+                outbox[name] = a.chirps
+                for rx in links[name]:
+                    states[rx][c.robot_id] = Neighbour(c.robot_id, *pos[name], stamp=t, target_x=a.state.target_x,
+                                                       target_y=a.state.target_y)
                 if c.memory.target is not None and name not in called_at:
                     called_at[name] = t
                     hops[name] = min((h.hops for h in inbox[name]), default=None)
