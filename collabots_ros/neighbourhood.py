@@ -178,16 +178,19 @@ class Neighbourhood:
         self.rejected += 1
         self.reject_reasons[reason] = self.reject_reasons.get(reason, 0) + 1
 
-    def in_range(self, sender: int, x: float, y: float, own_x: float, own_y: float, now: float) -> bool:
-        """The exact distance check; counts the outcome. Own echoes are neither counted nor kept."""
+    def in_range(self, sender: int, x: float, y: float, own_x: float, own_y: float, now: float,
+                 hear: bool = True) -> bool:
+        """The exact distance check; counts the outcome. Own echoes are neither counted nor kept.
+        hear: the sender joins `heard` (a RobotState; a chirp alone names a sender it may not be)."""
         if sender == self.robot_id:
             return False
         if math.hypot(x - own_x, y - own_y) > self.comm_range:
             self.out_of_range += 1
             return False
         self.delivered += 1
-        self.heard.add(sender)
-        self.last_heard[sender] = now
+        if hear:
+            self.heard.add(sender)
+            self.last_heard[sender] = now
         return True
 
     def recent(self, now: float, window: float = 1.0) -> int:

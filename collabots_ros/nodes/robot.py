@@ -9,6 +9,7 @@ neighbourhood); every message is then checked for exact distance and validity, a
 from __future__ import annotations
 
 import math
+import signal
 import sys
 
 import numpy as np
@@ -33,6 +34,7 @@ from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
+from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.narration import PhaseLog
 from collabots_ros.behaviour.params import BehaviourParams
@@ -126,7 +128,9 @@ class RobotNode(Node):
         # layer 5: its link requests go to the world's /world/link service, answers come back to it
         self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY))
                          if bool(p["assembly"]) else None)
-        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly)
+        # the arena this robot knows (its map's extent): meeting points outside it are rejected
+        arena = Arena(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
+        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly, arena=arena)
         self.phase_log = PhaseLog()
         self.link_client = self.create_client(Link, "/world/link")
         self._link_pending: set[tuple[int, bool]] = set()
@@ -222,18 +226,19 @@ class RobotNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _heard(self, sender: int, reason: str | None, x: float, y: float, now: float) -> bool:
-        """Counts the message: rejected (why), out of range, or delivered (True)."""
+    def _heard(self, sender: int, reason: str | None, x: float, y: float, now: float, state: bool = False) -> bool:
+        """Counts the message: rejected (why), out of range, or delivered (True). Only a RobotState makes
+        its sender heard: a chirp or deposit names a sender it may not be."""
         if reason:
             self.hood.reject(reason)
             return False
-        return self.hood.in_range(sender, x, y, *convert.odom_xy(self.odom), now)
+        return self.hood.in_range(sender, x, y, *convert.odom_xy(self.odom), now, hear=state)
 
     def _on_state(self, m: RobotState) -> None:
         if m.robot_id == self.robot_id:
             return
         now = self._now()
-        if self._heard(m.robot_id, convert.state_reject_reason(m, self.limits), m.x, m.y, now):
+        if self._heard(m.robot_id, convert.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
             self.neighbours[m.robot_id] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
 
     def _on_chirp(self, m: Chirp) -> None:
@@ -261,6 +266,8 @@ class RobotNode(Node):
         action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
                                                          self.cliff, dict(self.neighbours), chirps))
         self.last_action = action
+        for reason in self.controller.relay.fresh_rejections:
+            self.hood.reject(reason)  # implausible chirps count with the node's own rejections
         x, y = convert.odom_xy(self.odom)
         log = self.get_logger()
         if line := self.phase_log.probe(self.controller.memory, x, y, now):
@@ -356,16 +363,30 @@ def main(args: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a publish raced the signal handler's shutdown ("publisher's context is invalid"): a stop
     finally:
-        for node in nodes:
-            print(node.summary(), file=sys.stderr, flush=True)
-            try:
-                node.cmd_pub.publish(Twist())  # leave the body stopped
-            except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
-                pass
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _close(nodes)
     return 0
+
+
+def _close(nodes: list[RobotNode]) -> None:
+    """Summaries, a stopped body, and shutdown, without a traceback whatever signal arrives meanwhile."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)  # already stopping: a second signal must not cut the summary
+    for node in nodes:
+        try:
+            print(node.summary(), file=sys.stderr, flush=True)
+            node.cmd_pub.publish(Twist())  # leave the body stopped
+        except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
+            pass
+        try:
+            node.destroy_node()
+        except Exception:  # noqa: BLE001, S110
+            pass
+    rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import sys
 import threading
 import time
@@ -280,7 +281,20 @@ def main(args: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a publish raced the signal handler's shutdown ("publisher's context is invalid"): a stop
     finally:
+        _close(node, executor, spinner)
+    return 0
+
+
+def _close(node, executor, spinner) -> None:
+    """Shut down without a traceback whatever signal arrives meanwhile (a second SIGINT, a SIGTERM)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)  # already stopping: a further signal must not interrupt that
+    try:
         if node is not None:
             node.world.close()
             print(f"world: stopped at sim time {node.world.sim_time:.1f} s", file=sys.stderr, flush=True)
@@ -289,8 +303,9 @@ def main(args: list[str] | None = None) -> int:
             spinner.join(timeout=2.0)  # a spinner still inside rcl at exit aborts the process ("terminate called")
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
+        pass
+    rclpy.try_shutdown()
 
 
 if __name__ == "__main__":
