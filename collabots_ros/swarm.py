@@ -19,7 +19,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from collabots_ros.behaviour.perception import Layer
@@ -86,6 +86,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out", default="out/swarm", help="directory for logs, series, plot [out/swarm]")
     ap.add_argument("--progress", type=float, default=5.0, help="sim s between progress lines [5]")
     ap.add_argument("--demo", action="store_true", help="the default demo (see README)")
+    ap.add_argument("--wedged-after", type=float, default=5.0,
+                    help="sim s without a RobotState after which a live robot process counts as wedged [5]")
+    ap.add_argument("--restart-wedged", action="store_true",
+                    help="restart a wedged robot process (it is still reported, and the run exits 1)")
     ap.add_argument("--quiet", action="store_true")
     hosts = ap.add_argument_group("a swarm over several hosts (docs/deployment.md)")
     part = hosts.add_mutually_exclusive_group()
@@ -207,6 +211,7 @@ class RunResult:
     plot_png: str | None
     bag: str | None
     arena_png: str | None = None
+    wedged: list[int] = field(default_factory=list)  # robots whose process was alive but silent
 
 
 class Swarm:
@@ -230,6 +235,8 @@ class Swarm:
         self.out.mkdir(parents=True, exist_ok=True)
         self.procs = ProcessGroup(log_dir=self.out / "logs")
         self.robot_children: dict[int, object] = {}
+        self.robot_cmds: dict[str, tuple[list[str], dict[str, str]]] = {}  # child name -> (cmd, env): restarts
+        self.wedged: set[int] = set()
         self.stop_reason = ""
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
@@ -313,6 +320,7 @@ class Swarm:
                                              *self._robot_args()]
                 name = f"robots_{group[0]}-{group[-1]}"
             child = self.procs.start(name, cmd, env=env)
+            self.robot_cmds[name] = (cmd, env)
             for i in group:
                 self.robot_children[i] = child
             time.sleep(a.stagger)
@@ -392,6 +400,7 @@ class Swarm:
                         child = self.robot_children[rid]
                         self.say(f"swarm: killing robot {rid} ({child.name}) at sim {m.sim_time:.1f} s")
                         self.procs.stop(child, sigint_wait=0.0, sigterm_wait=0.0)
+                self._watch_wedged(m, killed)
                 s = m.last
                 if s is not None and s.t >= next_progress:
                     next_progress = s.t + a.progress
@@ -400,7 +409,8 @@ class Swarm:
                     alive = sum(c.alive() for c in {id(c): c for c in self.robot_children.values()}.values())
                     self.say(f"  sim {s.t:6.1f} s | rtf {m.rtf:4.2f} | robot procs {alive:2d} "
                              f"| Δ {s.delta:4.2f} | |V| {s.v_mag:.3f} m/s ({s.v_norm:.2f} of v_max) "
-                             f"| speed {s.speed:.3f} | {lc}")
+                             f"| speed {s.speed:.3f} | {lc}"
+                             + (f" | wedged {sorted(self.wedged)}" if self.wedged else ""))
                 if s is not None and a.until_formed:
                     if s.delta >= a.target_ordering:
                         held_since = s.t if held_since is None else held_since
@@ -441,6 +451,29 @@ class Swarm:
         wall = time.monotonic() - wall0
         return self.finish(m, wall, died)
 
+    def _watch_wedged(self, m, killed: set[int]) -> None:
+        """A robot process alive but silent (no RobotState for wedged_after sim s): report it by id, and
+        restart its process with --restart-wedged."""
+        a = self.a
+        if m.sim_time <= a.wedged_after:
+            return
+        live = [i for i in self.ids if i not in killed and self.robot_children[i].alive()]
+        for rid in m.silent(live, a.wedged_after):
+            child = self.robot_children[rid]
+            if rid not in self.wedged:
+                self.wedged.add(rid)
+                self.say(f"swarm: robot {rid} ({child.name}, pid {child.pid}) is alive but silent since sim "
+                         f"{m.last_heard.get(rid, 0.0):.1f} s: wedged")
+            if a.restart_wedged:
+                self.say(f"swarm: restarting {child.name}")
+                self.procs.stop(child, sigint_wait=0.5, sigterm_wait=0.5)
+                cmd, env = self.robot_cmds[child.name]
+                fresh = self.procs.start(child.name, cmd, env=env)
+                for i, c in list(self.robot_children.items()):
+                    if c is child:
+                        self.robot_children[i] = fresh
+                        m.heard_from(i)  # its grace period starts now
+
     def finish(self, m, wall: float, died: list[str]) -> RunResult:
         from collabots_ros.report import plot_series, write_series
         csv = self.out / "series.csv"
@@ -458,7 +491,7 @@ class Swarm:
                         final_positions={str(k): [round(c, 3) for c in v] for k, v in sorted(m.final_positions.items())},
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
-                        arena_png=self._arena_png(m))
+                        arena_png=self._arena_png(m), wedged=sorted(self.wedged))
         (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 
@@ -516,6 +549,8 @@ def report(res: RunResult, samples) -> str:
         lines.append(f"bag:    {res.bag}")
     if res.died:
         lines.append("died unexpectedly: " + ", ".join(res.died))
+    if res.wedged:
+        lines.append("wedged (process alive, no RobotState): robots " + ", ".join(map(str, res.wedged)))
     return "\n".join(lines)
 
 
@@ -532,7 +567,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     res = swarm.run()
     print(report(res, swarm.samples), flush=True)
-    if res.died:
+    if res.died or res.wedged:
         return 1
     if swarm.stop_reason.startswith("interrupted"):
         return 130

@@ -70,6 +70,14 @@ class Measurement:
     trajectories: dict[int, list[tuple[float, float, float, int]]] = field(default_factory=dict)
     link_pairs: list[tuple[int, int]] = field(default_factory=list)
     ever_linked: set[tuple[int, int]] = field(default_factory=set)
+    last_heard: dict[int, float] = field(default_factory=dict)  # robot -> sim time of its last RobotState
+
+    def heard_from(self, rid: int) -> None:
+        self.last_heard[rid] = self.sim_time
+
+    def silent(self, ids, after: float) -> list[int]:
+        """The robots of ids whose last RobotState (or the clock's start) is more than `after` sim s old."""
+        return sorted(i for i in ids if self.sim_time - self.last_heard.get(i, 0.0) > after)
 
     def trace(self, t: float, pos: dict[int, tuple[float, float]]) -> None:
         for rid, (x, y) in pos.items():
@@ -167,6 +175,7 @@ class MeasureNode(Node):
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
             return  # a dead robot, or an id no robot has (a spoofed pose)
+        self.m.heard_from(msg.robot_id)
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)

@@ -1,0 +1,69 @@
+"""Liveness and shutdown: a robot process alive but silent (SIGSTOP) is reported wedged by id and the
+launcher exits non-zero; a robot stopped by two quick SIGINTs prints its summary and no traceback."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from pids import alive
+
+
+def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
+    out = tmp_path / "run"
+    env = dict(ros_env)
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "3",
+           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", env["ROS_DOMAIN_ID"],
+           "--out", str(out), "--progress", "1", "--wedged-after", "3"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    pids, lines = {}, []
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "sim " in line and "|" in line and (out / "pids.json").exists():
+                pids = json.loads((out / "pids.json").read_text())
+                if float(line.split("sim")[1].split("s")[0]) > 2.0:
+                    break
+        assert pids, "".join(lines)
+        os.kill(pids["robot_1"], signal.SIGSTOP)  # alive, but neither its state nor its status goes out
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not any("wedged [1]" in ln for ln in lines):
+            lines.append(proc.stdout.readline())
+        assert any("robot 1 (robot_1" in ln and ln.rstrip().endswith("wedged") for ln in lines), "".join(lines)
+        assert any("wedged [1]" in ln for ln in lines), "".join(lines)  # in the progress line
+        os.kill(pids["robot_1"], signal.SIGCONT)
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 1, rest
+        assert "wedged (process alive, no RobotState): robots 1" in rest, rest
+        assert json.loads((out / "result.json").read_text())["wedged"] == [1]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        for p in pids.values():
+            if alive(p):
+                os.kill(p, signal.SIGCONT)
+                os.kill(p, signal.SIGKILL)
+
+
+def test_two_quick_sigints_leave_no_traceback(ros_env):
+    proc = subprocess.Popen([sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p",
+                             "robot_id:=0", "-r", "__ns:=/robot_0"], env=dict(ros_env),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(4.0)  # up and spinning
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+        assert "Traceback" not in err, err
+        assert "robot 0: delivered" in err, err  # the summary was written
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
