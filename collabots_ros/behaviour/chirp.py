@@ -22,7 +22,12 @@ import statistics
 from dataclasses import dataclass, field
 
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, ChirpOut, Neighbour
+from collabots_ros.behaviour.perception import (
+    ChirpHeard,
+    ChirpKind,
+    ChirpOut,
+    Neighbour,
+)
 
 # a chirp's sender position may differ from its last RobotState by this plus 2 * max_speed * age
 POSITION_SLACK = 0.3  # m: odometry noise and one state period of motion

@@ -9,13 +9,16 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
 from std_msgs.msg import Float64
-from collabots_ros.metrics.formation import mean_speed, mean_velocity_magnitude, ordering_factor
 
+from collabots_ros.metrics.formation import (
+    mean_speed,
+    mean_velocity_magnitude,
+    ordering_factor,
+)
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
 VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max

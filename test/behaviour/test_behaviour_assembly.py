@@ -8,10 +8,22 @@ import numpy as np
 import pytest
 
 from collabots_ros.behaviour.assembly import (
-    AssemblyNeighbour, AssemblyParams, Call, LightSlope, Phase, SelfAssembly, circular_mean,
+    AssemblyNeighbour,
+    AssemblyParams,
+    Call,
+    LightSlope,
+    Phase,
+    SelfAssembly,
+    circular_mean,
 )
 from collabots_ros.behaviour.layers import Memory
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Neighbour, Perception
+from collabots_ros.behaviour.perception import (
+    ChirpHeard,
+    ChirpKind,
+    Layer,
+    Neighbour,
+    Perception,
+)
 
 
 def perc(t: float, x: float, y: float, yaw: float = 0.0, light: float = 0.1, chirps=None) -> Perception:

@@ -6,7 +6,13 @@ import pytest
 
 from collabots_ros.behaviour.chirp import ChirpRelay, TargetEstimate, fuse_estimate
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Layer, Neighbour, Perception
+from collabots_ros.behaviour.perception import (
+    ChirpHeard,
+    ChirpKind,
+    Layer,
+    Neighbour,
+    Perception,
+)
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, diameter_estimate
 
 P = BehaviourParams()
@@ -134,7 +140,7 @@ def test_controller_wanders_then_answers_a_call_and_relays_it():
 
 def test_controller_becomes_finder_on_the_disc():
     c = Controller(1, P, np.random.default_rng(0))
-    rays = dict(ranges=np.full(8, 1.0), ray_angles=np.linspace(-math.pi, math.pi, 8, endpoint=False), range_max=1.0)
+    rays = {"ranges": np.full(8, 1.0), "ray_angles": np.linspace(-math.pi, math.pi, 8, endpoint=False), "range_max": 1.0}
     c.step(Perception(t=0.0, x=-0.6, y=0.0, yaw=0.0, **rays))
     a = c.step(Perception(t=0.1, x=-0.49, y=0.0, yaw=0.0, on_target=True, **rays))
     assert a.layer == Layer.PERIMETER and a.v > 0 and a.state.on_target

@@ -7,7 +7,12 @@ import pytest
 
 from collabots_ros.behaviour.chirp import Arena, ChirpRelay
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
-from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind, Neighbour, Perception
+from collabots_ros.behaviour.perception import (
+    ChirpHeard,
+    ChirpKind,
+    Neighbour,
+    Perception,
+)
 
 P = BehaviourParams()
 ARENA = Arena(0.0, 0.0, 8.0, 8.0)
