@@ -17,6 +17,7 @@ from collabots_ros.behaviour.perception import (
     ChirpKind,
     ChirpOut,
     Layer,
+    Neighbour,
 )
 from collabots_ros.core.pheromone import PheromoneTable
 from collabots_ros.neighbourhood import Limits, Neighbourhood
@@ -70,7 +71,8 @@ def test_robot_state_carries_the_target_radius():
     scan = convert.proximity_scan(3, o.header.stamp, np.linspace(-math.pi, math.pi, 8, endpoint=False),
                                   np.full(8, 1.0), 0.08, 1.0)
     c.step(convert.perception(0.0, o, scan, 0.0, False, math.nan, {}, []))
-    a = c.step(convert.perception(0.1, o, scan, 0.0, False, math.nan, {}, [call]))
+    caller = {9: Neighbour(9, 0.0, 0.0, stamp=0.1, target_x=3.0, target_y=0.0)}  # heard, backing its call
+    a = c.step(convert.perception(0.1, o, scan, 0.0, False, math.nan, caller, [call]))
     m = deserialize_message(serialize_message(convert.robot_state(3, o, 0.0, a, False)), RobotState)
     assert m.target_known and (m.target_x, m.target_y, m.target_radius) == (3.0, 0.0, pytest.approx(0.3))
     assert m.layer == Layer.CONGREGATE
