@@ -105,10 +105,18 @@ def check_state(robot_id: int, x: float, y: float, vx: float, vy: float, omega: 
     return None
 
 
+CHIRP_KINDS = (0, 1, 2)  # Chirp.COME_HITHER, TARGET_FOUND, ASSEMBLE
+
+
 def check_chirp(sender: int, origin: int, x: float, y: float, tx: float, ty: float, radius: float,
-                strength: float, lim: Limits) -> str | None:
+                strength: float, lim: Limits, kind: int = 0, hops: int = 0) -> str | None:
+    """Why a chirp is invalid on its own, or None (what needs the heard RobotStates: behaviour/chirp.py)."""
     if sender > lim.max_robot_id or origin > lim.max_robot_id:
         return "unknown robot id"
+    if kind not in CHIRP_KINDS:
+        return "unknown chirp kind"
+    if hops == 0 and origin != sender:
+        return "hops-0 chirp not from its origin"
     if not finite(x, y, tx, ty, radius, strength):
         return "non-finite value"
     if max(abs(x), abs(y), abs(tx), abs(ty)) > lim.position_limit:

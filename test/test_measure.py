@@ -35,3 +35,13 @@ def test_an_informer_reported_just_after_the_relay_still_counts():
     assert m.learned_how[1]["in_range"] and m.learned_how[0]["by_itself"]
     m.learned(2, 12.0, False, comm_range=1.5)
     assert m.learned_how[2]["nearest_informer"] == float("inf")  # not in the history at all
+
+
+def test_a_robot_without_a_recent_state_is_silent():
+    m = Measurement(Topology(0.0, 0.0, 1.0, 0.1, 0.5, v_max=0.2))
+    m.sim_time = 2.0
+    m.heard_from(0)
+    m.sim_time = 6.0
+    m.heard_from(1)
+    assert m.silent([0, 1, 2], after=3.0) == [0, 2]  # 2: never heard since the clock started
+    assert m.silent([0, 1, 2], after=10.0) == []

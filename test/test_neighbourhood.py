@@ -46,3 +46,12 @@ def test_drop_stale_forgets_only_the_silent():
     n = {1: SimpleNamespace(stamp=0.0), 2: SimpleNamespace(stamp=3.5)}
     drop_stale(n, now=4.0, max_age=1.0)
     assert set(n) == {2}
+
+
+def test_chirp_static_checks_kind_and_origin():
+    from collabots_ros.neighbourhood import Limits, check_chirp
+    ok = (1, 1, 0.0, 0.0, 1.0, 1.0, 0.3, 1.0, Limits())
+    assert check_chirp(*ok) is None and check_chirp(*ok, kind=2, hops=0) is None
+    assert check_chirp(*ok, kind=7) == "unknown chirp kind"
+    assert check_chirp(1, 2, *ok[2:], hops=0) == "hops-0 chirp not from its origin"
+    assert check_chirp(1, 2, *ok[2:], hops=1) is None  # a relay of robot 2's call

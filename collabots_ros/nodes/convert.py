@@ -78,7 +78,7 @@ def neighbour_from_state(m: RobotState, stamp: float, max_robot_id: int) -> Neig
 
 def chirp_reject_reason(m: Chirp, lim: Limits) -> str | None:
     return check_chirp(m.sender_id, m.origin_id, m.x, m.y, m.target.x, m.target.y, m.target_radius,
-                       m.strength, lim)
+                       m.strength, lim, kind=m.kind, hops=m.hops)
 
 
 def chirp_key(m: Chirp) -> tuple[int, int, int, int]:

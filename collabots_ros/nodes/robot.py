@@ -317,7 +317,8 @@ class RobotNode(Node):
         h = self.hood
         reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
-                f"rejected {h.rejected} ({reasons}), filter updates {self.box.updates}, "
+                f"rejected {h.rejected} ({reasons}), chirps held back unbacked {self.controller.relay.unbacked}, "
+                f"filter updates {self.box.updates}, "
                 f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
                 f"{self.pheromone.merged}, duplicates {self.pheromone.duplicates}, rejected {self.pheromone.rejected}")
 
