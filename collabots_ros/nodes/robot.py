@@ -343,6 +343,15 @@ def split_group_args(argv: list[str]) -> tuple[list[int] | None, list[str]]:
 
 
 def main(args: list[str] | None = None) -> int:
+    """The node until a signal, then a quiet stop: a signal landing between the spin's end and the
+    clean-up (where further signals are ignored) ends the process without a traceback too."""
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _run(args: list[str] | None) -> int:
     argv = list(sys.argv if args is None else args)
     nodes: list[RobotNode] = []
     try:

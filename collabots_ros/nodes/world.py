@@ -266,6 +266,15 @@ def _spin_quietly(executor) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
+    """The node until a signal, then a quiet stop: a signal landing between the spin's end and the
+    clean-up (where further signals are ignored) ends the process without a traceback too."""
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _run(args: list[str] | None) -> int:
     rclpy.init(args=args)
     node = None
     executor = SingleThreadedExecutor()

@@ -1,5 +1,5 @@
 """Liveness and shutdown: a robot process alive but silent (SIGSTOP) is reported wedged by id and the
-launcher exits non-zero; a robot stopped by two quick SIGINTs prints its summary and no traceback."""
+launcher exits non-zero; a robot stopped by quick SIGINTs and a SIGTERM prints its summary and no traceback."""
 import json
 import os
 import signal
@@ -51,15 +51,15 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
                 os.kill(p, signal.SIGKILL)
 
 
-def test_two_quick_sigints_leave_no_traceback(ros_env):
+def test_quick_signals_while_stopping_leave_no_traceback(ros_env):
     proc = subprocess.Popen([sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p",
                              "robot_id:=0", "-r", "__ns:=/robot_0"], env=dict(ros_env),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         time.sleep(4.0)  # up and spinning
-        proc.send_signal(signal.SIGINT)
-        time.sleep(0.02)
-        proc.send_signal(signal.SIGINT)
+        for sig in (signal.SIGINT, signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGINT):
+            proc.send_signal(sig)  # more arrive while it stops and writes its summary
+            time.sleep(0.01)
         _, err = proc.communicate(timeout=20)
         assert "Traceback" not in err, err
         assert "robot 0: delivered" in err, err  # the summary was written
