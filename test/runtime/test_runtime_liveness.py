@@ -1,12 +1,15 @@
 """Liveness and shutdown: a robot process alive but silent (SIGSTOP) is reported wedged by id and the
-launcher exits non-zero; a robot stopped by quick SIGINTs and a SIGTERM prints its summary and no traceback."""
+launcher exits non-zero; a robot or the world stopped by quick SIGINTs and a SIGTERM prints its summary and no
+traceback."""
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
+import pytest
 from pids import alive
 
 
@@ -51,18 +54,29 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
                 os.kill(p, signal.SIGKILL)
 
 
-def test_quick_signals_while_stopping_leave_no_traceback(ros_env):
-    proc = subprocess.Popen([sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p",
-                             "robot_id:=0", "-r", "__ns:=/robot_0"], env=dict(ros_env),
+SCENARIO = Path(__file__).resolve().parents[2] / "test" / "data" / "flood.yaml"
+NODES = {
+    "robot": (["collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0", "-r", "__ns:=/robot_0"],
+              "robot 0: delivered"),
+    # no robot comes: the world publishes its clock and sensors at 0 while it waits, then runs
+    "world": (["collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}", "-p", "wait_for_robots:=2.0",
+               "-p", "real_time_factor:=1.0"], "world: stopped at sim time"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_quick_signals_while_stopping_leave_no_traceback(ros_env, name):
+    args, summary = NODES[name]
+    proc = subprocess.Popen([sys.executable, "-m", *args], env=dict(ros_env),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(4.0)  # up and spinning
+        time.sleep(5.0)  # up and publishing
         for sig in (signal.SIGINT, signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGINT):
             proc.send_signal(sig)  # more arrive while it stops and writes its summary
             time.sleep(0.01)
         _, err = proc.communicate(timeout=20)
         assert "Traceback" not in err, err
-        assert "robot 0: delivered" in err, err  # the summary was written
+        assert summary in err, err  # the summary was written
     finally:
         if proc.poll() is None:
             proc.kill()
