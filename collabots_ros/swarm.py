@@ -51,6 +51,10 @@ def executable(name: str) -> list[str]:
     return [sys.executable, "-m", module]
 
 
+# wall s a restarted robot process gets to import, match its peers and publish before it is watched again
+RESTART_GRACE = 20.0
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
     ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
@@ -237,6 +241,7 @@ class Swarm:
         self.robot_children: dict[int, object] = {}
         self.robot_cmds: dict[str, tuple[list[str], dict[str, str]]] = {}  # child name -> (cmd, env): restarts
         self.wedged: set[int] = set()
+        self.restarted: dict[int, float] = {}  # robot -> wall time its process was last restarted
         self.stop_reason = ""
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
@@ -457,7 +462,9 @@ class Swarm:
         a = self.a
         if m.sim_time <= a.wedged_after:
             return
-        live = [i for i in self.ids if i not in killed and self.robot_children[i].alive()]
+        now = time.monotonic()
+        live = [i for i in self.ids if i not in killed and self.robot_children[i].alive()
+                and now - self.restarted.get(i, -math.inf) > RESTART_GRACE]
         for rid in m.silent(live, a.wedged_after):
             child = self.robot_children[rid]
             if rid not in self.wedged:
@@ -472,7 +479,7 @@ class Swarm:
                 for i, c in list(self.robot_children.items()):
                     if c is child:
                         self.robot_children[i] = fresh
-                        m.heard_from(i)  # its grace period starts now
+                        self.restarted[i] = now
 
     def finish(self, m, wall: float, died: list[str]) -> RunResult:
         from collabots_ros.report import plot_series, write_series

@@ -75,8 +75,10 @@ class Measurement:
     ever_linked: set[tuple[int, int]] = field(default_factory=set)
     last_heard: dict[int, float] = field(default_factory=dict)  # robot -> sim time of its last RobotState
 
-    def heard_from(self, rid: int) -> None:
-        self.last_heard[rid] = self.sim_time
+    def heard_from(self, rid: int, t: float | None = None) -> None:
+        """A RobotState of rid, stamped t (sim s; None: now). The stamp, not the world's status (1 Hz), dates it."""
+        t = self.sim_time if t is None else t
+        self.last_heard[rid] = max(t, self.last_heard.get(rid, t))
 
     def silent(self, ids, after: float) -> list[int]:
         """The robots of ids whose last RobotState (or the clock's start) is more than `after` sim s old."""
@@ -178,7 +180,7 @@ class MeasureNode(Node):
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
             return  # a dead robot, or an id no robot has (a spoofed pose)
-        self.m.heard_from(msg.robot_id)
+        self.m.heard_from(msg.robot_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)
