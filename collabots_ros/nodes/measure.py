@@ -9,13 +9,16 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
 from std_msgs.msg import Float64
-from collabots_ros.metrics.formation import mean_speed, mean_velocity_magnitude, ordering_factor
 
+from collabots_ros.metrics.formation import (
+    mean_speed,
+    mean_velocity_magnitude,
+    ordering_factor,
+)
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
 VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
@@ -70,6 +73,16 @@ class Measurement:
     trajectories: dict[int, list[tuple[float, float, float, int]]] = field(default_factory=dict)
     link_pairs: list[tuple[int, int]] = field(default_factory=list)
     ever_linked: set[tuple[int, int]] = field(default_factory=set)
+    last_heard: dict[int, float] = field(default_factory=dict)  # robot -> sim time of its last RobotState
+
+    def heard_from(self, rid: int, t: float | None = None) -> None:
+        """A RobotState of rid, stamped t (sim s; None: now). The stamp, not the world's status (1 Hz), dates it."""
+        t = self.sim_time if t is None else t
+        self.last_heard[rid] = max(t, self.last_heard.get(rid, t))
+
+    def silent(self, ids, after: float) -> list[int]:
+        """The robots of ids whose last RobotState (or the clock's start) is more than `after` sim s old."""
+        return sorted(i for i in ids if self.sim_time - self.last_heard.get(i, 0.0) > after)
 
     def trace(self, t: float, pos: dict[int, tuple[float, float]]) -> None:
         for rid, (x, y) in pos.items():
@@ -167,6 +180,7 @@ class MeasureNode(Node):
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
             return  # a dead robot, or an id no robot has (a spoofed pose)
+        self.m.heard_from(msg.robot_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)
