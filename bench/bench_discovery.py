@@ -144,7 +144,7 @@ A process is complete when it sees all N publishers of the shared topic and all 
 from the moment its node and topics exist; "all after last start" is from the last process's launch until
 every process is complete.
 Each process waits {a.timeout:g} s at most. 1-min load average {load0[0]:.1f} before, {load1[0]:.1f} after
-("load" column: at the end of that run); 2 cores shared with other jobs, so times include waiting for CPU.
+("load" column: at the end of that run, the benchmark's own N processes included: 40 starting processes load 2 cores to about 25, so at N = 40 times include waiting for CPU).
 
 | N | discovery | complete | median own s | max own s | all after last start s | min nodes seen | min publishers seen | load |
 |---|---|---|---|---|---|---|---|---|

@@ -202,7 +202,7 @@ transport, alternating, {a.window:g} wall s measured each. `udp_only`: what ever
 (SYSTEM_DEFAULT range + config/fastdds/localhost_udp.xml). `shm_udp`: the LOCALHOST range, where
 rmw_fastrtps adds shared memory (the transport the freeze came from). Latency: a probe's RobotState on
 its own topic, robots' pose QoS, 20 Hz, publish wall clock to receive wall clock, while the swarm runs.
-1-min load average {load0[0]:.1f} before, {load1[0]:.1f} after (2 cores shared with other jobs: absolute
+1-min load average {load0[0]:.1f} before, {load1[0]:.1f} after (the load after is the benchmark's own 9 processes; absolute
 figures are noisy; the ratio is side by side).
 
 | transport | CPU/robot (s per wall s) | CPU/robot (s per sim s) | world CPU (s per wall s) | rtf | latency p50 (ms) | p99 (ms) | samples |
