@@ -166,10 +166,14 @@ class RobotNode(Node):
         self.neighbours: dict[int, Neighbour] = {}
         self.chirps: list[ChirpHeard] = []
         self.last_action = None
-        self.create_timer(1.0 / float(p["control_rate"]), self._control)
-        self.create_timer(1.0 / float(p["state_rate"]), self._publish_state)
-        self.create_timer(1.0 / float(p["status_rate"]), self._publish_status)
-        self.create_timer(float(p["evaporation_period"]), lambda: self.pheromone.evaporate())
+        self.periods = {self._control: 1.0 / float(p["control_rate"]),
+                        self._publish_state: 1.0 / float(p["state_rate"]),
+                        self._publish_status: 1.0 / float(p["status_rate"]),
+                        self.pheromone.evaporate: float(p["evaporation_period"])}
+        self.timers_made = 0  # sets of timers created: 1, plus one per re-creation by the odometry watchdog
+        self.last_tick = math.nan  # sim time of the last control tick
+        self.odom_since_tick = 0  # odometry messages taken since then
+        self._make_timers()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
                                f"content filter {'on' if self.use_filter else 'off'}")
@@ -205,10 +209,30 @@ class RobotNode(Node):
         self.swarm.update(x, y)  # subscribes on the first fix, re-subscribes when the box must move
         if first and self.use_filter and not self.swarm.filter_enabled:
             self.get_logger().warn("content filter not enabled by the middleware; distance check only")
+        if msg.header.stamp.sec or msg.header.stamp.nanosec:
+            self._watch_timers()  # once the clock runs
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             # "up": tells a world holding its clock at 0 (wait_for_robots) that this robot is running;
             # repeated until the clock moves, as the world may not have matched us yet
             self.cmd_pub.publish(Twist())
+
+    def _make_timers(self) -> None:
+        for t in getattr(self, "_timers_own", []):
+            self.destroy_timer(t)
+        self._timers_own = [self.create_timer(period, cb) for cb, period in self.periods.items()]
+        self.timers_made += 1
+
+    def _watch_timers(self) -> None:
+        """Sim-time timers created before /clock ran were seen, rarely (1 robot of 12 in one demo run), never
+        to fire while the executor went on delivering odometry: the robot sat silent. 20 odometry messages
+        (2 sim s) taken with no control tick between them mean the timers are dead, not late (a starved
+        process runs its due timer in the same executor pass as the odometry): make them anew."""
+        self.odom_since_tick += 1
+        if self.odom_since_tick > 20 and self.timers_made < 10:
+            self.get_logger().warn(f"no control tick since sim {self.last_tick:.1f} s while odometry arrived: "
+                                   "making the timers anew")
+            self.odom_since_tick = 0
+            self._make_timers()
 
     def _on_scan(self, msg: LaserScan) -> None:
         self.scan = msg
@@ -261,6 +285,7 @@ class RobotNode(Node):
         if self.odom is None:
             return
         now = self._now()
+        self.last_tick, self.odom_since_tick = now, 0
         drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)
         chirps, self.chirps = self.chirps, []
         action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
@@ -318,7 +343,7 @@ class RobotNode(Node):
         reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
                 f"rejected {h.rejected} ({reasons}), chirps held back unbacked {self.controller.relay.unbacked}, "
-                f"filter updates {self.box.updates}, "
+                f"filter updates {self.box.updates}, timers made anew {self.timers_made - 1}, "
                 f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
                 f"{self.pheromone.merged}, duplicates {self.pheromone.duplicates}, rejected {self.pheromone.rejected}")
 
