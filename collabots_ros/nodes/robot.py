@@ -9,7 +9,6 @@ neighbourhood); every message is then checked for exact distance and validity, a
 from __future__ import annotations
 
 import math
-import signal
 import sys
 
 import numpy as np
@@ -59,6 +58,7 @@ from collabots_ros.node_params import (
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import MovingFilter, Topic
+from collabots_ros.nodes.shutdown import quiet_main, stopping
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
@@ -368,12 +368,7 @@ def split_group_args(argv: list[str]) -> tuple[list[int] | None, list[str]]:
 
 
 def main(args: list[str] | None = None) -> int:
-    """The node until a signal, then a quiet stop: a signal landing between the spin's end and the
-    clean-up (where further signals are ignored) ends the process without a traceback too."""
-    try:
-        return _run(args)
-    except KeyboardInterrupt:
-        return 0
+    return quiet_main(_run, args)
 
 
 def _run(args: list[str] | None) -> int:
@@ -409,8 +404,7 @@ def _run(args: list[str] | None) -> int:
 
 def _close(nodes: list[RobotNode]) -> None:
     """Summaries, a stopped body, and shutdown, without a traceback whatever signal arrives meanwhile."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)  # already stopping: a second signal must not cut the summary
+    stopping()
     for node in nodes:
         try:
             print(node.summary(), file=sys.stderr, flush=True)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import signal
 import sys
 import threading
 import time
@@ -40,6 +39,7 @@ from collabots_ros.node_params import (
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
+from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
@@ -266,12 +266,7 @@ def _spin_quietly(executor) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
-    """The node until a signal, then a quiet stop: a signal landing between the spin's end and the
-    clean-up (where further signals are ignored) ends the process without a traceback too."""
-    try:
-        return _run(args)
-    except KeyboardInterrupt:
-        return 0
+    return quiet_main(_run, args)
 
 
 def _run(args: list[str] | None) -> int:
@@ -301,8 +296,7 @@ def _run(args: list[str] | None) -> int:
 
 def _close(node, executor, spinner) -> None:
     """Shut down without a traceback whatever signal arrives meanwhile (a second SIGINT, a SIGTERM)."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)  # already stopping: a further signal must not interrupt that
+    stopping()
     try:
         if node is not None:
             node.world.close()
