@@ -1,5 +1,8 @@
-"""Whether a process the test started is still there (a zombie is gone for our purposes)."""
+"""Processes a test started: whether one is still there (a zombie is gone for our purposes), and the pids
+of a launcher's children once its run is under way."""
+import json
 import os
+import time
 from pathlib import Path
 
 
@@ -12,3 +15,17 @@ def alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
     except OSError:
         return False
+
+
+def launcher_pids(proc, out: Path, lines: list[str], after_sim: float, timeout: float) -> dict[str, int]:
+    """Read the launcher's progress lines (kept in `lines`) until one is past sim `after_sim` s, then its
+    children's pids from out/pids.json ({} if that did not happen within `timeout` wall s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        lines.append(line)
+        if "sim " in line and "|" in line and (out / "pids.json").exists():
+            pids = json.loads((out / "pids.json").read_text())
+            if float(line.split("sim")[1].split("s")[0]) > after_sim:
+                return pids
+    return {}

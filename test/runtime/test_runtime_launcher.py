@@ -1,5 +1,4 @@
 """The `swarm` launcher: a robot killed from outside is reported by name; Ctrl-C leaves nothing behind."""
-import json
 import os
 import signal
 import subprocess
@@ -7,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from pids import alive
+from pids import alive, launcher_pids
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -20,17 +19,9 @@ def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
            "--out", str(out), "--progress", "2"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
-    pids = {}
+    pids, lines = {}, []
     try:
-        lines = []
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            lines.append(line)
-            if "sim " in line and "|" in line and (out / "pids.json").exists():
-                pids = json.loads((out / "pids.json").read_text())
-                if float(line.split("sim")[1].split("s")[0]) > 3.0:
-                    break
+        pids = launcher_pids(proc, out, lines, after_sim=3.0, timeout=90)
         assert pids, "".join(lines)
         os.kill(pids["robot_2"], signal.SIGKILL)
         deadline = time.monotonic() + 30

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from pids import alive
+from pids import alive, launcher_pids
 
 
 def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
@@ -23,14 +23,7 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
                             start_new_session=True)
     pids, lines = {}, []
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            lines.append(line)
-            if "sim " in line and "|" in line and (out / "pids.json").exists():
-                pids = json.loads((out / "pids.json").read_text())
-                if float(line.split("sim")[1].split("s")[0]) > 2.0:
-                    break
+        pids = launcher_pids(proc, out, lines, after_sim=2.0, timeout=60)
         assert pids, "".join(lines)
         os.kill(pids["robot_1"], signal.SIGSTOP)  # alive, but neither its state nor its status goes out
         deadline = time.monotonic() + 30
