@@ -25,14 +25,19 @@ class Trail:
         self.topomap, self.pheromone = topomap, pheromone
         self.max_len = max_len  # places in one deposit at most (PheromoneDeposit's bound): the part nearest the target
         self.places: list[int] = []  # visited since the start, loop-erased
+        self._index: dict[int, int] = {}  # place -> its position in places: a tick costs O(1), not O(len)
         self.deposited = False
 
     def visit(self, x: float, y: float, on_target: bool) -> TrailDeposit | None:
         """Record the place at (x, y); on first reaching the target, deposit and return what was laid."""
         place = self.topomap.nearest_place(x, y)
-        if place in self.places:
-            del self.places[self.places.index(place) + 1:]  # loop-erase
+        k = self._index.get(place)
+        if k is not None:
+            for erased in self.places[k + 1:]:  # loop-erase
+                del self._index[erased]
+            del self.places[k + 1:]
         else:
+            self._index[place] = len(self.places)
             self.places.append(place)
         if self.deposited or not on_target or len(self.places) < 2:
             return None
