@@ -1,6 +1,6 @@
 """ACO on public grid benchmark maps (Moving AI format): trail quality, convergence, CPU, ablation.
 
-Run: python bench/bench_aco_maps.py [--quick] [--iterations 100] [--ants 10]
+Run: python bench/bench_aco_maps.py [--quick] [--iterations 100] [--ants 10] [--jobs 2] [--ablation-pairs 10]
 Per map: 10 start/goal pairs spread over the map's optimal lengths (from its .scen file in
 bench/data/maps/), the greedy max-tau trail after the run against the optimum (within 5 %), the first
 iteration from which it stays within 5 %, CPU time of one colony iteration against one run of the
@@ -45,11 +45,12 @@ CASES: list[tuple[str, dict, dict]] = [  # (name, ACOParams overrides, Pheromone
     ("no elitist deposit", {"elitist": False}, {}),
     ("no step cap", {"step_cap": 0.0}, {}),
     ("no shortcut local search", {"shortcut": False}, {}),
-    ("paper literal (all six off)", {"literal": True}, {}),
+    ("no tube local search", {"tube": 0}, {}),
+    ("paper literal (all seven off)", {"literal": True}, {}),
     ("evaporation off", {}, {"evaporation": False}),
     ("limiting+smoothing off", {}, {"limiting": False}),
 ]
-QUICK_CASES = ["adapted (defaults)", "aging by path length (literal)", "paper literal (all six off)"]
+QUICK_CASES = ["adapted (defaults)", "no tube local search", "paper literal (all seven off)"]
 
 
 def scen_path(name: str) -> Path:
@@ -114,7 +115,20 @@ def dijkstra_cpu(m: TopologicalMap, a: int, b: int, repeats: int = 5) -> tuple[f
     return float(np.median(times)), d
 
 
-def run_pair(m, a, b, optimum, ap: ACOParams, pp: PheromoneParams, ants: int, iterations: int, seed: int) -> dict:
+_MAPS: dict[str, TopologicalMap] = {}
+
+
+def run_pair(task: tuple) -> dict:
+    """One colony run on one pair, and the core's Dijkstra on the same pair in the same process
+    (so the CPU ratio is measured side by side)."""
+    name, case, pair, a, b, optimum, ants, iterations, seed = task
+    m = _MAPS.get(name)
+    if m is None:
+        m = _MAPS[name] = TopologicalMap.from_movingai(DATA / f"{name}.map")
+        m.adjacency()  # the map's neighbour arrays, built once per map (not a colony cost)
+    ao, po = next((ao, po) for c, ao, po in CASES if c == case)
+    ap, pp = params_for(ao, po)
+    dij, _ = dijkstra_cpu(m, a, b)
     colony = AntColony(m, PheromoneTable(pp), ap, np.random.default_rng(seed))
     t0 = time.process_time()
     result = colony.run(a, b, ants, iterations)
@@ -122,15 +136,24 @@ def run_pair(m, a, b, optimum, ap: ACOParams, pp: PheromoneParams, ants: int, it
     st = result.stats
     n = ants * len(st)
     return {
+        "map": name, "case": case, "pair": pair,
         "ratio": result.trail_length / optimum,
         "best_ratio": result.best_length / optimum,
         "conv": converged_at([x.trail_length for x in st], optimum),
-        "cpu": cpu,
+        "cpu": cpu, "dij": dij, "cost": cpu / dij if dij > 0 else math.nan,
         "arrived": sum(x.arrived for x in st) / n,
         "dead": sum(x.dead_ends for x in st) / n,
         "cap": sum(x.length_capped for x in st) / n,
         "max_tau": max((x.max_tau for x in st), default=math.nan),
     }
+
+
+def sign_test(worse: int, better: int) -> float:
+    """Two-sided exact sign test: the chance of a split at least this uneven if the case made no difference."""
+    n, k = worse + better, min(worse, better)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2.0 * sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n)
 
 
 def params_for(ao: dict, po: dict) -> tuple[ACOParams, PheromoneParams]:
@@ -158,24 +181,23 @@ def machine() -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases, 1 ablation pair (smoke run)")
+    ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases (smoke run)")
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--ants", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--ablation-pairs", type=int, default=2,
-                    help="pairs per map for the ablation rows (longest, middle, shortest first)")
+    ap.add_argument("--ablation-pairs", type=int, default=10,
+                    help="pairs per map for the ablation rows (longest, middle, shortest first; 10 = all)")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (CPU time is measured per run in its worker)")
     ap.add_argument("--make-scen", action="store_true", help="regenerate *-spread.scen for maps without a .scen")
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_aco_maps.md"))
     ap.add_argument("--no-docs", action="store_true", help="print only, write nothing")
     args = ap.parse_args()
-    if args.iterations < 1 or args.ants < 1:
-        print("bench_aco_maps: --iterations and --ants must be >= 1", file=sys.stderr)
+    if args.iterations < 1 or args.ants < 1 or args.jobs < 1 or args.ablation_pairs < 1:
+        print("bench_aco_maps: --iterations, --ants, --jobs and --ablation-pairs must be >= 1", file=sys.stderr)
         return 2
     maps = [(n, k) for n, k in MAPS if not args.quick or n in QUICK_MAPS]
     cases = [c for c in CASES if not args.quick or c[0] in QUICK_CASES]
     n_pairs = 3 if args.quick else 10
-    if args.quick:
-        args.ablation_pairs = 1
     if args.make_scen:
         for name, _ in MAPS:
             if not (DATA / f"{name}-random-1.scen").is_file():
@@ -183,40 +205,52 @@ def main() -> int:
     load0 = os.getloadavg()
     print(f"machine: {machine()}; load {load0[0]:.2f}", flush=True)
     t_start = time.perf_counter()
-    per_case: dict[str, dict[str, list[dict]]] = {c[0]: {} for c in cases}
-    info = {}
+    info, tasks = {}, []
     for name, kind in maps:
         m = TopologicalMap.from_movingai(DATA / f"{name}.map")
         pairs = spread_pairs(name, m)
         if args.quick:
             pairs = [pairs[0], pairs[len(pairs) // 2], pairs[-1]]
-        dij, mismatch, jobs = [], 0, []
+        jobs, mismatch = [], 0
         for s in pairs:
             a, b = m.place_at_cell(*s.start), m.place_at_cell(*s.goal)
-            cpu, d = dijkstra_cpu(m, a, b)
+            _, d = m.shortest_path(a, b)
             mismatch += abs(d - s.optimal) > 1e-6 * max(1.0, s.optimal)
-            dij.append(cpu)
             jobs.append((a, b, d))
         free = read_map(DATA / f"{name}.map")
-        info[name] = dict(kind=kind, size=f"{free.shape[1]}x{free.shape[0]}", places=m.n_places,
-                          opt=(min(j[2] for j in jobs), max(j[2] for j in jobs)), dij=dij, mismatch=mismatch)
-        order = ablation_order(len(jobs))[:max(1, args.ablation_pairs)]
-        info[name]["ablation"] = order
-        for ci, (case, ao, po) in enumerate(cases):
-            aparams, pparams = params_for(ao, po)
-            t0 = time.perf_counter()
-            which = range(len(jobs)) if ci == 0 else order
-            res = [run_pair(m, *jobs[i], aparams, pparams, args.ants, args.iterations, args.seed + i) for i in which]
-            dij_case = [dij[i] for i in which]
-            for r, dcpu in zip(res, dij_case):
-                r["cost"] = r["cpu"] / dcpu if dcpu > 0 else math.nan
-            per_case[case][name] = res
-            ok = sum(r["ratio"] <= 1.05 for r in res)
-            print(f"  {name:16s} {case:42s} within 5%: {ok}/{len(res)}  conv {nanmed([r['conv'] for r in res]):5.1f}"
-                  f"  it/Dijkstra {nanmed([r['cost'] for r in res]):5.2f}  ({time.perf_counter() - t0:.1f} s)",
-                  flush=True)
+        order = ablation_order(len(jobs))[:args.ablation_pairs]
+        info[name] = {"kind": kind, "size": f"{free.shape[1]}x{free.shape[0]}", "places": m.n_places,
+                      "opt": (min(j[2] for j in jobs), max(j[2] for j in jobs)), "mismatch": mismatch, "ablation": order}
+        for ci, (case, _, _) in enumerate(cases):
+            for i in (range(len(jobs)) if ci == 0 else order):
+                tasks.append((name, case, i, *jobs[i], args.ants, args.iterations, args.seed + i))
+    print(f"{len(tasks)} colony runs on {args.jobs} worker(s)", flush=True)
+    results: list[dict] = []
+    groups = {(t[0], t[1]): sum(1 for u in tasks if (u[0], u[1]) == (t[0], t[1])) for t in tasks}
+    seen: dict[tuple[str, str], list[dict]] = {}
+    if args.jobs > 1:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("fork").Pool(args.jobs)
+        it = pool.imap_unordered(run_pair, tasks)
+    else:
+        pool, it = None, map(run_pair, tasks)
+    for r in it:
+        results.append(r)
+        key = (r["map"], r["case"])
+        seen.setdefault(key, []).append(r)
+        if len(seen[key]) == groups[key]:
+            res = seen[key]
+            print(f"  {key[0]:16s} {key[1]:42s} within 5%: {sum(x['ratio'] <= 1.05 for x in res)}/{len(res)}  "
+                  f"conv {nanmed([x['conv'] for x in res]):5.1f}  it/Dijkstra {nanmed([x['cost'] for x in res]):5.2f}  "
+                  f"({len(results)}/{len(tasks)} runs, {time.perf_counter() - t_start:.0f} s)", flush=True)
+    if pool is not None:
+        pool.close()
+        pool.join()
     load1 = os.getloadavg()
     total = time.perf_counter() - t_start
+    per_case = {c[0]: {n: sorted([r for r in results if r["case"] == c[0] and r["map"] == n], key=lambda r: r["pair"])
+                       for n, _ in maps} for c in cases}
     lines = table(per_case, info, maps, cases, n_pairs, args, load0, load1, total)
     text = "\n".join(lines) + "\n"
     print(text)
@@ -232,55 +266,69 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
     lines = [
         "## ACO on public grid maps (bench/bench_aco_maps.py)",
         "",
-        f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {load1[0]:.1f} at the end "
-        f"(2 cores shared: CPU time is measured, not wall time). {time.strftime('%Y-%m-%d', time.gmtime())}.",
+        (f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {load1[0]:.1f} at the end "
+        f"(2 cores shared: CPU time is measured, not wall time); {args.jobs} worker(s). "
+        f"{time.strftime('%Y-%m-%d', time.gmtime())}."),
         "",
-        f"Maps: Moving AI MAPF benchmark grids (bench/data/maps/README.md), 8-connected, diagonals sqrt 2, "
+        (f"Maps: Moving AI MAPF benchmark grids (bench/data/maps/README.md), 8-connected, diagonals sqrt 2, "
         f"no corner cutting. {n_pairs} start/goal pairs per map at evenly spaced ranks of optimal length "
-        f"(from the map's .scen), {args.ants} ants x {args.iterations} iterations, seed {args.seed}+pair. "
+        f"(from the map's .scen), {args.ants} ants x {args.iterations} iterations, seed {args.seed}+pair, "
+        "one default parameter set for every map. "
         "Within 5 %: the greedy max-tau trail after the last iteration (what a robot following the "
         "pheromone gets) against the optimum. Converged: first iteration from which that trail stays "
         "within 5 % (median over pairs that converge). CPU: one colony iteration (process time / "
         "iterations, stats included) over one run of the core's Dijkstra (`shortest_path`, stops at the "
-        "goal, median of 5) on the same pair; median over pairs. Ants: shares of all ant walks.",
+        "goal, median of 5, in the same process just before) on the same pair; median over pairs. "
+        "Ants: shares of all ant walks (arrived, died in a dead end, stopped by the move budget)."),
         "",
-        "| map | kind | size | places | optimal lengths | within 5 % | converged (median it.) "
-        "| iteration CPU ms | Dijkstra CPU ms | iteration / Dijkstra | arrived | dead ends | length cap |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ("| map | kind | size | places | optimal lengths | within 5 % | trail / optimum (worst) "
+        "| converged (median it.) | iteration CPU ms | Dijkstra CPU ms | iteration / Dijkstra | arrived "
+        "| dead ends | length cap |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, _ in maps:
         res, inf = per_case[head][name], info[name]
         ok = sum(r["ratio"] <= 1.05 for r in res)
         lines.append(
             f"| {name} | {inf['kind']} | {inf['size']} | {inf['places']} | {inf['opt'][0]:.1f}-{inf['opt'][1]:.1f} "
-            f"| {ok}/{len(res)} | {nanmed([r['conv'] for r in res]):.1f} | {1e3 * nanmed([r['cpu'] for r in res]):.2f} "
-            f"| {1e3 * float(np.median(inf['dij'])):.2f} | {nanmed([r['cost'] for r in res]):.2f} "
+            f"| {ok}/{len(res)} | {max(r['ratio'] for r in res):.3f} | {nanmed([r['conv'] for r in res]):.1f} "
+            f"| {1e3 * nanmed([r['cpu'] for r in res]):.2f} | {1e3 * nanmed([r['dij'] for r in res]):.2f} "
+            f"| {nanmed([r['cost'] for r in res]):.2f} "
             f"| {np.mean([r['arrived'] for r in res]):.0%} | {np.mean([r['dead'] for r in res]):.0%} "
             f"| {np.mean([r['cap'] for r in res]):.0%} |")
     bad = [n for n, _ in maps if info[n]["mismatch"]]
     lines += ["", "The core's Dijkstra matched the .scen optimal length on every pair." if not bad else
               f"Dijkstra differs from the .scen optimum on: {', '.join(bad)}.", ""]
+    k_abl = len(next(iter(info.values()))["ablation"])
     lines += [
-        f"Ablation: each adaptation (or paper control) switched off alone, on {args.ablation_pairs} pairs per map "
-        "(the longest, then the middle, then the shortest of the pairs above, same seeds); pairs within 5 % per "
-        "map, and medians over all those pairs.",
+        (f"Ablation: each adaptation (or paper control) switched off alone, on {k_abl} pairs per map "
+        "(same pairs and seeds as above). Per map: pairs within 5 %. Worse / better: pairs whose final trail "
+        "is longer / shorter than with the defaults (same pair, same seed; equal ones left out), and the "
+        "two-sided sign-test p of that split (small p: the switch makes a difference beyond chance)."),
         "",
-        "| case | " + " | ".join(n for n, _ in maps) + " | total | converged (median it.) | iteration / Dijkstra |",
-        "|---|" + "---|" * (len(maps) + 3),
+        "| case | " + " | ".join(n for n, _ in maps) + " | total | trail / optimum (median, worst) "
+        "| worse / better than defaults | sign-test p | converged (median it.) | iteration / Dijkstra |",
+        "|---|" + "---|" * (len(maps) + 6),
     ]
-    for ci, (case, _, _) in enumerate(cases):
-        cells, tot, allr = [], 0, []
+    for case, _, _ in cases:
+        cells, tot, allr, worse, better = [], 0, [], 0, 0
         for name, _ in maps:
-            res = per_case[case][name]
-            if ci == 0:
-                res = [res[i] for i in info[name]["ablation"]]
+            base = {r["pair"]: r for r in per_case[head][name]}
+            res = [r for r in per_case[case][name] if r["pair"] in info[name]["ablation"]]
             ok = sum(r["ratio"] <= 1.05 for r in res)
             tot += ok
             allr += res
+            for r in res:
+                d = r["ratio"] - base[r["pair"]]["ratio"]
+                worse += d > 1e-9
+                better += d < -1e-9
             cells.append(f"{ok}/{len(res)}")
-        lines.append(f"| {case} | " + " | ".join(cells) + f" | {tot}/{len(allr)} | "
-                     f"{nanmed([r['conv'] for r in allr]):.1f} | {nanmed([r['cost'] for r in allr]):.2f} |")
-    lines += ["", f"Total bench time {total:.0f} s."]
+        lines.append(
+            f"| {case} | " + " | ".join(cells) + f" | {tot}/{len(allr)} "
+            f"| {nanmed([r['ratio'] for r in allr]):.3f}, {max(r['ratio'] for r in allr):.3f} "
+            f"| {worse} / {better} | {sign_test(worse, better):.2g} "
+            f"| {nanmed([r['conv'] for r in allr]):.1f} | {nanmed([r['cost'] for r in allr]):.2f} |")
+    lines += ["", f"Total bench time {total:.0f} s wall."]
     return lines
 
 

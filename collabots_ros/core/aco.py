@@ -15,6 +15,7 @@ elitist (best-so-far) deposit, a step cap relative to the best trail.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -78,7 +79,8 @@ class ACOParams:
     aging_hops: str = "normalised"  # "normalised": h = L / straight-line distance; "length": L in hops
     elitist: bool = True  # the best path found so far deposits too, every iteration (max-min style)
     step_cap: float = 3.0  # once a trail is known an ant gives up after step_cap x its hops (0: never)
-    shortcut: bool = True  # local search on the deposited path: jump to a later place on it over one link
+    shortcut: bool = True  # local search on every arrival: jump to a later place of its path over one link
+    tube: int = 1  # local search on the iteration's best: shortest path within this many links of it (0: off)
 
     def __post_init__(self) -> None:
         if not (self.alpha >= 0.0 and math.isfinite(self.alpha)):
@@ -91,15 +93,17 @@ class ACOParams:
             raise ValueError(f"aging_hops must be 'normalised' or 'length', got {self.aging_hops!r}")
         if self.max_steps is not None and not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise ValueError(f"max_steps must be None or an int >= 1, got {self.max_steps!r}")
+        if not (isinstance(self.tube, int) and self.tube >= 0):
+            raise ValueError(f"tube must be an int >= 0 (0: off), got {self.tube!r}")
         if not (self.step_cap == 0.0 or (self.step_cap >= 1.0 and math.isfinite(self.step_cap))):
             raise ValueError(f"step_cap must be 0 (off) or finite and >= 1, got {self.step_cap}")
 
     @classmethod
     def literal(cls, **overrides) -> ACOParams:
         """The paper read literally: ants die at dead ends, aging by path length, eta = 1/(w + h(j)),
-        only the iteration's best deposits, no step cap."""
-        base = dict(backtrack=False, progress_heuristic=False, aging_hops="length", elitist=False, step_cap=0.0,
-                    shortcut=False)
+        only the iteration's best deposits, no step cap, no local search."""
+        base = {"backtrack": False, "progress_heuristic": False, "aging_hops": "length", "elitist": False,
+                "step_cap": 0.0, "shortcut": False, "tube": 0}
         base.update(overrides)
         return cls(**base)
 
@@ -178,19 +182,76 @@ def shortcut_path(topomap: TopologicalMap, path: list[int]) -> list[int]:
     reaches more cheaply than the path does (the path stays simple, its weight never grows)."""
     if len(path) < 3:
         return list(path)
-    cum = np.concatenate(([0.0], np.cumsum([topomap.weight(a, b) for a, b in zip(path, path[1:])])))
-    pos = {p: k for k, p in enumerate(path)}
-    out, i = [path[0]], 0
-    last = len(path) - 1
+    adj = topomap.adjacency()
+    p = np.asarray(path, dtype=np.int64)
+    pos = np.full(topomap.n_places + 1, -1, dtype=np.int64)
+    pos[p] = np.arange(len(p))
+    nb = adj.nbr[p]
+    later = pos[np.where(nb >= 0, nb, topomap.n_places)]  # (L, K): path position of each neighbour, -1 off it
+    cum = np.concatenate(([0.0], np.cumsum(_hop_weights(adj, p))))
+    rows = np.arange(len(p))[:, None]
+    gain = np.where(later > rows + 1, cum[np.maximum(later, 0)] - cum[rows] - adj.weight[p], -np.inf)
+    jump = np.where(gain > 0.0, later, rows + 1).max(axis=1)  # the latest cheaper jump, else the next place
+    out, i, last = [path[0]], 0, len(path) - 1
+    jl = jump.tolist()
     while i < last:
-        nxt = i + 1
-        for j in topomap.neighbours(path[i]):
-            k = pos.get(j, -1)
-            if k > nxt and topomap.weight(path[i], j) < cum[k] - cum[i]:
-                nxt = k
-        out.append(path[nxt])
-        i = nxt
+        i = jl[i]
+        out.append(path[i])
     return out
+
+
+def _hop_weights(adj, p: np.ndarray) -> np.ndarray:
+    """Weights of the hops p[0] -> p[1] -> ... (each hop must be a link)."""
+    slot = np.argmax(adj.nbr[p[:-1]] == p[1:, None], axis=1)
+    return adj.weight[p[:-1], slot]
+
+
+def tube_path(topomap: TopologicalMap, path: list[int], radius: int = 2) -> list[int]:
+    """Local search on one path: the shortest path between its ends among the places at most `radius`
+    links from it (a tube around the path; radius 0: the path's own places). Never longer than `path`;
+    it straightens a path inside the rooms and past the obstacles it already passes, and changes a door
+    only where another one lies within the tube."""
+    if len(path) < 3:
+        return list(path)
+    adj = topomap.adjacency()
+    n = topomap.n_places
+    inside = np.zeros(n + 1, dtype=bool)
+    inside[path] = True
+    frontier = np.asarray(path, dtype=np.int64)
+    for _ in range(radius):
+        nb = adj.nbr[frontier].ravel()
+        nb = np.unique(nb[nb >= 0])
+        nb = nb[~inside[nb]]
+        if nb.size == 0:
+            break
+        inside[nb] = True
+        frontier = nb
+    nbr, wgt = adj.rows
+    ok = inside.tolist()
+    a, b = path[0], path[-1]
+    dist, prev, done = {a: 0.0}, {}, set()
+    heap = [(0.0, a)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        if u == b:
+            break
+        done.add(u)
+        for v, w in zip(nbr[u], wgt[u]):
+            if v < 0 or not ok[v] or v in done:
+                continue
+            nd = d + w
+            if nd < dist.get(v, math.inf):
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+    if b not in dist:  # cannot happen (the path itself lies in the tube); keep the path
+        return list(path)
+    out = [b]
+    while out[-1] != a:
+        out.append(prev[out[-1]])
+    return out[::-1]
 
 
 def greedy_trail(
@@ -314,6 +375,8 @@ class AntColony:
         self.hop_unit = min(weights) if weights else 1.0
         self._eta_key: tuple | None = None
         self._eta_pow: np.ndarray | None = None
+        self._tube_seen: dict[tuple[int, ...], list[int]] = {}
+        self._tube_adj = None
 
     @property
     def alpha(self) -> float:
@@ -381,15 +444,17 @@ class AntColony:
         return tau * self.eta_power(target, beta)
 
     def _walk(self, source: int, target: int, weights: np.ndarray, n_ants: int, max_moves: int) -> _Walk:
+        """All ants step at once; a move samples P ~ weights over the untried neighbours by an exponential
+        race (argmax w_k / E_k with E_k ~ Exp(1) picks k with probability w_k / sum w), so a step is a
+        handful of array operations and the random numbers come in blocks."""
         adj = self.topomap.adjacency()
         nbr, wgt = adj.nbr, adj.weight
         n, k = nbr.shape
-        a_idx = np.arange(n_ants)
-        visited = np.zeros((n_ants, n + 1), dtype=bool)  # column n: the padding slot, always "visited"
-        visited[:, n] = True
-        visited[:, source] = True
         nbr_safe = np.where(nbr >= 0, nbr, n)
-        stack = np.zeros((n_ants, n), dtype=np.int64)
+        open_ = np.ones((n_ants, n + 1))  # 1: not yet entered; column n (the padding slot) never open
+        open_[:, n] = 0.0
+        open_[:, source] = 0.0
+        stack = np.empty((n_ants, n), dtype=np.int64)
         hop_w = np.zeros((n_ants, n))
         stack[:, 0] = source
         depth = np.ones(n_ants, dtype=np.int64)
@@ -399,34 +464,27 @@ class AntColony:
         if source == target:
             status[:] = ARRIVED
             return _Walk(status, stack, hop_w, depth, 0)
-        active = a_idx
-        for _ in range(max_moves):
-            if active.size == 0:
+        act = np.arange(n_ants)
+        ar = np.arange(n_ants)
+        block = 64
+        race = None
+        for step in range(max_moves):
+            if act.size == 0:
                 break
-            c = cur[active]
+            t = step % block
+            if t == 0:
+                race = np.maximum(self.rng.standard_exponential((block, n_ants, k)), 1e-300)
+            m, walking = act.size, act
+            c = cur[act]
             nb = nbr_safe[c]
-            rows = np.where(visited[active[:, None], nb], 0.0, weights[c])
-            cs = np.cumsum(rows, axis=1)
-            total = cs[:, -1]
-            ok = total > 0.0
-            if ok.all():
-                fwd, fc, fnb, fcs, ftot = active, c, nb, cs, total
-            else:
-                fwd, fc, fnb, fcs, ftot = active[ok], c[ok], nb[ok], cs[ok], total[ok]
-            if fwd.size:
-                u = self.rng.random(fwd.size) * ftot
-                pick = np.minimum((fcs <= u[:, None]).sum(axis=1), k - 1)
-                r = np.arange(fwd.size)
-                nxt = fnb[r, pick]
-                d = depth[fwd]
-                stack[fwd, d] = nxt
-                hop_w[fwd, d] = wgt[fc, pick]
-                depth[fwd] = d + 1
-                visited[fwd, nxt] = True
-                cur[fwd] = nxt
-                status[fwd[nxt == target]] = ARRIVED
-            if not ok.all():
-                stuck = active[~ok]
+            key = weights[c] * open_[act[:, None], nb] / race[t, :m]
+            pick = key.argmax(axis=1)
+            r = ar[:m]
+            moving = key[r, pick] > 0.0
+            changed = False
+            if not moving.all():
+                stuck = act[~moving]
+                act, c, pick, nb, r = act[moving], c[moving], pick[moving], nb[moving], r[:int(moving.sum())]
                 if self.params.backtrack:
                     backtracks += stuck.size
                     depth[stuck] -= 1
@@ -436,30 +494,58 @@ class AntColony:
                     cur[back] = stack[back, depth[back] - 1]
                 else:
                     status[stuck] = DEAD_END
-            active = active[status[active] == 0]
-        status[active] = LENGTH_CAP
+                changed = True
+            if act.size:
+                nxt = nb[r, pick]
+                d = depth[act]
+                stack[act, d] = nxt
+                hop_w[act, d] = wgt[c, pick]
+                depth[act] = d + 1
+                open_[act, nxt] = 0.0
+                cur[act] = nxt
+                done = nxt == target
+                if done.any():
+                    status[act[done]] = ARRIVED
+                    changed = True
+            if changed:
+                act = walking[status[walking] == 0]
+        status[act] = LENGTH_CAP
         return _Walk(status, stack, hop_w, depth, backtracks)
 
     def _greedy(self, source: int, target: int, tau: np.ndarray) -> tuple[list[int], float]:
-        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index."""
+        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index. Each place's
+        favourite is found for the whole map at once; only where it was already passed is the row
+        searched again."""
         adj = self.topomap.adjacency()
+        valid = adj.nbr >= 0
+        t = np.where(valid, tau[np.maximum(adj.edge, 0)], -np.inf)
+        cand = valid & (t == t.max(axis=1, keepdims=True))
+        w = np.where(cand, adj.weight, np.inf)
+        cand &= w == w.min(axis=1, keepdims=True)
+        slot = np.where(cand, -adj.nbr, np.iinfo(np.int64).min).argmax(axis=1)
+        rows = np.arange(len(slot))
+        fav = adj.nbr[rows, slot].tolist()
+        fav_w = adj.weight[rows, slot].tolist()
+        nbr_rows, w_rows = adj.rows
         path, seen, cur = [source], {source}, source
         total = 0.0
         while cur != target:
-            best = None
-            for slot in range(adj.nbr.shape[1]):
-                j = int(adj.nbr[cur, slot])
-                if j < 0 or j in seen:
-                    continue
-                key = (tau[adj.edge[cur, slot]], -adj.weight[cur, slot], -j)
-                if best is None or key > best[0]:
-                    best = (key, j, adj.weight[cur, slot])
-            if best is None:
-                return [], math.inf
-            _, cur, w = best
-            path.append(cur)
-            seen.add(cur)
-            total += float(w)
+            j, wj = fav[cur], fav_w[cur]
+            if j < 0 or j in seen:
+                best = None
+                for jj, ww, e in zip(nbr_rows[cur], w_rows[cur], adj.edge[cur].tolist()):
+                    if jj < 0 or jj in seen:
+                        continue
+                    key = (tau[e], -ww, -jj)
+                    if best is None or key > best[0]:
+                        best = (key, jj, ww)
+                if best is None:
+                    return [], math.inf
+                _, j, wj = best
+            path.append(j)
+            seen.add(j)
+            total += wj
+            cur = j
         return path, total
 
     def _branching(self, trail: list[int], weights: np.ndarray, lam: float = 0.05) -> float:
@@ -478,6 +564,20 @@ class AntColony:
         if not has.any():
             return math.nan
         return float(np.mean(np.count_nonzero(w[has] >= lam * top[has, None], axis=1)))
+
+    def _tube(self, path: list[int]) -> list[int]:
+        """tube_path with the colony's radius, remembered per path (the same ant path recurs once the
+        colony converges)."""
+        adj = self.topomap.adjacency()
+        if self._tube_adj is not adj:  # a link changed: earlier answers may cross it
+            self._tube_seen, self._tube_adj = {}, adj
+        key = tuple(path)
+        out = self._tube_seen.get(key)
+        if out is None:
+            if len(self._tube_seen) >= 256:
+                self._tube_seen.clear()
+            out = self._tube_seen[key] = tube_path(self.topomap, path, self.params.tube)
+        return list(out)
 
     def _hops(self, length: float, source: int, target: int) -> float:
         if self.params.aging_hops == "length":
@@ -503,21 +603,28 @@ class AntColony:
         stats: list[IterationStats] = []
         beta = self.params.beta
         trail, trail_len = greedy_trail(self.table, self.topomap, source, target)
+        weights, w_alpha = None, None
         for _ in range(iterations):
             alpha = self.alpha
-            weights = self.choice_weights(target, alpha, beta)
+            if weights is None or alpha != w_alpha:
+                weights, w_alpha = self.choice_weights(target, alpha, beta), alpha
             walk = self._walk(source, target, weights, n_ants, self._max_moves())
             found = [(walk.length(a), walk.path(a)) for a in np.flatnonzero(walk.status == ARRIVED)]
             arrived = len(found)
             self.table.evaporate()
+            if self.params.shortcut:
+                found = [(self.topomap.path_length(q), q) for q in (shortcut_path(self.topomap, p) for _, p in found)]
             if self.params.deposit == "best" and found:
                 found_dep = [min(found, key=lambda t: t[0])]
             else:
                 found_dep = list(found)
-            if self.params.shortcut:
-                found_dep = [(self.topomap.path_length(q), q) for q in
-                             (shortcut_path(self.topomap, p) for _, p in found_dep)]
-                found = found + found_dep
+            if self.params.tube and found_dep:
+                length, path = min(found_dep, key=lambda t: t[0])
+                if path != self.best_path:
+                    better = self._tube(path)
+                    found.append((self.topomap.path_length(better), better))
+                    if self.params.deposit == "best":
+                        found_dep = [found[-1]]
             it_best = min((t[0] for t in found), default=math.inf)
             if it_best < self.best_length:
                 self.best_length, self.best_path = min(found, key=lambda t: t[0])
@@ -527,7 +634,7 @@ class AntColony:
                 if len(path) >= 2:
                     self.table.deposit(path, hops=self._hops(length, source, target))
             tau = self.edge_tau()
-            weights = self.choice_weights(target, alpha, beta, tau)
+            weights, w_alpha = self.choice_weights(target, alpha, beta, tau), alpha
             trail, trail_len = self._greedy(source, target, tau)
             if self.params.adaptive_alpha:
                 self.params.schedule.observe(trail)

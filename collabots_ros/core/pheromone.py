@@ -161,17 +161,38 @@ class PheromoneTable:
         if not p.evaporation or n == 0.0 or p.rho == 0.0:
             return
         factor = (1.0 - p.rho) ** n
-        for e in list(self._hot):  # an edge at the floor stays there: skipping it changes no state
-            self._store(e, self._k_from_level(max(self._level[e] * factor, p.tau_min)))
+        hot = list(self._hot)  # an edge at the floor stays there: skipping it changes no state
+        if not hot:
+            return
+        k = np.fromiter((self._k[e] for e in hot), dtype=np.int64, count=len(hot))
+        level = np.maximum(self._levels_of(k) * factor, p.tau_min)
+        if p.limiting:  # the level's log-gap in quanta, as _k_from_level (one array for every edge)
+            frac = np.minimum(level, p.tau_max) / p.tau_max
+            with np.errstate(divide="ignore"):
+                gap = np.rint(-np.log1p(-frac) / Q_LOG)
+            k = np.where(frac >= 1.0, K_CAP_LOG, np.minimum(gap, K_CAP_LOG)).astype(np.int64)
+        else:
+            k = np.rint(level / Q_ADD).astype(np.int64)
+        self._k.update(zip(hot, k.tolist()))
+        self._level.update(zip(hot, self._levels_of(k).tolist()))
+        for i in np.flatnonzero(k == self._floor_k).tolist():
+            self._hot.discard(hot[i])
+
+    def _levels_of(self, k: np.ndarray) -> np.ndarray:
+        """tau of states k, as _store computes it."""
+        if self.params.limiting:
+            return self.params.tau_max * -np.expm1(-np.minimum(k, K_CAP_LOG) * Q_LOG)
+        return k * Q_ADD
 
     def tau_array(self, index: Mapping[Edge, int], n: int) -> np.ndarray:
         """tau of every edge of `index` (edge -> 0..n-1) as an array, floor where nothing was laid."""
         out = np.full(n, self.params.tau_min)
-        floor = self.params.tau_min
-        for e in self._hot:
-            k = index.get(e)
-            if k is not None:
-                out[k] = max(self._level[e], floor)
+        hot = list(self._hot)
+        if hot:
+            at = np.fromiter((index.get(e, -1) for e in hot), dtype=np.int64, count=len(hot))
+            lv = np.fromiter((self._level[e] for e in hot), dtype=float, count=len(hot))
+            keep = at >= 0
+            out[at[keep]] = np.maximum(lv[keep], self.params.tau_min)
         return out
 
     # ---- internals ----------------------------------------------------------------------------

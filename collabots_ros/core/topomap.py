@@ -10,6 +10,7 @@ import heapq
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,11 @@ class Adjacency:
     edge: np.ndarray    # (n, K) int: index into `edges`
     edges: list[Edge]   # canonical (min, max) keys, one per link
     index: dict[Edge, int]
+
+    @cached_property
+    def rows(self) -> tuple[list[list[int]], list[list[float]]]:
+        """nbr and weight as nested lists: a Python loop over them (a Dijkstra) is faster than over arrays."""
+        return self.nbr.tolist(), self.weight.tolist()
 
     @classmethod
     def build(cls, topomap: TopologicalMap) -> Adjacency:

@@ -134,7 +134,7 @@ def test_ablation_no_evaporation_no_limiting_stagnates_and_reroutes_worse(result
 
 
 # ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
-from collabots_ros.core.aco import AntColony, ColonyRun, shortcut_path  # noqa: E402
+from collabots_ros.core.aco import AntColony, ColonyRun, shortcut_path, tube_path  # noqa: E402
 
 
 def test_vectorised_choice_weights_are_the_rule_of_choice_probabilities():
@@ -227,6 +227,34 @@ def test_shortcut_path_never_lengthens_and_cuts_corners():
     assert shortcut_path(m, p[:2]) == p[:2]
 
 
+def test_tube_path_is_the_shortest_path_within_the_tube():
+    """A U-shaped detour around a wall: radius 0 keeps the path's own places, radius 1 reaches the
+    straight row beside it, and no radius makes a path longer."""
+    m = TopologicalMap.grid(0, 0, 6, 3, 1.0, diagonal=False, blocked=lambda x, y: y == 1 and 1 <= x <= 5)
+    at = lambda x, y: m.nearest_place(x, y)  # noqa: E731
+    # 0,0 -> up the left column to row 2, along row 2, down to 6,0: around the wall
+    detour = [at(0, 0), at(0, 1), at(0, 2), at(1, 2), at(2, 2), at(3, 2), at(4, 2), at(5, 2), at(6, 2), at(6, 1), at(6, 0)]
+    assert m.path_length(detour) == 10.0
+    assert tube_path(m, detour, 0) == detour  # the only path among its own places
+    # row 3 lies one link from the path but is no shorter; row 0 is two links away (behind the wall)
+    assert m.path_length(tube_path(m, detour, 1)) == 10.0
+    straight = tube_path(m, detour, 3)
+    assert straight == [at(x, 0) for x in range(7)] and m.path_length(straight) == 6.0
+    zigzag = [at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(5, 0), at(6, 0)]
+    assert tube_path(m, zigzag, 2) == zigzag  # already shortest: unchanged
+
+
+def test_tube_local_search_runs_on_the_iteration_best_and_is_remembered():
+    m = TopologicalMap.grid(0, 0, 7, 7, 1.0)
+    s, t = m.nearest_place(0, 0), m.nearest_place(7, 7)
+    colony = AntColony(m, PheromoneTable(), ACOParams(beta=0.5, tube=1), np.random.default_rng(3))
+    run = colony.run(s, t, 5, 3)
+    assert run.best_length == pytest.approx(7 * math.sqrt(2))  # the diagonal, straightened by the tube
+    assert len(colony._tube_seen) >= 1
+    off = AntColony(m, PheromoneTable(), ACOParams(beta=0.5, tube=0, shortcut=False), np.random.default_rng(3))
+    assert off.run(s, t, 5, 3).best_length > run.best_length
+
+
 def test_aco_params_validation():
     with pytest.raises(ValueError, match="aging_hops"):
         ACOParams(aging_hops="relay")
@@ -234,6 +262,9 @@ def test_aco_params_validation():
         ACOParams(step_cap=0.5)
     with pytest.raises(ValueError, match="max_steps"):
         ACOParams(max_steps=0)
+    with pytest.raises(ValueError, match="tube"):
+        ACOParams(tube=-1)
+    assert ACOParams.literal().tube == 0 and ACOParams().tube == 1
 
 
 def test_colony_solves_pairs_of_a_public_benchmark_map():
