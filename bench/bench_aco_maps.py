@@ -188,6 +188,8 @@ def main() -> int:
     ap.add_argument("--ablation-pairs", type=int, default=10,
                     help="pairs per map for the ablation rows (longest, middle, shortest first; 10 = all)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (CPU time is measured per run in its worker)")
+    ap.add_argument("--maps", default="", help="comma-separated map names (default: all); with it no docs are written")
+    ap.add_argument("--cases", default="", help="comma-separated ablation case names to run besides the defaults")
     ap.add_argument("--make-scen", action="store_true", help="regenerate *-spread.scen for maps without a .scen")
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_aco_maps.md"))
     ap.add_argument("--no-docs", action="store_true", help="print only, write nothing")
@@ -197,6 +199,20 @@ def main() -> int:
         return 2
     maps = [(n, k) for n, k in MAPS if not args.quick or n in QUICK_MAPS]
     cases = [c for c in CASES if not args.quick or c[0] in QUICK_CASES]
+    if args.maps:
+        want = args.maps.split(",")
+        unknown = [n for n in want if n not in dict(MAPS)]
+        if unknown:
+            print(f"bench_aco_maps: unknown map(s) {', '.join(unknown)}", file=sys.stderr)
+            return 2
+        maps, args.no_docs = [(n, k) for n, k in maps if n in want], True
+    if args.cases:
+        want = args.cases.split(",")
+        unknown = [c for c in want if c not in {c[0] for c in CASES}]
+        if unknown:
+            print(f"bench_aco_maps: unknown case(s) {', '.join(unknown)}", file=sys.stderr)
+            return 2
+        cases, args.no_docs = [cases[0]] + [c for c in cases[1:] if c[0] in want], True
     n_pairs = 3 if args.quick else 10
     if args.make_scen:
         for name, _ in MAPS:
