@@ -613,7 +613,9 @@ class AntColony:
             arrived = len(found)
             self.table.evaporate()
             if self.params.shortcut:
-                found = [(self.topomap.path_length(q), q) for q in (shortcut_path(self.topomap, p) for _, p in found)]
+                adj = self.topomap.adjacency()
+                found = [(float(_hop_weights(adj, np.asarray(q)).sum()), q)
+                         for q in (shortcut_path(self.topomap, p) for _, p in found)]
             if self.params.deposit == "best" and found:
                 found_dep = [min(found, key=lambda t: t[0])]
             else:
