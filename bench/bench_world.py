@@ -1,67 +1,150 @@
 """Benchmark: the World alone, N robots driving random commands with all sensors read at 10 Hz.
 
-Prints physics steps per second and the real-time factor (sim seconds per wall second), medians of
-a few repeats, and writes docs/_bench_world.md. Usage: python bench/bench_world.py [--quick]
-`--crossings` instead measures which gaps and slopes one robot / a linked chain can cross
-(the figures quoted in docs/simulation.md).
+Before and after side by side in one run: the baseline is the `collabots_ros` package of a git revision
+(`--baseline`, default the last commit before the batched state read), unpacked into a temporary
+directory; every measurement runs in its own process on one tree or the other, alternating, the same
+workload on both. Prints and writes to docs/_bench_world.md: physics steps per second, the real-time
+factor (sim s per wall s) and the world's CPU seconds per robot per sim second, medians of the repeats,
+and where one sim second's CPU goes at the largest N (pybullet calls against the rest).
+
+    python bench/bench_world.py [--quick] [--baseline REV]
+    python bench/bench_world.py --crossings    # which gaps / slopes one robot or a chain crosses
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
+import os
 import platform
 import statistics
 import subprocess
 import sys
+import tarfile
+import tempfile
 import time
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE = "c55d288"  # the World before one state read per step and the held drive forces
+# (robots, arena side m, start disc radius m, sim seconds, repeats): about 1 robot per m^2 of start disc
+CASES = [(10, 8.0, 1.0, 10.0, 3), (100, 12.0, 3.5, 5.0, 3), (500, 24.0, 7.0, 2.0, 3), (1000, 34.0, 10.0, 1.0, 3)]
+# label: (on the baseline tree, batched sensor calls, drive_every; 0 = the default)
+VARIANTS = {"before": (True, False, 0), "after": (False, False, 0), "after, batched sensors": (False, True, 0),
+            "after, batched, drive_every 2": (False, True, 2)}
+PROFILED = ("before", "after, batched sensors", "after, batched, drive_every 2")
+# the pybullet calls a sim second's CPU is split by in the profile
+TIMED_CALLS = ("stepSimulation", "getContactPoints", "getBasePositionAndOrientation", "getBaseVelocity",
+               "applyExternalForce", "applyExternalTorque", "rayTestBatch")
 
-from collabots_ros.sim.physics import World, WorldParams  # noqa: E402
-from collabots_ros.sim.scenario import Scenario  # noqa: E402
 
-# (robots, arena side m, start disc radius m, sim seconds, repeats)
-CASES = [(10, 8.0, 1.0, 10.0, 5), (100, 12.0, 3.5, 5.0, 3), (500, 24.0, 7.0, 2.0, 2)]
-
-
-def scenario(n: int, side: float, start_r: float) -> Scenario:
-    return Scenario.from_dict({
+def scenario(n: int, side: float, start_r: float):
+    """The bench scenario; its robot count is set past scenario files' 500 limit (1000 robots here)."""
+    from collabots_ros.sim.scenario import Scenario
+    sc = Scenario.from_dict({
         "name": f"bench{n}", "seed": 7, "arena": {"width": side, "height": side},
         "terrain": {"roughness": 0.005, "resolution": 64,
                     "obstacles": [{"shape": "box", "center": [side * 0.75, side * 0.3], "size": [0.6, 0.6]},
                                   {"shape": "cylinder", "center": [side * 0.3, side * 0.75], "radius": 0.3}]},
         "targets": [{"center": [side * 0.8, side * 0.8], "radius": 0.5}],
-        "robots": {"count": n, "start": {"center": [side / 2, side / 2], "radius": start_r}},
+        "robots": {"count": min(n, 500), "start": {"center": [side / 2, side / 2], "radius": start_r}},
     }, source=f"bench{n}")
+    return dataclasses.replace(sc, robots=dataclasses.replace(sc.robots, count=n))
 
 
-def run_once(sc: Scenario, params: WorldParams, sim_seconds: float, sensors: bool = True) -> tuple[float, float]:
+def run_once(n: int, side: float, start_r: float, sim_seconds: float, batched: bool, drive_every: int = 0,
+             calls: dict[str, float] | None = None) -> dict:
+    """One timed run on the collabots_ros importable now; `calls` collects CPU per pybullet call."""
+    from collabots_ros.sim.physics import World, WorldParams
+    params = WorldParams(drive_every=drive_every) if drive_every else WorldParams()
     rng = np.random.default_rng(0)
-    with World(sc, params) as w:
+    with World(scenario(n, side, start_r), params) as w:
         ids = w.spawn_robots()
-        w.step(int(0.2 / params.time_step))  # settle onto the terrain, not timed
+        w.step(round(0.2 / params.time_step))  # settle onto the terrain, not timed
         per_tick = max(1, round(0.1 / params.time_step))  # 10 Hz control + sensing
-        ticks = int(sim_seconds / 0.1)
-        t0 = time.perf_counter()
+        ticks = max(1, round(sim_seconds / 0.1))
+        if calls is not None:
+            _time_calls(calls)
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         for _ in range(ticks):
             for rid in ids:
                 w.set_command(rid, rng.uniform(0.0, params.max_speed), rng.uniform(-1.0, 1.0))
-            if sensors:
-                w.proximity_many(ids, rng)
+            w.proximity_many(ids, rng)
+            if batched:  # one call per sensor for all robots
+                w.odometry_many(ids, rng)
+                w.light_many(ids, rng)
+                w.ground_many(ids)
+            else:  # one call per robot and sensor, as the world node has done
                 for rid in ids:
                     w.odometry(rid, rng)
                     w.light(rid, rng)
                     w.ground(rid)
             w.step(per_tick)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
         steps = ticks * per_tick
-        return steps / wall, steps * params.time_step / wall
+        sim = steps * params.time_step
+        return {"steps_per_s": steps / wall, "rtf": sim / wall, "cpu_per_robot": cpu / sim / n, "cpu_per_sim_s": cpu / sim,
+                "sim": sim}
 
 
-def crossing(kind: str, size: float, chain: int, params: WorldParams, seconds: float = 12.0) -> bool:
+def _time_calls(calls: dict[str, float]) -> None:
+    """Wrap pybullet's functions so each call's CPU time adds up under its name."""
+    import pybullet
+    for name in TIMED_CALLS:
+        fn = getattr(pybullet, name)
+
+        def timed(*a, _fn=fn, _name=name, **k):
+            t0 = time.process_time()
+            try:
+                return _fn(*a, **k)
+            finally:
+                calls[_name] = calls.get(_name, 0.0) + time.process_time() - t0
+        setattr(pybullet, name, timed)
+
+
+def worker(args: argparse.Namespace) -> None:
+    """Run in a child process: one measurement on the tree given, one JSON line on stdout."""
+    sys.path.insert(0, args.tree)
+    import collabots_ros
+    assert Path(collabots_ros.__file__).resolve().is_relative_to(Path(args.tree).resolve()), collabots_ros.__file__
+    n, side, start_r = args.robots, args.side, args.start_r
+    calls: dict[str, float] | None = {} if args.profile else None
+    res = run_once(n, side, start_r, args.seconds, args.batched, args.drive_every, calls)
+    if calls is not None:
+        res["calls"] = {k: v / res["sim"] for k, v in calls.items()}
+    print(json.dumps(res), flush=True)
+
+
+def measure(tree: Path, case: tuple, batched: bool = False, drive_every: int = 0, profile: bool = False) -> dict:
+    n, side, start_r, secs, _ = case
+    cmd = [sys.executable, __file__, "--worker", "--tree", str(tree), "--robots", str(n), "--side", str(side),
+           "--start-r", str(start_r), "--seconds", str(secs), "--drive-every", str(drive_every)]
+    cmd += ["--batched"] * batched + ["--profile"] * profile
+    out = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT)
+    if out.returncode != 0:
+        sys.exit(f"bench_world: the measurement failed ({' '.join(cmd[2:])}):\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def baseline_tree(rev: str, into: Path) -> Path:
+    """The collabots_ros package as of `rev`, unpacked under `into`."""
+    try:
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "collabots_ros"], capture_output=True,
+                              check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        sys.exit(f"bench_world: cannot read revision {rev!r} from git ({e}); pass --baseline REV")
+    with tarfile.open(fileobj=BytesIO(blob)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def crossing(kind: str, size: float, chain: int, params, seconds: float = 12.0) -> bool:
     """Drive `chain` robots (linked if > 1) at full speed in +x across one zone; True if all got past it."""
+    from collabots_ros.sim.physics import World
+    from collabots_ros.sim.scenario import Scenario
     zone: dict = ({"kind": "gap", "center": [3.0, 1.0], "width": size, "length": 2.0, "depth": 0.12, "axis": "x"}
                   if kind == "gap" else
                   {"kind": "slope", "center": [3.0, 1.0], "width": 2.0, "length": 1.0, "angle_deg": size, "axis": "x"})
@@ -89,70 +172,120 @@ def crossing(kind: str, size: float, chain: int, params: WorldParams, seconds: f
 
 
 def crossings() -> None:
-    for dt_name, dt in (("1/120", 1 / 120), ("1/240", 1 / 240)):
-        params = WorldParams(time_step=dt)
+    sys.path.insert(0, str(ROOT))
+    from collabots_ros.sim.physics import WorldParams
+    for name, params in (("dt=1/120 drive_every=2", WorldParams()), ("dt=1/120 drive_every=1", WorldParams(drive_every=1)),
+                         ("dt=1/240 drive_every=1", WorldParams(time_step=1 / 240, drive_every=1))):
         for chain in (1, 2, 3, 4):
             row = [f"{w:.2f}:{'yes' if crossing('gap', w, chain, params) else 'no'}"
                    for w in (0.06, 0.10, 0.14, 0.18, 0.20, 0.24, 0.28)]
-            print(f"dt={dt_name} gap   depth 0.12, chain of {chain}: " + "  ".join(row), flush=True)
+            print(f"{name} gap   depth 0.12, chain of {chain}: " + "  ".join(row), flush=True)
         row = [f"{a:g}deg:{'yes' if crossing('slope', a, 1, params) else 'no'}"
                for a in (10, 14, 16, 17, 18, 19, 22, 25)]
-        print(f"dt={dt_name} slope one robot: " + "  ".join(row), flush=True)
+        print(f"{name} slope one robot: " + "  ".join(row), flush=True)
         row = [f"{a:g}deg:{'yes' if crossing('slope', a, 3, params) else 'no'}" for a in (14, 18, 25)]
-        print(f"dt={dt_name} slope chain of 3: " + "  ".join(row), flush=True)
+        print(f"{name} slope chain of 3: " + "  ".join(row), flush=True)
+
+
+def machine() -> str:
+    try:
+        cpu = subprocess.run(["lscpu"], check=False, capture_output=True, text=True).stdout
+        model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
+    except OSError:
+        model = platform.processor() or "?"
+    return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, shorter runs")
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_world.md"))
+    ap.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
+    ap.add_argument("--baseline", default=BASELINE, help=f"git revision measured as 'before' [{BASELINE}]")
+    ap.add_argument("--robots", type=int, nargs="*", help="only these robot counts (of 10, 100, 500, 1000)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_world.md"))
     ap.add_argument("--crossings", action="store_true", help="measure gap / slope crossings instead")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--tree", help=argparse.SUPPRESS)
+    ap.add_argument("--side", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--start-r", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--seconds", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--batched", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--drive-every", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.worker:
+        args.robots = args.robots[0]
+        worker(args)
+        return
     if args.crossings:
         crossings()
         return
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
-    except OSError:
-        model = platform.processor() or "?"
-    import os
-    machine = f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
-    load_before = os.getloadavg()[0]
+    cases = [c for c in CASES if not args.robots or c[0] in args.robots]
+    if args.quick:
+        cases = [(n, side, r, max(0.5, secs / 4), 1) for n, side, r, secs, _ in cases]
+    load_before = os.getloadavg()
     rows = []
-    for dt_name, dt in (("1/120", 1 / 120), ("1/240", 1 / 240)):
-        params = WorldParams(time_step=dt)
-        for n, side, start_r, secs, reps in CASES:
-            if dt_name == "1/240" and n == 500:
-                continue  # the default step is 1/120; one comparison at 1/240 is enough
-            if args.quick:
-                secs, reps = max(1.0, secs / 4), 1
-            sc = scenario(n, side, start_r)
-            res = [run_once(sc, params, secs) for _ in range(reps)]
-            sps = statistics.median(r[0] for r in res)
-            rtf = statistics.median(r[1] for r in res)
-            rows.append((dt_name, n, secs, reps, sps, rtf))
-            print(f"dt={dt_name:>5}  robots={n:4d}  sim={secs:4.1f}s x{reps}  steps/s={sps:8.1f}  "
-                  f"real-time factor={rtf:6.2f}x", flush=True)
-    load_after = os.getloadavg()[0]
-    base = {r[1]: r for r in rows if r[0] == "1/240"}
+    with tempfile.TemporaryDirectory() as tmp:
+        before = baseline_tree(args.baseline, Path(tmp))
+        for case in cases:
+            n, _, _, secs, reps = case
+            got: dict[str, list[dict]] = {v: [] for v in VARIANTS}
+            for rep in range(reps):  # alternate, so load changes hit all alike
+                for variant, (baseline, batched, every) in VARIANTS.items():
+                    got[variant].append(measure(before if baseline else ROOT, case, batched, every))
+                print(f"  robots={n:4d} repeat {rep + 1}/{reps}: rtf "
+                      + ", ".join(f"{v} {got[v][-1]['rtf']:.2f}x" for v in VARIANTS)
+                      + f" (load {os.getloadavg()[0]:.1f})", flush=True)
+            for variant, res in got.items():
+                med = {k: statistics.median(r[k] for r in res) for k in ("steps_per_s", "rtf", "cpu_per_robot")}
+                rows.append((n, secs, reps, variant, med))
+                print(f"robots={n:4d} {variant:24s} steps/s={med['steps_per_s']:8.1f}  rtf={med['rtf']:6.2f}x  "
+                      f"CPU/robot/sim s={med['cpu_per_robot'] * 1e3:6.2f} ms", flush=True)
+        big = max(cases, key=lambda c: c[0])
+        print(f"profile at {big[0]} robots ...", flush=True)
+        prof = {v: measure(before if baseline else ROOT, big, batched, every, profile=True)
+                for v, (baseline, batched, every) in VARIANTS.items() if v in PROFILED}
+    load_after = os.getloadavg()
+    write(args, rows, prof, big, load_before, load_after)
+
+
+def write(args, rows, prof, big, load_before, load_after) -> None:
+    base = {r[0]: r[4] for r in rows if r[3] == "before"}
     lines = [
         "### World alone (bench/bench_world.py)",
         "",
-        f"Machine: {machine}. pybullet DIRECT, one process, one core. Each robot gets a random (v, omega)",
-        "command and reads odometry, light, ground and 8 proximity rays (one rayTestBatch for all) at 10 Hz;",
-        "heightfield 64x64, roughness 5 mm, 2 obstacles. Medians of the repeats. The 2 cores are shared:",
-        f"1-min load average {load_before:.1f} before, {load_after:.1f} after the run (above 2 the figures are low).",
+        f"Machine: {machine()}. pybullet DIRECT, one process, one core, time step 1/120 s. Each robot gets a",
+        "random (v, omega) command and reads odometry, light, ground and 8 proximity rays (one rayTestBatch for",
+        "all) at 10 Hz; heightfield 64x64, roughness 5 mm, 2 obstacles, about one robot per m^2 of the start disc.",
+        f"\"before\" = `collabots_ros` at {args.baseline} (one body read per call, the drive law every step);",
+        "\"after\" = this tree, the same calls; \"after, batched sensors\" = odometry_many / light_many /",
+        "ground_many instead of one call per robot; \"drive_every 2\" = the drive law at 60 Hz, its forces held",
+        "over two physics steps (an option, not the default). Each measurement in its own process, variants",
+        "alternating, medians of the repeats; CPU = the process's CPU time in the timed loop.",
+        f"Load average (1, 5, 15 min) {', '.join(f'{v:.1f}' for v in load_before)} before, "
+        f"{', '.join(f'{v:.1f}' for v in load_after)} after the run, on {os.cpu_count()} cores"
+        + (" (above 2 the real-time factors are low; CPU per robot is the steadier figure)." if max(load_before[0], load_after[0]) > 2 else "."),
         "",
-        "| time_step | robots | sim s x repeats | physics steps/s | real-time factor |",
-        "|---|---|---|---|---|",
+        "| robots | sim s x repeats | variant | physics steps/s | real-time factor | CPU ms per robot per sim s | CPU after/before |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for dt_name, n, secs, reps, sps, rtf in rows:
-        lines.append(f"| {dt_name} | {n} | {secs:g} x {reps} | {sps:.0f} | {rtf:.2f}x |")
-    ratios = [f"{n} robots: {r[5] / base[n][5]:.2f}x" for r in rows if r[0] == "1/120" and (n := r[1]) in base]
-    if ratios:
-        lines += ["", "Real-time factor ratio 1/120 over 1/240: " + ", ".join(ratios) + "."]
+    for n, secs, reps, variant, med in rows:
+        ratio = med["cpu_per_robot"] / base[n]["cpu_per_robot"] if n in base else float("nan")
+        lines.append(f"| {n} | {secs:g} x {reps} | {variant} | {med['steps_per_s']:.0f} | {med['rtf']:.2f}x | "
+                     f"{med['cpu_per_robot'] * 1e3:.2f} | {ratio:.2f} |")
+    lines += ["", f"Where one sim second's CPU goes at {big[0]} robots (pybullet calls timed one by one in a separate run;",
+              "the wrapper adds a little to each):", "",
+              "| | " + " | ".join(prof) + " |", "|---|" + "---|" * len(prof)]
+    names = list(TIMED_CALLS) + ["rest (Python: drive law, contact sums, sensors, commands)", "total"]
+    for name in names:
+        cells = []
+        for res in prof.values():
+            total = res["cpu_per_sim_s"]
+            v = total if name == "total" else (total - sum(res["calls"].values()) if name.startswith("rest")
+                                               else res["calls"].get(name, 0.0))
+            cells.append(f"{v:.2f} s ({v / total * 100:.0f}%)")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
     print(f"wrote {args.out}")
 
 

@@ -38,3 +38,4 @@
     solver_iterations_unlinked: 10
     cliff_ahead: 0.12
     cliff_range: 0.05
+    drive_every: 1

@@ -56,6 +56,8 @@ class WorldParams:
     solver_iterations_unlinked: int = 10  # contacts alone are fine with 10, and it is cheaper with many robots
     cliff_ahead: float = 0.12  # m from the centre along the heading: 4 cm before the hull, room to brake
     cliff_range: float = 0.05  # m below the bottom face the cliff sensor reaches (reads this when no floor)
+    # 2 halves the state reads and contact passes per sim second, but changes trajectories (docs/simulation.md)
+    drive_every: int = 1  # physics steps per drive-law update, its forces held between (2: a 60 Hz motor loop)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -75,10 +77,21 @@ class WorldParams:
             raise SimError(f"WorldParams.time_step: must be <= 0.02 s for stable contacts (got {self.time_step})")
         if int(self.proximity_rays) != self.proximity_rays or self.proximity_rays < 1:
             raise SimError(f"WorldParams.proximity_rays: must be an integer >= 1 (got {self.proximity_rays!r})")
-        for name in ("solver_iterations", "solver_iterations_unlinked"):
+        for name in ("solver_iterations", "solver_iterations_unlinked", "drive_every"):
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise SimError(f"WorldParams.{name}: must be an integer >= 1 (got {v!r})")
+
+
+@dataclass(frozen=True)
+class _States:
+    """Every body's state after physics step `step`, rows by robot id (NaN for removed robots)."""
+
+    step: int
+    pos: np.ndarray  # (n, 3) m
+    rot: np.ndarray  # (n, 3, 3) body -> world
+    lin: np.ndarray  # (n, 3) m/s, world frame
+    ang: np.ndarray  # (n, 3) rad/s, world frame
 
 
 def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
@@ -132,8 +145,12 @@ class World:
         self._w_ref = np.zeros(n)
         self._reaction = np.zeros((n, 3))  # static-contact reaction force per robot, last step
         self._integ = np.zeros((n, 3))  # PI integrators: forward speed, sideways slip, yaw rate
+        # the law's own step is the drive period: it integrates and rate-limits over drive_every physics steps
         self._limits = DriveLimits(**{f.name: getattr(pr, f.name) for f in fields(DriveLimits)
-                                      if f.name not in ("inertia_z", "inertia_xy")}, inertia_z=0.0, inertia_xy=0.0)
+                                      if f.name not in ("time_step", "inertia_z", "inertia_xy")},
+                                   time_step=pr.time_step * int(pr.drive_every), inertia_z=0.0, inertia_xy=0.0)
+        self._cache: _States | None = None
+        self._held: list[tuple[int, list[float], list[float], list[float]]] = []  # (body, force, at, torque)
         self._links: dict[tuple[int, int], int] = {}
         self._spawned = False
         self._index_bodies()
@@ -173,6 +190,7 @@ class World:
             self._alive[rid] = True
             self._body_to_rid[body] = rid
         self._spawned = True
+        self._cache = None
         self._index_bodies()
         if body >= 0:
             inertia = p.getDynamicsInfo(body, -1, physicsClientId=c)[2]
@@ -227,6 +245,8 @@ class World:
         for pair in [pr for pr in self._links if robot_id in pr]:
             self.detach(*pair)
         p.removeBody(body, physicsClientId=self._cid)
+        self._held = [h for h in self._held if h[0] != body]
+        self._cache = None
         self._alive[robot_id] = False
         del self._body_to_rid[body]
         self._index_bodies()
@@ -243,123 +263,155 @@ class World:
 
     # -- stepping --------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
+        """Advance n physics steps of time_step; the drive law runs every drive_every of them."""
         if n < 0:
             raise SimError(f"step: n must be >= 0 (got {n})")
+        every, c = int(self.params.drive_every), self._cid
         for _ in range(int(n)):
-            self._drive()
-            p.stepSimulation(physicsClientId=self._cid)
+            if self._steps % every == 0:
+                self._update_normals()  # the contacts of the step just taken
+                self._drive()
+            # pybullet clears external forces after every step: the held ones go on again each time
+            for body, force, at, torque in self._held:
+                p.applyExternalForce(body, -1, force, at, p.WORLD_FRAME, physicsClientId=c)
+                p.applyExternalTorque(body, -1, torque, p.WORLD_FRAME, physicsClientId=c)
+            p.stepSimulation(physicsClientId=c)
             self._steps += 1
-            self._update_normals()
 
     def _update_normals(self) -> None:
         """Sum, per robot, the reaction force vector (towards the robot) of its contacts with static bodies."""
         react = np.zeros((len(self._alive), 3))
         cps = p.getContactPoints(physicsClientId=self._cid)
         if cps:
-            ab = np.array([(cp[1], cp[2]) for cp in cps], dtype=int)
-            f = np.array([cp[7] for cp in cps]) * np.array([cp[9] for cp in cps])[:, None]
+            # one row per contact: body A, body B, normal on B (3), normal force
+            rows = np.array([(cp[1], cp[2], *cp[7], cp[9]) for cp in cps])
+            a, b = rows[:, 0].astype(int), rows[:, 1].astype(int)
+            f = rows[:, 2:5] * rows[:, 5:6]
             rid, static = self._rid_of_body, self._is_static
-            ra, rb = rid[ab[:, 0]], rid[ab[:, 1]]
-            sa, sb = static[ab[:, 0]], static[ab[:, 1]]
-            m = (ra >= 0) & sb  # normalOnB points from B (ground) towards A (robot)
+            # a body removed since the last step may still be named by a stale contact
+            known = (a < len(rid)) & (b < len(rid))
+            a, b, f = a[known], b[known], f[known]
+            ra, rb = rid[a], rid[b]
+            m = (ra >= 0) & static[b]  # normalOnB points from B (ground) towards A (robot)
             np.add.at(react, ra[m], f[m])
-            m = (rb >= 0) & sa
+            m = (rb >= 0) & static[a]
             np.add.at(react, rb[m], -f[m])
         self._reaction = react
 
-    def _states(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        c = self._cid
-        pos = np.empty((len(ids), 3))
-        quat = np.empty((len(ids), 4))
-        lin = np.empty((len(ids), 3))
-        ang = np.empty((len(ids), 3))
-        for k, rid in enumerate(ids):
-            body = int(self._bodies[rid])
-            pos[k], quat[k] = p.getBasePositionAndOrientation(body, physicsClientId=c)
-            lin[k], ang[k] = p.getBaseVelocity(body, physicsClientId=c)
-        return pos, _quat_to_matrices(quat), lin, ang
+    def _states(self) -> _States:
+        """Every live body's pose and velocity after the last step: read from pybullet once per step.
+
+        The drive law and every sensor read between two steps share this one read (two pybullet calls
+        per robot), instead of each reading the body again.
+        """
+        if self._cache is not None and self._cache.step == self._steps:
+            return self._cache
+        c, n = self._cid, len(self._alive)
+        pos, quat = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
+        lin, ang = np.full((n, 3), np.nan), np.full((n, 3), np.nan)
+        ids = np.flatnonzero(self._alive)
+        get_pose, get_vel = p.getBasePositionAndOrientation, p.getBaseVelocity
+        for rid, body in zip(ids.tolist(), self._bodies[ids].tolist()):
+            pos[rid], quat[rid] = get_pose(body, physicsClientId=c)
+            lin[rid], ang[rid] = get_vel(body, physicsClientId=c)
+        rot = np.full((n, 3, 3), np.nan)
+        rot[ids] = _quat_to_matrices(quat[ids])
+        self._cache = _States(self._steps, pos, rot, lin, ang)
+        return self._cache
 
     def _drive(self) -> None:
+        """The drive law for every live robot; its forces are held until the next drive step."""
         ids = np.flatnonzero(self._alive)
+        self._held = []
         if len(ids) == 0:
             return
-        pr, c = self.params, self._cid
+        pr = self.params
+        st = self._states()
         # a robot whose commands stop coming stops: target (0, 0) after cmd_timeout
         fresh = (self.sim_time - self._stamp[ids]) <= pr.cmd_timeout
-        pos, rot, lin, ang = self._states(ids)
+        rot = st.rot[ids]
         out = drive(self._limits, np.where(fresh, self._v_cmd[ids], 0.0), np.where(fresh, self._w_cmd[ids], 0.0),
-                    self._v_ref[ids], self._w_ref[ids], self._integ[ids], rot, lin, ang, self._reaction[ids])
+                    self._v_ref[ids], self._w_ref[ids], self._integ[ids], rot, st.lin[ids], st.ang[ids],
+                    self._reaction[ids])
         self._v_ref[ids], self._w_ref[ids], self._integ[ids] = out.v_ref, out.w_ref, out.integ
-        for k, rid in enumerate(ids):
-            if out.grip[k] <= 0.0:
-                continue
-            body = int(self._bodies[rid])
-            p.applyExternalForce(body, -1, out.force[k].tolist(), pos[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
-            p.applyExternalTorque(body, -1, out.torque[k].tolist(), p.WORLD_FRAME, physicsClientId=c)
+        # held in the world frame at the centre of mass of this step: over a second held step the body moves
+        # about 2 mm, nearly along the force, so the torque that adds is negligible
+        g = out.grip > 0.0
+        self._held = list(zip(self._bodies[ids][g].tolist(), out.force[g].tolist(), st.pos[ids][g].tolist(),
+                              out.torque[g].tolist()))
 
     # -- ground truth (for the measurement component only) ---------------------------------------
     def ground_truth(self, robot_id: int) -> tuple[float, float, float, float, float, float]:
         """(x, y, yaw, vx, vy, omega) in the world frame; never for a robot's controller."""
-        body = self._check(robot_id)
-        (x, y, _), q = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
-        (vx, vy, _), (_, _, wz) = p.getBaseVelocity(body, physicsClientId=self._cid)
-        rot = p.getMatrixFromQuaternion(q)  # row-major 3x3: yaw of the body x-axis = atan2(r10, r00)
-        yaw = math.atan2(rot[3], rot[0])
-        return (float(x), float(y), yaw, float(vx), float(vy), float(wz))
+        self._check(robot_id)
+        row = self.ground_truth_all()[int(robot_id)]
+        return (float(row[0]), float(row[1]), float(row[2]), float(row[3]), float(row[4]), float(row[5]))
 
     def ground_truth_all(self) -> np.ndarray:
         """(count, 6) rows of ground_truth by robot id; NaN rows for removed robots."""
-        out = np.full((len(self._alive), 6), np.nan)
-        for rid in self.robot_ids:
-            out[rid] = self.ground_truth(rid)
-        return out
+        st = self._states()
+        yaw = np.arctan2(st.rot[:, 1, 0], st.rot[:, 0, 0])  # heading of the body x-axis
+        return np.column_stack([st.pos[:, 0], st.pos[:, 1], yaw, st.lin[:, 0], st.lin[:, 1], st.ang[:, 2]])
 
     def position3(self, robot_id: int) -> np.ndarray:
-        body = self._check(robot_id)
-        return np.array(p.getBasePositionAndOrientation(body, physicsClientId=self._cid)[0])
+        self._check(robot_id)
+        return self._states().pos[int(robot_id)].copy()
 
     # -- sensors -----------------------------------------------------------------------------------
+    def _ids(self, robot_ids: list[int] | np.ndarray) -> np.ndarray:
+        ids = np.array([int(r) for r in robot_ids], dtype=int)
+        for rid in ids.tolist():
+            self._check(rid)
+        return ids
+
     def odometry(self, robot_id: int, rng: np.random.Generator) -> tuple[float, float, float, float, float, float]:
         """ground_truth + N(0, odom_noise) on every component (m, rad, m/s, rad/s)."""
-        gt = np.array(self.ground_truth(robot_id))
-        noisy = gt + rng.normal(0.0, self.params.odom_noise, 6) if self.params.odom_noise > 0 else gt
-        noisy[2] = math.atan2(math.sin(noisy[2]), math.cos(noisy[2]))
-        return tuple(float(v) for v in noisy)  # type: ignore[return-value]
+        row = self.odometry_many([robot_id], rng)[0]
+        return (float(row[0]), float(row[1]), float(row[2]), float(row[3]), float(row[4]), float(row[5]))
+
+    def odometry_many(self, robot_ids: list[int] | np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(len(ids), 6) odometry rows (x, y, yaw, vx, vy, omega), each ground truth + N(0, odom_noise)."""
+        ids = self._ids(robot_ids)
+        gt = self.ground_truth_all()[ids]
+        noisy = gt + rng.normal(0.0, self.params.odom_noise, gt.shape) if self.params.odom_noise > 0 else gt
+        noisy[:, 2] = np.arctan2(np.sin(noisy[:, 2]), np.cos(noisy[:, 2]))
+        return noisy
 
     def light(self, robot_id: int, rng: np.random.Generator) -> float:
         """Strongest target light at the top of the body: I = intensity / (1 + (d/d0)^2) + noise, >= 0."""
-        body = self._check(robot_id)
-        pos, q = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
-        rot = p.getMatrixFromQuaternion(q)
-        ez = np.array([rot[2], rot[5], rot[8]])
-        sensor = np.array(pos) + ez * self.params.robot_height / 2
-        i = sensors.light_intensity(sensor, self.scenario.targets)
+        return float(self.light_many([robot_id], rng)[0])
+
+    def light_many(self, robot_ids: list[int] | np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(len(ids),) light readings (see light), one noise draw per robot."""
+        ids = self._ids(robot_ids)
+        st = self._states()
+        top = st.pos[ids] + st.rot[ids][:, :, 2] * self.params.robot_height / 2  # the sensor on the body's top
+        i = sensors.light_intensities(top, self.scenario.targets)
         if self.params.light_noise > 0:
-            i += float(rng.normal(0.0, self.params.light_noise))
-        return max(0.0, i)
+            i = i + rng.normal(0.0, self.params.light_noise, len(ids))
+        return np.maximum(i, 0.0)
 
     def ground(self, robot_id: int) -> bool:
         """Ground sensor: the body's centre is over a target disc."""
-        x, y, *_ = self.ground_truth(robot_id)
-        return sensors.in_target((x, y), self.scenario.targets)
+        return bool(self.ground_many([robot_id])[0])
+
+    def ground_many(self, robot_ids: list[int] | np.ndarray) -> np.ndarray:
+        """(len(ids),) bool ground sensor readings."""
+        ids = self._ids(robot_ids)
+        return sensors.in_targets(self._states().pos[ids, :2], self.scenario.targets)
 
     def proximity(self, robot_id: int, rng: np.random.Generator) -> np.ndarray:
         """(proximity_rays,) ranges from the body's edge; proximity_range where nothing was hit."""
         return self.proximity_many([robot_id], rng)[0]
 
-    def proximity_many(self, robot_ids: list[int], rng: np.random.Generator) -> np.ndarray:
+    def proximity_many(self, robot_ids: list[int] | np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(len(ids), proximity_rays) ranges, all rays of all robots in one rayTestBatch."""
         pr, c = self.params, self._cid
-        ids = np.array([int(r) for r in robot_ids], dtype=int)
-        for rid in ids:
-            self._check(int(rid))
+        ids = self._ids(robot_ids)
         if len(ids) == 0:
             return np.zeros((0, len(self.ray_angles)))
-        centers = np.empty((len(ids), 3))
-        quats = np.empty((len(ids), 4))
-        for k, rid in enumerate(ids):
-            centers[k], quats[k] = p.getBasePositionAndOrientation(int(self._bodies[rid]), physicsClientId=c)
-        start, end = sensors.ray_segments(centers, _quat_to_matrices(quats), self.ray_angles,
+        st = self._states()
+        start, end = sensors.ray_segments(st.pos[ids], st.rot[ids], self.ray_angles,
                                           pr.robot_radius + sensors.RAY_OFFSET, pr.proximity_range)
         frac = np.ones(len(start))
         for lo in range(0, len(start), _RAY_BATCH):
@@ -374,21 +426,17 @@ class World:
         """Cliff (drop) sensor: floor distance below the bottom face, cliff_ahead m in front (0 = flat)."""
         return float(self.cliff_many([robot_id])[0])
 
-    def cliff_many(self, robot_ids: list[int]) -> np.ndarray:
+    def cliff_many(self, robot_ids: list[int] | np.ndarray) -> np.ndarray:
         """(len(ids),) drops in [0, cliff_range] m, all rays in one rayTestBatch; cliff_range = no floor."""
         pr, c = self.params, self._cid
-        ids = [int(r) for r in robot_ids]
-        bodies = [self._check(r) for r in ids]
-        if not ids:
+        ids = self._ids(robot_ids)
+        if len(ids) == 0:
             return np.zeros(0)
-        centers = np.empty((len(ids), 3))
-        quats = np.empty((len(ids), 4))
-        for k, body in enumerate(bodies):
-            centers[k], quats[k] = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        st = self._states()
         # start above every wall and obstacle: a ray begun inside a wall sees nothing and read a false drop
         # there; a top above the bottom face (wall, obstacle, robot ahead) reads 0, no drop
         lift = self._wall_top + 1.0
-        start, end = sensors.cliff_segments(centers, _quat_to_matrices(quats), pr.cliff_ahead,
+        start, end = sensors.cliff_segments(st.pos[ids], st.rot[ids], pr.cliff_ahead,
                                             pr.robot_height / 2, lift, pr.cliff_range)
         out = np.full(len(ids), pr.cliff_range)
         for lo in range(0, len(ids), _RAY_BATCH):

@@ -18,6 +18,8 @@ __all__ = [
     "RAY_OFFSET",
     "cliff_segments",
     "in_target",
+    "in_targets",
+    "light_intensities",
     "light_intensity",
     "noisy_ranges",
     "ray_angles",
@@ -63,17 +65,31 @@ def cliff_segments(
 
 def light_intensity(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> float:
     """Strongest light seen: I = intensity / (1 + (d/d0)^2), d = 3-D distance to the lamp at its height."""
-    best = 0.0
+    return float(light_intensities(np.asarray(sensor_xyz, dtype=float).reshape(1, 3), targets)[0])
+
+
+def light_intensities(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
+    """light_intensity for k sensors at once: sensor_xyz (k, 3) -> (k,)."""
+    best = np.zeros(len(sensor_xyz))
     for t in targets:
         lamp = np.array([t.center[0], t.center[1], t.light.height])
-        d = float(np.linalg.norm(np.asarray(sensor_xyz, dtype=float) - lamp))
-        best = max(best, t.light.intensity / (1.0 + (d / t.light.d0) ** 2))
+        d2 = np.sum((np.asarray(sensor_xyz, dtype=float) - lamp) ** 2, axis=1)
+        best = np.maximum(best, t.light.intensity / (1.0 + d2 / t.light.d0 ** 2))
     return best
 
 
 def in_target(xy: Sequence[float], targets: Sequence[Target]) -> bool:
     """Ground sensor: true when the robot's centre lies on a target disc (the 'proper area')."""
-    return any(np.hypot(xy[0] - t.center[0], xy[1] - t.center[1]) <= t.radius for t in targets)
+    return bool(in_targets(np.asarray(xy, dtype=float).reshape(1, 2), targets)[0])
+
+
+def in_targets(xy: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
+    """in_target for k centres at once: xy (k, 2) -> (k,) bool."""
+    xy = np.asarray(xy, dtype=float)
+    inside = np.zeros(len(xy), dtype=bool)
+    for t in targets:
+        inside |= np.hypot(xy[:, 0] - t.center[0], xy[:, 1] - t.center[1]) <= t.radius
+    return inside
 
 
 def noisy_ranges(ranges: np.ndarray, sigma: float, range_max: float, rng: np.random.Generator) -> np.ndarray:

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -328,3 +329,55 @@ def test_cliff_sensor_reads_floor_not_drop_at_a_wall() -> None:
             assert w.cliff(0) < 0.01, f"robot at {(x0, y0)} facing the wall reads a {w.cliff(0):.3f} m drop"
         finally:
             w.close()
+
+
+def test_batched_sensors_read_what_the_single_robot_calls_read() -> None:
+    tgt = [{"center": [2.0, 2.0], "radius": 0.4}]
+    with world(flat([[2.0, 2.0], [1.0, 1.0], [3.0, 1.2]], targets=tgt), yaws=[0.3, -2.0, 2.5]) as w:
+        list(drive(w, {0: (0.2, 0.5), 1: (0.1, -0.4), 2: (0.25, 0.0)}, 0.5))
+        ids = w.robot_ids
+        one, many = np.random.default_rng(4), np.random.default_rng(4)  # the same noise, drawn in the same order
+        np.testing.assert_allclose(w.odometry_many(ids, many), [w.odometry(r, one) for r in ids], atol=1e-12)
+        np.testing.assert_allclose(w.light_many(ids, many), [w.light(r, one) for r in ids], atol=1e-12)
+        assert w.ground_many(ids).tolist() == [w.ground(r) for r in ids] == [True, False, False]
+        np.testing.assert_allclose(w.ground_truth_all(), [w.ground_truth(r) for r in ids], atol=1e-12)
+        assert w.odometry_many([], one).shape == (0, 6) and w.light_many([], one).shape == (0,)
+        with pytest.raises(ValueError, match="robot_id 7: no such robot"):
+            w.light_many([0, 7], one)
+
+
+def test_bodies_are_read_once_per_step_whatever_is_sensed(monkeypatch: pytest.MonkeyPatch) -> None:
+    import pybullet
+
+    reads: list[int] = []
+    real = pybullet.getBasePositionAndOrientation
+    monkeypatch.setattr(pybullet, "getBasePositionAndOrientation", lambda b, **k: reads.append(b) or real(b, **k))
+    with world(flat([[1.0, 1.0], [2.0, 2.0]])) as w:
+        rng = np.random.default_rng(0)
+        w.ground_truth_all()
+        for _ in range(3):
+            w.set_command(0, 0.2, 0.0)
+            w.set_command(1, 0.0, 1.0)
+            reads.clear()
+            w.step(1)  # the drive law uses the read the sensors made after the last step
+            before = w.ground_truth_all().copy()
+            w.odometry_many(w.robot_ids, rng), w.light(0, rng), w.proximity_many([0, 1], rng), w.cliff_many([1])
+            w.ground(1), w.position3(0), w.ground_truth(1)
+            assert sorted(reads) == sorted(int(b) for b in w._bodies)  # one read of each, shared by all
+        w.step(1)
+        assert not np.array_equal(w.ground_truth_all()[:, :3], before[:, :3])  # and a new read after a step
+
+
+@pytest.mark.parametrize("every", [1, 2])
+def test_drive_law_every_few_steps_tracks_the_same_motion(every: int) -> None:
+    """The law run every `every` physics steps, its forces held in between, drives and turns like every step."""
+    with world(flat([[1.0, 2.0], [2.0, 1.0]]), drive_every=every) as w:
+        x0 = w.ground_truth(0)[0]
+        list(drive(w, {0: (0.25, 0.0), 1: (0.0, 1.5)}, 3.0))
+        assert w.ground_truth(0)[0] - x0 == pytest.approx(0.6875, abs=0.03)  # 0.5 s ramp, then 0.25 m/s
+        assert speed(w, 0) == pytest.approx(P.max_speed, abs=0.01)
+        assert w.ground_truth(1)[5] == pytest.approx(1.5, abs=0.05) and speed(w, 1) < 0.01
+        list(drive(w, {1: (0.0, 1.5)}, 1.2))  # robot 0 silent: it times out and brakes
+        assert speed(w, 0) < 0.01 and w.commanded_ids() == [1]
+    with pytest.raises(ValueError, match="WorldParams.drive_every"):
+        WorldParams(drive_every=0)

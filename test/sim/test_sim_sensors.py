@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from collabots_ros.sim.scenario import Light, Target
-from collabots_ros.sim.sensors import in_target, light_intensity, noisy_ranges, ray_angles, ray_segments
+from collabots_ros.sim.sensors import (
+    in_target,
+    in_targets,
+    light_intensities,
+    light_intensity,
+    noisy_ranges,
+    ray_angles,
+    ray_segments,
+)
 
 
 def test_ray_angles_even_ccw_from_ahead() -> None:
@@ -58,3 +66,13 @@ def test_noisy_ranges_only_on_hits() -> None:
     assert out[3] >= 0.0
     many = noisy_ranges(np.full(20000, 0.25), 0.01, 0.5, np.random.default_rng(2))
     assert many.std() == pytest.approx(0.01, rel=0.05)
+
+
+def test_batched_light_and_ground_match_the_single_point_formulas() -> None:
+    targets = [Target(center=(0.0, 0.0), radius=0.5, light=Light(intensity=0.4, d0=1.0, height=0.3)),
+               Target(center=(3.0, 1.0), radius=0.2, light=Light(intensity=1.0, d0=0.5, height=0.0))]
+    pts = np.random.default_rng(3).uniform(-1.0, 4.0, (50, 3))
+    np.testing.assert_allclose(light_intensities(pts, targets), [light_intensity(q, targets) for q in pts], rtol=1e-12)
+    xy = np.array([[0.0, 0.4], [3.1, 1.1], [3.0, 1.25], [1.5, 0.5]])
+    assert in_targets(xy, targets).tolist() == [in_target(q, targets) for q in xy] == [True, True, False, False]
+    assert in_targets(np.zeros((0, 2)), targets).shape == (0,) and light_intensities(np.zeros((0, 3)), targets).shape == (0,)
