@@ -221,7 +221,7 @@ def main() -> None:
         return
     cases = [c for c in CASES if not args.robots or c[0] in args.robots]
     if args.quick:
-        cases = [(n, side, r, max(0.5, secs / 4), 1) for n, side, r, secs, _ in cases]
+        cases = [(n, side, r, max(0.2, secs / 5), 1) for n, side, r, secs, _ in cases]
     load_before = os.getloadavg()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -89,6 +89,7 @@ class _States:
 
     step: int
     pos: np.ndarray  # (n, 3) m
+    quat: np.ndarray  # (n, 4) xyzw
     rot: np.ndarray  # (n, 3, 3) body -> world
     lin: np.ndarray  # (n, 3) m/s, world frame
     ang: np.ndarray  # (n, 3) rad/s, world frame
@@ -316,7 +317,7 @@ class World:
             lin[rid], ang[rid] = get_vel(body, physicsClientId=c)
         rot = np.full((n, 3, 3), np.nan)
         rot[ids] = _quat_to_matrices(quat[ids])
-        self._cache = _States(self._steps, pos, rot, lin, ang)
+        self._cache = _States(self._steps, pos, quat, rot, lin, ang)
         return self._cache
 
     def _drive(self) -> None:
@@ -344,8 +345,12 @@ class World:
     def ground_truth(self, robot_id: int) -> tuple[float, float, float, float, float, float]:
         """(x, y, yaw, vx, vy, omega) in the world frame; never for a robot's controller."""
         self._check(robot_id)
-        row = self.ground_truth_all()[int(robot_id)]
-        return (float(row[0]), float(row[1]), float(row[2]), float(row[3]), float(row[4]), float(row[5]))
+        st, rid = self._states(), int(robot_id)
+        # pybullet's own matrix, as before the state cache: the single-robot readings stay bit for bit the same
+        rot = p.getMatrixFromQuaternion(st.quat[rid].tolist())  # row-major: yaw of the body x-axis = atan2(r10, r00)
+        x, y, _ = st.pos[rid].tolist()
+        vx, vy, _ = st.lin[rid].tolist()
+        return (x, y, math.atan2(rot[3], rot[0]), vx, vy, float(st.ang[rid, 2]))
 
     def ground_truth_all(self) -> np.ndarray:
         """(count, 6) rows of ground_truth by robot id; NaN rows for removed robots."""
@@ -366,8 +371,10 @@ class World:
 
     def odometry(self, robot_id: int, rng: np.random.Generator) -> tuple[float, float, float, float, float, float]:
         """ground_truth + N(0, odom_noise) on every component (m, rad, m/s, rad/s)."""
-        row = self.odometry_many([robot_id], rng)[0]
-        return (float(row[0]), float(row[1]), float(row[2]), float(row[3]), float(row[4]), float(row[5]))
+        gt = np.array(self.ground_truth(robot_id))
+        noisy = gt + rng.normal(0.0, self.params.odom_noise, 6) if self.params.odom_noise > 0 else gt
+        noisy[2] = math.atan2(math.sin(noisy[2]), math.cos(noisy[2]))
+        return tuple(float(v) for v in noisy)  # type: ignore[return-value]
 
     def odometry_many(self, robot_ids: list[int] | np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(len(ids), 6) odometry rows (x, y, yaw, vx, vy, omega), each ground truth + N(0, odom_noise)."""
@@ -379,7 +386,14 @@ class World:
 
     def light(self, robot_id: int, rng: np.random.Generator) -> float:
         """Strongest target light at the top of the body: I = intensity / (1 + (d/d0)^2) + noise, >= 0."""
-        return float(self.light_many([robot_id], rng)[0])
+        self._check(robot_id)
+        st, rid = self._states(), int(robot_id)
+        rot = p.getMatrixFromQuaternion(st.quat[rid].tolist())
+        ez = np.array([rot[2], rot[5], rot[8]])
+        i = sensors.light_intensity(st.pos[rid] + ez * self.params.robot_height / 2, self.scenario.targets)
+        if self.params.light_noise > 0:
+            i += float(rng.normal(0.0, self.params.light_noise))
+        return max(0.0, i)
 
     def light_many(self, robot_ids: list[int] | np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(len(ids),) light readings (see light), one noise draw per robot."""
@@ -393,7 +407,8 @@ class World:
 
     def ground(self, robot_id: int) -> bool:
         """Ground sensor: the body's centre is over a target disc."""
-        return bool(self.ground_many([robot_id])[0])
+        x, y, *_ = self.ground_truth(robot_id)
+        return sensors.in_target((x, y), self.scenario.targets)
 
     def ground_many(self, robot_ids: list[int] | np.ndarray) -> np.ndarray:
         """(len(ids),) bool ground sensor readings."""

@@ -65,11 +65,16 @@ def cliff_segments(
 
 def light_intensity(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> float:
     """Strongest light seen: I = intensity / (1 + (d/d0)^2), d = 3-D distance to the lamp at its height."""
-    return float(light_intensities(np.asarray(sensor_xyz, dtype=float).reshape(1, 3), targets)[0])
+    best = 0.0
+    for t in targets:
+        lamp = np.array([t.center[0], t.center[1], t.light.height])
+        d = float(np.linalg.norm(np.asarray(sensor_xyz, dtype=float) - lamp))
+        best = max(best, t.light.intensity / (1.0 + (d / t.light.d0) ** 2))
+    return best
 
 
 def light_intensities(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
-    """light_intensity for k sensors at once: sensor_xyz (k, 3) -> (k,)."""
+    """light_intensity for k sensors at once: sensor_xyz (k, 3) -> (k,) (equal to it within rounding)."""
     best = np.zeros(len(sensor_xyz))
     for t in targets:
         lamp = np.array([t.center[0], t.center[1], t.light.height])
@@ -80,7 +85,7 @@ def light_intensities(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> np.n
 
 def in_target(xy: Sequence[float], targets: Sequence[Target]) -> bool:
     """Ground sensor: true when the robot's centre lies on a target disc (the 'proper area')."""
-    return bool(in_targets(np.asarray(xy, dtype=float).reshape(1, 2), targets)[0])
+    return any(np.hypot(xy[0] - t.center[0], xy[1] - t.center[1]) <= t.radius for t in targets)
 
 
 def in_targets(xy: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
