@@ -240,6 +240,7 @@ def main() -> None:
                 rows.append((n, secs, reps, variant, med))
                 print(f"robots={n:4d} {variant:24s} steps/s={med['steps_per_s']:8.1f}  rtf={med['rtf']:6.2f}x  "
                       f"CPU/robot/sim s={med['cpu_per_robot'] * 1e3:6.2f} ms", flush=True)
+            write(args, rows, None, None, load_before, os.getloadavg())  # a stopped run keeps what it measured
         big = max(cases, key=lambda c: c[0])
         print(f"profile at {big[0]} robots ...", flush=True)
         prof = {v: measure(before if baseline else ROOT, big, batched, every, profile=True)
@@ -248,7 +249,7 @@ def main() -> None:
     write(args, rows, prof, big, load_before, load_after)
 
 
-def write(args, rows, prof, big, load_before, load_after) -> None:
+def write(args, rows, prof: dict | None, big: tuple | None, load_before, load_after) -> None:
     base = {r[0]: r[4] for r in rows if r[3] == "before"}
     lines = [
         "### World alone (bench/bench_world.py)",
@@ -272,6 +273,10 @@ def write(args, rows, prof, big, load_before, load_after) -> None:
         ratio = med["cpu_per_robot"] / base[n]["cpu_per_robot"] if n in base else float("nan")
         lines.append(f"| {n} | {secs:g} x {reps} | {variant} | {med['steps_per_s']:.0f} | {med['rtf']:.2f}x | "
                      f"{med['cpu_per_robot'] * 1e3:.2f} | {ratio:.2f} |")
+    if prof is None or big is None:
+        lines += ["", "(Run in progress or stopped: the rows above are those measured so far; no profile yet.)"]
+        Path(args.out).write_text("\n".join(lines) + "\n")
+        return
     lines += ["", f"Where one sim second's CPU goes at {big[0]} robots (pybullet calls timed one by one in a separate run;",
               "the wrapper adds a little to each):", "",
               "| | " + " | ".join(prof) + " |", "|---|" + "---|" * len(prof)]
