@@ -18,6 +18,8 @@ __all__ = [
     "RAY_OFFSET",
     "cliff_segments",
     "in_target",
+    "in_targets",
+    "light_intensities",
     "light_intensity",
     "noisy_ranges",
     "ray_angles",
@@ -71,9 +73,28 @@ def light_intensity(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> float:
     return best
 
 
+def light_intensities(sensor_xyz: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
+    """light_intensity for k sensors at once: sensor_xyz (k, 3) -> (k,) (equal to it within rounding)."""
+    best = np.zeros(len(sensor_xyz))
+    for t in targets:
+        lamp = np.array([t.center[0], t.center[1], t.light.height])
+        d2 = np.sum((np.asarray(sensor_xyz, dtype=float) - lamp) ** 2, axis=1)
+        best = np.maximum(best, t.light.intensity / (1.0 + d2 / t.light.d0 ** 2))
+    return best
+
+
 def in_target(xy: Sequence[float], targets: Sequence[Target]) -> bool:
     """Ground sensor: true when the robot's centre lies on a target disc (the 'proper area')."""
     return any(np.hypot(xy[0] - t.center[0], xy[1] - t.center[1]) <= t.radius for t in targets)
+
+
+def in_targets(xy: np.ndarray, targets: Sequence[Target]) -> np.ndarray:
+    """in_target for k centres at once: xy (k, 2) -> (k,) bool."""
+    xy = np.asarray(xy, dtype=float)
+    inside = np.zeros(len(xy), dtype=bool)
+    for t in targets:
+        inside |= np.hypot(xy[:, 0] - t.center[0], xy[:, 1] - t.center[1]) <= t.radius
+    return inside
 
 
 def noisy_ranges(ranges: np.ndarray, sigma: float, range_max: float, rng: np.random.Generator) -> np.ndarray:
