@@ -416,7 +416,8 @@ class Swarm:
                              f"| Δ {s.delta:4.2f} | |V| {s.v_mag:.3f} m/s ({s.v_norm:.2f} of v_max) "
                              f"| speed {s.speed:.3f} | {lc}"
                              + (f" | wedged {sorted(self.wedged)}" if self.wedged else ""))
-                if s is not None and a.until_formed:
+                # a fault run stops at a perimeter of the survivors only: not before its last kill
+                if s is not None and a.until_formed and len(killed) == len(a.kills):
                     if s.delta >= a.target_ordering:
                         held_since = s.t if held_since is None else held_since
                         if s.t - held_since >= a.hold:

@@ -14,6 +14,8 @@
     arena_width: 8.0
     arena_height: 8.0
     map_spacing: 0.5
+    swarm_key_file: ''
+    swarm_key_window: 5.0
     rho: 0.1
     agefactor: 0.9
     tau_max: 100.0

@@ -3,7 +3,13 @@ from __future__ import annotations
 
 import math
 
-from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus, WorldStatus
+from collabots_msgs.msg import (
+    Chirp,
+    PheromoneDeposit,
+    RobotState,
+    RobotStatus,
+    WorldStatus,
+)
 from collabots_msgs.srv import Link
 
 
@@ -25,17 +31,20 @@ def samples() -> dict[str, object]:
     s.on_target, s.target_known = True, True
     s.target_x, s.target_y, s.target_radius, s.perimeter_angle = 5.0, 6.0, 0.5, 1.1
     s.links, s.heading_vote = [1, 7], 0.3
+    s.mac = bytes(range(32))
 
     d = _header(PheromoneDeposit(), 12)
     d.sender_id, d.x, d.y, d.deposit_id, d.seq = 4, 2.0, 3.0, "4:17", 17
     d.path, d.edge_from, d.edge_to = [0, 5, 9], [0, 5], [5, 9]
     d.amounts, d.hops, d.relay_hops = [0.9, 0.81], 2, 1
+    d.mac = bytes(range(1, 33))
 
     c = _header(Chirp(), 13)
     c.sender_id, c.x, c.y, c.origin_id, c.seq = 5, 0.5, 0.75, 2, 8
     c.kind = Chirp.ASSEMBLE
     c.target.x, c.target.y, c.target.z = 6.0, 7.0, 0.0
     c.target_radius, c.strength, c.hops = 0.5, 0.81, 2
+    c.mac = bytes(range(2, 34))
 
     st = _header(RobotStatus(), 14)
     st.robot_id, st.delivered, st.out_of_range, st.rejected = 6, 1000, 20, 3

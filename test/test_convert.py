@@ -147,3 +147,99 @@ def test_status_and_world_messages():
     assert (w.header.stamp.sec, w.target_real_time_factor, list(w.links_a), list(w.links_b)) == (15, 1.0, [1, 2], [2, 5])
     scan = convert.proximity_scan(0, convert.to_time(0.0), np.array([0.5]), np.array([0.3]), 0.08, 0.6)
     assert isinstance(scan, LaserScan) and scan.angle_increment == 0.0 and list(scan.ranges) == [pytest.approx(0.3)]
+
+
+# --- the swarm key ------------------------------------------------------------------------------
+from collabots_ros.swarm_key import Freshness, SwarmKey
+
+KEY = SwarmKey(b"a swarm key of the test, 32 byte")
+
+
+def _swarm_samples():
+    s = samples()
+    out = {}
+    for name in ("RobotState", "Chirp", "PheromoneDeposit"):
+        m = s[name]
+        m.mac = []
+        out[name] = m
+    return out
+
+
+@pytest.mark.parametrize("name", ["RobotState", "Chirp", "PheromoneDeposit"])
+def test_signed_message_verifies_after_cdr_and_any_changed_field_does_not(name):
+    m = convert.sign(KEY, _swarm_samples()[name])
+    assert len(m.mac) == 32
+    now = convert.stamp_seconds(m)
+    wire = serialize_message(m)
+    got = deserialize_message(wire, type(m))
+    assert convert.auth_reject_reason(KEY, Freshness(), got, now) is None
+    assert convert.auth_reject_reason(None, Freshness(), got, now) is None  # no key: macs ignored
+    assert convert.auth_reject_reason(SwarmKey(b"another key, also 32 bytes long!"), Freshness(), got, now) == "bad MAC"
+    # every field but the mac is covered: change each one, the tag no longer verifies
+    for field, kind in m.get_fields_and_field_types().items():
+        if field == "mac":
+            continue
+        forged = deserialize_message(wire, type(m))
+        _perturb(forged, field, kind)
+        assert convert.auth_reject_reason(KEY, Freshness(), forged, now) == "bad MAC", field
+    unsigned = deserialize_message(wire, type(m))
+    unsigned.mac = []
+    assert convert.auth_reject_reason(KEY, Freshness(), unsigned, now) == "unsigned message"
+
+
+def _perturb(m, field: str, kind: str) -> None:
+    v = getattr(m, field)
+    if kind.startswith("collabots_msgs/Header"):
+        m.header.stamp.nanosec += 1
+    elif kind.startswith("geometry_msgs/Pose"):
+        m.pose.orientation.w += 0.5
+    elif kind.startswith("geometry_msgs/Twist"):
+        m.velocity.angular.z += 0.5
+    elif kind.startswith("geometry_msgs/Point"):
+        m.target.y += 0.5
+    elif kind == "boolean":
+        setattr(m, field, not v)
+    elif kind.startswith("string"):
+        setattr(m, field, v + "x")
+    elif kind.startswith("sequence<double"):
+        setattr(m, field, [*v, 0.5])
+    elif kind.startswith("sequence"):
+        setattr(m, field, [*v, 1])
+    elif kind == "double":
+        setattr(m, field, v + 0.5)
+    else:
+        setattr(m, field, v + 1)
+
+
+def test_header_frame_id_is_signed_too():
+    m = convert.sign(KEY, _swarm_samples()["Chirp"])
+    m.header.frame_id = "robot_1/base_link"
+    assert convert.auth_reject_reason(KEY, Freshness(), m, convert.stamp_seconds(m)) == "bad MAC"
+
+
+def test_a_tag_of_one_kind_does_not_pass_for_another():
+    s = _swarm_samples()
+    st = convert.sign(KEY, s["RobotState"])
+    ch = s["Chirp"]
+    ch.mac = st.mac
+    assert convert.auth_reject_reason(KEY, Freshness(), ch, convert.stamp_seconds(ch)) == "bad MAC"
+
+
+def test_replays_of_signed_messages():
+    fresh = Freshness(window=2.0)
+    st = convert.sign(KEY, _swarm_samples()["RobotState"])
+    t = convert.stamp_seconds(st)
+    assert convert.auth_reject_reason(KEY, fresh, st, t + 0.1) is None
+    assert convert.auth_reject_reason(KEY, fresh, st, t + 0.2) == ""  # the same copy again: dropped quietly
+    assert convert.auth_reject_reason(KEY, fresh, st, t + 30.0) == "stamp outside the replay window"
+    older = _swarm_samples()["RobotState"]
+    older.header.stamp.sec -= 1
+    convert.sign(KEY, older)
+    assert convert.auth_reject_reason(KEY, fresh, older, t + 0.3) == "replayed or reordered RobotState"
+    ch = convert.sign(KEY, _swarm_samples()["Chirp"])
+    assert convert.auth_reject_reason(KEY, fresh, ch, convert.stamp_seconds(ch) + 2.5) == "stamp outside the replay window"
+
+
+def test_sign_without_a_key_leaves_the_message_unsigned():
+    m = convert.sign(None, _swarm_samples()["Chirp"])
+    assert len(m.mac) == 0

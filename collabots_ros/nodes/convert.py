@@ -7,6 +7,9 @@ send stays in collabots_ros.neighbourhood (check_*), called here with the messag
 from __future__ import annotations
 
 import math
+import struct
+import sys
+from array import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -38,6 +41,7 @@ from collabots_ros.neighbourhood import (
     check_deposit,
     check_state,
 )
+from collabots_ros.swarm_key import CHIRP, DEPOSIT, STATE, Freshness, SwarmKey
 
 MAX_LINKS = 16  # link ids read from one RobotState; a chain member has two
 
@@ -100,6 +104,80 @@ def deposit_reject_reason(m: PheromoneDeposit, n_places: int, lim: Limits) -> st
 def deposit_from_msg(m: PheromoneDeposit) -> Deposit:
     return Deposit(deposit_id=m.deposit_id, sender=str(m.sender_id), edges=list(zip(m.edge_from, m.edge_to)),
                    amounts=list(m.amounts), hops=float(m.hops))
+
+
+# --- the swarm key: what is signed, signing, verifying (collabots_ros/swarm_key.py) ----------------
+# every field a receiver reads, little-endian, fixed part first, then the bounded arrays and strings
+_STATE_FIXED = struct.Struct("<iIIdd7d6dB4d??4dd")
+_CHIRP_FIXED = struct.Struct("<iIIddIIB3dddB")
+_DEPOSIT_FIXED = struct.Struct("<iIIddIHH")
+_LITTLE = sys.byteorder == "little"
+
+
+def _packed(typecode: str, values) -> bytes:
+    a = values if isinstance(values, array) and values.typecode == typecode else array(typecode, values)
+    if not _LITTLE:
+        a = array(typecode, a)
+        a.byteswap()
+    return len(a).to_bytes(4, "little") + a.tobytes()
+
+
+def _text(s: str) -> bytes:
+    b = s.encode()
+    return len(b).to_bytes(4, "little") + b
+
+
+def state_signed(m: RobotState) -> bytes:
+    p, q, v, w = m.pose.position, m.pose.orientation, m.velocity.linear, m.velocity.angular
+    return (_STATE_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.robot_id, m.x, m.y,
+                              p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z, m.layer,
+                              m.fitness, m.best_x, m.best_y, m.best_fitness, m.on_target, m.target_known,
+                              m.target_x, m.target_y, m.target_radius, m.perimeter_angle, m.heading_vote)
+            + _packed("I", m.links) + _text(m.header.frame_id))
+
+
+def chirp_signed(m: Chirp) -> bytes:
+    t = m.target
+    return (_CHIRP_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.sender_id, m.x, m.y, m.origin_id,
+                              m.seq, m.kind, t.x, t.y, t.z, m.target_radius, m.strength, m.hops)
+            + _text(m.header.frame_id))
+
+
+def deposit_signed(m: PheromoneDeposit) -> bytes:
+    return (_DEPOSIT_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.sender_id, m.x, m.y, m.seq,
+                                m.hops, m.relay_hops)
+            + _text(m.deposit_id) + _packed("I", m.path) + _packed("I", m.edge_from) + _packed("I", m.edge_to)
+            + _packed("d", m.amounts) + _text(m.header.frame_id))
+
+
+_SIGNED = {RobotState: (STATE, state_signed), Chirp: (CHIRP, chirp_signed), PheromoneDeposit: (DEPOSIT, deposit_signed)}
+
+
+def sign(key: SwarmKey | None, m):
+    """m with its mac set (unchanged without a key); the last change before publishing."""
+    if key is not None:
+        kind, signed = _SIGNED[type(m)]
+        m.mac = key.tag(kind, signed(m))
+    return m
+
+
+def stamp_seconds(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def auth_reject_reason(key: SwarmKey | None, fresh: Freshness, m, now: float) -> str | None:
+    """Why a swarm message fails the swarm key, or None. "" = a duplicate RobotState (drop, do not count).
+    Without a key everything passes (and macs are ignored)."""
+    if key is None:
+        return None
+    if len(m.mac) == 0:
+        return "unsigned message"
+    kind, signed = _SIGNED[type(m)]
+    if not key.verifies(kind, signed(m), bytes(m.mac)):
+        return "bad MAC"
+    if kind == STATE:
+        return fresh.state(m.robot_id, stamp_seconds(m), now)
+    return fresh.check(stamp_seconds(m), now)
 
 
 # --- own sensors -------------------------------------------------------------------------------

@@ -59,6 +59,7 @@ from collabots_ros.node_params import (
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import MovingFilter, Topic
 from collabots_ros.nodes.shutdown import quiet_main, stopping
+from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
@@ -87,6 +88,11 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("arena_width", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (x from 0)"),
     ParamSpec("arena_height", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (y from 0)"),
     ParamSpec("map_spacing", 0.5, 0.05, 100.0, "m; spacing of the places of the topological map"),
+    ParamSpec("swarm_key_file", "", None, None,
+              "file holding the swarm key: sign every swarm message, drop what does not verify (docs/security.md;"
+              " empty: no authentication)"),
+    ParamSpec("swarm_key_window", 5.0, 0.1, 3600.0,
+              "sim s; with a swarm key, messages stamped further from the own clock are refused as replays"),
 ]
 # the pheromone table's controls (PheromoneParams, paper's names), read-only: its state is quantised on them
 PHEROMONE_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
@@ -117,6 +123,12 @@ class RobotNode(Node):
         self.behaviour = dataclass_from(BehaviourParams, p)
         self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
         self.use_filter = bool(p["content_filter"])
+        # the swarm key (collabots_ros/swarm_key.py): read from its file, never logged nor a parameter value
+        try:
+            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
+        except SwarmKeyError as e:
+            raise ParameterError(f"swarm_key_file: {e}") from None
+        self.freshness = Freshness(float(p["swarm_key_window"]))
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
         # the discrete topological map, this robot's own pheromone table and its way to the target
@@ -176,7 +188,8 @@ class RobotNode(Node):
         self._make_timers()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
-                               f"content filter {'on' if self.use_filter else 'off'}")
+                               f"content filter {'on' if self.use_filter else 'off'}, "
+                               f"swarm key {'on' if self.swarm_key else 'off'}")
 
     # --- parameters set at run time (read-only ones never get here: rclpy refuses them) ------------
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -262,22 +275,27 @@ class RobotNode(Node):
         if m.robot_id == self.robot_id:
             return
         now = self._now()
-        if self._heard(m.robot_id, convert.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
+        if (auth := convert.auth_reject_reason(self.swarm_key, self.freshness, m, now)) == "":
+            return  # the same RobotState through the old and the new filter
+        if self._heard(m.robot_id, auth or convert.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
             self.neighbours[m.robot_id] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
 
     def _on_chirp(self, m: Chirp) -> None:
         if m.sender_id == self.robot_id:
             return
         now = self._now()
-        if (self._heard(m.sender_id, convert.chirp_reject_reason(m, self.limits), m.x, m.y, now)
+        reason = convert.auth_reject_reason(self.swarm_key, self.freshness, m, now) or convert.chirp_reject_reason(m, self.limits)
+        if (self._heard(m.sender_id, reason, m.x, m.y, now)
                 and self.chirps_seen.first(convert.chirp_key(m), now)):
             self.chirps.append(convert.chirp_heard(m, now))
 
     def _on_deposit(self, m: PheromoneDeposit) -> None:
         if m.sender_id == self.robot_id:
             return
-        reason = convert.deposit_reject_reason(m, self.topomap.n_places, self.limits)
-        if self._heard(m.sender_id, reason, m.x, m.y, self._now()):
+        now = self._now()
+        reason = (convert.auth_reject_reason(self.swarm_key, self.freshness, m, now)
+                  or convert.deposit_reject_reason(m, self.topomap.n_places, self.limits))
+        if self._heard(m.sender_id, reason, m.x, m.y, now):
             self.pheromone.merge(convert.deposit_from_msg(m))  # exactly once per deposit_id; counted
 
     # --- control -------------------------------------------------------------------------------
@@ -305,11 +323,12 @@ class RobotNode(Node):
         laid = self.trail.visit(x, y, action.state.on_target)
         stamp = self.get_clock().now().to_msg()
         if laid is not None:
-            self.deposit_pub.publish(convert.deposit_msg(self.robot_id, x, y, laid.deposit, laid.path, stamp))
+            self.deposit_pub.publish(convert.sign(self.swarm_key, convert.deposit_msg(self.robot_id, x, y, laid.deposit,
+                                                                                      laid.path, stamp)))
             log.info(f"deposited pheromone on a {len(laid.path) - 1}-hop trail to the target")
         self.cmd_pub.publish(convert.twist(action.v, action.omega))
         for c in action.chirps:
-            self.chirp_pub.publish(convert.chirp_msg(self.robot_id, x, y, c, stamp))
+            self.chirp_pub.publish(convert.sign(self.swarm_key, convert.chirp_msg(self.robot_id, x, y, c, stamp)))
 
     def _request_link(self, other: int, attach: bool) -> None:
         """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
@@ -331,8 +350,8 @@ class RobotNode(Node):
 
     def _publish_state(self) -> None:
         if self.odom is not None:
-            self.pose_pub.publish(convert.robot_state(self.robot_id, self.odom, self.light, self.last_action,
-                                                      self.on_target))
+            self.pose_pub.publish(convert.sign(self.swarm_key, convert.robot_state(
+                self.robot_id, self.odom, self.light, self.last_action, self.on_target)))
 
     def _publish_status(self) -> None:
         self.status_pub.publish(convert.robot_status(self.robot_id, self.hood, self.box.updates, self._now(),

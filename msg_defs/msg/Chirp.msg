@@ -15,3 +15,6 @@ geometry_msgs/Point target        # target area centre or assembly meeting point
 float64 target_radius             # [m]; 0 if not a disc
 float64 strength                  # 1.0 at the origin, decays per relay hop
 uint8 hops                        # relay hops so far (0 at the origin)
+
+# authentication (collabots_ros/swarm_key.py): HMAC-SHA256 over the fields above with the swarm key; empty without one
+uint8[<=32] mac

@@ -13,3 +13,6 @@ uint32[<=1024] edge_to
 float64[<=1024] amounts           # reinforcement strength per link, 0 < amount <= 1
 uint16 hops                       # path length in hops when deposited (aging exponent)
 uint16 relay_hops                 # times this deposit has been relayed by neighbours
+
+# authentication (collabots_ros/swarm_key.py): HMAC-SHA256 over the fields above with the swarm key; empty without one
+uint8[<=32] mac

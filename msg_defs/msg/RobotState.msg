@@ -33,3 +33,6 @@ float64 perimeter_angle           # own angle on the ring around the target [rad
 # self-assembly
 uint32[<=16] links                # ids of robots this robot is physically linked to
 float64 heading_vote              # proposed collective heading [rad] (assembly consensus); NaN if none
+
+# authentication (collabots_ros/swarm_key.py): HMAC-SHA256 over the fields above with the swarm key; empty without one
+uint8[<=32] mac

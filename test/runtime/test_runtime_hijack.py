@@ -2,12 +2,14 @@
 an id no robot hears (900, the hijack of issue 13) and under a real robot's id. Neither robot adopts the
 fake target (their own RobotStates say so) and every fake chirp is counted in RobotStatus.rejected."""
 import math
+import os
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
-from collabots_msgs.msg import Chirp, RobotState, RobotStatus
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
 from ros_probe import probe_node
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,3 +79,166 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
     for reason in ("chirp sender not heard on /swarm/pose", "chirp sender not where its RobotState says",
                    "meeting point outside the arena"):
         assert reason in summary, summary
+
+
+# --- with a swarm key: the consistent spoofer, forgeries, replays and a seeded fuzz, all refused ----------
+KEYED_ATTACK_S = 8.0
+SPOOFERS = {900: (1.3, 1.2), 901: (1.3, 0.8)}  # between the robots, in both their ranges and filter boxes
+
+
+def spoof_state(rid, x, y, stamp):
+    """A RobotState that passes every plausibility check: a robot on the fake target's disc, telling where
+    it is. Without a key this is what made two such ids 'independent confirmation' of the fake target."""
+    m = RobotState(robot_id=rid, x=x, y=y, layer=RobotState.LAYER_PERIMETER, fitness=0.9, best_x=x, best_y=y,
+                   best_fitness=0.9, on_target=True, target_known=True, target_x=FAKE[0], target_y=FAKE[1],
+                   target_radius=0.3, perimeter_angle=math.nan, heading_vote=math.nan)
+    m.header.stamp, m.header.frame_id = stamp, "world"
+    m.pose.position.x, m.pose.position.y, m.pose.orientation.w = x, y, 1.0
+    return m
+
+
+class Fuzz:
+    """Seeded malformed swarm messages: random ids (real ones too), kinds, NaN and absurd values, random
+    lengths, random macs of random length; positions inside the robots' filter boxes, so DDS delivers them."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def number(self):
+        r = self.rng
+        return float(r.choice([math.nan, math.inf, -1e300, -1.0, 0.0, 0.5, 1.0, 2.0, 1e9, r.normal()]))
+
+    def mac(self) -> bytes:
+        return self.rng.bytes(int(self.rng.choice([0, 1, 16, 31, 32, 32, 32])))
+
+    def sender(self) -> int:
+        return int(self.rng.choice([0, 1, 900, 1023, 1024, int(self.rng.integers(0, 2**32))]))
+
+    def where(self):
+        return 1.3 + float(self.rng.uniform(-0.2, 0.2)), 1.0 + float(self.rng.uniform(-0.2, 0.2))
+
+    def chirp(self, seq: int) -> Chirp:
+        r, (x, y) = self.rng, self.where()
+        s = self.sender()
+        m = Chirp(sender_id=s, x=x, y=y, origin_id=int(r.choice([s, self.sender()])), seq=seq,
+                  kind=int(r.integers(0, 6)), target_radius=self.number(), strength=self.number(),
+                  hops=int(r.integers(0, 256)))
+        m.target.x, m.target.y = self.number(), self.number()
+        m.mac = self.mac()
+        return m
+
+    def deposit(self, seq: int) -> PheromoneDeposit:
+        r, (x, y) = self.rng, self.where()
+        n = int(r.choice([0, 1, 5, 50, 1024]))
+        m = PheromoneDeposit(sender_id=self.sender(), x=x, y=y, seq=seq, deposit_id=f"{int(r.integers(0, 2**32))}:{seq}",
+                             path=r.integers(0, 2**32, n, dtype=np.uint64).tolist(),
+                             edge_from=r.integers(0, 400, n).tolist(), edge_to=r.integers(0, 400, n).tolist(),
+                             amounts=[self.number() for _ in range(n)], hops=int(r.integers(0, 65536)))
+        m.mac = self.mac()
+        return m
+
+    def state(self, stamp) -> RobotState:
+        x, y = self.where()
+        m = spoof_state(self.sender(), x, y, stamp)
+        m.velocity.linear.x, m.fitness, m.best_x = self.number(), self.number(), self.number()
+        m.mac = self.mac()
+        return m
+
+
+@pytest.mark.timeout(150)
+def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_env, procs, tmp_path):
+    """Robots with a swarm key; an attacker without it runs the consistent-RobotState spoofer (ids 900 and
+    901 on the fake target, confirming each other's TARGET_FOUND), replays the robots' own signed states
+    after the replay window, and floods seeded fuzz (malformed fields, random macs) and raw garbage and
+    oversized samples. Both robots stay alive and active, still hear each other, never hear 900/901, never
+    adopt the fake target, and count every reliable attack message they received as rejected."""
+    from test_runtime_flood import attack_payloads
+
+    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+    raw = attack_payloads()
+    procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p",
+                          f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"],
+                env=ros_env)
+    robots = [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
+                                         "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
+                                         "-p", "arena_width:=10.0", "-p", "arena_height:=10.0",
+                                         "-p", f"swarm_key_file:={key}", "-p", "swarm_key_window:=2.0",
+                                         "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
+                                         "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
+              for i in range(2)]
+    status: dict[int, list[RobotStatus]] = {0: [], 1: []}
+    targets: list[tuple[int, float, float]] = []
+    genuine: list[RobotState] = []  # the robots' own signed states, replayed later
+    own_states = {0: 0, 1: 0}
+
+    def on_state(m: RobotState) -> None:
+        if m.robot_id in own_states and len(m.mac) == 32:
+            own_states[m.robot_id] += 1
+            if len(genuine) < 20:
+                genuine.append(m)
+        if m.target_known and m.robot_id in own_states:
+            targets.append((m.robot_id, m.target_x, m.target_y))
+
+    fuzz = Fuzz(13)
+    sent = {0: 0, 1: 0}  # reliable (chirp, deposit) attack messages each robot must have counted
+    with probe_node(ros_env, "attacker") as node:
+        for i in (0, 1):
+            node.create_subscription(RobotStatus, f"/robot_{i}/status", status[i].append, 10)
+        node.create_subscription(RobotState, "/swarm/pose", on_state, POSE_QOS)
+        chirp_pub = node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS)
+        dep_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)
+        pose_pub = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
+        assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
+            "the robots with the key never heard each other"
+        node.spin_until(lambda: False, 1.0)  # the attacker's writers match the robots' readers
+        before = {i: s[-1] for i, s in status.items()}
+        states_before = dict(own_states)
+        t0, seq = time.monotonic(), 0
+        replayed = 0
+
+        def reliable(pub, m) -> None:
+            pub.publish(m)
+            for i in sent:
+                sent[i] += m.sender_id != i  # a robot drops its own id's messages uncounted
+
+        while time.monotonic() - t0 < KEYED_ATTACK_S:
+            seq += 1
+            stamp = node.get_clock().now().to_msg()  # any stamp: nothing unsigned gets as far as the stamp check
+            for rid, (x, y) in SPOOFERS.items():
+                pose_pub.publish(spoof_state(rid, x, y, stamp))
+                c = fake(rid, Chirp.TARGET_FOUND, x, y, *FAKE, seq)
+                c.mac = fuzz.mac() if seq % 2 else b""  # forged or unsigned
+                reliable(chirp_pub, c)
+            reliable(chirp_pub, fuzz.chirp(seq))
+            reliable(dep_pub, fuzz.deposit(seq))
+            pose_pub.publish(fuzz.state(stamp))
+            if seq % 10 == 0:
+                for topic, pub in (("pheromone", dep_pub), ("pose", pose_pub)):
+                    pub.publish(raw[topic][(seq // 10) % len(raw[topic])])
+            if time.monotonic() - t0 > 4.0 and genuine:  # older than the 2 s window by now
+                pose_pub.publish(genuine[replayed % len(genuine)])
+                replayed += 1
+            node.spin_until(lambda: False, 0.1)
+        n0 = len(status[0]), len(status[1])
+        node.spin_until(lambda: len(status[0]) >= n0[0] + 3 and len(status[1]) >= n0[1] + 3, 15)
+        after = {i: s[-1] for i, s in status.items()}
+        states_after = dict(own_states)
+    assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
+    for i in (0, 1):
+        assert len(status[i]) >= n0[i] + 3, f"robot {i} stopped reporting"
+        assert states_after[i] - states_before[i] >= KEYED_ATTACK_S, f"robot {i} stopped publishing its state"
+        assert (1 - i) in after[i].heard and after[i].delivered > before[i].delivered, after[i]
+        assert not set(SPOOFERS) & set(after[i].heard), f"robot {i} heard a spoofer: {after[i].heard}"
+        got = after[i].rejected - before[i].rejected
+        assert got >= 0.95 * sent[i], f"robot {i} counted {got} rejections of {sent[i]} reliable attack messages"
+    fakes = [t for t in targets if math.hypot(t[1] - FAKE[0], t[2] - FAKE[1]) < 1.0]
+    assert not fakes, f"adopted the fake target: {fakes[:5]}"
+    procs.stop(robots[1])
+    summary = robots[1].log_tail(5)
+    for reason in ("unsigned message", "bad MAC", "stamp outside the replay window"):
+        assert reason in summary, summary
+    print(f"keyed attack: {seq} rounds, reliable attack messages {sent}, rejected "
+          f"{[after[i].rejected - before[i].rejected for i in (0, 1)]}, replayed {replayed}, "
+          f"load {os.getloadavg()[0]:.1f}")

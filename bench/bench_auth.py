@@ -1,0 +1,122 @@
+"""CPU cost per message of the swarm key (collabots_ros/swarm_key.py via nodes/convert.py): signing before
+publishing and verifying on receipt, for each swarm message, beside the message's CDR serialisation and
+the checks a robot runs anyway (the ratio says what the key adds). No DDS. Writes docs/_bench_auth.md.
+
+Usage: python bench/bench_auth.py [--number 5000] [--repeats 15]
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import itertools
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState
+from rclpy.serialization import deserialize_message, serialize_message
+
+from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Layer
+from collabots_ros.core.pheromone import Deposit
+from collabots_ros.neighbourhood import Limits
+from collabots_ros.nodes import convert
+from collabots_ros.swarm_key import Freshness, SwarmKey
+
+KEY = SwarmKey(b"a benchmark swarm key, 32 bytes.")
+
+
+def messages() -> dict:
+    stamp = convert.to_time(12.5)
+    odom = convert.odometry(3, stamp, 1.0, 2.0, 0.7, 0.1, -0.2, 0.3)
+    act = Action(v=0.1, omega=0.0, layer=int(Layer.GUIDED),
+                 state=Advertised(fitness=0.4, best_x=1.0, best_y=1.0, target_x=5.0, target_y=6.0,
+                                  target_radius=0.3, links=(1, 2), heading_vote=0.3))
+    state = convert.robot_state(4, odom, 0.5, act, False)
+    chirp = convert.chirp_msg(5, 0.5, 0.75, ChirpOut(origin=2, seq=8, kind=1, target_x=6.0, target_y=7.0,
+                                                     target_radius=0.5, strength=0.8, hops=1), stamp)
+    path = list(range(40))  # a 39-hop trail: long for the default 17 x 17 map
+    dep = Deposit(deposit_id="4:17", sender="4", edges=list(itertools.pairwise(path)), amounts=[0.9] * 39, hops=39.0)
+    deposit = convert.deposit_msg(4, 2.0, 3.0, dep, path, stamp)
+    return {"RobotState": state, "Chirp": chirp, "PheromoneDeposit (39 links)": deposit}
+
+
+def cpu_us(fn, number: int, repeats: int) -> float:
+    """median over repeats of process CPU time per call, microseconds."""
+    per = []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(number):
+            fn()
+        per.append((time.process_time() - t0) / number * 1e6)
+    return statistics.median(per)
+
+
+def costs(m, number: int, repeats: int) -> tuple[int, dict[str, float]]:
+    """CDR size and the CPU µs of each step for one message, side by side."""
+    lim = Limits()
+    wire = serialize_message(convert.sign(KEY, m))
+    received = deserialize_message(wire, type(m))
+    now = convert.stamp_seconds(m)
+    assert convert.auth_reject_reason(KEY, Freshness(), received, now) is None
+    checks = {RobotState: lambda: convert.state_reject_reason(received, lim),
+              Chirp: lambda: convert.chirp_reject_reason(received, lim),
+              PheromoneDeposit: lambda: convert.deposit_reject_reason(received, 289, lim)}
+    fresh = Freshness(window=1e9)
+
+    def verify():
+        fresh.last_state.clear()  # the same message each call: the RobotState rule would take it as a duplicate
+        return convert.auth_reject_reason(KEY, fresh, received, now)
+
+    return len(wire), {
+        "sign": cpu_us(lambda: convert.sign(KEY, m), number, repeats),
+        "verify": cpu_us(verify, number, repeats),
+        "serialise": cpu_us(lambda: serialize_message(received), number, repeats),
+        "deserialise": cpu_us(lambda: deserialize_message(wire, type(m)), number, repeats),
+        "checks": cpu_us(checks[type(m)], number, repeats),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--number", type=int, default=5000)
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--write", default=str(ROOT / "docs" / "_bench_auth.md"))
+    a = ap.parse_args()
+    load0 = os.getloadavg()
+    rows = []
+    for name, m in messages().items():
+        size, cost = costs(m, a.number, a.repeats)
+        rows.append((name, size, cost))
+        print(f"{name:28s} {size:6d} B  " + "  ".join(f"{k} {v:6.2f} us" for k, v in cost.items()), flush=True)
+    load1 = os.getloadavg()
+    lines = ["### Swarm key: CPU per message (bench/bench_auth.py)", "",
+             (f"{datetime.date.today()}, {platform.platform()}, {platform.processor() or platform.machine()}, "
+             f"{os.cpu_count()} cores, Python {platform.python_version()}; load average "
+             f"{load0[0]:.1f} before, {load1[0]:.1f} after. CPU time (time.process_time) per call, median of "
+             f"{a.repeats} x {a.number} calls, all measured in the same run. *sign*: pack the fields and HMAC-SHA256 "
+             "(convert.sign); *verify*: pack, HMAC, constant-time compare and the replay rule "
+             "(convert.auth_reject_reason); beside them what a robot does to every message anyway (rclpy CDR "
+             "serialise / deserialise, the neighbourhood checks)."), "",
+             "| message | CDR bytes | sign µs | verify µs | serialise µs | deserialise µs | checks µs | (sign + verify) / (serialise + deserialise) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, size, c in rows:
+        ratio = (c["sign"] + c["verify"]) / (c["serialise"] + c["deserialise"])
+        lines.append(f"| {name} | {size} | {c['sign']:.2f} | {c['verify']:.2f} | {c['serialise']:.2f} | "
+                     f"{c['deserialise']:.2f} | {c['checks']:.2f} | {ratio:.2f} |")
+    st = rows[0][2]
+    lines += ["", (f"A robot of the default 12-robot swarm sends 5 RobotStates a second and hears at most 11 x 5; at "
+              f"{st['sign']:.1f} + {st['verify']:.1f} µs that is about "
+              f"{(5 * st['sign'] + 55 * st['verify']) / 1e4:.3f} % of one core for the key on the pose stream.")]
+    Path(a.write).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {a.write}")
+
+
+if __name__ == "__main__":
+    main()
