@@ -46,14 +46,16 @@ def attack_payloads() -> dict[str, list[bytes]]:
     big = np.arange(100_000, dtype=np.uint32)
     dep = T["collabots_msgs/msg/PheromoneDeposit"](
         header=header, sender_id=7, x=1.2, y=1.0, deposit_id="A" * 1_000_000, seq=1, path=big,
-        edge_from=big, edge_to=big + 1, amounts=np.full(big.size, 0.5), hops=1, relay_hops=0)
+        edge_from=big, edge_to=big + 1, amounts=np.full(big.size, 0.5), hops=1, relay_hops=0,
+        mac=np.zeros(100_000, dtype=np.uint8))
     vec = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
     pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=1.2, y=1.0, z=0.0),
                                        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
     state = T["collabots_msgs/msg/RobotState"](
         header=header, robot_id=8, x=1.2, y=1.0, pose=pose, velocity=T["geometry_msgs/msg/Twist"](linear=vec, angular=vec),
         layer=1, fitness=0.0, best_x=1.2, best_y=1.0, best_fitness=0.0, on_target=False, target_known=False,
-        target_x=0.0, target_y=0.0, target_radius=0.0, perimeter_angle=0.0, links=big, heading_vote=0.0)
+        target_x=0.0, target_y=0.0, target_radius=0.0, perimeter_angle=0.0, links=big, heading_vote=0.0,
+        mac=np.zeros(100_000, dtype=np.uint8))
     raw_dep = bytes(ts.serialize_cdr(dep, "collabots_msgs/msg/PheromoneDeposit"))
     raw_state = bytes(ts.serialize_cdr(state, "collabots_msgs/msg/RobotState"))
     rng = np.random.default_rng(13)

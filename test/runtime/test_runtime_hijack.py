@@ -154,9 +154,12 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     adopt the fake target, and count every reliable attack message they received as rejected."""
     from test_runtime_flood import attack_payloads
 
+    from collabots_ros.nodes import convert
     from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.swarm_key import STATE, SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
+    swarm_key = SwarmKey.from_file(key)
     raw = attack_payloads()
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p",
                           f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"],
@@ -174,11 +177,13 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     own_states = {0: 0, 1: 0}
 
     def on_state(m: RobotState) -> None:
-        if m.robot_id in own_states and len(m.mac) == 32:
-            own_states[m.robot_id] += 1
-            if len(genuine) < 20:
-                genuine.append(m)
-        if m.target_known and m.robot_id in own_states:
+        # the robots' own states are the ones that verify (the attacker's fuzz uses their ids too)
+        if m.robot_id not in own_states or not swarm_key.verifies(STATE, convert.state_signed(m), bytes(m.mac)):
+            return
+        own_states[m.robot_id] += 1
+        if len(genuine) < 20:
+            genuine.append(m)
+        if m.target_known:
             targets.append((m.robot_id, m.target_x, m.target_y))
 
     fuzz = Fuzz(13)
