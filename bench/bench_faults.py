@@ -23,7 +23,6 @@ import platform
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -64,32 +63,37 @@ def formed_by_survivors(series: Path, survivors: int, after: float) -> float | N
 
 def run_one(scenario: str, n: int, fraction: float, seed: int, duration: float, rtf: float) -> dict:
     plan = kill_plan(n, fraction, seed, duration)
-    with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp:
-        cmd = [str(ROOT / ".venv" / "bin" / "python"), "-m", "collabots_ros.swarm", "--scenario", scenario,
-               "--seed", str(seed), "--duration", str(duration), "--until-formed", "--no-markers",
-               "--real-time-factor", str(rtf), "--out", tmp, "--progress", "10"]
-        for rid, t in plan:
-            cmd += ["--kill", f"{rid}@{t}"]
-        load0, w0 = os.getloadavg()[0], time.monotonic()
-        p = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=duration * 8 + 120)
-        wall = time.monotonic() - w0
-        res = json.loads((Path(tmp) / "result.json").read_text())
-        series = Path(tmp) / "series.csv"
-        last_kill = max((t for _, t in plan), default=0.0)
-        formed_at = formed_by_survivors(series, n - len(plan), last_kill)
-        killed_ok = all(f"killing robot {rid} " in p.stdout for rid, _ in plan)
+    # kept for diagnosis (logs, series, arena.png, result.json); out/ is not committed
+    out = ROOT / "out" / "bench_faults" / f"{Path(scenario).stem}_{round(fraction * 100)}_{seed}_{int(time.time())}"
+    out.mkdir(parents=True, exist_ok=True)
+    cmd = [str(ROOT / ".venv" / "bin" / "python"), "-m", "collabots_ros.swarm", "--scenario", scenario,
+           "--seed", str(seed), "--duration", str(duration), "--until-formed", "--no-markers",
+           "--real-time-factor", str(rtf), "--out", str(out), "--progress", "10"]
+    for rid, t in plan:
+        cmd += ["--kill", f"{rid}@{t}"]
+    load0, w0 = os.getloadavg()[0], time.monotonic()
+    p = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=duration * 8 + 120)
+    wall = time.monotonic() - w0
+    (out / "swarm.out").write_text(p.stdout + p.stderr)
+    res = json.loads((out / "result.json").read_text())
+    series = out / "series.csv"
+    last_kill = max((t for _, t in plan), default=0.0)
+    formed_at = formed_by_survivors(series, n - len(plan), last_kill)
+    killed_ok = all(f"killing robot {rid} " in p.stdout for rid, _ in plan)
     return {"scenario": Path(scenario).stem, "robots": n, "fraction": fraction, "seed": seed, "kills": plan,
             "killed_ok": killed_ok, "formed": formed_at is not None and killed_ok and not res["died"],
             "formed_at": formed_at, "max_delta": res["max_delta"], "final_delta": res["final_delta"],
             "sim_time": res["sim_time"], "wall": round(wall, 1), "died": res["died"], "wedged": res["wedged"],
             "returncode": p.returncode, "load": [round(load0, 2), round(os.getloadavg()[0], 2)],
-            "rtf": rtf, "duration": duration}
+            "rtf": rtf, "duration": duration, "out": str(out.relative_to(ROOT))}
 
 
-def run_kinematic(n: int, fraction: float, seed: int, duration: float) -> dict:
+def run_kinematic(n: int, fraction: float, seed: int, duration: float, bodies_stay: bool = False) -> dict:
     """The same kill plan in the kinematic world (sim/kinematic.py: the same Controller, no DDS, no pybullet):
     a random target and scatter per seed, as test/sim/test_sim_kinematic.py; the launcher's measurement
-    tolerances (0.1 m, half the expected spacing over the survivors)."""
+    tolerances (0.1 m, half the expected spacing over the survivors). bodies_stay: a killed robot's body stays
+    where it stopped, an obstacle to the others' rays and bodies, as in the pybullet world (the kinematic
+    world's own remove() takes it away)."""
     import math
 
     from collabots_ros.metrics.formation import ordering_factor
@@ -104,10 +108,16 @@ def run_kinematic(n: int, fraction: float, seed: int, duration: float) -> dict:
     while sw.t < duration and formed_at is None:
         sw.step()
         while pending and sw.t >= pending[0][1]:
-            sw.remove(pending.pop(0)[0])
+            rid = pending.pop(0)[0]
+            if bodies_stay:
+                sw.loop.remove(rid)
+                sw.bodies.actuate(rid, 0.0, 0.0)
+            else:
+                sw.remove(rid)
         if round(sw.t * 10) % 5:
             continue  # the launcher samples ground truth at a few Hz too
-        xy = sw.positions()
+        alive = sorted(set(sw.loop.controllers))
+        xy = sw.bodies.pose[alive, :2]
         d = ordering_factor(xy, (target.x, target.y), sw.true_ring_radius(), 0.1, 0.5 * 2 * math.pi / len(xy))
         best = max(best, d)
         if sw.t >= last_kill and not pending and d >= FORMED_DELTA:
@@ -116,7 +126,7 @@ def run_kinematic(n: int, fraction: float, seed: int, duration: float) -> dict:
                 formed_at = held
         else:
             held = None
-    return {"scenario": "kinematic", "robots": n, "fraction": fraction, "seed": seed, "kills": plan,
+    return {"scenario": "kinematic-bodies-stay" if bodies_stay else "kinematic", "robots": n, "fraction": fraction, "seed": seed, "kills": plan,
             "killed_ok": True, "formed": formed_at is not None, "formed_at": formed_at, "max_delta": best,
             "final_delta": best, "sim_time": sw.t, "wall": round(time.process_time() - c0, 1), "died": [],
             "wedged": [], "returncode": 0, "load": [round(os.getloadavg()[0], 2)] * 2, "rtf": 0.0,
@@ -167,6 +177,8 @@ def main() -> int:
     ap.add_argument("--render", action="store_true", help="only write the table from the recorded runs")
     ap.add_argument("--kinematic", type=int, default=0, metavar="N",
                     help="run N robots in the kinematic world instead of real processes (a quick first table)")
+    ap.add_argument("--bodies-stay", action="store_true",
+                    help="kinematic: a killed robot's body stays in the world (as in pybullet)")
     ap.add_argument("--fresh", action="store_true", help="forget the recorded runs first")
     a = ap.parse_args()
     runs_file = Path(a.runs)
@@ -181,9 +193,10 @@ def main() -> int:
             for seed in a.seeds:
                 print(f"{Path(path).stem} {frac:.0%} seed {seed}: kills {kill_plan(n, frac, seed, a.duration)} "
                       f"(load {os.getloadavg()[0]:.1f}) ...", flush=True)
-                r = (run_kinematic(n, frac, seed, a.duration) if a.kinematic
+                r = (run_kinematic(n, frac, seed, a.duration, a.bodies_stay) if a.kinematic
                      else run_one(path, n, frac, seed, a.duration, a.real_time_factor))
-                print(f"  -> {f"formed at {r['formed_at']:.1f}" if r['formed'] else 'NOT formed'}, best Δ "
+                outcome = f"formed at {r['formed_at']:.1f}" if r["formed"] else "NOT formed"
+                print(f"  -> {outcome}, best Δ "
                       f"{r['max_delta']:.2f}, {r['sim_time']:.0f} sim s in {r['wall']:.0f} wall s", flush=True)
                 with runs_file.open("a") as f:
                     f.write(json.dumps(r) + "\n")
