@@ -141,20 +141,22 @@ def render(runs: list[dict]) -> str:
     lines = ["### Fault tolerance: robots killed at random (bench/bench_faults.py)", "",
              ("Scenarios `default` and `perimeter8`: real processes (`swarm --until-formed --kill ID@T`), pybullet "
              "world, one process per robot. `kinematic`: the same Controller in sim/kinematic.py (12 robots, a "
-             "random target per seed in a 5 x 5 m arena; its *wall s* is CPU s). "
+             "random target per seed in a 5 x 5 m arena; its *wall s* is CPU s); `kinematic-bodies-stay`: the same, "
+             "a killed robot's body left where it stopped, as in the pybullet world (docs/behaviour.md, 'Fault "
+             "tolerance'). "
              f"{platform.platform()}, {os.cpu_count()} cores, {platform.python_version()}; load average "
              f"over the runs {min(loads, default=0):.1f}-{max(loads, default=0):.1f}. Ids and times are random "
              "(seeded per run); kill times are uniform in (5, duration / 2) sim s. *Formed* = Δ >= 0.8 over "
              "the survivors held 3 sim s, after the last kill."), "",
-             "| scenario | robots | killed | runs | formed | rate | formation sim s (median, range) | best Δ of the others |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| scenario | robots | killed | run cap sim s | runs | formed | rate | formation sim s (median, range) | best Δ of the others |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for (sc, n, frac), rs in sorted(groups.items()):
         ok = [r for r in rs if r["formed"]]
         ts = [r["formed_at"] for r in ok]
         tt = f"{statistics.median(ts):.1f} ({min(ts):.1f}-{max(ts):.1f})" if ts else "-"
         other = ", ".join(f"{r['max_delta']:.2f}" for r in rs if not r["formed"]) or "-"
         k = len(rs[0]["kills"])
-        lines.append(f"| {sc} | {n} | {k} ({frac:.0%}) | {len(rs)} | {len(ok)} | {len(ok) / len(rs):.2f} | {tt} | {other} |")
+        lines.append(f"| {sc} | {n} | {k} ({frac:.0%}) | {rs[0]['duration']:.0f} | {len(rs)} | {len(ok)} | {len(ok) / len(rs):.2f} | {tt} | {other} |")
     lines += ["", "Runs (seed: kills id@sim s -> formed at, best Δ, sim s, wall s, load):", ""]
     for r in sorted(runs, key=lambda r: (r["scenario"], r["fraction"], r["seed"])):
         kills = " ".join(f"{i}@{t}" for i, t in r["kills"]) or "none"
