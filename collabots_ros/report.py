@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from collabots_ros.metrics.formation import ORDERING_BINS, PAPER_TABLE1, ordering_table
 
@@ -87,8 +87,15 @@ def plot_experiment(runs: Sequence[Sequence], study: Sequence[dict], path: Path)
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    plot_relation(ax1, [(s.delta, s.v_norm) for samples in runs for s in samples],
-                  label=f"measured, {len(runs)} runs (bin mean)")
+    # as metrics.experiment.table1: not the samples of the clock held at 0 while robots start
+    pooled = [s for samples in runs for s in samples if s.t > 0]
+    plot_relation(ax1, [(s.delta, s.v_norm) for s in pooled], label=f"|ΣV/N| / v_max, {len(runs)} runs (bin mean)")
+    # the other reading of |V|, the mean speed, beside the paper's formula (docs/paper.md, Table 1)
+    px, _ = paper_points()
+    rows = ordering_table((s.delta, s.speed_norm) for s in pooled)
+    ax1.plot([x for x, r in zip(px, rows) if r.n], [r.mean_v for r in rows if r.n], "^--", color="tab:green",
+             label="mean speed / v_max (bin mean)")
+    ax1.legend(loc="best", fontsize=8)
     xs = [r["target"] for r in study]
     ax2.plot(xs, [r["median_time"] for r in study], "o-", color="tab:blue", label="median time to reach")
     ax2.set_xlabel("desired ordering factor (stopping target)")

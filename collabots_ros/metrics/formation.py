@@ -6,8 +6,8 @@ Computed from ground truth by the world/measure side; robots never see these val
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 

@@ -1,10 +1,16 @@
 """`collabots experiment ordering`: Δ against |V| over several seeds beside Table 1, and the stopping study.
 
-This verb runs the swarms (one `swarm` run per seed) and prints; the measurements are
-collabots_ros.metrics.experiment.
+This verb runs the swarms (one `swarm` run per seed, its progress lines shown) and prints; the
+measurements are collabots_ros.metrics.experiment. `--report-only` re-reads the runs' series.csv under
+--out instead of running them again.
 """
 from __future__ import annotations
 
+import json
+import math
+import os
+import platform
+import time
 from pathlib import Path
 
 from collabots_ros.cli import VerbParser
@@ -14,15 +20,26 @@ HELP = "Δ against |V| over several seeds beside Table 1, and a desired Δ as st
 
 def parse(argv: list[str]):
     ap = VerbParser(prog="collabots experiment ordering",
-                    description="Ordering factor against |V| over several seeds (the paper's Table 1).")
-    ap.add_argument("--scenario", default="small")
-    ap.add_argument("--seeds", type=int, default=3, help="seeds 1..N [3]")
+                    description="Ordering factor against |V| over several seeds (the paper's Table 1), |V| read "
+                                "two ways: |sum v_i / N| / v_max and the mean speed / v_max.")
+    ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
+    ap.add_argument("--robots", type=int, default=20, help="robots per run; 0 = the scenario's [20]")
+    ap.add_argument("--seeds", type=int, default=3, help="number of runs, seeds first-seed.. [3]")
+    ap.add_argument("--first-seed", type=int, default=1, help="seed of the first run [1]")
     ap.add_argument("--duration", type=float, default=120.0, help="sim s per run [120]")
-    ap.add_argument("--robots", type=int, default=0)
-    ap.add_argument("--real-time-factor", type=float, default=1.5)
+    ap.add_argument("--nodes-per-process", type=int, default=1, help="robot nodes sharing a process [1]")
+    # the world does not wait for slow robots: on an idle machine an unpaced world would outrun 20+ of them
+    ap.add_argument("--real-time-factor", type=float, default=1.0,
+                    help="world speed at most; 0 = as fast as the machine allows [1]")
+    ap.add_argument("--until-formed", action="store_true",
+                    help="end a run once Δ >= 0.8 has held for 3 sim s (the stopping study then sees Δ above "
+                         "0.8 only if it is reached within those 3 s)")
+    ap.add_argument("--progress", type=float, default=10.0, help="sim s between a run's progress lines [10]")
     ap.add_argument("--targets", default="0.2,0.4,0.6,0.8,1.0",
                     help="desired ordering factors for the stopping study [0.2,0.4,0.6,0.8,1.0]")
-    ap.add_argument("--out", default="out/ordering")
+    ap.add_argument("--out", default="out/ordering", help="runs' outputs (seed<N>/), table and plot [out/ordering]")
+    ap.add_argument("--report-only", action="store_true",
+                    help="run nothing: the table and plot from the seed<N>/series.csv already under --out")
     a = ap.parse_args(argv)
     try:
         a.targets = [float(t) for t in a.targets.split(",")]
@@ -30,30 +47,96 @@ def parse(argv: list[str]):
         ap.error(f"--targets must be comma-separated numbers (got {a.targets!r})")
     if a.seeds < 1:
         ap.error(f"--seeds must be >= 1 (got {a.seeds})")
+    if a.robots < 0:
+        ap.error(f"--robots must be >= 0 (got {a.robots})")
+    if a.nodes_per_process < 1:
+        ap.error(f"--nodes-per-process must be >= 1 (got {a.nodes_per_process})")
+    for name in ("duration", "progress"):
+        if not getattr(a, name) > 0 or not math.isfinite(getattr(a, name)):
+            ap.error(f"--{name} must be a number > 0 (got {getattr(a, name)})")
+    if not a.real_time_factor >= 0 or not math.isfinite(a.real_time_factor):
+        ap.error(f"--real-time-factor must be >= 0 (got {a.real_time_factor})")
     return ap, a
+
+
+def seeds(a) -> list[int]:
+    return list(range(a.first_seed, a.first_seed + a.seeds))
+
+
+def run_all(ap, a) -> tuple[list, list[str]]:
+    """One swarm run per seed, its progress shown; the runs' samples and what died or wedged."""
+    from collabots_ros.sim.scenario import ScenarioError
+    from collabots_ros.swarm import Swarm, UsageError, parse_args
+    runs, trouble, walls = [], [], []
+    for k, seed in enumerate(seeds(a), 1):
+        eta = f", about {sum(walls) / len(walls) * (a.seeds - k + 1) / 60:.0f} wall min left" if walls else ""
+        print(f"[{k}/{a.seeds}] scenario {a.scenario}, {a.robots or 'its'} robots, seed {seed}, "
+              f"{a.duration:g} sim s, {a.nodes_per_process} node(s) per process{eta}", flush=True)
+        argv = ["--scenario", a.scenario, "--seed", str(seed), "--duration", str(a.duration),
+                "--robots", str(a.robots), "--real-time-factor", str(a.real_time_factor),
+                "--nodes-per-process", str(a.nodes_per_process), "--progress", str(a.progress),
+                "--out", str(Path(a.out) / f"seed{seed}")] + (["--until-formed"] if a.until_formed else [])
+        try:
+            sw = Swarm(parse_args(argv))
+        except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
+            ap.error(str(e))
+        wall0 = time.monotonic()
+        res = sw.run()
+        walls.append(time.monotonic() - wall0)
+        runs.append(sw.samples)
+        for what in res.died + [f"robot {i} wedged" for i in res.wedged]:
+            trouble.append(f"seed {seed}: {what}")
+        formed = f"formed at {res.formed_at:.1f} sim s" if res.formed_at is not None else \
+            f"not formed (max Δ {res.max_delta:.2f})"
+        print(f"[{k}/{a.seeds}] seed {seed}: {formed}, {len(sw.samples)} samples over {res.sim_time:.1f} sim s "
+              f"in {walls[-1]:.0f} wall s" + (f"; {'; '.join(res.died)}" if res.died else ""), flush=True)
+    return runs, trouble
+
+
+def read_runs(ap, a) -> list:
+    from collabots_ros.metrics.experiment import read_series
+    runs = []
+    for seed in seeds(a):
+        path = Path(a.out) / f"seed{seed}" / "series.csv"
+        try:
+            runs.append(read_series(path))
+        except (OSError, ValueError) as e:
+            ap.error(f"--report-only: {e}" if isinstance(e, ValueError) else f"--report-only: cannot read {path}")
+    return runs
 
 
 def main(argv: list[str]) -> int:
     ap, a = parse(argv)
-    from collabots_ros.metrics.experiment import ordering_report, stopping_study
+    from collabots_ros.metrics.experiment import (
+        ordering_report,
+        reading_error,
+        stopping_study,
+        table1,
+        table1_markdown,
+    )
     from collabots_ros.report import plot_experiment
-    from collabots_ros.sim.scenario import ScenarioError
-    from collabots_ros.swarm import Swarm, UsageError, parse_args
-    runs = []
-    for seed in range(1, a.seeds + 1):
-        print(f"[{seed}/{a.seeds}] scenario {a.scenario}, seed {seed} ...", flush=True)
-        try:
-            sw = Swarm(parse_args(["--scenario", a.scenario, "--seed", str(seed), "--duration", str(a.duration),
-                                   "--robots", str(a.robots), "--real-time-factor", str(a.real_time_factor),
-                                   "--out", str(Path(a.out) / f"seed{seed}"), "--quiet"]))
-        except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
-            ap.error(str(e))
-        res = sw.run()
-        runs.append(sw.samples)
-        print(f"      formed at {res.formed_at:.1f} s" if res.formed_at is not None else
-              f"      not formed (max Δ {res.max_delta:.2f})", flush=True)
+    load0 = os.getloadavg()
+    runs, trouble = (read_runs(ap, a), []) if a.report_only else run_all(ap, a)
+    load1 = os.getloadavg()
     study = stopping_study(runs, a.targets)
+    rows = table1(runs)
     print("\n" + ordering_report(runs, study))
-    png = plot_experiment(runs, study, Path(a.out) / "ordering_experiment.png")
-    print(f"\nplot: {png}")
-    return 0
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    png = plot_experiment(runs, study, out / "ordering_experiment.png")
+    (out / "table1.md").write_text(table1_markdown(rows) + "\n")
+    summary = {"scenario": a.scenario, "robots": a.robots, "seeds": seeds(a), "duration": a.duration,
+               "nodes_per_process": a.nodes_per_process, "samples": [len(r) for r in runs],
+               "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                           "cores": os.cpu_count()},
+               "loadavg_start": load0, "loadavg_end": load1, "report_only": a.report_only,
+               "bins": [{"label": r.label, "samples": r.n, "runs": r.runs, "v_norm": r.v_norm,
+                         "speed_norm": r.speed_norm, "paper": r.paper} for r in rows],
+               "error": {reading: reading_error(rows, reading) for reading in ("v_norm", "speed_norm")},
+               "trouble": trouble}
+    (out / "table1.json").write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    print(f"\nload average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end ({os.cpu_count()} cores)")
+    print(f"plot: {png}\ntable: {out / 'table1.md'}, {out / 'table1.json'}")
+    for line in trouble:
+        print(f"trouble: {line}")
+    return 1 if trouble else 0
