@@ -59,6 +59,17 @@ def parse(argv: list[str]):
     return ap, a
 
 
+def cpu_model() -> str:
+    """The CPU's name (platform.processor() is empty on Linux)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
 def seeds(a) -> list[int]:
     return list(range(a.first_seed, a.first_seed + a.seeds))
 
@@ -127,8 +138,7 @@ def main(argv: list[str]) -> int:
     (out / "table1.md").write_text(table1_markdown(rows) + "\n")
     summary = {"scenario": a.scenario, "robots": a.robots, "seeds": seeds(a), "duration": a.duration,
                "nodes_per_process": a.nodes_per_process, "samples": [len(r) for r in runs],
-               "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                           "cores": os.cpu_count()},
+               "machine": {"platform": platform.platform(), "processor": cpu_model(), "cores": os.cpu_count()},
                "loadavg_start": load0, "loadavg_end": load1, "report_only": a.report_only,
                "bins": [{"label": r.label, "samples": r.n, "runs": r.runs, "v_norm": r.v_norm,
                          "speed_norm": r.speed_norm, "paper": r.paper} for r in rows],
