@@ -216,6 +216,7 @@ class RunResult:
     bag: str | None
     arena_png: str | None = None
     wedged: list[int] = field(default_factory=list)  # robots whose process was alive but silent
+    pheromone_png: str | None = None  # the union of every deposit heard, at the end (viz/pheromone_map.py)
 
 
 class Swarm:
@@ -243,6 +244,7 @@ class Swarm:
         self.wedged: set[int] = set()
         self.restarted: dict[int, float] = {}  # robot -> wall time its process was last restarted
         self.stop_reason = ""
+        self.stop_when = None  # an experiment's own end: callable(Measurement) -> reason, or None to go on
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
         self.kill_times: list[tuple[int, float]] = []
@@ -362,8 +364,10 @@ class Swarm:
         wall0 = time.monotonic()
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        from collabots_ros.core.pheromone import PheromoneParams
+        from collabots_ros.node_params import dataclass_from
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
-                           context=ctx)
+                           pheromone=dataclass_from(PheromoneParams, self.robot_values), context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = node.m
@@ -425,6 +429,8 @@ class Swarm:
                         held_since = None
                 if s is not None and s.t >= a.duration:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"
+                if self.stop_when is not None and not self.stop_reason:
+                    self.stop_reason = self.stop_when(m) or ""
                 if a.robots_only and m.sim_time > 0:
                     now = time.monotonic()
                     if clock_seen is None or m.sim_time > clock_seen[0]:
@@ -488,6 +494,7 @@ class Swarm:
         png = plot_series(m.samples, self.out / "ordering.png", title=f"{self.scenario.name}, "
                           f"{self.n} robots, seed {self.a.seed}")
         self.samples = m.samples
+        self.measurement = m  # trajectories and the pheromone union, for experiments (cli/experiment/trails.py)
         last = m.last
         res = RunResult(scenario=self.scenario.name, robots=self.n, seed=self.a.seed,
                         sim_time=last.t if last else 0.0, wall_time=wall, formed=m.formed_at is not None,
@@ -498,7 +505,8 @@ class Swarm:
                         final_positions={str(k): [round(c, 3) for c in v] for k, v in sorted(m.final_positions.items())},
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
-                        arena_png=self._arena_png(m), wedged=sorted(self.wedged))
+                        arena_png=self._arena_png(m), wedged=sorted(self.wedged),
+                        pheromone_png=self._pheromone_png(m))
         (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 
@@ -510,6 +518,20 @@ class Swarm:
                             self.scenario.arena.height, trace, self.out / "arena.png",
                             title=f"{self.scenario.name}, {self.n} robots, seed {self.a.seed}")
         return str(png) if png else None
+
+    def _pheromone_png(self, m) -> str | None:
+        from collabots_ros.core.topomap import TopologicalMap
+        from collabots_ros.viz.markers import scenario_markers
+        from collabots_ros.viz.pheromone_map import pheromone_picture
+        arena, prm = self.scenario.arena, m.pheromone.params
+        if not len(m.pheromone):
+            return None
+        topomap = TopologicalMap.grid(0.0, 0.0, arena.width, arena.height, float(self.robot_values["map_spacing"]))
+        png = pheromone_picture(scenario_markers(self.scenario, self.ring), arena.width, arena.height, topomap,
+                                m.pheromone.as_dict(), prm.tau_min, prm.tau_max, self.out / "pheromone.png",
+                                title=f"{self.scenario.name}, seed {self.a.seed}: pheromone of every deposit heard, "
+                                      f"at {m.sim_time:.0f} s", closings=self.scenario.events)
+        return str(png)
 
     def say(self, text: str) -> None:
         if not self.a.quiet:
@@ -552,6 +574,8 @@ def report(res: RunResult, samples) -> str:
         lines.append(f"plot:   {res.plot_png}")
     if res.arena_png:
         lines.append(f"arena:  {res.arena_png}")
+    if res.pheromone_png:
+        lines.append(f"pheromone map: {res.pheromone_png}")
     if res.bag:
         lines.append(f"bag:    {res.bag}")
     if res.died:

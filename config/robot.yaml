@@ -69,6 +69,15 @@
     probe_speed: 0.15
     probe_timeout: 40.0
     probe_max_chord: 3.0
+    trails: true
+    trail_alpha: 1.0
+    trail_beta: 1.0
+    trail_threshold: 2.0
+    trail_reach: 1.5
+    trail_blocked: 3.0
+    trail_hold: 12.0
+    trail_speed: 0.15
+    trail_relay_hops: 3
     assembly_travel_speed: 0.2
     assembly_chain_speed: 0.2
     assembly_dock_speed: 0.06

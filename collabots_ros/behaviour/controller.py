@@ -22,8 +22,9 @@ from collabots_ros.behaviour.layers import (
     ring_radius,
 )
 from collabots_ros.behaviour.params import BehaviourParams
-from collabots_ros.behaviour.perception import Action, Advertised, Perception
+from collabots_ros.behaviour.perception import Action, Advertised, Layer, Perception
 from collabots_ros.behaviour.perimeter import TargetProbe
+from collabots_ros.behaviour.stigmergy import Stigmergy
 
 __all__ = ["BehaviourParams", "Controller"]
 
@@ -44,6 +45,7 @@ class Controller:
         *,
         assembly: Behaviour | None = None,
         arena: Arena | None = None,
+        stigmergy: Stigmergy | None = None,
     ) -> None:
         self.robot_id = int(robot_id)
         self.params = params.validate()
@@ -53,6 +55,7 @@ class Controller:
             probe=TargetProbe(probe_timeout=params.probe_timeout, probe_max_chord=params.probe_max_chord),
         )
         self.relay = ChirpRelay(self.robot_id, params, arena)
+        self.stigmergy = stigmergy  # the trail follower over the robot's pheromone table (None: no table)
         self.layers: list[Behaviour] = [
             AvoidLayer(params),
             WanderLayer(params, rng),
@@ -104,6 +107,11 @@ class Controller:
         chirps = self._sense(p)
         wishes = [(int(layer.layer), layer.propose(p, m)) for layer in self.layers]
         layer, wish = arbitrate(wishes)
+        if self.stigmergy is not None:
+            # part of layer 2: the trail takes over from 1-3 when no better cue is there (stigmergy.py)
+            trail = self.stigmergy.propose(p, m, layer)
+            if trail is not None:
+                layer, wish = int(Layer.GUIDED), trail
         top = self.layers[5]
         # docking and a linked chain touch other robots on purpose: layer 5 may bypass protection then
         unprotected = layer == 5 and bool(getattr(top, "unprotected", False))

@@ -69,6 +69,18 @@ class BehaviourParams:
     probe_speed: float = 0.15
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
+    # stigmergic navigation (behaviour/stigmergy.py, part of layer 2; docs/behaviour.md)
+    trails: bool = True  # follow the shared pheromone trails when no better cue is there (false: never)
+    trail_alpha: float = 1.0  # pheromone exponent of the choice rule P ~ tau^alpha * eta^beta
+    trail_beta: float = 1.0  # heuristic exponent (eta from link cost and the goal distance); 0 = pheromone only
+    trail_threshold: float = 2.0  # pheromone above the floor tau_min that makes a link part of a trail
+    trail_reach: float = 1.5  # m; a trail this close is gone to when none runs through the own place
+    trail_blocked: float = 3.0  # s pressed against an obstacle before the straight line counts as blocked
+    trail_hold: float = 12.0  # s a blocked robot keeps to the trail before its straight line gets a new try
+    trail_speed: float = 0.15  # m/s along a trail
+    trail_relay_hops: int = 3  # a heard deposit is relayed to the own neighbours up to this many times
+
+    SWITCHES = ("trails",)  # the on/off fields (bool); every other field is a number
 
     def __post_init__(self) -> None:
         self.validate()
@@ -90,11 +102,16 @@ class BehaviourParams:
             "grad_window", "grad_speed", "separation",
             "chirp_period", "chirp_ttl", "chirp_decay", "ring_tolerance", "tangential_tolerance",
             "ring_capture", "k_radial", "k_tangential", "probe_speed", "probe_timeout",
-            "probe_max_chord", "congregate_speed", "yield_distance",
+            "probe_max_chord", "congregate_speed", "yield_distance", "trail_reach", "trail_blocked",
+            "trail_hold", "trail_speed",
         )
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "perimeter_radius" and value is None:
+                continue
+            if f.name in self.SWITCHES:
+                if not isinstance(value, bool):
+                    raise BehaviourError(f"BehaviourParams.{f.name} must be true or false, got {value!r}")
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise BehaviourError(f"BehaviourParams.{f.name} must be a finite number, got {value!r}")
@@ -102,8 +119,9 @@ class BehaviourParams:
                 raise BehaviourError(f"BehaviourParams.{f.name} must be > 0, got {value}")
             if value < 0:
                 raise BehaviourError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
-        if not isinstance(self.max_hops, int):
-            raise BehaviourError(f"BehaviourParams.max_hops must be an int, got {self.max_hops!r}")
+        for name in ("max_hops", "trail_relay_hops"):
+            if not isinstance(getattr(self, name), int):
+                raise BehaviourError(f"BehaviourParams.{name} must be an int, got {getattr(self, name)!r}")
         if self.stop_distance >= self.avoid_distance:
             raise BehaviourError("BehaviourParams.stop_distance must be < avoid_distance")
         if self.wander_min_run > self.wander_max_run:

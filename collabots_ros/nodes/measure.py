@@ -9,16 +9,23 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from collabots_msgs.msg import RobotState, SwarmGroundTruth, WorldStatus
+from collabots_msgs.msg import (
+    PheromoneDeposit,
+    RobotState,
+    SwarmGroundTruth,
+    WorldStatus,
+)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
+from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.metrics.formation import (
     mean_speed,
     mean_velocity_magnitude,
     ordering_factor,
 )
+from collabots_ros.nodes.convert import deposit_from_msg
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
 VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
@@ -74,6 +81,14 @@ class Measurement:
     link_pairs: list[tuple[int, int]] = field(default_factory=list)
     ever_linked: set[tuple[int, int]] = field(default_factory=set)
     last_heard: dict[int, float] = field(default_factory=dict)  # robot -> sim time of its last RobotState
+    # every deposit heard, merged once and evaporated on sim time: the union of the robots' tables (pheromone.png)
+    pheromone: PheromoneTable = field(default_factory=lambda: PheromoneTable(owner="measure"))
+    _evaporated_at: float = 0.0
+
+    def evaporate_to(self, t: float) -> None:
+        if t > self._evaporated_at:
+            self.pheromone.evaporate(t - self._evaporated_at)
+            self._evaporated_at = t
 
     def heard_from(self, rid: int, t: float | None = None) -> None:
         """A RobotState of rid, stamped t (sim s; None: now). The stamp, not the world's status (1 Hz), dates it."""
@@ -140,10 +155,10 @@ class Measurement:
 
 class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
-                 comm_range: float = 1.5, **node_kwargs):
+                 comm_range: float = 1.5, pheromone: PheromoneParams | None = None, **node_kwargs):
         super().__init__("measure", **node_kwargs)
         self.comm_range = comm_range
-        self.m = Measurement(topology)
+        self.m = Measurement(topology, pheromone=PheromoneTable(pheromone, owner="measure"))
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
         self.bodies: set[int] = set()  # robot ids the world has bodies for: anything else is not a robot
@@ -151,6 +166,8 @@ class MeasureNode(Node):
         self.create_subscription(WorldStatus, "/world/status", self._on_status, 10)
         self.create_subscription(RobotState, "/swarm/pose", self._on_pose,
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", self._on_deposit,
+                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
         self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
         self.v_pub = self.create_publisher(Float64, VELOCITY_TOPIC, 10)
@@ -171,7 +188,12 @@ class MeasureNode(Node):
             self.delta_pub.publish(Float64(data=float(s.delta)))
             self.v_pub.publish(Float64(data=float(s.v_norm)))
 
+    def _on_deposit(self, msg: PheromoneDeposit) -> None:
+        self.m.evaporate_to(self.m.sim_time)
+        self.m.pheromone.merge(deposit_from_msg(msg))  # once per deposit_id; invalid ones are counted, not used
+
     def _on_status(self, msg: WorldStatus) -> None:
+        self.m.evaporate_to(msg.sim_time)
         self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
         self.m.link_pairs = sorted((min(a, b), max(a, b)) for a, b in zip(msg.links_a, msg.links_b))

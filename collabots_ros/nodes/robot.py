@@ -38,6 +38,7 @@ from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.narration import PhaseLog
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
+from collabots_ros.behaviour.stigmergy import Stigmergy
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.core.trail import Trail
@@ -130,7 +131,10 @@ class RobotNode(Node):
                          if bool(p["assembly"]) else None)
         # the arena this robot knows (its map's extent): meeting points outside it are rejected
         arena = Arena(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
-        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly, arena=arena)
+        # stigmergic navigation reads the same table the trail deposits on (behaviour/stigmergy.py)
+        self.stigmergy = Stigmergy(self.behaviour, self.topomap, self.pheromone, rng, float(p["map_spacing"]))
+        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly, arena=arena,
+                                     stigmergy=self.stigmergy)
         self.phase_log = PhaseLog()
         self.link_client = self.create_client(Link, "/world/link")
         self._link_pending: set[tuple[int, bool]] = set()
@@ -278,7 +282,14 @@ class RobotNode(Node):
             return
         reason = convert.deposit_reject_reason(m, self.topomap.n_places, self.limits)
         if self._heard(m.sender_id, reason, m.x, m.y, self._now()):
-            self.pheromone.merge(convert.deposit_from_msg(m))  # exactly once per deposit_id; counted
+            dep = convert.deposit_from_msg(m)
+            if self.pheromone.merge(dep) and self.odom is not None:  # exactly once per deposit_id; counted
+                relay = self.stigmergy.heard(dep, list(m.path), int(m.relay_hops))
+                if relay is not None:  # passed on with the hop count, to the own neighbours only
+                    out = convert.deposit_msg(self.robot_id, *convert.odom_xy(self.odom), relay, list(m.path),
+                                              self.get_clock().now().to_msg())
+                    out.relay_hops = int(m.relay_hops) + 1
+                    self.deposit_pub.publish(out)
 
     # --- control -------------------------------------------------------------------------------
     def _control(self) -> None:
@@ -302,7 +313,8 @@ class RobotNode(Node):
                 log.info(line)
             for other, attach in self.assembly.link_requests:
                 self._request_link(int(other), bool(attach))
-        laid = self.trail.visit(x, y, action.state.on_target)
+        # a robot on the ring has reached the target area as much as one on the disc: both lay the trail
+        laid = self.trail.visit(x, y, action.state.on_target or self.controller.memory.on_ring)
         stamp = self.get_clock().now().to_msg()
         if laid is not None:
             self.deposit_pub.publish(convert.deposit_msg(self.robot_id, x, y, laid.deposit, laid.path, stamp))

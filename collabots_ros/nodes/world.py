@@ -237,6 +237,9 @@ class WorldNode(Node):
                 self.commands.clear()
                 w.step(steps_per_tick)
                 t = w.sim_time
+                for gate in w.gates:  # the scenario's mid-run closings (sim/terrain.py, Gate)
+                    if gate.update(t):
+                        self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
                 self.clock_pub.publish(Clock(clock=to_time(t)))
                 status_due = self.publish_sensors(t)
             if status_due:

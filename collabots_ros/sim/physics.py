@@ -120,6 +120,7 @@ class World:
         self.ray_angles: np.ndarray = sensors.ray_angles(int(pr.proximity_rays))
         built = terrain.build(scenario, c)
         self._static, self._wall_top = set(built.static), built.wall_top
+        self.gates = built.gates  # the scenario's closings, raised at their time by the world node
         self._steps = 0
         n = scenario.robots.count
         self._bodies = np.full(n, -1, dtype=int)

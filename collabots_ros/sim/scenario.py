@@ -7,9 +7,10 @@ robot start); it says nothing about how robots decide. Every error names the key
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -17,17 +18,18 @@ import yaml
 from collabots_ros.sim import SimError
 
 __all__ = [
-    "ScenarioError",
     "Arena",
-    "Obstacle",
+    "Closing",
     "GapZone",
-    "SlopeZone",
-    "Terrain",
     "Light",
-    "Target",
+    "Obstacle",
     "RobotStart",
     "Robots",
     "Scenario",
+    "ScenarioError",
+    "SlopeZone",
+    "Target",
+    "Terrain",
     "load_scenario",
 ]
 
@@ -140,6 +142,14 @@ class Robots:
 
 
 @dataclass(frozen=True)
+class Closing:
+    """A mid-run event: at sim time `at` the obstacle stands up (a passage closes)."""
+
+    at: float
+    obstacle: Obstacle
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     arena: Arena
@@ -148,9 +158,10 @@ class Scenario:
     robots: Robots
     seed: int = 0
     source: str = "<dict>"
+    events: tuple[Closing, ...] = ()  # mid-run changes of the world, in time order
 
     @classmethod
-    def from_dict(cls, d: Any, source: str = "<dict>") -> "Scenario":
+    def from_dict(cls, d: Any, source: str = "<dict>") -> Scenario:
         return _Parser(source).scenario(d)
 
     def start_positions(self) -> np.ndarray:
@@ -278,7 +289,7 @@ class _Parser:
     def scenario(self, d: Any) -> Scenario:
         if not isinstance(d, Mapping):
             raise self.fail("", f"top level must be a mapping (got {type(d).__name__})")
-        m = self.mapping(d, "", ("name", "seed", "arena", "terrain", "targets", "robots"))
+        m = self.mapping(d, "", ("name", "seed", "arena", "terrain", "targets", "robots", "events"))
         name = self.string(m, "name", "")
         seed = self.integer(m, "seed", "", 0, lo=0, hi=2**32 - 1)
         am = self.mapping(m.get("arena"), "arena", ("width", "height"))
@@ -290,8 +301,10 @@ class _Parser:
             raise self.fail(tpath, "must list at least one target")
         raw_robots, rpath = self.get(m, "robots", "")
         robots = self.robots(raw_robots, rpath, arena)
+        events = tuple(sorted((self.event(e, f"events[{i}]", arena)
+                               for i, e in enumerate(self.seq(m.get("events"), "events"))), key=lambda e: e.at))
         sc = Scenario(name=name, arena=arena, terrain=terrain, targets=targets, robots=robots, seed=seed,
-                      source=self.source)
+                      source=self.source, events=events)
         sc.start_positions()  # placement must be feasible: fail at load, not at spawn
         return sc
 
@@ -315,9 +328,15 @@ class _Parser:
         height = self.number(m, "height", path, 0.2, gt=0)
         if shape == "box":
             size_raw, spath = self.get(m, "size", path)
-            positive = lambda x, s: self.check_number(x, s, gt=0)  # noqa: E731
+            positive = lambda x, s: self.check_number(x, s, gt=0)
             return Obstacle("box", center, height, size=self.vec2(size_raw, spath, positive))
         return Obstacle("cylinder", center, height, radius=self.number(m, "radius", path, gt=0))
+
+    def event(self, v: Any, path: str, arena: Arena) -> Closing:
+        m = self.mapping(v, path, ("at", "close"))
+        at = self.number(m, "at", path, gt=0)
+        raw, sub = self.get(m, "close", path)
+        return Closing(at, self.obstacle(raw, sub, arena))
 
     def zone(self, v: Any, path: str, arena: Arena) -> GapZone | SlopeZone:
         if not isinstance(v, Mapping):

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from collabots_ros.sim.scenario import Arena, GapZone, Scenario, SlopeZone
+from collabots_ros.sim.scenario import Arena, GapZone, Obstacle, Scenario, SlopeZone
 
-__all__ = ["LIP_RELIEF", "StaticWorld", "build", "heightfield", "plateau_extent"]
+__all__ = ["LIP_RELIEF", "Gate", "StaticWorld", "build", "heightfield", "plateau_extent"]
 
 LIP_RELIEF = 0.003  # m, heightfield samples under a gap's lip boxes sink this far below the box tops
 
@@ -26,6 +26,30 @@ class StaticWorld:
     floor: int  # the floor's body id
     cell: tuple[float, float]  # m, heightfield sample spacing in x and y
     wall_top: float  # m, height of the walls' tops (above every obstacle and plateau)
+    gates: tuple[Gate, ...] = ()  # the scenario's closings (events), buried until their time
+
+
+GATE_DEPTH = 2.0  # m a closing's obstacle waits under the floor: below every ray, body and zone
+
+
+@dataclass
+class Gate:
+    """A closing (scenario.events): a static obstacle built under the floor at the start, so it is in the
+    world's body index from the first step, and raised into place at its time (world node's loop)."""
+
+    at: float  # sim s
+    body: int
+    cid: int
+    raised: tuple[float, float, float]  # its base position once closed
+    closed: bool = False
+
+    def update(self, t: float) -> bool:
+        """Raise the obstacle once t has come; True on the step it closes."""
+        if self.closed or t < self.at:
+            return False
+        p.resetBasePositionAndOrientation(self.body, list(self.raised), [0, 0, 0, 1], physicsClientId=self.cid)
+        self.closed = True
+        return True
 
 
 def build(scenario: Scenario, cid: int) -> StaticWorld:
@@ -35,7 +59,12 @@ def build(scenario: Scenario, cid: int) -> StaticWorld:
     top = _walls(scenario, cid, static)
     _obstacles(scenario, cid, static)
     _zones(scenario, cid, static, cell)
-    return StaticWorld(frozenset(static), floor, cell, top)
+    gates = []
+    for ev in scenario.events:
+        body = _obstacle(ev.obstacle, cid, static, lift=-GATE_DEPTH)
+        raised = p.getBasePositionAndOrientation(body, physicsClientId=cid)[0]
+        gates.append(Gate(ev.at, body, cid, (raised[0], raised[1], raised[2] + GATE_DEPTH)))
+    return StaticWorld(frozenset(static), floor, cell, top, tuple(gates))
 
 
 def heightfield(scenario: Scenario) -> tuple[np.ndarray, float, float]:
@@ -132,18 +161,23 @@ def _walls(scenario: Scenario, cid: int, static: set[int]) -> float:
 
 def _obstacles(scenario: Scenario, c: int, static: set[int]) -> None:
     """Boxes and cylinders standing on the floor."""
-    sink = 0.05  # buried a little so roughness leaves no slit under the obstacle
     for ob in scenario.terrain.obstacles:
-        hz = (ob.height + sink) / 2
-        if ob.shape == "box":
-            assert ob.size is not None
-            _box(c, static, (ob.center[0] - ob.size[0] / 2, ob.center[1] - ob.size[1] / 2, -sink),
-                 (ob.center[0] + ob.size[0] / 2, ob.center[1] + ob.size[1] / 2, ob.height))
-        else:
-            shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=2 * hz, physicsClientId=c)
-            body = p.createMultiBody(0, shape, basePosition=[ob.center[0], ob.center[1], hz - sink],
-                                     physicsClientId=c)
-            static.add(body)
+        _obstacle(ob, c, static)
+
+
+def _obstacle(ob: Obstacle, c: int, static: set[int], lift: float = 0.0) -> int:
+    """One box or cylinder on the floor (lift < 0: that far under it); returns its body id."""
+    sink = 0.05  # buried a little so roughness leaves no slit under the obstacle
+    hz = (ob.height + sink) / 2
+    if ob.shape == "box":
+        assert ob.size is not None
+        return _box(c, static, (ob.center[0] - ob.size[0] / 2, ob.center[1] - ob.size[1] / 2, -sink + lift),
+                    (ob.center[0] + ob.size[0] / 2, ob.center[1] + ob.size[1] / 2, ob.height + lift))
+    shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=2 * hz, physicsClientId=c)
+    body = p.createMultiBody(0, shape, basePosition=[ob.center[0], ob.center[1], hz - sink + lift],
+                             physicsClientId=c)
+    static.add(body)
+    return body
 
 
 def _zones(scenario: Scenario, cid: int, static: set[int], cell: tuple[float, float]) -> None:

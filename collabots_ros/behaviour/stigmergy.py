@@ -1,0 +1,192 @@
+"""Stigmergic navigation: a robot with no better cue walks the shared pheromone trails (part of layer 2).
+
+The robot's own pheromone table on its own topological map is what it and its neighbours deposited
+(core/trail.py: robots that reached the target lay pheromone on the loop-erased path they came by;
+core/pheromone.py: evaporation, aging, limiting and smoothing). This module reads it:
+
+  next place j from the current place i:  P_ij ~ tau_ij^alpha * eta_ij^beta      (core/aco.py)
+  eta_ij = 1 / (max(w_ij + h(j) - h(i), 0) + spacing)   with h = straight distance to the goal place,
+  eta_ij = 1 / w_ij                                        when no goal is known
+
+The goal is the target estimate when the robot has one (chirps, its own probe), else the last place of
+the latest trail it heard (a deposit's path ends at the target: the message says where the trail leads).
+
+Arbitration (Controller.step, after the subsumption layers): the trail takes over from
+  - layer 1 (wander) whenever a trail runs within trail_reach: no better cue;
+  - layer 2 (light) and layer 3 (a called robot's straight line) only once the straight line is blocked,
+    i.e. the robot has been pressed against an obstacle for trail_blocked s; it keeps to the trail for
+    trail_hold s, then the straight line gets a new try;
+and never from layers 0, 4 and 5 (protection, the ring, self-assembly). The protection filter still
+has the last word on the trail's command.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from collabots_ros.behaviour.layers import Memory, Wish, steer, steer_heading
+from collabots_ros.behaviour.params import BehaviourParams
+from collabots_ros.behaviour.perception import Layer, Perception
+from collabots_ros.core.aco import choose_next
+from collabots_ros.core.pheromone import Deposit, PheromoneTable
+from collabots_ros.core.topomap import TopologicalMap
+
+__all__ = ["Stigmergy", "TrailCounters"]
+
+# layers the trail may take over from (see the module docstring); wander always, 2 and 3 when blocked
+WHEN_BLOCKED = (int(Layer.GUIDED), int(Layer.CONGREGATE))
+
+
+@dataclass
+class TrailCounters:
+    """What the trail did, for the robot's status and the experiment."""
+
+    steps: int = 0  # places chosen by the choice rule
+    joins: int = 0  # times a robot off any trail headed for the nearest one
+    blocked: int = 0  # times a blocked straight line handed over to the trail
+    relayed: int = 0  # deposits passed on to the own neighbours
+    ignored: int = 0  # heard trails whose path names no place of the own map
+
+
+class Stigmergy:
+    """One robot's trail follower over its own topological map and pheromone table (both shared with the
+    robot's Trail, which deposits on the same table)."""
+
+    def __init__(self, params: BehaviourParams, topomap: TopologicalMap, table: PheromoneTable,
+                 rng: np.random.Generator, spacing: float) -> None:
+        if not (spacing > 0 and math.isfinite(spacing)):
+            raise ValueError(f"spacing must be finite and > 0, got {spacing}")
+        self.params, self.topomap, self.table, self.rng = params, topomap, table, rng
+        self.spacing = float(spacing)
+        self.heard_goal: int | None = None  # last place of the latest trail heard
+        self.waypoint: int | None = None  # the place being driven to
+        self.waypoint_since = 0.0
+        self.recent: deque[int] = deque(maxlen=12)  # places just left: the walk does not turn back
+        self.blocked_for = 0.0  # s pressed against an obstacle (decays while free)
+        self.hold_until = -math.inf  # sim time until which a blocked robot keeps to the trail
+        self.active = False  # the trail's command won this tick
+        self.last_t = math.nan
+        self.counters = TrailCounters()
+
+    # ---- what the robot heard -------------------------------------------------------------------
+    def heard(self, deposit: Deposit, path: list[int], relay_hops: int) -> Deposit | None:
+        """A neighbour's deposit, already merged into the table: learn where it leads; return the copy to
+        relay (aged one more hop), or None once it has been relayed trail_relay_hops times."""
+        n = self.topomap.n_places
+        if path and all(0 <= int(v) < n for v in path):
+            self.heard_goal = int(path[-1])
+        else:
+            self.counters.ignored += 1
+        if relay_hops >= self.params.trail_relay_hops:
+            return None
+        tp = self.table.params
+        age = tp.agefactor if tp.aging else 1.0  # aging: one more hop on the way, s *= agefactor
+        self.counters.relayed += 1
+        return Deposit(deposit.deposit_id, self.table.owner, list(deposit.edges),
+                       [a * age for a in deposit.amounts], deposit.hops + 1)
+
+    # ---- reading the table ----------------------------------------------------------------------
+    def trail_level(self) -> float:
+        """tau above which a link is part of a trail."""
+        return self.table.params.tau_min + self.params.trail_threshold
+
+    def on_trail(self, place: int) -> bool:
+        level = self.trail_level()
+        return any(self.table.tau(place, j) > level for j in self.topomap.neighbours(place))
+
+    def nearest_trail(self, x: float, y: float) -> int | None:
+        """The nearest place on a trail within trail_reach (not one just left), or None."""
+        level, best, best_d = self.trail_level(), None, self.params.trail_reach
+        skip = set(self.recent)
+        for (i, j), tau in self.table.as_dict().items():
+            if tau <= level:
+                continue
+            for k in (i, j):
+                if k in skip:
+                    continue
+                d = math.dist((x, y), self.topomap.position(k))
+                if d <= best_d:
+                    best, best_d = k, d
+        return best
+
+    def choose(self, here: int, goal: int | None) -> int | None:
+        """The next place by the pheromone-heuristic rule (None at a dead end)."""
+        prm = self.params
+        h = unit = None
+        if goal is not None:
+            gx, gy = self.topomap.position(goal)
+            h = lambda j: math.dist(self.topomap.position(j), (gx, gy))
+            unit = self.spacing
+        return choose_next(self.table, self.topomap, here, set(self.recent) | {here}, prm.trail_alpha,
+                           prm.trail_beta, self.rng, h=h, unit=unit)
+
+    # ---- arbitration ----------------------------------------------------------------------------
+    def _pressed(self, p: Perception) -> bool:
+        """An obstacle (a ray, not a heard robot) close ahead: the straight line is in the way."""
+        prm = self.params
+        near = 2.0 * prm.avoid_distance + prm.robot_radius
+        for rng, ang in zip(p.ranges.tolist(), p.ray_angles.tolist()):
+            if math.isfinite(rng) and rng < near and abs(ang) <= prm.safety_cone:
+                return True
+        return False
+
+    def propose(self, p: Perception, m: Memory, winner: int) -> Wish | None:
+        """The trail's command when it takes over from layer `winner` this tick, else None."""
+        prm = self.params
+        dt = 0.0 if math.isnan(self.last_t) else max(0.0, p.t - self.last_t)
+        self.last_t = p.t
+        self.active = False
+        if self._pressed(p):
+            self.blocked_for += dt
+        else:
+            self.blocked_for = max(0.0, self.blocked_for - 0.5 * dt)  # sliding along a wall is still blocked
+        if not prm.trails:
+            return None
+        if winner in WHEN_BLOCKED and self.blocked_for >= prm.trail_blocked and p.t >= self.hold_until:
+            self.hold_until = p.t + prm.trail_hold
+            self.blocked_for = 0.0
+            self.counters.blocked += 1
+        if not (winner == int(Layer.WANDER) or (winner in WHEN_BLOCKED and p.t < self.hold_until)):
+            self.waypoint = None
+            return None
+        goal = self.heard_goal
+        if m.target is not None:
+            goal = self.topomap.nearest_place(m.target.x, m.target.y)
+        here = self.topomap.nearest_place(p.x, p.y)
+        if goal is not None and here == goal:
+            self.waypoint = None
+            return None
+        wish = self._drive(p, here, goal)
+        self.active = wish is not None
+        return wish
+
+    def _drive(self, p: Perception, here: int, goal: int | None) -> Wish | None:
+        prm = self.params
+        if self.waypoint is not None:
+            wx, wy = self.topomap.position(self.waypoint)
+            late = p.t - self.waypoint_since > 4.0 * self.spacing / prm.trail_speed  # pressed or pushed off
+            if math.hypot(wx - p.x, wy - p.y) < 0.5 * self.spacing or late:
+                self.recent.append(self.waypoint)
+                self.waypoint = None
+        if self.waypoint is None:
+            if self.on_trail(here):
+                nxt = self.choose(here, goal)
+                if nxt is None:
+                    self.recent.clear()  # a dead end: the walk may turn back
+                    return None
+                self.counters.steps += 1
+                self.recent.append(here)
+            else:
+                nxt = self.nearest_trail(p.x, p.y)
+                if nxt is None:
+                    return None
+                self.counters.joins += 1
+            self.waypoint, self.waypoint_since = nxt, p.t
+        wx, wy = self.topomap.position(self.waypoint)
+        ex, ey = wx - p.x, wy - p.y
+        if math.hypot(ex, ey) < 1e-6:
+            return steer(0.0, 0.0, p.yaw, prm)
+        return steer_heading(math.atan2(ey, ex), prm.trail_speed, p.yaw, prm, align=0.8)

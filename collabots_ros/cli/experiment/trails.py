@@ -1,0 +1,159 @@
+"""`collabots experiment trails`: time until N/2 and all robots reach the target area, trails on vs off, and
+each pheromone control off in turn, over several seeds of real swarm runs (one process per robot).
+
+The runs are the launcher's (collabots_ros.swarm); arrival is measured from ground truth
+(collabots_ros.metrics.arrival). Results are appended to <out>/results.json as each run ends, so an
+interrupted experiment is resumed with the same command (--fresh starts over).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+from collabots_ros.cli import VerbParser
+
+HELP = "trails on/off and each pheromone control off: time until N/2 and all robots reach the target"
+
+# condition -> robot parameters (README, "Parameters"); "on" is the defaults
+CONDITIONS: dict[str, list[str]] = {
+    "on": [],
+    "off": ["trails:=false"],
+    "no-evaporation": ["evaporation:=false"],
+    "no-aging": ["aging:=false"],
+    "no-limiting": ["limiting:=false"],
+    "beta0": ["trail_beta:=0.0"],
+}
+DEFAULT_PLAN = "wall:on,off;closing:on,off,no-evaporation,no-aging,no-limiting,beta0"
+
+
+def parse_plan(text: str) -> list[tuple[str, str]]:
+    """'wall:on,off;closing:on' -> [(wall, on), (wall, off), (closing, on)]."""
+    plan = []
+    for part in filter(None, (p.strip() for p in text.split(";"))):
+        scenario, sep, conds = part.partition(":")
+        if not sep or not scenario or not conds:
+            raise ValueError(f"--plan: {part!r} is not SCENARIO:COND,COND")
+        for c in conds.split(","):
+            if c not in CONDITIONS:
+                raise ValueError(f"--plan: unknown condition {c!r} (known: {', '.join(CONDITIONS)})")
+            plan.append((scenario, c))
+    if not plan:
+        raise ValueError("--plan is empty")
+    return plan
+
+
+def parse(argv: list[str]):
+    ap = VerbParser(prog="collabots experiment trails",
+                    description="Stigmergic navigation measured: time until N/2 and all robots reach the target "
+                                "area, per scenario and condition, over seeds 1..N (docs/trails.md).")
+    ap.add_argument("--plan", default=DEFAULT_PLAN,
+                    help=f"SCENARIO:COND,...;... with conditions {', '.join(CONDITIONS)} [{DEFAULT_PLAN}]")
+    ap.add_argument("--seeds", type=int, default=5, help="seeds 1..N [5]")
+    ap.add_argument("--duration", type=float, default=120.0, help="sim s per run at most [120]")
+    ap.add_argument("--robots", type=int, default=0, help="robots per run (0 = the scenario's)")
+    ap.add_argument("--real-time-factor", type=float, default=1.0)
+    ap.add_argument("--out", default="out/trails", help="runs, results.json, trails.png [out/trails]")
+    ap.add_argument("--doc", default=None, help="also write the table (markdown) to this file")
+    ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs in --out")
+    ap.add_argument("--report-only", action="store_true", help="no runs: the table and plot of <out>/results.json")
+    a = ap.parse_args(argv)
+    try:
+        a.plan = parse_plan(a.plan)
+    except ValueError as e:
+        ap.error(str(e))
+    if a.seeds < 1:
+        ap.error(f"--seeds must be >= 1 (got {a.seeds})")
+    if not (a.duration > 0 and math.isfinite(a.duration)):
+        ap.error(f"--duration must be > 0 (got {a.duration})")
+    return ap, a
+
+
+def run_one(scenario: str, condition: str, seed: int, a) -> dict:
+    """One swarm run; stops once every robot has reached the target area (or at --duration)."""
+    from collabots_ros.metrics.arrival import arrival_times, half_and_all
+    from collabots_ros.swarm import Swarm, parse_args
+    out = Path(a.out) / scenario / condition / f"seed{seed}"
+    args = ["--scenario", scenario, "--seed", str(seed), "--duration", str(a.duration), "--robots", str(a.robots),
+            "--real-time-factor", str(a.real_time_factor), "--out", str(out), "--quiet"]
+    for p in CONDITIONS[condition]:
+        args += ["--robot-param", p]
+    sw = Swarm(parse_args(args))
+    target = sw.scenario.targets[0]
+    arrived: set[int] = set()
+
+    def everyone_there(m) -> str | None:
+        reach = sw.ring + m.topology.tolerance_r
+        arrived.update(rid for rid, xy in m.final_positions.items() if math.dist(xy, target.center) <= reach)
+        return "every robot reached the target area" if len(arrived) >= sw.n else None
+
+    sw.stop_when = everyone_there
+    load0, cpu0, wall0 = os.getloadavg()[0], _children_cpu(), time.monotonic()
+    res = sw.run()
+    m = sw.measurement
+    arrivals = arrival_times(m.trajectories, target.center, sw.ring + m.topology.tolerance_r)
+    half, every = half_and_all(arrivals, sw.n)
+    return {"scenario": scenario, "condition": condition, "seed": seed, "robots": sw.n, "half": half, "all": every,
+            "arrivals": {str(k): v for k, v in sorted(arrivals.items())}, "sim_time": res.sim_time,
+            "wall_time": round(time.monotonic() - wall0, 1), "cpu_children": round(_children_cpu() - cpu0, 1),
+            "rtf": m.rtf, "load_start": load0, "load_end": os.getloadavg()[0], "died": res.died,
+            "pheromone_links": sum(1 for v in m.pheromone.as_dict().values() if v > m.pheromone.params.tau_min),
+            "pheromone_png": res.pheromone_png, "arena_png": res.arena_png}
+
+
+def _children_cpu() -> float:
+    import resource
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def main(argv: list[str]) -> int:
+    ap, a = parse(argv)
+    from collabots_ros.config_paths import find_scenario
+    from collabots_ros.sim.scenario import ScenarioError, load_scenario
+    from collabots_ros.swarm import UsageError
+    for scenario in sorted({s for s, _ in a.plan}):
+        try:
+            load_scenario(find_scenario(scenario))
+        except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
+            ap.error(str(e))
+    path = Path(a.out) / "results.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    runs = [] if a.fresh or not path.exists() else json.loads(path.read_text()).get("runs", [])
+    done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
+    todo = [] if a.report_only else [(s, c, k) for s, c in a.plan for k in range(1, a.seeds + 1)
+                                     if (s, c, k) not in done]
+    print(f"trails experiment: {len(todo)} runs to do ({len(done)} done in {path}), up to {a.duration:g} sim s each; "
+          f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
+    for n, (s, c, k) in enumerate(todo, 1):
+        print(f"[{n}/{len(todo)}] {s} {c} seed {k} ...", flush=True)
+        try:
+            r = run_one(s, c, k, a)
+        except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
+            ap.error(str(e))
+        runs.append(r)
+        path.write_text(json.dumps(_meta(a) | {"runs": runs}, indent=1))
+        fmt = lambda t: "-" if t is None else f"{t:.1f}"
+        print(f"      N/2 at {fmt(r['half'])} s, all at {fmt(r['all'])} s ({r['sim_time']:.0f} sim s in "
+              f"{r['wall_time']:.0f} wall s, load {r['load_end']:.1f})" + (f", died {r['died']}" if r["died"] else ""),
+              flush=True)
+    from collabots_ros.metrics.trails_report import plot_trails, trails_table
+    wanted = {(s, c) for s, c in a.plan}
+    mine = [r for r in runs if (r["scenario"], r["condition"]) in wanted and r["seed"] <= a.seeds]
+    table = trails_table(mine, a.duration)
+    print("\n" + table)
+    png = plot_trails(mine, a.duration, Path(a.out) / "trails.png")
+    print(f"\nresults: {path}\nplot: {png}")
+    if a.doc:
+        Path(a.doc).write_text(table + "\n")
+        print(f"table: {a.doc}")
+    return 0
+
+
+def _meta(a) -> dict:
+    return {"machine": {"platform": platform.platform(), "python": platform.python_version(),
+                        "cores": os.cpu_count()},
+            "duration": a.duration, "real_time_factor": a.real_time_factor}

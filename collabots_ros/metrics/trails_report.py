@@ -1,0 +1,75 @@
+"""The trails experiment's table and plot (collabots experiment trails): per scenario and condition, the
+median time until N/2 and until all robots reached the target area, with each run's times."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from collabots_ros.metrics.arrival import censored_median
+
+
+def _groups(runs: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
+    out: dict[tuple[str, str], list[dict]] = {}
+    for r in runs:
+        out.setdefault((r["scenario"], r["condition"]), []).append(r)
+    return out
+
+
+def _cell(times: list, horizon: float) -> str:
+    med, missed = censored_median(times, horizon)
+    each = " ".join("-" if t is None else f"{t:.0f}" for t in times)
+    bound = "≥ " if missed * 2 >= len(times) else ""  # the median itself is a run that never got there
+    return f"{bound}{med:.1f} ({each})" + (f", {missed} never" if missed else "")
+
+
+def trails_table(runs: Sequence[dict], horizon: float) -> str:
+    """Markdown: scenario, condition, seeds, N/2 median (each run), all median (each run), vs 'on'."""
+    lines = [("| scenario | condition | runs | N/2 reached, median s (each seed) | all reached, median s (each seed) "
+              "| all: condition / on |"),
+             "|---|---|---|---|---|---|"]
+    groups = _groups(runs)
+    for (scenario, condition), rs in groups.items():
+        rs = sorted(rs, key=lambda r: r["seed"])
+        half = [r["half"] for r in rs]
+        every = [r["all"] for r in rs]
+        ratio = "-"
+        base = groups.get((scenario, "on"))
+        if base and condition != "on":
+            b, _ = censored_median([r["all"] for r in base], horizon)
+            c, _ = censored_median(every, horizon)
+            ratio = f"{c / b:.2f}" if b > 0 else "-"
+        lines.append(f"| {scenario} | {condition} | {len(rs)} | {_cell(half, horizon)} | {_cell(every, horizon)} "
+                     f"| {ratio} |")
+    lines.append(f"\nA run that never got there is counted at the horizon ({horizon:g} sim s): such a median is a "
+                 "lower bound (≥); '-' marks those runs.")
+    return "\n".join(lines)
+
+
+def plot_trails(runs: Sequence[dict], horizon: float, path: Path) -> Path | None:
+    """Each run's time until N/2 (o) and all (x) per scenario and condition; the horizon drawn dashed."""
+    if not runs:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from collabots_ros.report import save_figure
+
+    groups = _groups(runs)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(groups) + 2), 4.2))
+    for k, ((scenario, condition), rs) in enumerate(groups.items()):
+        for j, (key, marker, colour) in enumerate((("half", "o", "tab:blue"), ("all", "x", "tab:red"))):
+            ts = [horizon if r[key] is None else r[key] for r in rs]
+            xs = [k + (j - 0.5) * 0.25 + 0.03 * (n - len(rs) / 2) for n in range(len(rs))]
+            ax.plot(xs, ts, marker, color=colour, ms=6, label=("N/2" if key == "half" else "all") if k == 0 else None)
+            med, _ = censored_median([r[key] for r in rs], horizon)
+            ax.plot([min(xs) - 0.05, max(xs) + 0.05], [med, med], "-", color=colour, lw=2)
+    ax.axhline(horizon, ls="--", color="0.5", lw=1)
+    ax.text(len(groups) - 0.5, horizon, " never (horizon)", va="bottom", ha="right", fontsize=7, color="0.4")
+    ax.set_xticks(range(len(groups)), [f"{s}\n{c}" for s, c in groups], fontsize=8)
+    ax.set_ylabel("sim s until reached the target area")
+    ax.set_title("Stigmergic navigation: time until N/2 and all robots reached the target (bars: medians)",
+                 fontsize=9)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_ylim(0, horizon * 1.08)
+    return save_figure(fig, path)
