@@ -22,7 +22,7 @@
     evaporation: true
     aging: true
     limiting: true
-    evaporation_period: 1.0
+    evaporation_period: 3.0
     max_seen: 4096
     max_speed: 0.2
     max_omega: 1.5
@@ -70,7 +70,7 @@
     probe_timeout: 40.0
     probe_max_chord: 3.0
     trails: true
-    trail_alpha: 1.0
+    trail_alpha: 2.0
     trail_beta: 1.0
     trail_threshold: 2.0
     trail_reach: 1.5

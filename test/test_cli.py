@@ -38,6 +38,9 @@ def test_bad_arguments_are_one_line_and_exit_2_for_every_verb(capsys):
     one_line(capsys, 2, ["experiment", "ordering", "--seeds", "0"], "--seeds must be >= 1")
     one_line(capsys, 2, ["experiment", "ordering", "--targets", "a,b"], "--targets")
     one_line(capsys, 2, ["experiment", "ordering", "--bogus"], "unrecognized arguments: --bogus")
+    one_line(capsys, 2, ["experiment", "trails", "--plan", "wall:fast"], "unknown condition 'fast'")
+    one_line(capsys, 2, ["experiment", "trails", "--plan", "nowhere:on"], "scenario 'nowhere' not found")
+    one_line(capsys, 2, ["experiment", "trails", "--seeds", "0"], "--seeds must be >= 1")
     # the bag package's own parsers follow the same convention when run as verbs
     one_line(capsys, 2, ["bag", "info"], "collabots bag info", "required")
     one_line(capsys, 2, ["bag", "recover", "only-one"], "collabots bag recover")

@@ -71,7 +71,7 @@ class BehaviourParams:
     probe_max_chord: float = 3.0  # m
     # stigmergic navigation (behaviour/stigmergy.py, part of layer 2; docs/behaviour.md)
     trails: bool = True  # follow the shared pheromone trails when no better cue is there (false: never)
-    trail_alpha: float = 1.0  # pheromone exponent of the choice rule P ~ tau^alpha * eta^beta
+    trail_alpha: float = 2.0  # pheromone exponent of the choice rule P ~ tau^alpha * eta^beta
     trail_beta: float = 1.0  # heuristic exponent (eta from link cost and the goal distance); 0 = pheromone only
     trail_threshold: float = 2.0  # pheromone above the floor tau_min that makes a link part of a trail
     trail_reach: float = 1.5  # m; a trail this close is gone to when none runs through the own place

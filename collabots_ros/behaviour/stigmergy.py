@@ -167,7 +167,7 @@ class Stigmergy:
         prm = self.params
         if self.waypoint is not None:
             wx, wy = self.topomap.position(self.waypoint)
-            late = p.t - self.waypoint_since > 4.0 * self.spacing / prm.trail_speed  # pressed or pushed off
+            late = p.t - self.waypoint_since > 2.0 * self.spacing / prm.trail_speed  # in an unmapped wall, or pushed off
             if math.hypot(wx - p.x, wy - p.y) < 0.5 * self.spacing or late:
                 self.recent.append(self.waypoint)
                 self.waypoint = None

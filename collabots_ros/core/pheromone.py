@@ -40,7 +40,7 @@ class PheromoneParams:
     evaporation: bool = True  # control 1 on/off (ablation)
     aging: bool = True  # control 2 on/off (ablation): off = every deposit at full strength
     limiting: bool = True  # limiting + smoothing (off: additive deposits of s * delta * tau_max, no cap)
-    evaporation_period: float = 1.0  # seconds per iteration for evaporate(dt)
+    evaporation_period: float = 3.0  # s per iteration of evaporate(dt): a trail lives about a minute (docs/trails.md)
     max_seen: int = 4096  # deposit ids remembered for exactly-once merging
 
     def __post_init__(self) -> None:

@@ -1,6 +1,7 @@
 # The light misleads: a wall across the arena between the start and the target, with one opening far from
 # the light's line. Phototaxis alone presses into the wall at y ~ 0.8; the way round is through the
-# opening at y 1.6-3.0 (docs/behaviour.md, "Stigmergic navigation"; measured in docs/trails.md).
+# opening at y 1.6-3.0 (docs/behaviour.md, "Stigmergic navigation"; measured in docs/trails.md). The start
+# disc reaches above the wall's end, so a robot or two start with a free line and lay the first trail.
 name: wall
 seed: 3
 arena: {width: 4.0, height: 3.0}
@@ -15,4 +16,4 @@ targets:
     light: {intensity: 1.0, d0: 1.0, height: 0.3}
 robots:
   count: 6
-  start: {center: [0.8, 1.0], radius: 0.6}
+  start: {center: [0.8, 1.3], radius: 0.8}

@@ -1,4 +1,4 @@
-# The wall scenario (config/scenarios/wall.yaml) with one robot near the wall, for the trail-following
+# Like config/scenarios/wall.yaml (its wall here reaching y 2.1) with one robot near the wall, for the trail-following
 # runtime test: the straight line and the light lead into the wall, the trail given to it through the opening.
 name: trail_wall
 seed: 1

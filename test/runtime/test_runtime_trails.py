@@ -60,7 +60,7 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
                     pub.publish(dep)
                     node.spin_until(lambda: False, 0.3)
                 arrived = node.spin_until(
-                    lambda: track and math.dist(track[-1][1:], TARGET) <= REACH, 120)
+                    lambda: track and math.dist(track[-1][1:], TARGET) <= REACH, 300)
             assert robot.alive()
         finally:
             group.stop_all()

@@ -1,0 +1,39 @@
+"""Arrival at the target area from ground truth, and the trails experiment's table and plot."""
+import pytest
+
+from collabots_ros.metrics.arrival import arrival_times, censored_median, half_and_all, time_to_count
+from collabots_ros.metrics.trails_report import plot_trails, trails_table
+
+
+def test_arrival_is_the_first_sample_within_the_radius():
+    traj = {0: [(0.0, 0.0, 0.0, 1), (1.0, 0.9, 0.0, 1), (2.0, 1.0, 0.0, 2)],
+            1: [(0.0, 5.0, 5.0, 1), (3.0, 1.2, 0.0, 3)],
+            2: [(0.0, 5.0, 5.0, 1)]}
+    arr = arrival_times(traj, (1.0, 0.0), 0.25)
+    assert arr == {0: 1.0, 1: 3.0, 2: None}
+    assert half_and_all(arr, 3) == (3.0, None)  # N/2 of 3 rounds up to 2
+    assert time_to_count(arr, 1) == 1.0
+    with pytest.raises(ValueError):
+        time_to_count(arr, 0)
+
+
+def test_censored_median_counts_a_miss_at_the_horizon():
+    assert censored_median([10.0, None, 30.0], 90.0) == (30.0, 1)
+    assert censored_median([None, None, 5.0], 90.0) == (90.0, 2)
+    with pytest.raises(ValueError):
+        censored_median([], 1.0)
+
+
+def run(scenario, condition, seed, half, every):
+    return {"scenario": scenario, "condition": condition, "seed": seed, "half": half, "all": every}
+
+
+def test_table_and_plot(tmp_path):
+    runs = [run("wall", "on", 1, 20.0, 40.0), run("wall", "on", 2, 22.0, 50.0),
+            run("wall", "off", 1, 30.0, None), run("wall", "off", 2, 35.0, None)]
+    table = trails_table(runs, 75.0)
+    assert "| wall | on | 2 | 21.0 (20 22) | 45.0 (40 50) | - |" in table
+    assert "| wall | off | 2 | 32.5 (30 35) | ≥ 75.0 (- -), 2 never | 1.67 |" in table
+    png = plot_trails(runs, 75.0, tmp_path / "t.png")
+    assert png.stat().st_size > 1000
+    assert plot_trails([], 75.0, tmp_path / "none.png") is None
