@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+import pytest
 from collabots_msgs.msg import PheromoneDeposit, SwarmGroundTruth
 from ros_probe import probe_node
 
@@ -28,6 +29,7 @@ def off_trail(x: float, y: float) -> float:
     return best
 
 
+@pytest.mark.timeout(280)  # about 30 wall s with nothing else running; sim time bounds the assertion
 def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
     from collabots_ros.core.topomap import TopologicalMap
     from collabots_ros.nodes.robot import EVENT_QOS
@@ -60,7 +62,8 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
                     pub.publish(dep)
                     node.spin_until(lambda: False, 0.3)
                 arrived = node.spin_until(
-                    lambda: track and math.dist(track[-1][1:], TARGET) <= REACH, 300)
+                    lambda: track and (math.dist(track[-1][1:], TARGET) <= REACH or track[-1][0] >= 75.0), 240)
+                arrived = math.dist(track[-1][1:], TARGET) <= REACH
             assert robot.alive()
         finally:
             group.stop_all()

@@ -124,7 +124,8 @@ def main(argv: list[str]) -> int:
     path.parent.mkdir(parents=True, exist_ok=True)
     runs = [] if a.fresh or not path.exists() else json.loads(path.read_text()).get("runs", [])
     done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
-    todo = [] if a.report_only else [(s, c, k) for s, c in a.plan for k in range(1, a.seeds + 1)
+    # seed by seed, so that an interrupted experiment has every condition at the same number of seeds
+    todo = [] if a.report_only else [(s, c, k) for k in range(1, a.seeds + 1) for s, c in a.plan
                                      if (s, c, k) not in done]
     print(f"trails experiment: {len(todo)} runs to do ({len(done)} done in {path}), up to {a.duration:g} sim s each; "
           f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
