@@ -45,3 +45,16 @@ def test_a_robot_without_a_recent_state_is_silent():
     m.heard_from(1)
     assert m.silent([0, 1, 2], after=3.0) == [0, 2]  # 2: never heard since the clock started
     assert m.silent([0, 1, 2], after=10.0) == []
+
+
+def test_the_pheromone_union_merges_each_deposit_once_and_evaporates_on_sim_time():
+    from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
+    m = Measurement(Topology(0.0, 0.0, 1.0, 0.1, 0.5, v_max=0.2),
+                    pheromone=PheromoneTable(PheromoneParams(evaporation_period=3.0), owner="measure"))
+    robot = PheromoneTable(owner="4")
+    dep = robot.deposit([0, 1, 2])
+    assert m.pheromone.merge(dep) and not m.pheromone.merge(dep)  # a relay of the same deposit: once
+    before = m.pheromone.tau(0, 1)
+    m.evaporate_to(3.0)
+    m.evaporate_to(2.0)  # a late status does not evaporate again
+    assert m.pheromone.tau(0, 1) == pytest.approx(before * 0.9)
