@@ -22,10 +22,18 @@ def _cell(times: list, horizon: float) -> str:
     return f"{bound}{med:.1f} ({each})" + (f", {missed} never" if missed else "")
 
 
+def _ratio(times: list, base: list, horizon: float) -> str:
+    """median(times) / median(base), '-' where either median is a run that never got there (a bound)."""
+    (c, cm), (b, bm) = censored_median(times, horizon), censored_median(base, horizon)
+    if cm * 2 >= len(times) or bm * 2 >= len(base) or b <= 0:
+        return "-"
+    return f"{c / b:.2f}"
+
+
 def trails_table(runs: Sequence[dict], horizon: float) -> str:
-    """Markdown: scenario, condition, seeds, N/2 median (each run), all median (each run), vs 'on'."""
+    """Markdown: scenario, condition, seeds, N/2 and all medians (each run), both as a ratio to 'on'."""
     lines = [("| scenario | condition | runs | N/2 reached, median s (each seed) | all reached, median s (each seed) "
-              "| all: condition / on |"),
+              "| N/2, all: condition / on |"),
              "|---|---|---|---|---|---|"]
     groups = _groups(runs)
     for (scenario, condition), rs in groups.items():
@@ -35,13 +43,12 @@ def trails_table(runs: Sequence[dict], horizon: float) -> str:
         ratio = "-"
         base = groups.get((scenario, "on"))
         if base and condition != "on":
-            b, _ = censored_median([r["all"] for r in base], horizon)
-            c, _ = censored_median(every, horizon)
-            ratio = f"{c / b:.2f}" if b > 0 else "-"
+            ratio = (f"{_ratio(half, [r['half'] for r in base], horizon)}, "
+                     f"{_ratio(every, [r['all'] for r in base], horizon)}")
         lines.append(f"| {scenario} | {condition} | {len(rs)} | {_cell(half, horizon)} | {_cell(every, horizon)} "
                      f"| {ratio} |")
     lines.append(f"\nA run that never got there is counted at the horizon ({horizon:g} sim s): such a median is a "
-                 "lower bound (≥); '-' marks those runs.")
+                 "lower bound (≥), and no ratio is given for it; '-' marks those runs.")
     return "\n".join(lines)
 
 

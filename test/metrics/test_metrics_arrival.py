@@ -33,7 +33,7 @@ def test_table_and_plot(tmp_path):
             run("wall", "off", 1, 30.0, None), run("wall", "off", 2, 35.0, None)]
     table = trails_table(runs, 75.0)
     assert "| wall | on | 2 | 21.0 (20 22) | 45.0 (40 50) | - |" in table
-    assert "| wall | off | 2 | 32.5 (30 35) | ≥ 75.0 (- -), 2 never | 1.67 |" in table
+    assert "| wall | off | 2 | 32.5 (30 35) | ≥ 75.0 (- -), 2 never | 1.55, - |" in table
     png = plot_trails(runs, 75.0, tmp_path / "t.png")
     assert png.stat().st_size > 1000
     assert plot_trails([], 75.0, tmp_path / "none.png") is None
