@@ -72,8 +72,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="one robot parameter for all robots (repeatable)")
     ap.add_argument("--domain-id", type=int, default=None,
                     help="ROS_DOMAIN_ID; default: a free one (flock-leased, 1..101)")
-    ap.add_argument("--nodes-per-process", type=int, default=1,
-                    help="robot nodes sharing one process (one DDS participant) [1]")
+    ap.add_argument("--nodes-per-process", type=int, default=0,
+                    help="robot nodes sharing one process (one DDS participant); 0 = chosen from the robot "
+                    "count and the cores (default_nodes_per_process) [0]")
     ap.add_argument("--stagger", type=float, default=0.15, help="wall seconds between robot starts [0.15]")
     ap.add_argument("--until-formed", action="store_true",
                     help="stop once the ordering factor has reached --target-ordering")
@@ -118,8 +119,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         raise UsageError(f"--duration must be > 0 (got {a.duration})")
     if a.real_time_factor < 0:
         raise UsageError(f"--real-time-factor must be >= 0 (got {a.real_time_factor})")
-    if a.nodes_per_process < 1:
-        raise UsageError(f"--nodes-per-process must be >= 1 (got {a.nodes_per_process})")
+    if a.nodes_per_process < 0:
+        raise UsageError(f"--nodes-per-process must be >= 0 (got {a.nodes_per_process})")
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         raise UsageError(f"--domain-id must be in 0..232 (got {a.domain_id})")
     if not 0 < a.target_ordering <= 1:
@@ -146,6 +147,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if a.demo:
         a.until_formed = True
     return a
+
+
+PROCESSES_PER_CORE = 6  # robot processes per core before they share: each costs a participant and an executor
+
+
+def default_nodes_per_process(robots: int, cores: int | None = None) -> int:
+    """One robot per process up to PROCESSES_PER_CORE x cores processes (12 on 2 cores), then as few
+    robots per process as keep the process count there (docs/benchmarks.md, swarm scaling)."""
+    budget = PROCESSES_PER_CORE * max(1, cores if cores is not None else (os.cpu_count() or 1))
+    return max(1, math.ceil(robots / budget))
 
 
 def parse_ids(text: str) -> list[int]:
@@ -228,6 +239,8 @@ class Swarm:
         if a.ids is not None and a.ids[-1] >= self.n:
             raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")
         self.ids = [] if a.world_only else (a.ids if a.ids is not None else list(range(self.n)))
+        if a.nodes_per_process == 0:
+            a.nodes_per_process = default_nodes_per_process(len(self.ids))
         for rid, _ in a.kills:
             if rid not in self.ids:
                 raise UsageError(f"--kill: robot {rid} is not run here (robots here: {self.ids})")

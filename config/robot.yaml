@@ -4,7 +4,7 @@
     seed: 0
     comm_range: 1.5
     filter_margin: 0.5
-    content_filter: true
+    content_filter: false
     assembly: true
     control_rate: 10.0
     state_rate: 5.0

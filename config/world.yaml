@@ -8,6 +8,7 @@
     duration: 0.0
     seed: 0
     tick_rate: 50.0
+    clock_rate: 10.0
     odom_rate: 10.0
     proximity_rate: 10.0
     light_rate: 5.0

@@ -64,3 +64,44 @@ def test_resized_box_resubscribes_at_the_next_position_without_moving(ros_env):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_sender_position_reads_x_y_of_every_swarm_message_from_its_bytes():
+    from collabots_msgs.msg import PheromoneDeposit
+    from rclpy.serialization import serialize_message
+
+    from collabots_ros.nodes.filtered import sender_position
+    for frame_id in ("", "w", "world", "abc", "x" * 64):  # every padding the frame_id's length can leave
+        for msg in (RobotState(robot_id=3, x=1.25, y=-7.5), Chirp(sender_id=3, x=1.25, y=-7.5, seq=9),
+                    PheromoneDeposit(sender_id=3, x=1.25, y=-7.5, deposit_id="3:1", amounts=[0.5], edge_from=[0],
+                                     edge_to=[1])):
+            msg.header.frame_id = frame_id
+            assert sender_position(serialize_message(msg)) == (1.25, -7.5), (type(msg).__name__, frame_id)
+
+
+def test_sender_position_refuses_what_is_not_plain_cdr_of_that_shape():
+    from collabots_ros.nodes.filtered import sender_position
+    assert sender_position(b"") is None
+    assert sender_position(b"\x00\x07" + bytes(40)) is None  # XCDR2: not read here, deserialised instead
+    assert sender_position(b"\x00\x01\x00\x00" + bytes(8) + (1000).to_bytes(4, "little") + bytes(40)) is None
+    assert sender_position(b"\x00\x01\x00\x00" + bytes(8) + (6).to_bytes(4, "little") + bytes(10)) is None  # cut
+
+
+def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env):
+    from rclpy.serialization import serialize_message
+    ctx, node = _node(ros_env)
+    got, outside = [], []
+    try:
+        mf = MovingFilter(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5), use_filter=False,
+                          on_outside=lambda: outside.append(1))
+        mf.update(0.0, 0.0)
+        take = mf._callbacks[0]
+        take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # inside the 1.5 m half-box
+        take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))  # outside: dropped, counted
+        assert [m.robot_id for m in got] == [1] and len(outside) == 1
+        assert not mf.update(2.0, 0.0) and mf.box.cx == 2.0  # the box follows; no new subscription
+        take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))
+        assert [m.robot_id for m in got] == [1, 2]
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

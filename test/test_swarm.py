@@ -38,3 +38,12 @@ def test_a_part_of_a_swarm_needs_a_domain_and_ids_need_robots_only():
     assert a.ids == [2, 3, 4] and a.network and a.robots_only
     with pytest.raises(SystemExit):
         parse_args(["--world-only", "--robots-only", "--domain-id", "5"])
+
+
+def test_default_nodes_per_process_keeps_six_processes_per_core():
+    from collabots_ros.swarm import default_nodes_per_process
+    assert [default_nodes_per_process(n, cores=2) for n in (1, 8, 12, 13, 20, 40, 80, 200)] == [1, 1, 1, 2, 2, 4, 7, 17]
+    assert default_nodes_per_process(40, cores=8) == 1
+    assert parse_args(["--nodes-per-process", "0"]).nodes_per_process == 0  # auto, resolved per run
+    with pytest.raises(UsageError, match="nodes-per-process"):
+        parse_args(["--nodes-per-process", "-1"])

@@ -75,8 +75,9 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("comm_range", 1.5, 0.05, 100.0, "m; the robot hears only senders within this distance"),
     ParamSpec("filter_margin", 0.5, 0.01, 100.0,
               "m; the content-filter box is comm_range + margin and re-set after moving this far"),
-    ParamSpec("content_filter", True, None, None,
-              "use DDS content filters on sender position (false: receiver-side distance check only)"),
+    ParamSpec("content_filter", False, None, None,
+              "DDS content filters on sender position (lossy past about six robots: docs/benchmarks.md); "
+              "false: the sender position is read from each raw sample, then the distance check"),
     ParamSpec("assembly", True, None, None,
               "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
@@ -160,7 +161,8 @@ class RobotNode(Node):
         self.swarm = MovingFilter(self, [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
                                          Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
                                          Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
-                                  self.box, self.use_filter, on_reject=self.hood.reject)
+                                  self.box, self.use_filter, on_reject=self.hood.reject,
+                                  on_outside=self.hood.outside)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}

@@ -52,7 +52,9 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("real_time_factor", 1.0, 0.0, 1000.0, "sim seconds per wall second; 0 = as fast as possible"),
     ParamSpec("duration", 0.0, 0.0, 1e7, "sim seconds to run, then exit; 0 = until stopped"),
     ParamSpec("seed", 0, 0, 2**31 - 1, "seed of the sensor noise"),
-    ParamSpec("tick_rate", 50.0, 5.0, 1000.0, "Hz (sim); /clock and command application rate"),
+    ParamSpec("tick_rate", 50.0, 5.0, 1000.0, "Hz (sim); command application and sensor scheduling rate"),
+    ParamSpec("clock_rate", 10.0, 1.0, 1000.0,
+              "Hz (sim); /clock, at most tick_rate (robots' timers fire on it: keep it >= their control_rate)"),
     ParamSpec("odom_rate", 10.0, 0.1, 200.0, "Hz (sim); odometry per robot"),
     ParamSpec("proximity_rate", 10.0, 0.1, 200.0, "Hz (sim); proximity scan per robot"),
     ParamSpec("light_rate", 5.0, 0.1, 200.0, "Hz (sim); light sensor per robot"),
@@ -124,6 +126,8 @@ class WorldNode(Node):
         self.create_service(Link, "/world/link", self._on_link)
         self.sched = {k: Every(p[f"{k}_rate"]) for k in ("odom", "proximity", "light", "ground",
                                                           "ground_truth", "status")}
+        # every robot process handles each /clock message in Python: send no more than its timers need
+        self.clock_due = Every(p["clock_rate"])
         self.rejected_cmds = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
@@ -237,7 +241,8 @@ class WorldNode(Node):
                 self.commands.clear()
                 w.step(steps_per_tick)
                 t = w.sim_time
-                self.clock_pub.publish(Clock(clock=to_time(t)))
+                if self.clock_due(t):
+                    self.clock_pub.publish(Clock(clock=to_time(t)))
                 status_due = self.publish_sensors(t)
             if status_due:
                 now = time.monotonic()

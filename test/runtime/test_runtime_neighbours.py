@@ -1,7 +1,9 @@
 """World + 6 robot processes over Fast DDS: who hears whom, rogue input, a robot killed mid-run.
 
 One world and six robots are started once for the module (the heavy part); each test reads what it
-needs from them. Robot 1 runs with content_filter:=false as the receiver-side-only control.
+needs from them. Robot 0 filters in DDS (content_filter:=true), the others read the sender position from
+each sample (the default). Robots 2, 3 and 4 share one process (--ids 2,3,4, one DDS participant), so their
+counts also show that delivery does not depend on how many robot nodes a process holds.
 """
 import math
 import sys
@@ -16,6 +18,7 @@ HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "neighbours.yaml"
 COMM_RANGE = 1.0
 N = 6
+SHARED = (2, 3, 4)  # robot nodes of one process
 
 
 @pytest.fixture(scope="module")
@@ -29,14 +32,20 @@ def swarm6(tmp_path_factory):
                                   "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0",
                                   "-p", "wait_for_robots:=60.0"], env=env)
             robots = {}
+            slow = ["-p", f"comm_range:={COMM_RANGE}", "-p", "filter_margin:=0.3", "-p", "max_speed:=0.005",
+                    "-p", "wander_speed:=0.005", "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"]
             for i in range(N):
-                args = ["-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", f"comm_range:={COMM_RANGE}",
-                        "-p", "filter_margin:=0.3", "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
-                        "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"]
-                if i == 1:
-                    args += ["-p", "content_filter:=false"]
-                robots[i] = group.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot",
-                                                       "--ros-args", *args], env=env)
+                if i in SHARED[1:]:
+                    robots[i] = robots[SHARED[0]]
+                    continue
+                if i in SHARED:
+                    cmd = ["--ids", ",".join(map(str, SHARED)), "--ros-args", *slow]
+                else:
+                    cmd = ["--ros-args", "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", *slow]
+                if i == 0:
+                    cmd += ["-p", "content_filter:=true"]
+                robots[i] = group.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", *cmd],
+                                        env=env)
             yield env, group, robots
         finally:
             group.stop_all()
@@ -77,6 +86,11 @@ def test_heard_sets_match_ground_truth_and_filter_works(swarm6):
     assert status[0].out_of_range == 0, status[0]
     # robot 1 (same place, no content filter) received them all and dropped them itself
     assert status[1].out_of_range > 100, status[1]
+    # one neighbour in another process (0 hears 1) or in its own (2 hears 3): the same count, and twice that
+    # for two neighbours (3 hears 2 and 4, both in its process)
+    d = {i: status[i].delivered for i in range(N)}
+    assert 0.75 < d[2] / d[0] < 1.33 and 0.75 < d[4] / d[1] < 1.33, d
+    assert 1.5 < d[3] / d[2] < 2.5, d
     # robot 2 has robot 4 inside its filter box but beyond comm_range: the distance check drops it
     assert status[2].out_of_range > 0 and 4 not in status[2].heard
     assert status[0].filter_updates >= 1
@@ -134,7 +148,7 @@ def _twist(v):
 
 def test_killed_robot_leaves_world_and_others_running(swarm6):
     env, group, robots = swarm6
-    group.stop(robots[3], sigint_wait=0.0, sigterm_wait=0.0)  # SIGKILL: no goodbye
+    group.stop(robots[5], sigint_wait=0.0, sigterm_wait=0.0)  # SIGKILL: no goodbye
     world_status: list[WorldStatus] = []
     status: dict[int, RobotStatus] = {}
     with probe_node(env, "watch") as node:
@@ -143,5 +157,5 @@ def test_killed_robot_leaves_world_and_others_running(swarm6):
             node.create_subscription(RobotStatus, f"/robot_{i}/status", lambda m: status.__setitem__(m.robot_id, m), 10)
         ok = node.spin_until(lambda: world_status and world_status[-1].robots_active == N - 1 and len(status) == 2, 30)
         assert ok, [w.robots_active for w in world_status]
-    assert all(robots[i].alive() for i in robots if i != 3)
+    assert all(robots[i].alive() for i in robots if i != 5)
     assert group.children[0].alive(), "world died"

@@ -1,7 +1,8 @@
 """The paper's headline behaviour over real processes: 8 robot processes + the pybullet world search, a
 finder's ground sensor finds the target area, the call spreads by relayed chirps only, and the perimeter
-forms (Delta >= 0.8 within BOUND sim s) in at least 4 of 5 seeds; the fault run kills 2 of the 8 during
-the search and the other 6 still form it.
+forms (Delta >= 0.8 within BOUND sim s) in at least 4 of 5 seeds, with two robot nodes per process (the
+same behaviour as one per process: test_runtime_neighbours.py shows the same delivery); the fault run, one
+robot per process, kills 2 of the 8 during the search and the other 6 still form it.
 """
 import json
 import subprocess
@@ -41,7 +42,7 @@ def check_relay_only(r: dict) -> None:
 def test_perimeter_forms_in_4_of_5_seeds_and_the_call_spreads_by_relay_only(tmp_path, ros_env):
     formed, runs = [], []
     for seed in range(1, 6):
-        r = run_swarm(tmp_path / f"seed{seed}", seed, ros_env)
+        r = run_swarm(tmp_path / f"seed{seed}", seed, ros_env, "--nodes-per-process", "2")
         check_relay_only(r)
         runs.append((seed, r["formed_at"], r["max_delta"], round(r["wall_time"], 1)))
         print(f"seed {seed}: formed at {r['formed_at']}, best delta {r['max_delta']:.2f}, wall {r['wall_time']:.0f} s")
@@ -54,7 +55,7 @@ def test_perimeter_forms_in_4_of_5_seeds_and_the_call_spreads_by_relay_only(tmp_
 
 
 def test_killing_2_of_8_still_ends_in_a_perimeter_of_the_rest(tmp_path, ros_env):
-    r = run_swarm(tmp_path / "fault", 2, ros_env, "--kill", "2@12", "--kill", "5@12")
+    r = run_swarm(tmp_path / "fault", 2, ros_env, "--kill", "2@12", "--kill", "5@12", "--nodes-per-process", "1")
     assert "killing robot 2" in r["stdout"] and "killing robot 5" in r["stdout"], r["stdout"][-3000:]
     assert r["returncode"] == 0 and not r["died"], r["stdout"][-3000:]  # killed on purpose: no failure
     assert r["robots"] == 8
