@@ -1,10 +1,15 @@
-"""Swarm benchmark: N robot processes + the world at 10 Hz control, as fast as the machine allows.
+"""Swarm scaling benchmark: the world and N robots at 10 Hz control, as fast as the machine allows.
 
-For each N: achieved real-time factor, CPU per robot process, and per robot per sim second the swarm
-messages received (delivered in range + dropped by the distance check), with the DDS content filter on
-and off, at constant density (the arena grows with N). Prints a table and writes docs/_bench_swarm.md.
+Two configurations side by side for each (N, nodes per process):
+- before: DDS content filters on sender position and /clock at every world tick (60 Hz), as until now;
+- after:  the defaults (sender position read from each raw sample, /clock at 10 Hz).
+For each run: achieved real-time factor, CPU per robot node and per sim second (its process's CPU divided by
+the nodes it holds), world CPU per robot per sim second, and per robot per sim second the swarm messages
+delivered within comm_range (median). Constant density: the arena grows with N. Writes a table to
+docs/_bench_swarm.md and the figure docs/swarm_scaling.png.
 
-    .venv/bin/python bench/bench_swarm.py [--robots 10 20 40] [--duration 20]
+    .venv/bin/python bench/bench_swarm.py                        # N = 10 20 40 80 processes, 40 and 200 nodes packed
+    .venv/bin/python bench/bench_swarm.py --robots 10 20 --packed 40 --duration 10 --configs after
 """
 from __future__ import annotations
 
@@ -24,6 +29,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf("SC_CLK_TCK")
+# the configurations compared: robot parameters and world parameter overrides
+CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
+           "after": ([], {})}
+PACKED_K = 20  # robot nodes per process in the packed runs (--packed N)
 
 
 def scenario_for(n: int, path: Path) -> Path:
@@ -41,6 +50,17 @@ robots:
     return path
 
 
+def world_params(overrides: dict, path: Path) -> Path:
+    """config/world.yaml with some values replaced (the launcher takes a whole params file for the world)."""
+    text = (ROOT / "config" / "world.yaml").read_text()
+    for k, v in overrides.items():
+        text, n = re.subn(rf"^(\s*{k}:).*$", rf"\g<1> {v}", text, flags=re.M)
+        if n != 1:
+            raise SystemExit(f"bench_swarm: {k} not found in config/world.yaml")
+    path.write_text(text)
+    return path
+
+
 def cpu_seconds(pid: int) -> float | None:
     try:
         f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -49,14 +69,25 @@ def cpu_seconds(pid: int) -> float | None:
         return None
 
 
-def run(n: int, duration: float, content_filter: bool, tmp: Path) -> dict:
-    out = tmp / f"n{n}_{'cft' if content_filter else 'plain'}"
-    scn = scenario_for(n, tmp / f"bench{n}.yaml")
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(scn), "--duration", str(duration),
-           "--real-time-factor", "0", "--out", str(out), "--progress", "5", "--stagger", "0.1",
-           "--robot-param", f"content_filter:={'true' if content_filter else 'false'}"]
+def nodes_in(name: str) -> int:
+    """robot_3 -> 1; robots_0-19 -> 20 (the launcher's child names)."""
+    m = re.fullmatch(r"robots_(\d+)-(\d+)", name)
+    return int(m.group(2)) - int(m.group(1)) + 1 if m else 1
+
+
+def run(n: int, k: int, config: str, duration: float, tmp: Path) -> dict:
+    robot_params, world_over = CONFIGS[config]
+    out = tmp / f"n{n}_k{k}_{config}"
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(scenario_for(n, tmp / f"bench{n}.yaml")),
+           "--duration", str(duration), "--real-time-factor", "0", "--out", str(out), "--progress", "5",
+           "--stagger", "0.1", "--nodes-per-process", str(k), "--no-markers",
+           "--world-params-file", str(world_params(world_over, tmp / f"world_{config}.yaml"))]
+    for p in robot_params:
+        cmd += ["--robot-param", p]
     cpu: dict[str, float] = {}
+    base: dict[str, float] = {}  # CPU when the world started its clock: start-up (imports, discovery) excluded
     done = threading.Event()
+    world_log = out / "logs" / "world.log"
 
     def sample():
         while not done.is_set():
@@ -65,31 +96,31 @@ def run(n: int, duration: float, content_filter: bool, tmp: Path) -> dict:
                     c = cpu_seconds(pid)
                     if c is not None:
                         cpu[name] = c
-            time.sleep(0.5)
+                if not base and world_log.exists() and "starting the clock" in world_log.read_text(errors="replace"):
+                    base.update(cpu)
+            time.sleep(0.25)
 
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     t0 = time.monotonic()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600, check=False)
     wall = time.monotonic() - t0
     done.set()
     th.join()
-    rtf = [float(m) for m in re.findall(r"rtf\s+([\d.]+)", r.stdout)[2:]]  # skip start-up lines
-    received, delivered = [], []
-    for log in (out / "logs").glob("robot_*.log"):
-        m = re.search(r"delivered (\d+), out of range (\d+)", log.read_text(errors="replace"))
-        if m:
-            d, o = int(m.group(1)), int(m.group(2))
-            delivered.append(d / duration)
-            received.append((d + o) / duration)
-    robot_cpu = [v for k, v in cpu.items() if k.startswith("robot")]
+    rtf = [float(m) for m in re.findall(r"rtf\s+([\d.]+)", r.stdout)[1:]]  # the first line is the start
     res = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else {}
-    sim = res.get("sim_time", duration) or duration
-    return {"n": n, "filter": content_filter, "wall": wall, "rtf_median": statistics.median(rtf) if rtf else math.nan,
-            "cpu_per_robot_per_sim_s": statistics.median(robot_cpu) / sim if robot_cpu else math.nan,
-            "world_cpu_per_sim_s": cpu.get("world", math.nan) / sim,
-            "received": statistics.median(received) if received else math.nan,
-            "delivered": statistics.median(delivered) if delivered else math.nan, "rc": r.returncode}
+    sim = res.get("sim_time") or duration
+    delivered = []
+    for log in (out / "logs").glob("robot*.log"):
+        delivered += [int(d) / sim for d in re.findall(r"robot \d+: delivered (\d+)", log.read_text(errors="replace"))]
+    cpu = {name: v - base.get(name, 0.0) for name, v in cpu.items()}
+    per_node = [v / nodes_in(name) / sim for name, v in cpu.items() if name.startswith("robot")]
+    return {"n": n, "k": k, "config": config, "wall": wall, "sim": sim,
+            "rtf": statistics.median(rtf) if rtf else math.nan,
+            "cpu_node": statistics.median(per_node) if per_node else math.nan,
+            "world_cpu_robot": cpu.get("world", math.nan) / sim / n,
+            "delivered": statistics.median(delivered) if delivered else math.nan,
+            "reports": len(delivered), "rc": r.returncode, "load": os.getloadavg()[0]}
 
 
 def machine() -> str:
@@ -99,49 +130,81 @@ def machine() -> str:
                      if ln.startswith("model name"))
     except StopIteration:
         pass
-    return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}, load {os.getloadavg()[0]:.1f}"
+    return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def figure(rows: list[dict], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for config, style in (("before", "o--"), ("after", "s-")):
+        for packed, colour in ((False, "tab:blue"), (True, "tab:orange")):
+            sel = sorted((r for r in rows if r["config"] == config and (r["k"] > 1) == packed), key=lambda r: r["n"])
+            if not sel:
+                continue
+            label = f"{config}, {'%d nodes per process' % PACKED_K if packed else 'one process per robot'}"
+            a.plot([r["n"] for r in sel], [r["cpu_node"] for r in sel], style, color=colour, label=label)
+            b.plot([r["n"] for r in sel], [r["rtf"] for r in sel], style, color=colour, label=label)
+    a.set(xlabel="robots", ylabel="CPU s per robot per sim s", xscale="log", title="CPU per robot node")
+    b.set(xlabel="robots", ylabel="achieved real-time factor", xscale="log", yscale="log", title="real-time factor")
+    b.axhline(1.0, color="grey", lw=0.8)
+    a.legend(fontsize=7)
+    fig.suptitle(f"bench/bench_swarm.py, {os.cpu_count()} cores, load {statistics.median(r['load'] for r in rows):.0f}",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--robots", type=int, nargs="+", default=[10, 20, 40])
-    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--robots", type=int, nargs="+", default=[10, 20, 40, 80], help="one process per robot")
+    ap.add_argument("--packed", type=int, nargs="*", default=[40, 200], help=f"{PACKED_K} nodes per process")
+    ap.add_argument("--duration", type=float, default=20.0, help="sim s per run")
+    ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_swarm.md"))
+    ap.add_argument("--png", default=str(ROOT / "docs" / "swarm_scaling.png"))
     a = ap.parse_args()
+    load0 = os.getloadavg()
+    runs = [(n, 1) for n in a.robots] + [(n, PACKED_K) for n in a.packed]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-swarm-") as tmp:
-        for n in a.robots:
-            for cft in (True, False):
-                print(f"N={n} content_filter={cft} ...", flush=True)
-                row = run(n, a.duration, cft, Path(tmp))
-                print(f"   rtf {row['rtf_median']:.2f}, cpu/robot {row['cpu_per_robot_per_sim_s']:.3f} s per sim s, "
-                      f"received {row['received']:.1f}/s, delivered {row['delivered']:.1f}/s (wall {row['wall']:.0f} s)",
-                      flush=True)
+        for n, k in runs:
+            for config in a.configs:  # side by side: both configurations of one (N, K) in turn
+                print(f"N={n} K={k} {config} ...", flush=True)
+                row = run(n, k, config, a.duration, Path(tmp))
+                print(f"   rtf {row['rtf']:.2f}, cpu/robot {row['cpu_node']:.3f}, world cpu/robot "
+                      f"{row['world_cpu_robot']:.4f} s per sim s, delivered {row['delivered']:.1f}/s "
+                      f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, "
+                      f"load {row['load']:.1f})", flush=True)
                 rows.append(row)
-    lines = ["## Swarm of robot processes (bench/bench_swarm.py)", "",
-             f"Machine: {machine()} (at the end of the run). World + N robot processes, 10 Hz control, "
-             f"real_time_factor 0 (as fast as possible), {a.duration:g} sim s per run, constant density "
-             "(~2.6 m² per robot). CPU = user+system seconds per sim second (median robot process). Received = "
-             "swarm messages per robot per sim second that reached the robot process (median); delivered = "
-             "those within comm_range.", "",
-             "| robots | content filter | achieved RTF (median) | CPU per robot [s/sim s] | world CPU [s/sim s] | received /robot/s | delivered /robot/s |",
-             "|---|---|---|---|---|---|---|"]
+    load1 = os.getloadavg()
+    lines = ["## Swarm scaling (bench/bench_swarm.py)", "",
+             f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} at the "
+             f"start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives the 1-min load when it "
+             f"ended. World + N robots, 10 Hz control, real_time_factor 0 (as fast as possible), {a.duration:g} sim s "
+             "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
+             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz). CPU = "
+             "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
+             "Delivered = swarm messages per robot per sim s within comm_range (median).", "",
+             "| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
+             "| delivered /robot/s | load |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['n']} | {'on' if r['filter'] else 'off'} | {r['rtf_median']:.2f} | "
-                     f"{r['cpu_per_robot_per_sim_s']:.3f} | {r['world_cpu_per_sim_s']:.3f} | {r['received']:.1f} | "
-                     f"{r['delivered']:.1f} |")
+        lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
+                     f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r['load']:.0f} |")
     lines.append("")
-    for n in a.robots:
-        on = next(r for r in rows if r["n"] == n and r["filter"])
-        off = next(r for r in rows if r["n"] == n and not r["filter"])
-        if off["received"] > 0:
-            lines.append(f"- N={n}: received with filter / without = {on['received'] / off['received']:.2f}; "
-                         f"RTF with / without = {on['rtf_median'] / off['rtf_median']:.2f}")
-    lines.append("- With the filter on, a robot that moved 0.5 m subscribes anew and keeps the old subscriptions "
-                 "for 1 s (collabots_ros/nodes/filtered.py), so received includes that overlap's duplicates.")
-    lines.append("- The load figure is the 1-minute load average when the run ended; a nice'd single-process job "
-                 "may have run beside it.")
+    for n, k in runs:
+        pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
+        if len(pair) == 2 and pair["before"]["cpu_node"] > 0:
+            b, f = pair["before"], pair["after"]
+            lines.append(f"- N={n}, {k} per process: after / before = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
+                         f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
+    lines.append(f"- Figure: [swarm_scaling.png]({Path(a.png).name}).")
     Path(a.out).write_text("\n".join(lines) + "\n")
+    if rows:
+        figure(rows, Path(a.png))
     print("\n".join(lines))
     return 0
 
