@@ -54,7 +54,7 @@ def world_params(overrides: dict, path: Path) -> Path:
     """config/world.yaml with some values replaced (the launcher takes a whole params file for the world)."""
     text = (ROOT / "config" / "world.yaml").read_text()
     for k, v in overrides.items():
-        text, n = re.subn(rf"^(\s*{k}:).*$", rf"\g<1> {v}", text, flags=re.M)
+        text, n = re.subn(rf"^(\s*{k}:).*$", rf"\g<1> {v}", text, flags=re.MULTILINE)
         if n != 1:
             raise SystemExit(f"bench_swarm: {k} not found in config/world.yaml")
     path.write_text(text)
@@ -143,7 +143,7 @@ def figure(rows: list[dict], path: Path) -> None:
             sel = sorted((r for r in rows if r["config"] == config and (r["k"] > 1) == packed), key=lambda r: r["n"])
             if not sel:
                 continue
-            label = f"{config}, {'%d nodes per process' % PACKED_K if packed else 'one process per robot'}"
+            label = f"{config}, {f'{PACKED_K} nodes per process' if packed else 'one process per robot'}"
             a.plot([r["n"] for r in sel], [r["cpu_node"] for r in sel], style, color=colour, label=label)
             b.plot([r["n"] for r in sel], [r["rtf"] for r in sel], style, color=colour, label=label)
     a.set(xlabel="robots", ylabel="CPU s per robot per sim s", xscale="log", title="CPU per robot node")
@@ -157,9 +157,39 @@ def figure(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, float, float], a) -> str:
+    load1 = os.getloadavg()
+    lines = ["## Swarm scaling (bench/bench_swarm.py)", "",
+             (f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} at the "
+             f"start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives the 1-min load when it "
+             f"ended. World + N robots, 10 Hz control, real_time_factor 0 (as fast as possible), {a.duration:g} sim s "
+             "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
+             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz). CPU = "
+             "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
+             "Delivered = swarm messages per robot per sim s within comm_range (median)."), "",
+             ("| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
+              "| delivered /robot/s | load |"),
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
+                     f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r['load']:.0f} |")
+    lines.append("")
+    for n, k in runs:
+        pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
+        if len(pair) == 2 and pair["before"]["cpu_node"] > 0:
+            b, f = pair["before"], pair["after"]
+            lines.append(f"- N={n}, {k} per process: after / before = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
+                         f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
+    lines.append(f"- Figure: [swarm_scaling.png]({Path(a.png).name}).")
+    Path(a.out).write_text("\n".join(lines) + "\n")
+    if rows:
+        figure(rows, Path(a.png))
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--robots", type=int, nargs="+", default=[10, 20, 40, 80], help="one process per robot")
+    ap.add_argument("--robots", type=int, nargs="*", default=[10, 20, 40, 80], help="one process per robot")
     ap.add_argument("--packed", type=int, nargs="*", default=[40, 200], help=f"{PACKED_K} nodes per process")
     ap.add_argument("--duration", type=float, default=20.0, help="sim s per run")
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
@@ -179,33 +209,8 @@ def main() -> int:
                       f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, "
                       f"load {row['load']:.1f})", flush=True)
                 rows.append(row)
-    load1 = os.getloadavg()
-    lines = ["## Swarm scaling (bench/bench_swarm.py)", "",
-             f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} at the "
-             f"start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives the 1-min load when it "
-             f"ended. World + N robots, 10 Hz control, real_time_factor 0 (as fast as possible), {a.duration:g} sim s "
-             "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
-             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz). CPU = "
-             "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
-             "Delivered = swarm messages per robot per sim s within comm_range (median).", "",
-             "| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
-             "| delivered /robot/s | load |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
-                     f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r['load']:.0f} |")
-    lines.append("")
-    for n, k in runs:
-        pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
-        if len(pair) == 2 and pair["before"]["cpu_node"] > 0:
-            b, f = pair["before"], pair["after"]
-            lines.append(f"- N={n}, {k} per process: after / before = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
-                         f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
-    lines.append(f"- Figure: [swarm_scaling.png]({Path(a.png).name}).")
-    Path(a.out).write_text("\n".join(lines) + "\n")
-    if rows:
-        figure(rows, Path(a.png))
-    print("\n".join(lines))
+                write(rows, runs, load0, a)  # after every run: a long sweep stopped early still leaves its table
+    print(write(rows, runs, load0, a))
     return 0
 
 

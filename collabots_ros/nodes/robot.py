@@ -76,7 +76,7 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("filter_margin", 0.5, 0.01, 100.0,
               "m; the content-filter box is comm_range + margin and re-set after moving this far"),
     ParamSpec("content_filter", False, None, None,
-              "DDS content filters on sender position (lossy past about six robots: docs/benchmarks.md); "
+              "DDS content filters on sender position (lossy past about six robots: docs/scaling.md); "
               "false: the sender position is read from each raw sample, then the distance check"),
     ParamSpec("assembly", True, None, None,
               "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
