@@ -72,6 +72,26 @@ def child(k: int, use_filter: bool, seconds: float) -> dict:
             "cpu_s": time.process_time()}
 
 
+def per_message_cpu() -> tuple[float, float]:
+    """CPU microseconds to read the sender position from a RobotState's bytes, and to deserialise it (the cost
+    a broadcast receiver pays for every message, out of range or not)."""
+    from collabots_msgs.msg import RobotState
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from collabots_ros.nodes.filtered import sender_position
+    data = serialize_message(RobotState(robot_id=3, x=1.25, y=-7.5))
+
+    def us(f, n=20000):
+        runs = []
+        for _ in range(5):
+            t = time.process_time()
+            for _ in range(n):
+                f()
+            runs.append((time.process_time() - t) / n * 1e6)
+        return statistics.median(runs)
+    return us(lambda: sender_position(data)), us(lambda: deserialize_message(data, RobotState))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--nodes", type=int, nargs="+", default=[2, 4, 6, 8, 12])
@@ -106,6 +126,9 @@ def main() -> int:
              "|---|---|---|---|"]
     lines += [f"| {r['nodes']} | {'on' if r['filter'] else 'off'} | {r['delivered']:.2f} | {r['worst']:.2f} |"
               for r in rows]
+    peek, full = per_message_cpu()
+    lines += ["", (f"Per message, CPU: the sender position read from the bytes {peek:.2f} us, the whole RobotState "
+                   f"deserialised {full:.1f} us (median of 5 x 20,000).")]
     text = "\n".join(lines) + "\n"
     print(text)
     if a.out:
