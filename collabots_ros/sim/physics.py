@@ -134,7 +134,7 @@ class World:
         self._integ = np.zeros((n, 3))  # PI integrators: forward speed, sideways slip, yaw rate
         self._limits = DriveLimits(**{f.name: getattr(pr, f.name) for f in fields(DriveLimits)
                                       if f.name not in ("inertia_z", "inertia_xy")}, inertia_z=0.0, inertia_xy=0.0)
-        self._links: dict[tuple[int, int], int] = {}
+        self._links: dict[tuple[int, int], tuple[int, ...]] = {}  # pair -> its constraint ids
         self._spawned = False
         self._index_bodies()
 
@@ -403,8 +403,13 @@ class World:
     def contact_range(self) -> float:
         return 2 * self.params.robot_radius + self.params.attach_tolerance
 
-    def attach(self, a: int, b: int) -> tuple[bool, str]:
-        """Rigidly join two touching robots in their current relative pose; refuse (False, reason) otherwise."""
+    def attach(self, a: int, b: int, hinge: bool = False) -> tuple[bool, str]:
+        """Join two touching robots in their current relative pose; refuse (False, reason) otherwise.
+
+        Rigid (the default): a fixed joint, so a chain is one beam that bridges a gap. `hinge`: two ball
+        joints on the pair's common horizontal axis, free in pitch only, so a chain bends over a ramp's foot
+        and crest and every member keeps its wheels on the ground (docs/assembly.md, "Slopes").
+        """
         if a == b:
             return False, f"robot {a} cannot attach to itself"
         for rid in (a, b):
@@ -421,23 +426,50 @@ class World:
         reach = self.contact_range()
         if d > reach:
             return False, f"robots {a} and {b} are {d:.2f} m apart; contact range is {reach:.2f} m"
-        # child frame = identity; parent frame = pose of b expressed in a: inv(Ta) * Tb
         ia_p, ia_q = p.invertTransform(pa, qa)
-        rel_p, rel_q = p.multiplyTransforms(ia_p, ia_q, pb, qb)
-        cons = p.createConstraint(ba, -1, bb, -1, p.JOINT_FIXED, [0, 0, 0], rel_p, [0, 0, 0],
-                                  parentFrameOrientation=rel_q, childFrameOrientation=[0, 0, 0, 1],
-                                  physicsClientId=c)
-        p.changeConstraint(cons, maxForce=self.params.link_max_force, erp=0.9, physicsClientId=c)
+        if hinge:
+            cons = self._hinge(ba, bb, np.asarray(pa), np.asarray(pb), (ia_p, ia_q))
+        else:
+            # child frame = identity; parent frame = pose of b expressed in a: inv(Ta) * Tb
+            rel_p, rel_q = p.multiplyTransforms(ia_p, ia_q, pb, qb)
+            cons = (p.createConstraint(ba, -1, bb, -1, p.JOINT_FIXED, [0, 0, 0], rel_p, [0, 0, 0],
+                                       parentFrameOrientation=rel_q, childFrameOrientation=[0, 0, 0, 1],
+                                       physicsClientId=c),)
+        for k in cons:
+            p.changeConstraint(k, maxForce=self.params.link_max_force, erp=0.9, physicsClientId=c)
         self._links[key] = cons
         self._set_solver()
-        return True, f"robots {key[0]} and {key[1]} linked"
+        return True, f"robots {key[0]} and {key[1]} {'hinged' if hinge else 'linked'}"
+
+    def _hinge(self, ba: int, bb: int, pa: np.ndarray, pb: np.ndarray, inv_a: tuple) -> tuple[int, ...]:
+        """Two point-to-point joints half a body apart on the horizontal axis across the pair's midpoint."""
+        c = self._cid
+        along = pb - pa
+        lateral = np.array([-along[1], along[0], 0.0])
+        lateral /= max(float(np.linalg.norm(lateral)), 1e-9)
+        mid = (pa + pb) / 2
+        ib_p, ib_q = p.invertTransform(pb.tolist(), p.getBasePositionAndOrientation(bb, physicsClientId=c)[1])
+        out = []
+        for side in (-1.0, 1.0):
+            pivot = (mid + side * 0.5 * self.params.robot_radius * lateral).tolist()
+            in_a = p.multiplyTransforms(inv_a[0], inv_a[1], pivot, [0, 0, 0, 1])[0]
+            in_b = p.multiplyTransforms(ib_p, ib_q, pivot, [0, 0, 0, 1])[0]
+            out.append(p.createConstraint(ba, -1, bb, -1, p.JOINT_POINT2POINT, [0, 0, 0], in_a, in_b,
+                                          physicsClientId=c))
+        # the pair bends at the joint: their hulls must not meet at the top edge in a ramp's foot
+        p.setCollisionFilterPair(ba, bb, -1, -1, 0, physicsClientId=c)
+        return tuple(out)
 
     def detach(self, a: int, b: int) -> bool:
         """Remove the link between a and b; False when there was none."""
         cons = self._links.pop((min(a, b), max(a, b)), None)
         if cons is None:
             return False
-        p.removeConstraint(cons, physicsClientId=self._cid)
+        for k in cons:
+            p.removeConstraint(k, physicsClientId=self._cid)
+        if len(cons) > 1:
+            ba, bb = int(self._bodies[a]), int(self._bodies[b])
+            p.setCollisionFilterPair(ba, bb, -1, -1, 1, physicsClientId=self._cid)
         self._set_solver()
         return True
 

@@ -16,6 +16,7 @@ from collabots_ros.behaviour.assembly import (
     SelfAssembly,
     circular_mean,
 )
+from collabots_ros.behaviour.assembly.phases import LipScan
 from collabots_ros.behaviour.layers import Memory
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
@@ -218,29 +219,56 @@ def test_cliff_guard_stops_forward_motion_before_a_drop():
     assert w is not None and w.v == 0.0 and a.phase is Phase.IDLE
 
 
-def test_robot_held_at_a_lip_calls_then_answers_its_own_call():
+def at_lip(a: SelfAssembly, m: Memory, t: float, x: float, yaw: float, normal: float = 0.0,
+           lip: float = 0.1, until_calling: bool = True) -> tuple[float, float, list]:
+    """Hold the robot at a straight lip `lip` m ahead of its centre along `normal`, turning it as layer 5
+    asks (the cliff sensor 0.12 m ahead reads a drop when its point lies beyond the lip); -> (t, yaw, outbox)."""
+    out = []
+    while t < 30.0:
+        over = 0.12 * math.cos(yaw - normal) > lip
+        w = a.propose(cliff_perc(t, x, 0.05 if over else 0.0, yaw=yaw), m)
+        out += a.outbox
+        if w is not None:
+            yaw += w.omega * 0.1
+        t += 0.1
+        if until_calling and a.calling:
+            break
+    return t, yaw, out
+
+
+def test_robot_held_at_a_lip_scans_for_the_normal_calls_then_answers_its_own_call():
     prm = AssemblyParams()
     a, m = SelfAssembly(2, prm), Memory(robot_id=2)
-    t, x = 0.0, 1.0
+    t, x, yaw = 0.0, 1.0, 0.4  # arrives 23 deg off the lip's normal (+x)
     while t < 2.0:  # travelling on flat floor
-        a.propose(cliff_perc(t, x, 0.0), m)
+        a.propose(cliff_perc(t, x, 0.0, yaw=yaw), m)
         t, x = t + 0.1, x + 0.02
     while t < 2.0 + prm.stuck_time - 0.15:  # held at the lip, not yet long enough
-        w = a.propose(cliff_perc(t, x, 0.05), m)
+        w = a.propose(cliff_perc(t, x, 0.05, yaw=yaw), m)
         assert a.phase is Phase.IDLE and w.v == 0.0
         t += 0.1
-    out = []
     for _ in range(3):
-        a.propose(cliff_perc(t, x, 0.05), m)
-        out += a.outbox
+        a.propose(cliff_perc(t, x, 0.05, yaw=yaw), m)
         t += 0.1
+    assert a.phase is Phase.SCAN and not a.calling  # it turns in place before it calls
+    t, yaw, out = at_lip(a, m, t, x, yaw)
     assert a.calling and a.phase is Phase.GOTO  # not stranded: it goes to its own meeting point
+    t, yaw, more = at_lip(a, m, t, x, yaw, until_calling=False) if not out else (t, yaw, [])
+    out += more
     assert out and out[0].kind == ChirpKind.ASSEMBLE and out[0].origin == 2
-    assert (out[0].target_x, out[0].target_y) == pytest.approx((x - prm.meet_back, 1.5))
-    assert a.call.crossing == pytest.approx(0.0)
-    # it heads back for M: turns in place first (the guard still forbids driving forward over the drop)
-    w = a.propose(cliff_perc(t, x, 0.05), m)
-    assert w.v == 0.0 and abs(w.omega) > 0
+    # the way across is the lip's normal (within the scan's few degrees), not the arrival heading
+    assert a.call.crossing == pytest.approx(0.0, abs=0.08)
+    assert (out[0].target_x, out[0].target_y) == pytest.approx((x - prm.meet_back, 1.5), abs=0.1)
+
+
+def test_lip_scan_that_never_finds_the_floor_times_out_on_the_heading():
+    a, m = SelfAssembly(2), Memory(robot_id=2)
+    a.phase, a.scan = Phase.SCAN, LipScan(0.0, 0.3)
+    t = 0.0
+    while a.phase is Phase.SCAN and t < 20.0:  # the yaw never changes: a stuck turn
+        a.propose(cliff_perc(t, 1.0, 0.05, yaw=0.3), m)
+        t += 0.1
+    assert a.calling and a.call.crossing == pytest.approx(0.3) and 11.5 < t < 13.0
 
 
 def test_drop_without_progress_needs_the_light_ahead():
@@ -260,9 +288,7 @@ def test_a_caller_hearing_a_lower_origin_call_stops_calling_and_joins_it():
     while t < 1.0:
         a.propose(cliff_perc(t, 1.0 + t * 0.2, 0.0), m)
         t += 0.1
-    while not a.calling and t < 5.0:
-        a.propose(cliff_perc(t, 1.2, 0.05), m)
-        t += 0.1
+    t, _, _ = at_lip(a, m, t, 1.2, 0.0)
     assert a.calling and a.call.origin == 5
     lower = call(1, 0.0, 1.5)
     lower.x, lower.y = 1.3, 1.6  # the caller 1.3 m from its M: crossing direction ~ +x

@@ -1,9 +1,9 @@
 """Self-assembly over real processes: 6 robot processes + the pybullet world on gap.yaml, where a trench
 wider than one body lies between the start (x < 1.8 m) and the light (x = 5 m). The robots' own layer 5
 (cliff sensor at the lip, ASSEMBLE call, docking, /world/link service, heading consensus, detach) must
-get the swarm across: robots on the far side and one on the target area, in at least 1 of 3 seeds, tried in
-turn until one crosses (over this runtime about 3 of 4 runs cross, so 1 of 2 failed now and then; a lone robot
-never crosses: test/sim/test_sim_assembly.py).
+get the swarm across: at least 3 robots past the trench and one on the target area, in at least 2 of 3
+seeds, decided as the perimeter test does (stop at 2 crossings, or at the second failure); a lone robot
+never crosses: test/sim/test_sim_assembly.py. The rate over more seeds is in docs/assembly.md.
 """
 import json
 import re
@@ -29,8 +29,8 @@ def run_gap(out: Path, seed: int, ros_env: dict) -> tuple[dict, str]:
     return res, logs
 
 
-def test_swarm_crosses_the_gap_by_linking_up(tmp_path, ros_env):
-    outcomes = []
+def test_swarm_crosses_the_gap_by_linking_up_in_2_of_3_seeds(tmp_path, ros_env):
+    outcomes, crossed = [], []
     for seed in (1, 2, 3):
         res, logs = run_gap(tmp_path / f"seed{seed}", seed, ros_env)
         attached = re.findall(r"link attach (\d+)-(\d+): ok", logs)
@@ -41,5 +41,7 @@ def test_swarm_crosses_the_gap_by_linking_up(tmp_path, ros_env):
         # robots cross only linked: nobody gets past the trench without a link having been made
         assert attached or not across, f"seed {seed}: {across} crossed with no link made"
         if attached and len(across) >= 3 and res["first_on_target"] is not None:
-            return
-    pytest.fail(f"the swarm did not cross in any of 3 seeds (seed, links, across, on target): {outcomes}")
+            crossed.append(seed)
+        if len(crossed) >= 2 or len(outcomes) - len(crossed) >= 2:
+            break
+    assert len(crossed) >= 2, f"the swarm crossed in {len(crossed)} of {len(outcomes)} seeds (seed, links, across, on target): {outcomes}"

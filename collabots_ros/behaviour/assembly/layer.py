@@ -32,7 +32,9 @@ class SelfAssembly:
         self.params = params if params is not None else AssemblyParams()
         self.phase = Phase.IDLE
         self.call: Call | None = None
-        self.served: set[int] = set()  # origins whose call this robot has already answered by crossing
+        # origin -> meeting point of the calls this robot has answered by crossing: the same origin may
+        # call again at the next trench, with another meeting point
+        self.served: dict[int, tuple[float, float]] = {}
         self.book = LinkBook(self.robot_id)
         self.detect = TerrainDetector(self.params)
         self.outbox: list[ChirpOut] = []  # own ASSEMBLE chirps to send this tick
@@ -50,6 +52,7 @@ class SelfAssembly:
         self.across = False  # the chain's rear-most member got past the line (the crossing succeeded)
         self.back_until = -math.inf  # sim time until which the chain reverses (stalled, or giving up)
         self.giving_up = False
+        self.scan: phases.LipScan | None = None  # the turn in place at a lip that finds its normal
         self._seen_samples: set[tuple[int, float]] = set()  # (robot_id, stamp) of heard samples already added
 
     # -- the links, as the robot node and the tests see them -------------------------------------------
@@ -110,16 +113,17 @@ class SelfAssembly:
         self._sense(p, peers)
         self.book.sync(p.t, peers, self.params.link_ttl)
         self._hear_calls(p)
+        self._learn_crossing(peers)
         drop = self.detect.observe(p)
         if self.phase is Phase.IDLE:
             if self.detect.at_cliff(p, self.slope):
-                self._become_caller(p, stranded=False)
+                self.phase, self.scan = Phase.SCAN, phases.LipScan(p.t, p.yaw)  # find the lip's normal first
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
-                self._become_caller(p, stranded=True)
+                self.become_caller(p, stranded=True)
             elif self.call is not None:
                 self.phase = Phase.GOTO
         self._chirp_call(p)
-        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else phases.step(self, p, peers, m)
+        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else phases.step(self, p, peers, m, drop)
         if drop and self.phase not in (Phase.MEMBER, Phase.CROSS, Phase.RELEASE):
             # the cliff guard: never drive over a drop on one's own wheels (turning in place is safe)
             return Wish(0.0, 0.0 if wish is None else wish.omega)
@@ -145,9 +149,9 @@ class SelfAssembly:
 
     def _hear_calls(self, p: Perception) -> None:
         for c in p.chirps:
-            if c.kind != ChirpKind.ASSEMBLE or c.origin == self.robot_id or c.origin in self.served:
+            if c.kind != ChirpKind.ASSEMBLE or c.origin == self.robot_id:
                 continue
-            if not (math.isfinite(c.target_x) and math.isfinite(c.target_y)):
+            if not (math.isfinite(c.target_x) and math.isfinite(c.target_y)) or self.was_served(c):
                 continue
             if self.phase in (Phase.CALLER, Phase.STUCK):
                 continue
@@ -167,15 +171,32 @@ class SelfAssembly:
                 if d > 0.5 * self.params.meet_back:
                     self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
 
-    def _become_caller(self, p: Perception, stranded: bool) -> None:
+    def _learn_crossing(self, peers: dict[int, Neighbour]) -> None:
+        """Out of range of the caller's first chirps, its RobotState tells the way too: from the lip it drives
+        back to M along the line, so M -> caller is the crossing direction while it is far from M."""
+        c = self.call
+        if c is None or math.isfinite(c.crossing) or c.origin not in peers:
+            return
+        n = peers[c.origin]
+        if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.params.meet_back:
+            c.crossing = math.atan2(n.y - c.my, n.x - c.mx)
+
+    def was_served(self, c: ChirpHeard) -> bool:
+        """A call this robot already crossed for: same origin, meeting point within chain_reach."""
+        m = self.served.get(c.origin)
+        return m is not None and math.hypot(c.target_x - m[0], c.target_y - m[1]) <= self.params.chain_reach
+
+    def become_caller(self, p: Perception, stranded: bool, across: float | None = None) -> None:
         """stranded: stopped by the terrain itself (fell in): it stays and only chirps. Otherwise (held at
-        a lip by its cliff sensor) it calls and then answers its own call like any joiner."""
+        a lip by its cliff sensor) it calls and then answers its own call like any joiner; `across` is the
+        lip's normal from the scan (else the heading)."""
         prm = self.params
         self.called_at, self.calling = p.t, True
         self.phase = Phase.CALLER if stranded else Phase.GOTO
-        # meet behind me, against my heading: the hazard lies ahead
-        mx, my = p.x - prm.meet_back * math.cos(p.yaw), p.y - prm.meet_back * math.sin(p.yaw)
-        self.call = Call(self.robot_id, mx, my, p.t, crossing=p.yaw)
+        h = p.yaw if across is None or not math.isfinite(across) else across
+        # meet behind me, against the way across: the hazard lies ahead
+        mx, my = p.x - prm.meet_back * math.cos(h), p.y - prm.meet_back * math.sin(h)
+        self.call = Call(self.robot_id, mx, my, p.t, crossing=h)
 
     def _chirp_call(self, p: Perception) -> None:
         """Chirp the own call every chirp_period while it is out and the chain has not left."""

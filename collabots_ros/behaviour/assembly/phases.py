@@ -24,6 +24,7 @@ Peers = dict[int, Neighbour]
 
 class Phase(Enum):
     IDLE = "idle"  # not assembling; lower layers drive
+    SCAN = "scan"  # held at a lip: turning in place to find the lip's normal before calling
     CALLER = "caller"  # blocked by the terrain: chirps the call (the layer stays silent otherwise)
     GOTO = "goto"  # heading for the meeting point or the queue behind the chain's tail
     DOCK = "dock"  # lined up behind the tail: driving into contact and asking for a link
@@ -43,8 +44,40 @@ class Call:
     crossing: float = math.nan  # heading from M towards the caller's lip (the way the chain must go)
 
 
-def step(a: SelfAssembly, p: Perception, peers: Peers, m: Memory) -> Wish | None:
+# the lip scan: slow enough that one control tick turns the sensor point by a few degrees only
+SCAN_OMEGA = 0.6  # rad/s
+SCAN_SWEEP = math.radians(100.0)  # rad either side of the heading at most: a lip seen that wide is a corner
+SCAN_TIMEOUT = 12.0  # s; then the heading at the lip is taken as the way across
+
+
+@dataclass
+class LipScan:
+    """A robot held at a lip turns left until its cliff sensor reads floor, then right until it reads
+    floor again: for a straight lip the arc of yaws that read a drop is symmetric about the lip's normal,
+    so the middle of the arc is the way straight across (the chain's shortest path over the trench)."""
+
+    t0: float
+    yaw0: float
+    left: float = math.nan  # the yaw, relative to yaw0, where the drop ended turning left
+
+    def step(self, p: Perception, drop: bool) -> tuple[float | None, float]:
+        """(the normal or None while scanning, the turn rate to command)."""
+        rel = wrap(p.yaw - self.yaw0)
+        if p.t - self.t0 > SCAN_TIMEOUT:
+            return (self.yaw0 if not math.isfinite(self.left) else wrap(self.yaw0 + 0.5 * self.left)), 0.0
+        if not math.isfinite(self.left):
+            if not drop or rel > SCAN_SWEEP:
+                self.left = rel
+            return None, SCAN_OMEGA
+        if (not drop and rel < 0.0) or rel < -SCAN_SWEEP:
+            return wrap(self.yaw0 + 0.5 * (self.left + rel)), 0.0
+        return None, -SCAN_OMEGA
+
+
+def step(a: SelfAssembly, p: Perception, peers: Peers, m: Memory, drop: bool = False) -> Wish | None:
     """The wish of the current phase (CALLER and STUCK are silent and never get here)."""
+    if a.phase is Phase.SCAN:
+        return scan(a, p, drop)
     if (a.phase is Phase.GOTO and not math.isfinite(p.cliff) and a.detect.pushing(p)
             and a.detect.blocked(p, peers, m, travelled=False)):
         a.phase = Phase.STUCK  # e.g. fell into the trench before the call arrived
@@ -74,6 +107,21 @@ def joiners(a: SelfAssembly, peers: Peers) -> list[Neighbour]:
 
 
 # -- the phases ----------------------------------------------------------------------------------------
+def scan(a: SelfAssembly, p: Perception, drop: bool) -> Wish:
+    """SCAN: turn in place at the lip; then call with the lip's normal as the way across, or join a call
+    heard meanwhile."""
+    assert a.scan is not None
+    normal, omega = a.scan.step(p, drop)
+    if normal is None:
+        return Wish(0.0, omega)
+    a.scan = None
+    if a.call is not None:
+        a.phase = Phase.GOTO  # another robot called while this one scanned: one call, one chain
+    else:
+        a.become_caller(p, stranded=False, across=normal)
+    return Wish(0.0, 0.0)
+
+
 def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     """GOTO and DOCK: seed a chain at M, or queue at the nearer end of the chain there and dock onto it."""
     prm, c = a.params, a.call
@@ -199,7 +247,7 @@ def release(a: SelfAssembly, p: Perception, peers: Peers) -> Wish | None:
     a.phase, a.heading_vote = Phase.DONE, math.nan
     a.detect.track.clear()
     if a.call is not None and a.across:
-        a.served.add(a.call.origin)
+        a.served[a.call.origin] = (a.call.mx, a.call.my)
     elif not a.across:
         a.phase = Phase.IDLE  # the chain gave up short of the line: free to call or join again
     a.call, a.calling, a.across = None, False, False
@@ -211,11 +259,15 @@ STEPS = {Phase.GOTO: join, Phase.DOCK: join, Phase.MEMBER: member, Phase.CROSS: 
 
 # -- pieces --------------------------------------------------------------------------------------------
 def update_vote(a: SelfAssembly, p: Perception, peers: Peers) -> None:
-    """The heading consensus among linked members; the own idea of the way counts until the chain drives."""
+    """The heading consensus among linked members, pulled by each member's own idea of the way across."""
     linked = [getattr(peers[r], "heading_vote", math.nan) for r in a.links if r in peers]
-    own = a.own_heading(p)
-    a.heading_vote = vote(a.heading_vote, p.yaw, linked, own if a.phase is not Phase.CROSS else math.nan,
-                          a.params.vote_self)
+    # while driving only the call's crossing direction still pulls (the members that know it share it);
+    # the noisy light slope is left out so that the chain converges and does not drift off the normal
+    if a.phase is Phase.CROSS:
+        own = a.call.crossing if a.call is not None else math.nan
+    else:
+        own = a.own_heading(p)
+    a.heading_vote = vote(a.heading_vote, p.yaw, linked, own, a.params.vote_self)
 
 
 def turn(a: SelfAssembly, err: float) -> float:
