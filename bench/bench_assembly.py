@@ -1,8 +1,10 @@
-"""Self-assembly on gap.yaml (real pybullet, no ROS): success rate and time to reach the light
-against robot count, with and without layer 5; writes docs/_bench_assembly.md.
+"""Self-assembly on a gap layout (real pybullet, no ROS): success rate and time to reach the light
+against robot count, with and without layer 5; and (--slope) linked groups driven straight up a ramp:
+does a chain of N climb it; writes docs/_bench_assembly.md.
 
-Usage: python bench/bench_assembly.py [--seeds 5] [--until 150] [--counts 3 4 6 8] [--no-cliff]
-                                     [--layer5 both|on|off] [--jobs 1] [--append]
+Usage: python bench/bench_assembly.py [--scenario gap|gap_narrow|gap_two] [--seeds 5] [--until 150]
+                                     [--counts 3 4 6 8] [--no-cliff] [--layer5 both|on|off] [--jobs 1] [--append]
+       python bench/bench_assembly.py --slope [--angles 25 20] [--counts 4 6 8 10] [--jobs 1] [--append]
 """
 from __future__ import annotations
 
@@ -20,11 +22,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import yaml
+
 from collabots_ros.sim.assembly_harness import (
     AssemblyHarness,
     HarnessParams,
     gap_scenario,
 )
+from collabots_ros.sim.physics import World
+from collabots_ros.sim.scenario import Scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
 
 def machine() -> str:
@@ -36,14 +44,75 @@ def machine() -> str:
     return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
 
 
-def run(count: int, seed: int, assemble: bool, until: float, cliff: bool) -> tuple:
+def climb(count: int, angle: float, hinge: bool, until: float = 45.0) -> tuple[bool, float, float, float]:
+    """N robots in a line at slope.yaml's ramp foot (tilted to `angle`), linked pair by pair (hinged or
+    rigid), all driven forward at 0.2 m/s: (the rear-most got onto the plateau, sim s, its x, CPU s)."""
+    d = yaml.safe_load((SCENARIOS / "slope.yaml").read_text())
+    zone = d["terrain"]["difficult_zones"][0]
+    zone["angle_deg"] = angle
+    foot, top = zone["center"][0] - zone["length"] / 2, zone["center"][0] + zone["length"] / 2
+    d["robots"] = {"count": count, "positions": [[foot - 0.09 - 0.166 * k, 1.5] for k in range(count)],
+                   "min_spacing": 0.16}
+    t0 = time.process_time()
+    with World(Scenario.from_dict(d, source=f"slope {angle:g} deg, {count} robots")) as w:
+        w.spawn_robots([0.0] * count)
+        w.step(24)
+        for k in range(count - 1):
+            ok, why = w.attach(k, k + 1, hinge=hinge)
+            assert ok, why
+        rear = foot
+        while w.sim_time < until:
+            for k in range(count):
+                w.set_command(k, 0.2, 0.0)
+            w.step(12)
+            rear = min(w.ground_truth(k)[0] for k in range(count))
+            if rear > top + w.params.robot_radius:
+                break
+        up = rear > top + w.params.robot_radius
+        t = w.sim_time
+    cpu = time.process_time() - t0
+    print(f"  slope {angle:g} deg, {count} robots {'hinged' if hinge else 'rigid'}: climbed {up} at {t:.1f} s, "
+          f"rear x {rear:.2f}, cpu {cpu:.1f} s", flush=True)
+    return up, t, rear, cpu
+
+
+def slope_main(args: argparse.Namespace) -> None:
+    load0 = os.getloadavg()
+    cases = [(a, n, hinge) for a in args.angles for hinge in (False, True) for n in [1, *args.counts]
+             if not (n == 1 and hinge)]
+    with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = {c: pool.submit(climb, c[1], c[0], c[2]) for c in cases}
+    rows = []
+    for c in cases:
+        up, t, rear, cpu = futures[c].result()
+        rows.append((f"{c[0]:g}", c[1], "-" if c[1] == 1 else ("hinged" if c[2] else "rigid"),
+                     "yes" if up else "no", f"{t:.1f}" if up else "-", f"{rear:.2f}", f"{cpu:.1f}"))
+    load1 = os.getloadavg()
+    lines = [
+        "## Linked groups up slope.yaml's ramp (`python bench/bench_assembly.py --slope`)", "",
+        (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
+         f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
+         f" {load1[2]:.1f} at the end; {args.jobs} run(s) in parallel."),
+        ("N robots in a line at the foot of slope.yaml's 1.0 m ramp (its angle set as below), linked pair by"
+         " pair (rigid: World.attach's fixed joint; hinged: attach(hinge=True), free in pitch), all driven"
+         " forward at 0.2 m/s for at most 45 sim s. Climbed: the rear-most robot's centre got onto the plateau."
+         " Deterministic (no noise in this probe): one run per case."), "",
+        "| angle (deg) | robots | links | climbed | sim s | rear x at the end (m) | CPU s |",
+        "|---|---|---|---|---|---|---|",
+    ] + ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+    old = Path(args.out).read_text() + "\n" if args.append and Path(args.out).exists() else ""
+    Path(args.out).write_text(old + "\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+def run(count: int, seed: int, assemble: bool, until: float, cliff: bool, scenario: str = "gap") -> tuple:
     need = 1 if count == 1 else 3
     t0 = time.process_time()
-    with AssemblyHarness(gap_scenario(count, seed), assemble=assemble, seed=seed,
+    with AssemblyHarness(gap_scenario(count, seed, SCENARIOS / f"{scenario}.yaml"), assemble=assemble, seed=seed,
                          params=HarnessParams(cliff=cliff)) as h:
         r = h.run(until, need)
     cpu = time.process_time() - t0
-    print(f"  robots {count} layer 5 {'on' if assemble else 'off'} seed {seed}: success {r.success} "
+    print(f"  {scenario} robots {count} layer 5 {'on' if assemble else 'off'} seed {seed}: success {r.success} "
           f"cross {r.cross_time:.1f} s, at target {r.time:.1f} s, crossed {len(r.crossed)}, in gap {len(r.in_gap)}, "
           f"phases {sorted(r.phases.values())}, cpu {cpu:.1f} s", flush=True)
     return r.success, r.time, len(r.crossed), len(r.in_gap), r.max_links, cpu, r.cross_time, r.found_time
@@ -58,19 +127,28 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
-    ap.add_argument("--counts", type=int, nargs="+", default=[3, 4, 6, 8])
+    ap.add_argument("--counts", type=int, nargs="+", default=None, help="[3 4 6 8]; --slope: [4 6 8 10]")
+    ap.add_argument("--scenario", default="gap", choices=("gap", "gap_narrow", "gap_two"))
+    ap.add_argument("--slope", action="store_true", help="linked groups driven up slope.yaml's ramp instead")
+    ap.add_argument("--angles", type=float, nargs="+", default=[25.0, 20.0], help="--slope: ramp angles (deg)")
     ap.add_argument("--no-cliff", action="store_true", help="robots without the cliff (drop) sensor")
     ap.add_argument("--layer5", choices=("both", "on", "off"), default="both", help="which cases to run")
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (processes); CPU time is per run")
     ap.add_argument("--append", action="store_true", help="append the table to --out instead of replacing it")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
+    if args.slope:
+        args.counts = args.counts or [4, 6, 8, 10]
+        slope_main(args)
+        return
+    args.counts = args.counts or [3, 4, 6, 8]
     rows = []
     load0 = os.getloadavg()
     modes = {"both": (False, True), "on": (True,), "off": (False,)}[args.layer5]
     cases = [(n, a) for n in [1, *args.counts] for a in modes]
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
-        futures = {(count, assemble, s): pool.submit(run, count, s, assemble, args.until, not args.no_cliff)
+        futures = {(count, assemble, s): pool.submit(run, count, s, assemble, args.until, not args.no_cliff,
+                                                       args.scenario)
                    for count, assemble in cases for s in range(args.seeds)}
     for count, assemble in cases:
         res = [futures[(count, assemble, s)].result() for s in range(args.seeds)]
@@ -85,8 +163,9 @@ def main() -> None:
         rows.append(row)
     load1 = os.getloadavg()
     lines = [
-        (f"## Self-assembly on gap.yaml{'' if args.layer5 == 'both' else ', layer 5 ' + args.layer5}"
-         f" (`python bench/bench_assembly.py{'' if args.layer5 == 'both' else ' --layer5 ' + args.layer5}`)"), "",
+        (f"## Self-assembly on {args.scenario}.yaml{'' if args.layer5 == 'both' else ', layer 5 ' + args.layer5}"
+         f" (`python bench/bench_assembly.py --scenario {args.scenario}"
+         f"{'' if args.layer5 == 'both' else ' --layer5 ' + args.layer5}`)"), "",
         (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end."),

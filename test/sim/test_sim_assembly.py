@@ -142,3 +142,41 @@ def test_swarm_self_assembles_crosses_the_gap_and_reaches_the_light():
     assert r.success and r.time < 100.0
     assert r.in_gap == [] and len(r.crossed) >= 4
     assert r.max_links >= 3 and r.attach_ok >= 3 and r.detach_ok >= 3
+
+
+def ramp_line(count: int, angle: float) -> Scenario:
+    """slope.yaml's 1.0 m ramp (foot at x = 2.5) at `angle`, `count` robots in a line at its foot."""
+    return Scenario.from_dict({
+        "name": "ramp", "arena": {"width": 6.0, "height": 3.0},
+        "terrain": {"roughness": 0.003, "resolution": 48, "difficult_zones": [
+            {"kind": "slope", "center": [3.0, 1.5], "width": 3.0, "length": 1.0, "angle_deg": angle, "axis": "x"}]},
+        "targets": [{"center": [5.0, 1.5], "radius": 0.5}],
+        "robots": {"count": count, "positions": [[2.41 - 0.166 * k, 1.5] for k in range(count)], "min_spacing": 0.16}})
+
+
+def drive_up(w: World, count: int, seconds: float) -> float:
+    """All robots forward at 0.2 m/s; the rear-most robot's x at the end (or once it is on the plateau)."""
+    rear = -math.inf
+    while w.sim_time < seconds:
+        for k in range(count):
+            w.set_command(k, 0.2, 0.0)
+        w.step(12)
+        rear = min(w.ground_truth(k)[0] for k in range(count))
+        if rear > 3.58:
+            break
+    return rear
+
+
+def test_ten_hinged_robots_climb_a_20_deg_ramp_that_stops_one_robot():
+    with World(ramp_line(1, 20.0)) as w:
+        w.spawn_robots([0.0])
+        assert drive_up(w, 1, 15.0) < 2.7  # 1.68 N of weight along the ramp against 1.5 N of motor
+    with World(ramp_line(10, 20.0)) as w:
+        w.spawn_robots([0.0] * 10)
+        w.step(24)
+        for k in range(9):
+            ok, reason = w.attach(k, k + 1, hinge=True)
+            assert ok and "hinged" in reason
+        assert drive_up(w, 10, 30.0) > 3.58  # the rear-most robot is on the plateau (16 s measured)
+        w.detach(0, 1)
+        assert (0, 1) not in w.links() and len(w.links()) == 8
