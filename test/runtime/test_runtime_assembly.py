@@ -22,7 +22,7 @@ def run_gap(out: Path, seed: int, ros_env: dict) -> tuple[dict, str]:
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "gap", "--robots", "6", "--seed", str(seed),
            "--duration", str(BOUND), "--until-formed", "--real-time-factor", "1.5", "--out", str(out),
            "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "25"]
-    r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=500)
+    r = subprocess.run(cmd, check=False, env=ros_env, capture_output=True, text=True, timeout=500)
     res = json.loads((out / "result.json").read_text())
     assert r.returncode == 0 and not res["died"], r.stdout[-3000:]
     logs = "\n".join(p.read_text(errors="replace") for p in sorted((out / "logs").glob("robot_*.log")))
