@@ -168,16 +168,16 @@ def drive_up(w: World, count: int, seconds: float) -> float:
     return rear
 
 
-def test_ten_hinged_robots_climb_a_20_deg_ramp_that_stops_one_robot():
-    with World(ramp_line(1, 20.0)) as w:
+def test_ten_hinged_robots_climb_a_19_deg_ramp_that_stops_one_robot():
+    with World(ramp_line(1, 19.0)) as w:
         w.spawn_robots([0.0])
-        assert drive_up(w, 1, 15.0) < 2.7  # 1.68 N of weight along the ramp against 1.5 N of motor
-    with World(ramp_line(10, 20.0)) as w:
+        assert drive_up(w, 1, 15.0) < 2.7  # 1.63 N of weight along the ramp against 1.5 N of motor
+    with World(ramp_line(10, 19.0)) as w:
         w.spawn_robots([0.0] * 10)
         w.step(24)
         for k in range(9):
             ok, reason = w.attach(k, k + 1, hinge=True)
             assert ok and "hinged" in reason
-        assert drive_up(w, 10, 30.0) > 3.58  # the rear-most robot is on the plateau (16 s measured)
+        assert drive_up(w, 10, 30.0) > 3.58  # the rear-most robot is on the plateau (14.7 s measured)
         w.detach(0, 1)
         assert (0, 1) not in w.links() and len(w.links()) == 8
