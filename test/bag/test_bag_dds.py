@@ -202,9 +202,8 @@ def test_replay_of_a_bag_damaged_part_way_says_how_far_it_got(tmp_path, ros_env,
     assert 0 < published < 30, err[0]
 
 
-def test_the_kept_bag_recorded_before_the_bounds_plays_into_todays_types(ros_env, procs):
-    """bags/default_demo.mcap holds std_msgs/Header and unbounded arrays: the same CDR layout, so the
-    installed (bounded) types take its bytes."""
+def test_the_kept_bag_plays_into_todays_types(ros_env, procs):
+    """bags/default_demo.mcap, replayed over DDS, is taken by the installed (bounded, keyed) types."""
     from collabots_msgs.msg import RobotState
     from ros_probe import probe_node
     kept = HERE.parent.parent / "bags" / "default_demo.mcap"
