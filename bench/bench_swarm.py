@@ -2,7 +2,9 @@
 
 Two configurations side by side for each (N, nodes per process):
 - before: DDS content filters on sender position and /clock at every world tick (60 Hz), as until now;
-- after:  the defaults (sender position read from each raw sample, /clock at 10 Hz).
+- after:  the defaults (sender position read from each raw sample, /clock at 10 Hz);
+- broadcast: the defaults with comm_range 100 m (beyond the arena): every robot takes every swarm message,
+  the baseline that neighbour-limited delivery must not cost more than.
 For each run: achieved real-time factor, CPU per robot node and per sim second (its process's CPU divided by
 the nodes it holds), world CPU per robot per sim second, and per robot per sim second the swarm messages
 delivered within comm_range (median). Constant density: the arena grows with N. Writes a table to
@@ -31,7 +33,9 @@ ROOT = Path(__file__).resolve().parent.parent
 TICK = os.sysconf("SC_CLK_TCK")
 # the configurations compared: robot parameters and world parameter overrides
 CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
-           "after": ([], {})}
+           "after": ([], {}),
+           # no neighbour limit: comm_range beyond the arena, so every robot takes every swarm message
+           "broadcast": (["comm_range:=100.0"], {})}
 PACKED_K = 20  # robot nodes per process in the packed runs (--packed N)
 
 
@@ -138,7 +142,7 @@ def figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    for config, style in (("before", "o--"), ("after", "s-")):
+    for config, style in (("before", "o--"), ("after", "s-"), ("broadcast", "^:")):
         for packed, colour in ((False, "tab:blue"), (True, "tab:orange")):
             sel = sorted((r for r in rows if r["config"] == config and (r["k"] > 1) == packed), key=lambda r: r["n"])
             if not sel:
@@ -164,7 +168,8 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
              f"start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives the 1-min load when it "
              f"ended. World + N robots, 10 Hz control, real_time_factor 0 (as fast as possible), {a.duration:g} sim s "
              "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
-             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz). CPU = "
+             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz); broadcast = "
+             "after with comm_range 100 m (every robot takes every message). CPU = "
              "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
              "Delivered = swarm messages per robot per sim s within comm_range (median)."), "",
              ("| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
@@ -176,10 +181,13 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
     lines.append("")
     for n, k in runs:
         pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
-        if len(pair) == 2 and pair["before"]["cpu_node"] > 0:
-            b, f = pair["before"], pair["after"]
-            lines.append(f"- N={n}, {k} per process: after / before = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
-                         f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
+        f = pair.get("after")
+        for base in ("before", "broadcast"):
+            b = pair.get(base)
+            if f and b and b["cpu_node"] > 0 and b["rtf"] > 0 and b["delivered"] > 0:
+                lines.append(f"- N={n}, {k} per process: after / {base} = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
+                             f"world CPU {f['world_cpu_robot'] / max(b['world_cpu_robot'], 1e-9):.2f}, "
+                             f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
     lines.append(f"- Figure: [swarm_scaling.png]({Path(a.png).name}).")
     Path(a.out).write_text("\n".join(lines) + "\n")
     if rows:
