@@ -22,24 +22,19 @@ sys.path.insert(0, str(ROOT))
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState
 from rclpy.serialization import deserialize_message, serialize_message
 
-from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Layer
 from collabots_ros.core.pheromone import Deposit
 from collabots_ros.neighbourhood import Limits
 from collabots_ros.nodes import convert
 from collabots_ros.swarm_key import Freshness, SwarmKey
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_convert import samples  # the same robot messages as the conversion benchmark
+
 KEY = SwarmKey(b"a benchmark swarm key, 32 bytes.")
 
 
 def messages() -> dict:
-    stamp = convert.to_time(12.5)
-    odom = convert.odometry(3, stamp, 1.0, 2.0, 0.7, 0.1, -0.2, 0.3)
-    act = Action(v=0.1, omega=0.0, layer=int(Layer.GUIDED),
-                 state=Advertised(fitness=0.4, best_x=1.0, best_y=1.0, target_x=5.0, target_y=6.0,
-                                  target_radius=0.3, links=(1, 2), heading_vote=0.3))
-    state = convert.robot_state(4, odom, 0.5, act, False)
-    chirp = convert.chirp_msg(5, 0.5, 0.75, ChirpOut(origin=2, seq=8, kind=1, target_x=6.0, target_y=7.0,
-                                                     target_radius=0.5, strength=0.8, hops=1), stamp)
+    stamp, _, _, state, chirp = samples(chirp_kind=1)
     path = list(range(40))  # a 39-hop trail: long for the default 17 x 17 map
     dep = Deposit(deposit_id="4:17", sender="4", edges=list(itertools.pairwise(path)), amounts=[0.9] * 39, hops=39.0)
     deposit = convert.deposit_msg(4, 2.0, 3.0, dep, path, stamp)

@@ -26,15 +26,21 @@ from collabots_ros.neighbourhood import Limits
 from collabots_ros.nodes import convert
 
 
-def cases() -> dict:
+def samples(chirp_kind: int = 0) -> tuple:
+    """(stamp, odometry, action, RobotState, Chirp): one robot's typical messages, for the message benchmarks."""
     stamp = convert.to_time(12.5)
     odom = convert.odometry(3, stamp, 1.0, 2.0, 0.7, 0.1, -0.2, 0.3)
     act = Action(v=0.1, omega=0.0, layer=int(Layer.GUIDED),
                  state=Advertised(fitness=0.4, best_x=1.0, best_y=1.0, target_x=5.0, target_y=6.0,
                                   target_radius=0.3, links=(1, 2), heading_vote=0.3))
     state = convert.robot_state(4, odom, 0.5, act, False)
-    chirp = convert.chirp_msg(5, 0.5, 0.75, ChirpOut(origin=2, seq=8, kind=0, target_x=6.0, target_y=7.0,
+    chirp = convert.chirp_msg(5, 0.5, 0.75, ChirpOut(origin=2, seq=8, kind=chirp_kind, target_x=6.0, target_y=7.0,
                                                      target_radius=0.5, strength=0.8, hops=1), stamp)
+    return stamp, odom, act, state, chirp
+
+
+def cases() -> dict:
+    stamp, odom, act, state, chirp = samples()
     angles = np.linspace(-math.pi, math.pi, 8, endpoint=False)
     scan = convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582)
     lim = Limits()

@@ -25,18 +25,23 @@ def fake(sender, kind, x, y, tx, ty, seq, r=0.3):
     return m
 
 
-@pytest.mark.timeout(120)
-def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+def start_world_and_two_robots(procs, ros_env, *robot_args: str) -> list:
+    """The world of SCENARIO and robots 0 and 1, slowed to a crawl so that they stay within comm_range."""
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p",
                           f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"],
                 env=ros_env)
-    robots = [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
-                                         "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
-                                         "-p", "arena_width:=10.0", "-p", "arena_height:=10.0",
-                                         "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
-                                         "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
-              for i in range(2)]
+    return [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
+                                       "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
+                                       "-p", "arena_width:=10.0", "-p", "arena_height:=10.0", *robot_args,
+                                       "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
+                                       "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
+            for i in range(2)]
+
+
+@pytest.mark.timeout(120)
+def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
+    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    robots = start_world_and_two_robots(procs, ros_env)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     targets: list[tuple[int, float, float]] = []  # (robot, target_x, target_y) of every target_known state
     pos: dict[int, tuple[float, float]] = {}
@@ -161,16 +166,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     key.write_text("the swarm key of this test, 40 characters\n")
     swarm_key = SwarmKey.from_file(key)
     raw = attack_payloads()
-    procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p",
-                          f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"],
-                env=ros_env)
-    robots = [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
-                                         "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
-                                         "-p", "arena_width:=10.0", "-p", "arena_height:=10.0",
-                                         "-p", f"swarm_key_file:={key}", "-p", "swarm_key_window:=2.0",
-                                         "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
-                                         "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
-              for i in range(2)]
+    robots = start_world_and_two_robots(procs, ros_env, "-p", f"swarm_key_file:={key}", "-p", "swarm_key_window:=2.0")
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     targets: list[tuple[int, float, float]] = []
     genuine: list[RobotState] = []  # the robots' own signed states, replayed later
