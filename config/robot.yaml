@@ -77,7 +77,7 @@
     trail_threshold: 2.0
     trail_reach: 1.5
     trail_blocked: 3.0
-    trail_hold: 12.0
+    trail_hold: 30.0
     trail_speed: 0.15
     trail_relay_hops: 3
     assembly_travel_speed: 0.2

@@ -346,8 +346,12 @@ class PerimeterLayer:
             if probe.active:
                 probe.abort()  # someone else's call arrived first: use it
             return None
-        if probe.active and m.claimant is not None and m.claimant.robot_id < m.robot_id:
-            probe.abort()  # two finders at once: the lower id probes, the other makes room
+        if probe.active and any(n.robot_id < m.robot_id and n.layer == int(Layer.PERIMETER) and n.on_target
+                                and not math.isfinite(n.target_x) for n in m.neighbours):
+            # two probers at once: the lower id goes on, the other makes room. A robot merely arriving on
+            # the disc does not stop a probe under way (it waits, _wait): yielding to every lower id that
+            # rolled in restarted the probe up to four times in a run, 60 sim s lost (runtime, perimeter8)
+            probe.abort()
         if not probe.active:
             if not p.on_target or m.claimant is not None:
                 probe.observe(p.x, p.y, p.on_target)

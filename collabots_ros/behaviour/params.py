@@ -76,7 +76,7 @@ class BehaviourParams:
     trail_threshold: float = 2.0  # pheromone above the floor tau_min that makes a link part of a trail
     trail_reach: float = 1.5  # m; a trail this close is gone to when none runs through the own place
     trail_blocked: float = 3.0  # s pressed against an obstacle before the straight line counts as blocked
-    trail_hold: float = 12.0  # s a blocked robot keeps to the trail before its straight line gets a new try
+    trail_hold: float = 30.0  # s at most a blocked robot keeps to the trail (it leaves once nearer the goal)
     trail_speed: float = 0.15  # m/s along a trail
     trail_relay_hops: int = 3  # a heard deposit is relayed to the own neighbours up to this many times
 

@@ -14,8 +14,10 @@ the latest trail it heard (a deposit's path ends at the target: the message says
 Arbitration (Controller.step, after the subsumption layers): the trail takes over from
   - layer 1 (wander) whenever a trail runs within trail_reach: no better cue;
   - layer 2 (light) and layer 3 (a called robot's straight line) only once the straight line is blocked,
-    i.e. the robot has been pressed against an obstacle for trail_blocked s; it keeps to the trail for
-    trail_hold s, then the straight line gets a new try;
+    i.e. the robot has been pressed against an obstacle for trail_blocked s; it keeps to the trail until
+    the trail has brought it one place spacing closer to the goal than where it was blocked (the leave
+    rule of the Bug algorithms: a detour round a wall first leads away from the goal), or for trail_hold
+    s at most; then the straight line gets a new try;
 and never from layers 0, 4 and 5 (protection, the ring, self-assembly). The protection filter still
 has the last word on the trail's command.
 """
@@ -66,7 +68,8 @@ class Stigmergy:
         self.waypoint_since = 0.0
         self.recent: deque[int] = deque(maxlen=12)  # places just left: the walk does not turn back
         self.blocked_for = 0.0  # s pressed against an obstacle (decays while free)
-        self.hold_until = -math.inf  # sim time until which a blocked robot keeps to the trail
+        self.hold_until = -math.inf  # sim time until which a blocked robot keeps to the trail at most
+        self.leave_within = math.inf  # ... or until it is this close to the goal (m; inf: no goal known)
         self.active = False  # the trail's command won this tick
         self.last_t = math.nan
         self.counters = TrailCounters()
@@ -145,16 +148,20 @@ class Stigmergy:
             self.blocked_for = max(0.0, self.blocked_for - 0.5 * dt)  # sliding along a wall is still blocked
         if not prm.trails:
             return None
-        if winner in WHEN_BLOCKED and self.blocked_for >= prm.trail_blocked and p.t >= self.hold_until:
-            self.hold_until = p.t + prm.trail_hold
-            self.blocked_for = 0.0
-            self.counters.blocked += 1
-        if not (winner == int(Layer.WANDER) or (winner in WHEN_BLOCKED and p.t < self.hold_until)):
-            self.waypoint = None
-            return None
         goal = self.heard_goal
         if m.target is not None:
             goal = self.topomap.nearest_place(m.target.x, m.target.y)
+        to_goal = math.inf if goal is None else math.dist((p.x, p.y), self.topomap.position(goal))
+        if winner in WHEN_BLOCKED and self.blocked_for >= prm.trail_blocked and p.t >= self.hold_until:
+            self.hold_until = p.t + prm.trail_hold
+            self.leave_within = to_goal - self.spacing
+            self.blocked_for = 0.0
+            self.counters.blocked += 1
+        if p.t < self.hold_until and math.isfinite(self.leave_within) and to_goal <= self.leave_within:
+            self.hold_until = -math.inf  # past the obstacle: nearer the goal than where it was blocked
+        if not (winner == int(Layer.WANDER) or (winner in WHEN_BLOCKED and p.t < self.hold_until)):
+            self.waypoint = None
+            return None
         here = self.topomap.nearest_place(p.x, p.y)
         if goal is not None and here == goal:
             self.waypoint = None

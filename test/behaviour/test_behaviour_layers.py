@@ -222,3 +222,24 @@ def test_probe_falls_back_to_the_boundary_fit_after_failed_legs():
     assert probe.phase == ProbePhase.DONE
     cx, cy, r = probe.estimate
     assert math.hypot(cx, cy) < 0.02 and abs(r - 0.4) < 0.02
+
+
+def test_a_probe_under_way_goes_on_for_an_arrival_and_stops_for_a_lower_id_prober():
+    from collabots_ros.behaviour.perimeter import TargetProbe
+    layer = PerimeterLayer(P)
+
+    def probing(neighbour):
+        m = Memory(3, probe=TargetProbe(probe_timeout=P.probe_timeout, probe_max_chord=P.probe_max_chord))
+        layer.propose(percept(x=0.0, t=0.0, on_target=True), m)  # on the disc, nobody else: starts its probe
+        assert m.probing
+        m.neighbours = [neighbour]
+        m.claimant = neighbour
+        layer.propose(percept(x=0.01, t=0.1, on_target=True), m)
+        return m.probing
+
+    # a lower id that only rolled onto the disc (guided search, no estimate) waits for this probe's call
+    assert probing(Neighbour(robot_id=1, x=0.2, y=0.0, on_target=True, layer=int(Layer.GUIDED)))
+    # a lower id probing too (both started at once): the lower id goes on, this one makes room
+    assert not probing(Neighbour(robot_id=1, x=0.2, y=0.0, on_target=True, layer=int(Layer.PERIMETER)))
+    # a higher id probing: this one goes on
+    assert probing(Neighbour(robot_id=5, x=0.2, y=0.0, on_target=True, layer=int(Layer.PERIMETER)))

@@ -94,9 +94,21 @@ def test_light_and_a_called_robot_keep_their_straight_line_until_it_is_blocked()
                 assert t < prm.trail_blocked + 0.05  # not before it has been pressed trail_blocked s
         assert took is not None and t == pytest.approx(prm.trail_blocked, abs=0.15)
         assert s2.counters.blocked == 1
-        # it keeps to the trail for trail_hold s even once free, then the straight line gets a new try
+        # it keeps to the trail even once free, while the detour leads away from the goal (2.5 m away when
+        # blocked; 3.2 m up at the opening) ...
         assert s2.propose(percept(2.5, 1.2, t=t + 1.0), m, winner) is not None
-        assert s2.propose(percept(2.5, 1.2, t=t + prm.trail_hold + 0.1), m, winner) is None
+        assert s2.propose(percept(2.5, 3.0, t=t + 20.0), m, winner) is not None
+        # ... until the trail has brought it one spacing nearer the goal than where it was blocked (1.6 m)
+        assert s2.propose(percept(4.5, 2.5, t=t + 22.0), m, winner) is None
+        assert s2.propose(percept(4.5, 2.5, t=t + 22.1), m, winner) is None  # the straight line again
+        # at most trail_hold s, even if the trail never gets it nearer
+        s3 = Stigmergy(prm, topomap, table, np.random.default_rng(2), SPACING)
+        t = 0.0
+        while s3.counters.blocked == 0:
+            t += 0.1
+            s3.propose(percept(2.5, 1.0, t=t, ranges=wall_ahead()), m, winner)
+        assert s3.propose(percept(2.5, 3.0, t=t + prm.trail_hold - 0.1), m, winner) is not None
+        assert s3.propose(percept(2.5, 3.0, t=t + prm.trail_hold + 0.1), m, winner) is None
 
 
 def test_never_over_the_ring_protection_or_self_assembly_and_not_when_switched_off():
