@@ -14,7 +14,7 @@ demo: setup
 
 # pytest exits 5 when it collects nothing: that is reported, not treated as a crash
 test: setup
-	@$(PY) -m pytest test -q -p no:cacheprovider; rc=$$?; \
+	@$(PY) -m pytest test -q -p no:cacheprovider --durations=20; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "no tests collected"; rc=0; fi; exit $$rc
 
 bench: setup

@@ -40,6 +40,7 @@ __all__ = ["Stigmergy", "TrailCounters"]
 
 # layers the trail may take over from (see the module docstring); wander always, 2 and 3 when blocked
 WHEN_BLOCKED = (int(Layer.GUIDED), int(Layer.CONGREGATE))
+BODY_SLACK = 0.08  # m beyond a heard robot's radius within which a ray hit is that robot (odometry noise, latency)
 
 
 @dataclass
@@ -127,13 +128,19 @@ class Stigmergy:
                            prm.trail_beta, self.rng, h=h, unit=unit)
 
     # ---- arbitration ----------------------------------------------------------------------------
-    def _pressed(self, p: Perception) -> bool:
-        """An obstacle (a ray, not a heard robot) close ahead: the straight line is in the way."""
+    def _pressed(self, p: Perception, m: Memory) -> bool:
+        """An obstacle close ahead that no heard robot explains: the straight line is in the way. Rays see
+        robot bodies too; a crowd round the target is not a wall (counted as one, robots congregating there
+        were handed to the trail and walked off the call, out of chirp range: perimeter8 over the runtime)."""
         prm = self.params
         near = 2.0 * prm.avoid_distance + prm.robot_radius
+        bodies = [(n.x + n.vx * (p.t - n.stamp), n.y + n.vy * (p.t - n.stamp)) for n in m.neighbours]
+        explained = prm.robot_radius + BODY_SLACK
         for rng, ang in zip(p.ranges.tolist(), p.ray_angles.tolist()):
             if math.isfinite(rng) and rng < near and abs(ang) <= prm.safety_cone:
-                return True
+                hx, hy = p.x + rng * math.cos(p.yaw + ang), p.y + rng * math.sin(p.yaw + ang)
+                if not any(math.hypot(hx - bx, hy - by) <= explained for bx, by in bodies):
+                    return True
         return False
 
     def propose(self, p: Perception, m: Memory, winner: int) -> Wish | None:
@@ -142,7 +149,7 @@ class Stigmergy:
         dt = 0.0 if math.isnan(self.last_t) else max(0.0, p.t - self.last_t)
         self.last_t = p.t
         self.active = False
-        if self._pressed(p):
+        if self._pressed(p, m):
             self.blocked_for += dt
         else:
             self.blocked_for = max(0.0, self.blocked_for - 0.5 * dt)  # sliding along a wall is still blocked

@@ -111,6 +111,29 @@ def test_light_and_a_called_robot_keep_their_straight_line_until_it_is_blocked()
         assert s3.propose(percept(2.5, 3.0, t=t + prm.trail_hold + 0.1), m, winner) is None
 
 
+def test_a_crowd_of_heard_robots_ahead_is_not_a_blocked_straight_line():
+    from collabots_ros.behaviour.perception import Neighbour
+    prm, topomap, table, _ = world()
+    lay(topomap, table)
+    # the ray straight ahead hits at 0.15 m: a heard robot's body centred 0.08 m behind that surface
+    m = Memory(robot_id=7, target=TargetEstimate(5.0, 1.0, 0.5, 0.0),
+               neighbours=[Neighbour(robot_id=3, x=2.5 + 0.15 + 0.08, y=1.0, stamp=0.0)])
+    s = Stigmergy(prm, topomap, table, np.random.default_rng(2), SPACING)
+    t = 0.0
+    while t < 2 * prm.trail_blocked:
+        t += 0.1
+        m.neighbours[0].stamp = t
+        assert s.propose(percept(2.5, 1.0, t=t, ranges=wall_ahead()), m, int(Layer.CONGREGATE)) is None
+    assert s.counters.blocked == 0
+    # the same ray hit with nobody heard there is an obstacle: handed over after trail_blocked s
+    m.neighbours = []
+    took, t0 = None, t
+    while took is None and t < t0 + 2 * prm.trail_blocked:
+        t += 0.1
+        took = s.propose(percept(2.5, 1.0, t=t, ranges=wall_ahead()), m, int(Layer.CONGREGATE))
+    assert took is not None and s.counters.blocked == 1
+
+
 def test_never_over_the_ring_protection_or_self_assembly_and_not_when_switched_off():
     _, topomap, table, s = world()
     lay(topomap, table)
