@@ -46,11 +46,12 @@ CASES: list[tuple[str, dict, dict]] = [  # (name, ACOParams overrides, Pheromone
     ("no step cap", {"step_cap": 0.0}, {}),
     ("no shortcut local search", {"shortcut": False}, {}),
     ("no tube local search", {"tube": 0}, {}),
-    ("paper literal (all seven off)", {"literal": True}, {}),
+    ("no length bound", {"bound": 0.0}, {}),
+    ("paper literal (all eight off)", {"literal": True}, {}),
     ("evaporation off", {}, {"evaporation": False}),
     ("limiting+smoothing off", {}, {"limiting": False}),
 ]
-QUICK_CASES = ["adapted (defaults)", "no tube local search", "paper literal (all seven off)"]
+QUICK_CASES = ["adapted (defaults)", "no length bound", "paper literal (all eight off)"]
 
 
 def scen_path(name: str) -> Path:
@@ -144,6 +145,7 @@ def run_pair(task: tuple) -> dict:
         "arrived": sum(x.arrived for x in st) / n,
         "dead": sum(x.dead_ends for x in st) / n,
         "cap": sum(x.length_capped for x in st) / n,
+        "bound": sum(x.bounded for x in st) / n,
         "max_tau": max((x.max_tau for x in st), default=math.nan),
     }
 
@@ -295,12 +297,13 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
         "within 5 % (median over pairs that converge). CPU: one colony iteration (process time / "
         "iterations, stats included) over one run of the core's Dijkstra (`shortest_path`, stops at the "
         "goal, median of 5, in the same process just before) on the same pair; median over pairs. "
-        "Ants: shares of all ant walks (arrived, died in a dead end, stopped by the move budget)."),
+        "Ants: shares of all ant walks (arrived, died in a dead end, stopped by the move budget, ended by "
+        "the length bound: path so far + straight line left >= bound x the best length)."),
         "",
         ("| map | kind | size | places | optimal lengths | within 5 % | trail / optimum (worst) "
         "| converged (median it.) | iteration CPU ms | Dijkstra CPU ms | iteration / Dijkstra | arrived "
-        "| dead ends | length cap |"),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| dead ends | length cap | bound |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, _ in maps:
         res, inf = per_case[head][name], info[name]
@@ -311,7 +314,7 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
             f"| {1e3 * nanmed([r['cpu'] for r in res]):.2f} | {1e3 * nanmed([r['dij'] for r in res]):.2f} "
             f"| {nanmed([r['cost'] for r in res]):.2f} "
             f"| {np.mean([r['arrived'] for r in res]):.0%} | {np.mean([r['dead'] for r in res]):.0%} "
-            f"| {np.mean([r['cap'] for r in res]):.0%} |")
+            f"| {np.mean([r['cap'] for r in res]):.0%} | {np.mean([r['bound'] for r in res]):.0%} |")
     bad = [n for n, _ in maps if info[n]["mismatch"]]
     lines += ["", "The core's Dijkstra matched the .scen optimal length on every pair." if not bad else
               f"Dijkstra differs from the .scen optimum on: {', '.join(bad)}.", ""]

@@ -11,7 +11,8 @@ The colony walks all its ants at once over padded neighbour arrays (TopologicalM
 tau^alpha * eta^beta is one array per iteration, a step is a handful of numpy operations for every ant.
 Adaptations for maps larger than a few dozen places (each switchable; docs/paper.md has the
 measurements): ants backtrack at dead ends, aging by normalised hops, the progress heuristic, an
-elitist (best-so-far) deposit, a step cap relative to the best trail.
+elitist (best-so-far) deposit, a step cap relative to the best trail, a length bound from the best
+length (a walk that can no longer come close to the best ends), local search on the paths found.
 """
 from __future__ import annotations
 
@@ -81,6 +82,7 @@ class ACOParams:
     step_cap: float = 3.0  # once a trail is known an ant gives up after step_cap x its hops (0: never)
     shortcut: bool = True  # local search on every arrival: jump to a later place of its path over one link
     tube: int = 1  # local search on the iteration's best: shortest path within this many links of it (0: off)
+    bound: float = 1.5  # an ant ends once its path weight + h(current) reaches bound x the best length (0: never)
 
     def __post_init__(self) -> None:
         if not (self.alpha >= 0.0 and math.isfinite(self.alpha)):
@@ -97,13 +99,15 @@ class ACOParams:
             raise ValueError(f"tube must be an int >= 0 (0: off), got {self.tube!r}")
         if not (self.step_cap == 0.0 or (self.step_cap >= 1.0 and math.isfinite(self.step_cap))):
             raise ValueError(f"step_cap must be 0 (off) or finite and >= 1, got {self.step_cap}")
+        if not (self.bound == 0.0 or (self.bound >= 1.0 and math.isfinite(self.bound))):
+            raise ValueError(f"bound must be 0 (off) or finite and >= 1, got {self.bound}")
 
     @classmethod
     def literal(cls, **overrides) -> ACOParams:
         """The paper read literally: ants die at dead ends, aging by path length, eta = 1/(w + h(j)),
-        only the iteration's best deposits, no step cap, no local search."""
+        only the iteration's best deposits, no step cap, no length bound, no local search."""
         base = {"backtrack": False, "progress_heuristic": False, "aging_hops": "length", "elitist": False,
-                "step_cap": 0.0, "shortcut": False, "tube": 0}
+                "step_cap": 0.0, "shortcut": False, "tube": 0, "bound": 0.0}
         base.update(overrides)
         return cls(**base)
 
@@ -311,6 +315,7 @@ class IterationStats:
     arrived: int = 0  # ants that reached the target
     dead_ends: int = 0  # ants that died in a dead end (backtrack off) or backtracked to the source with nothing left
     length_capped: int = 0  # ants stopped by the move budget (max_steps, or step_cap x the best trail's hops)
+    bounded: int = 0  # ants ended by the length bound (path weight + h >= bound x the best length)
     backtracks: int = 0  # backward moves of all ants (each one a dead end survived)
     max_tau: float = 0.0  # strongest pheromone on the map after this iteration's deposits
 
@@ -337,7 +342,7 @@ class ColonyRun:
 
 @dataclass
 class _Walk:
-    status: np.ndarray  # per ant: 1 arrived, 2 dead end, 3 length cap
+    status: np.ndarray  # per ant: 1 arrived, 2 dead end, 3 length cap, 4 bound
     stack: np.ndarray  # (ants, n) places of each ant's path, first `depth` valid
     hop_weight: np.ndarray  # (ants, n) weight of the hop into stack[a, k]
     depth: np.ndarray
@@ -350,7 +355,7 @@ class _Walk:
         return float(self.hop_weight[a, 1:self.depth[a]].sum())
 
 
-ARRIVED, DEAD_END, LENGTH_CAP = 1, 2, 3
+ARRIVED, DEAD_END, LENGTH_CAP, BOUND = 1, 2, 3, 4
 
 
 class AntColony:
@@ -375,6 +380,8 @@ class AntColony:
         self.hop_unit = min(weights) if weights else 1.0
         self._eta_key: tuple | None = None
         self._eta_pow: np.ndarray | None = None
+        self._h_key: tuple | None = None
+        self._h: np.ndarray | None = None
         self._tube_seen: dict[tuple[int, ...], list[int]] = {}
         self._tube_adj = None
 
@@ -404,6 +411,19 @@ class AntColony:
         p = self.params
         return self.hop_unit if (p.progress_heuristic and p.goal_heuristic) else None
 
+    def remaining_array(self, target: int) -> np.ndarray:
+        """h of every place as an array (zeros when the goal heuristic is off), cached per target."""
+        key = (target, self.topomap.n_places, self.params.goal_heuristic)
+        if self._h_key != key:
+            n = self.topomap.n_places
+            if self.params.goal_heuristic:
+                xy = np.asarray([self.topomap.position(i) for i in range(n)], dtype=float)
+                self._h = np.hypot(*(xy - np.asarray(self.topomap.position(target))).T)
+            else:
+                self._h = np.zeros(n)
+            self._h_key = key
+        return self._h
+
     # ---- vectorised choice ----------------------------------------------------------------------
     def eta_power(self, target: int, beta: float) -> np.ndarray:
         """eta_ij^beta for every (place, neighbour slot), each row scaled to max 1 (P is per row)."""
@@ -414,8 +434,7 @@ class AntColony:
         w = adj.weight
         valid = adj.nbr >= 0
         if self.params.goal_heuristic:
-            xy = np.asarray([self.topomap.position(i) for i in range(self.topomap.n_places)], dtype=float)
-            h = np.hypot(*(xy - np.asarray(self.topomap.position(target))).T)
+            h = self.remaining_array(target)
             effort = w + np.where(valid, h[np.maximum(adj.nbr, 0)], 0.0)
             if self.unit is not None:
                 effort = np.maximum(effort - h[:, None], 0.0) + self.unit
@@ -443,109 +462,116 @@ class AntColony:
             tau = tau ** alpha
         return tau * self.eta_power(target, beta)
 
-    def _walk(self, source: int, target: int, weights: np.ndarray, n_ants: int, max_moves: int) -> _Walk:
+    def _walk(self, source: int, target: int, weights: np.ndarray, n_ants: int, max_moves: int,
+              limit: float = math.inf) -> _Walk:
         """All ants step at once; a move samples P ~ weights over the untried neighbours by an exponential
         race (argmax w_k / E_k with E_k ~ Exp(1) picks k with probability w_k / sum w), so a step is a
-        handful of array operations and the random numbers come in blocks."""
+        handful of array operations and the random numbers come in blocks. An ant whose path weight g
+        plus h(current) reaches `limit` ends there (BOUND): it can no longer arrive under the limit.
+        The state of walking ants is kept compact (one entry per walking ant), so a step touches only them."""
         adj = self.topomap.adjacency()
-        nbr, wgt = adj.nbr, adj.weight
-        n, k = nbr.shape
-        nbr_safe = np.where(nbr >= 0, nbr, n)
-        open_ = np.ones((n_ants, n + 1))  # 1: not yet entered; column n (the padding slot) never open
-        open_[:, n] = 0.0
-        open_[:, source] = 0.0
+        nbr_safe, wgt = adj.nbr_padded, adj.weight
+        n, k = nbr_safe.shape
+        width = n + 1
+        open_ = np.ones(n_ants * width)  # open_[a * width + j] = 1: ant a has not entered j; j = n is padding
+        open_[n::width] = 0.0
+        open_[source::width] = 0.0
         stack = np.empty((n_ants, n), dtype=np.int64)
         hop_w = np.zeros((n_ants, n))
         stack[:, 0] = source
         depth = np.ones(n_ants, dtype=np.int64)
-        cur = np.full(n_ants, source, dtype=np.int64)
         status = np.zeros(n_ants, dtype=np.int64)
         backtracks = 0
         if source == target:
             status[:] = ARRIVED
             return _Walk(status, stack, hop_w, depth, 0)
-        act = np.arange(n_ants)
+        # one test ends both arrivals and bounded ants: reach = h, +inf at the target
+        reach = np.append(self.remaining_array(target), 0.0)
+        reach[target] = math.inf
+        act = np.arange(n_ants)  # ant of each walking slot
+        base = act * width
+        c = np.full(n_ants, source, dtype=np.int64)
+        d = np.ones(n_ants, dtype=np.int64)
+        g = np.zeros(n_ants)
         ar = np.arange(n_ants)
         block = 64
-        race = None
+        inv_race = None
         for step in range(max_moves):
-            if act.size == 0:
+            m = act.size
+            if m == 0:
                 break
             t = step % block
             if t == 0:
-                race = np.maximum(self.rng.standard_exponential((block, n_ants, k)), 1e-300)
-            m, walking = act.size, act
-            c = cur[act]
+                inv_race = 1.0 / np.maximum(self.rng.standard_exponential((block, n_ants, k)), 1e-300)
             nb = nbr_safe[c]
-            key = weights[c] * open_[act[:, None], nb] / race[t, :m]
+            key = weights[c] * open_[base[:, None] + nb] * inv_race[t, :m]
             pick = key.argmax(axis=1)
             r = ar[:m]
-            moving = key[r, pick] > 0.0
-            changed = False
-            if not moving.all():
-                stuck = act[~moving]
-                act, c, pick, nb, r = act[moving], c[moving], pick[moving], nb[moving], r[:int(moving.sum())]
+            mv = slice(None)
+            dead = None
+            if not key[r, pick].all():  # some ant has no untried neighbour
+                stuck = key[r, pick] == 0.0
+                mv = np.flatnonzero(~stuck)
+                si = np.flatnonzero(stuck)
                 if self.params.backtrack:
-                    backtracks += stuck.size
-                    depth[stuck] -= 1
-                    out = depth[stuck] == 0  # backed up past the source: nothing left to try
-                    status[stuck[out]] = DEAD_END
-                    back = stuck[~out]
-                    cur[back] = stack[back, depth[back] - 1]
+                    backtracks += si.size
+                    d[si] -= 1  # pop the dead end; it stays tabu
+                    a_s = act[si]
+                    g[si] -= hop_w[a_s, d[si]]
+                    dead = stuck & (d == 0)  # backed up past the source: nothing left to try
+                    live = ~dead[si]
+                    c[si[live]] = stack[a_s[live], d[si[live]] - 1]
                 else:
-                    status[stuck] = DEAD_END
-                changed = True
-            if act.size:
-                nxt = nb[r, pick]
-                d = depth[act]
-                stack[act, d] = nxt
-                hop_w[act, d] = wgt[c, pick]
-                depth[act] = d + 1
-                open_[act, nxt] = 0.0
-                cur[act] = nxt
-                done = nxt == target
-                if done.any():
-                    status[act[done]] = ARRIVED
-                    changed = True
-            if changed:
-                act = walking[status[walking] == 0]
+                    dead = stuck
+            am, cm, pm, dm = act[mv], c[mv], pick[mv], d[mv]
+            nx = nb[r[mv], pm]
+            hw = wgt[cm, pm]
+            stack[am, dm] = nx
+            hop_w[am, dm] = hw
+            d[mv] = dm + 1
+            g[mv] += hw
+            open_[base[mv] + nx] = 0.0
+            c[mv] = nx
+            stop = g + reach[c] >= limit
+            if dead is not None:
+                stop |= dead
+            if stop.any():
+                fin = act[stop]
+                status[fin] = np.where(c[stop] == target, ARRIVED, BOUND)
+                if dead is not None:
+                    status[act[dead]] = DEAD_END
+                depth[fin] = d[stop]
+                keep = ~stop
+                act, base, c, d, g = act[keep], base[keep], c[keep], d[keep], g[keep]
         status[act] = LENGTH_CAP
+        depth[act] = d
         return _Walk(status, stack, hop_w, depth, backtracks)
 
     def _greedy(self, source: int, target: int, tau: np.ndarray) -> tuple[list[int], float]:
-        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index. Each place's
-        favourite is found for the whole map at once; only where it was already passed is the row
-        searched again."""
+        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index; only the rows of
+        the places it passes are read."""
         adj = self.topomap.adjacency()
-        valid = adj.nbr >= 0
-        t = np.where(valid, tau[np.maximum(adj.edge, 0)], -np.inf)
-        cand = valid & (t == t.max(axis=1, keepdims=True))
-        w = np.where(cand, adj.weight, np.inf)
-        cand &= w == w.min(axis=1, keepdims=True)
-        slot = np.where(cand, -adj.nbr, np.iinfo(np.int64).min).argmax(axis=1)
-        rows = np.arange(len(slot))
-        fav = adj.nbr[rows, slot].tolist()
-        fav_w = adj.weight[rows, slot].tolist()
         nbr_rows, w_rows = adj.rows
+        e_rows = adj.edge_rows
+        tl = tau.tolist()
         path, seen, cur = [source], {source}, source
         total = 0.0
         while cur != target:
-            j, wj = fav[cur], fav_w[cur]
-            if j < 0 or j in seen:
-                best = None
-                for jj, ww, e in zip(nbr_rows[cur], w_rows[cur], adj.edge[cur].tolist()):
-                    if jj < 0 or jj in seen:
-                        continue
-                    key = (tau[e], -ww, -jj)
-                    if best is None or key > best[0]:
-                        best = (key, jj, ww)
-                if best is None:
-                    return [], math.inf
-                _, j, wj = best
-            path.append(j)
-            seen.add(j)
-            total += wj
-            cur = j
+            bt, bw, bj = -math.inf, math.inf, -1
+            for j, w, e in zip(nbr_rows[cur], w_rows[cur], e_rows[cur]):
+                if j < 0:  # padding comes last in a row
+                    break
+                if j in seen:
+                    continue
+                te = tl[e]
+                if te > bt or (te == bt and (w < bw or (w == bw and j < bj))):
+                    bt, bw, bj = te, w, j
+            if bj < 0:
+                return [], math.inf
+            path.append(bj)
+            seen.add(bj)
+            total += bw
+            cur = bj
         return path, total
 
     def _branching(self, trail: list[int], weights: np.ndarray, lam: float = 0.05) -> float:
@@ -586,7 +612,8 @@ class AntColony:
 
     def construct(self, source: int, target: int, alpha: float, beta: float) -> list[int] | None:
         """One ant's walk; None if it dies in a dead end or runs out of moves."""
-        walk = self._walk(source, target, self.choice_weights(target, alpha, beta), 1, self._max_moves())
+        walk = self._walk(source, target, self.choice_weights(target, alpha, beta), 1, self._max_moves(),
+                          self._limit())
         return walk.path(0) if walk.status[0] == ARRIVED else None
 
     def _max_moves(self) -> int:
@@ -594,6 +621,13 @@ class AntColony:
         if self.params.step_cap and self.best_path:
             cap = min(cap, max(1, math.ceil(self.params.step_cap * (len(self.best_path) - 1))))
         return cap
+
+    def _limit(self) -> float:
+        """Where the length bound ends a walk: bound x the best length (a sampled path that long, even
+        straightened by the local search, rarely beats the best; inf while none is known or bound is 0)."""
+        if not (self.params.bound and self.best_path):
+            return math.inf
+        return self.params.bound * self.best_length
 
     def run(self, source: int, target: int, n_ants: int, iterations: int) -> ColonyRun:
         if n_ants < 1 or iterations < 0:
@@ -608,7 +642,7 @@ class AntColony:
             alpha = self.alpha
             if weights is None or alpha != w_alpha:
                 weights, w_alpha = self.choice_weights(target, alpha, beta), alpha
-            walk = self._walk(source, target, weights, n_ants, self._max_moves())
+            walk = self._walk(source, target, weights, n_ants, self._max_moves(), self._limit())
             found = [(walk.length(a), walk.path(a)) for a in np.flatnonzero(walk.status == ARRIVED)]
             arrived = len(found)
             self.table.evaporate()
@@ -652,6 +686,7 @@ class AntColony:
                     arrived=arrived,
                     dead_ends=int(np.count_nonzero(walk.status == DEAD_END)),
                     length_capped=int(np.count_nonzero(walk.status == LENGTH_CAP)),
+                    bounded=int(np.count_nonzero(walk.status == BOUND)),
                     backtracks=walk.backtracks,
                     max_tau=float(tau.max()) if tau.size else self.table.params.tau_min,
                 )

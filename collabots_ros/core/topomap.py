@@ -43,6 +43,16 @@ class Adjacency:
         """nbr and weight as nested lists: a Python loop over them (a Dijkstra) is faster than over arrays."""
         return self.nbr.tolist(), self.weight.tolist()
 
+    @cached_property
+    def edge_rows(self) -> list[list[int]]:
+        """edge as nested lists, beside `rows` (the greedy read-out walks them in Python)."""
+        return self.edge.tolist()
+
+    @cached_property
+    def nbr_padded(self) -> np.ndarray:
+        """nbr with the padding pointing at place n: an index into per-place arrays of length n + 1."""
+        return np.where(self.nbr >= 0, self.nbr, len(self.nbr))
+
     @classmethod
     def build(cls, topomap: TopologicalMap) -> Adjacency:
         n = topomap.n_places

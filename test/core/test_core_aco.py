@@ -193,6 +193,45 @@ def test_backtracking_ants_survive_dead_ends_and_stats_say_why_ants_fail():
     assert st.arrived + st.length_capped == 400 and st.length_capped == pytest.approx(200, abs=40)
 
 
+def test_length_bound_ends_a_walk_where_path_weight_plus_h_reaches_the_limit():
+    """Dead-end map, target 5 at (0, 2), uniform choice: on the spur, place 1 has g + h = 1 + sqrt 5
+    and place 2 has 2 + sqrt 8; on the way to the target g + h is 2 at every place."""
+    m = _dead_end_map()
+    ap = ACOParams(beta=0.0, elitist=False, shortcut=False, tube=0, step_cap=0.0, bound=1.5)
+    colony = AntColony(m, PheromoneTable(), ap, np.random.default_rng(0))
+    w = colony.choice_weights(5, 1.0, 0.0)
+    for limit, spur in ((1 + math.sqrt(5), [0, 1]), (4.0, [0, 1, 2]), (math.inf, None)):
+        walk = colony._walk(0, 5, w, 200, 100, limit)
+        bounded = np.flatnonzero(walk.status == 4)
+        assert all(walk.path(a) == spur for a in bounded)
+        assert all(walk.path(a) == [0, 4, 5] for a in np.flatnonzero(walk.status == 1))
+        assert (bounded.size == pytest.approx(100, abs=25)) if spur else bounded.size == 0
+    colony.best_path, colony.best_length = [0, 4, 5], 2.0  # limit = 1.5 x 2 = 3 < 1 + sqrt 5
+    st = colony.run(0, 5, 400, 1).stats[0]
+    assert st.arrived + st.bounded == 400 and st.bounded == pytest.approx(200, abs=40) and st.backtracks == 0
+    off = AntColony(m, PheromoneTable(), ACOParams(beta=0.0, elitist=False, shortcut=False, tube=0,
+                                                   step_cap=0.0, bound=0.0), np.random.default_rng(0))
+    off.best_path, off.best_length = [0, 4, 5], 2.0
+    st = off.run(0, 5, 400, 1).stats[0]
+    assert st.arrived == 400 and st.bounded == 0 and st.backtracks > 0
+
+
+def test_array_greedy_read_out_is_greedy_trail():
+    m = TopologicalMap.grid(0, 0, 9, 9, 1.0, blocked=lambda x, y: x == 4 and y < 7)
+    t = PheromoneTable()
+    rng = np.random.default_rng(5)
+    colony = AntColony(m, t, ACOParams(), rng)
+    s, g = m.nearest_place(0, 0), m.nearest_place(9, 0)
+    assert colony._greedy(s, g, colony.edge_tau()) == greedy_trail(t, m, s, g)  # all at the floor
+    for _ in range(30):
+        a, b = (int(v) for v in rng.integers(m.n_places, size=2))
+        path, _ = m.shortest_path(a, b)
+        if len(path) >= 2:
+            t.deposit(path, hops=float(rng.integers(0, 4)))
+        got, want = colony._greedy(s, g, colony.edge_tau()), greedy_trail(t, m, s, g)
+        assert got[0] == want[0] and got[1] == pytest.approx(want[1])
+
+
 def test_run_returns_the_trail_and_normalised_aging_deposits_by_hand():
     m = TopologicalMap.grid(0, 0, 5, 0, 1.0)  # a corridor 0 - 1 - ... - 5
     t = PheromoneTable()
@@ -264,7 +303,10 @@ def test_aco_params_validation():
         ACOParams(max_steps=0)
     with pytest.raises(ValueError, match="tube"):
         ACOParams(tube=-1)
+    with pytest.raises(ValueError, match="bound"):
+        ACOParams(bound=0.9)
     assert ACOParams.literal().tube == 0 and ACOParams().tube == 1
+    assert ACOParams.literal().bound == 0.0 and ACOParams().bound == 1.5
 
 
 def test_colony_solves_pairs_of_a_public_benchmark_map():
@@ -282,4 +324,5 @@ def test_colony_solves_pairs_of_a_public_benchmark_map():
         run = colony.run(m.place_at_cell(*s.start), m.place_at_cell(*s.goal), 10, 40)
         print(f"optimal {s.optimal:.2f}: trail {run.trail_length:.2f}")
         assert run.trail_length <= 1.05 * s.optimal
-        assert run.stats[-1].arrived == 10
+        last = run.stats[-1]  # no ant is lost: each arrives or is ended by the length bound
+        assert last.arrived >= 1 and last.arrived + last.bounded == 10
