@@ -7,6 +7,7 @@ weight, the quantity every search here minimises, is length * cost. Dijkstra is 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -164,8 +165,8 @@ class TopologicalMap:
             raise ValueError(f"spacing must be finite and > 0, got {spacing}")
         if not (x_max >= x_min and y_max >= y_min):
             raise ValueError("grid bounds must satisfy x_min <= x_max and y_min <= y_max")
-        nx = int(math.floor((x_max - x_min) / spacing + 1e-9)) + 1
-        ny = int(math.floor((y_max - y_min) / spacing + 1e-9)) + 1
+        nx = math.floor((x_max - x_min) / spacing + 1e-9) + 1
+        ny = math.floor((y_max - y_min) / spacing + 1e-9) + 1
         free = np.ones((ny, nx), dtype=bool)
         if blocked is not None:
             for gy in range(ny):
@@ -321,7 +322,7 @@ class TopologicalMap:
         """Sum of link weights along a place sequence; inf if a hop is blocked or missing."""
         nodes = list(path)
         total = 0.0
-        for a, b in zip(nodes, nodes[1:]):
+        for a, b in itertools.pairwise(nodes):
             if not self.has_link(a, b):
                 return math.inf
             total += self.weight(a, b)

@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from collabots_ros.core.aco import (
-    AlphaSchedule,
     ACOParams,
+    AlphaSchedule,
     branching_factor,
     choice_probabilities,
     choose_next,
@@ -177,7 +177,7 @@ def _dead_end_map():
 def test_backtracking_ants_survive_dead_ends_and_stats_say_why_ants_fail():
     m = _dead_end_map()
     # no heuristic, the spur and the way on equally likely: half the ants enter the spur
-    ap = dict(goal_heuristic=False, beta=0.0, elitist=False, shortcut=False, step_cap=0.0)
+    ap = {"goal_heuristic": False, "beta": 0.0, "elitist": False, "shortcut": False, "step_cap": 0.0}
     dying = AntColony(m, PheromoneTable(), ACOParams(backtrack=False, **ap), np.random.default_rng(0))
     st = dying.run(0, 5, 400, 1).stats[0]
     assert st.arrived + st.dead_ends == 400 and st.length_capped == 0 and st.backtracks == 0
