@@ -343,8 +343,8 @@ class ColonyRun:
 @dataclass
 class _Walk:
     status: np.ndarray  # per ant: 1 arrived, 2 dead end, 3 length cap, 4 bound
-    stack: np.ndarray  # (ants, n) places of each ant's path, first `depth` valid
-    hop_weight: np.ndarray  # (ants, n) weight of the hop into stack[a, k]
+    stack: np.ndarray  # (ants, min(n, moves + 1)) places of each ant's path, first `depth` valid
+    hop_weight: np.ndarray  # (ants, like stack) weight of the hop into stack[a, k]
     depth: np.ndarray
     backtracks: int
 
@@ -470,14 +470,16 @@ class AntColony:
         plus h(current) reaches `limit` ends there (BOUND): it can no longer arrive under the limit.
         The state of walking ants is kept compact (one entry per walking ant), so a step touches only them."""
         adj = self.topomap.adjacency()
-        nbr_safe, wgt = adj.nbr_padded, adj.weight
+        nbr_safe = adj.nbr_padded
         n, k = nbr_safe.shape
+        nbr_flat, wgt_flat = nbr_safe.ravel(), adj.weight.ravel()
         width = n + 1
+        cols = min(n, max_moves + 1)  # a path holds at most one place per move
         open_ = np.ones(n_ants * width)  # open_[a * width + j] = 1: ant a has not entered j; j = n is padding
         open_[n::width] = 0.0
         open_[source::width] = 0.0
-        stack = np.empty((n_ants, n), dtype=np.int64)
-        hop_w = np.zeros((n_ants, n))
+        stack = np.empty((n_ants, cols), dtype=np.int64)
+        hop_w = np.zeros((n_ants, cols))
         stack[:, 0] = source
         depth = np.ones(n_ants, dtype=np.int64)
         status = np.zeros(n_ants, dtype=np.int64)
@@ -485,15 +487,16 @@ class AntColony:
         if source == target:
             status[:] = ARRIVED
             return _Walk(status, stack, hop_w, depth, 0)
+        stack_flat, hop_flat = stack.ravel(), hop_w.ravel()
         # one test ends both arrivals and bounded ants: reach = h, +inf at the target
         reach = np.append(self.remaining_array(target), 0.0)
         reach[target] = math.inf
         act = np.arange(n_ants)  # ant of each walking slot
-        base = act * width
+        base = act * width  # its row in open_
+        at = act * cols + 1  # where its next place goes in stack_flat
         c = np.full(n_ants, source, dtype=np.int64)
-        d = np.ones(n_ants, dtype=np.int64)
         g = np.zeros(n_ants)
-        ar = np.arange(n_ants)
+        row_k = np.arange(n_ants) * k
         block = 64
         inv_race = None
         for step in range(max_moves):
@@ -503,32 +506,33 @@ class AntColony:
             t = step % block
             if t == 0:
                 inv_race = 1.0 / np.maximum(self.rng.standard_exponential((block, n_ants, k)), 1e-300)
-            nb = nbr_safe[c]
-            key = weights[c] * open_[base[:, None] + nb] * inv_race[t, :m]
+            key = weights[c]
+            key *= open_[base[:, None] + nbr_safe[c]]
+            key *= inv_race[t, :m]
             pick = key.argmax(axis=1)
-            r = ar[:m]
+            top = key.ravel()[row_k[:m] + pick]
             mv = slice(None)
             dead = None
-            if not key[r, pick].all():  # some ant has no untried neighbour
-                stuck = key[r, pick] == 0.0
+            if not top.all():  # some ant has no untried neighbour
+                stuck = top == 0.0
                 mv = np.flatnonzero(~stuck)
                 si = np.flatnonzero(stuck)
                 if self.params.backtrack:
                     backtracks += si.size
-                    d[si] -= 1  # pop the dead end; it stays tabu
-                    a_s = act[si]
-                    g[si] -= hop_w[a_s, d[si]]
-                    dead = stuck & (d == 0)  # backed up past the source: nothing left to try
-                    live = ~dead[si]
-                    c[si[live]] = stack[a_s[live], d[si[live]] - 1]
+                    at[si] -= 1  # pop the dead end; it stays tabu
+                    g[si] -= hop_flat[at[si]]
+                    dead = stuck & (at == act * cols)  # backed up past the source: nothing left to try
+                    live = si[~dead[si]]
+                    c[live] = stack_flat[at[live] - 1]
                 else:
                     dead = stuck
-            am, cm, pm, dm = act[mv], c[mv], pick[mv], d[mv]
-            nx = nb[r[mv], pm]
-            hw = wgt[cm, pm]
-            stack[am, dm] = nx
-            hop_w[am, dm] = hw
-            d[mv] = dm + 1
+            slot = c[mv] * k + pick[mv]
+            nx = nbr_flat[slot]
+            hw = wgt_flat[slot]
+            am = at[mv]
+            stack_flat[am] = nx
+            hop_flat[am] = hw
+            at[mv] = am + 1
             g[mv] += hw
             open_[base[mv] + nx] = 0.0
             c[mv] = nx
@@ -540,11 +544,11 @@ class AntColony:
                 status[fin] = np.where(c[stop] == target, ARRIVED, BOUND)
                 if dead is not None:
                     status[act[dead]] = DEAD_END
-                depth[fin] = d[stop]
+                depth[fin] = at[stop] - fin * cols
                 keep = ~stop
-                act, base, c, d, g = act[keep], base[keep], c[keep], d[keep], g[keep]
+                act, base, at, c, g = act[keep], base[keep], at[keep], c[keep], g[keep]
         status[act] = LENGTH_CAP
-        depth[act] = d
+        depth[act] = at - act * cols
         return _Walk(status, stack, hop_w, depth, backtracks)
 
     def _greedy(self, source: int, target: int, tau: np.ndarray) -> tuple[list[int], float]:
