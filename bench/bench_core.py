@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import platform
 import subprocess
 import sys
@@ -122,8 +123,6 @@ def machine() -> str:
         model = next((ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")), "?")
     except OSError:
         model = "?"
-    import os
-
     return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
 
 
@@ -134,12 +133,14 @@ def main() -> None:
     ap.add_argument("--pso-seeds", type=int, default=7)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_core.md"))
     args = ap.parse_args()
-    print(f"machine: {machine()}", flush=True)
+    load0 = os.getloadavg()
+    print(f"machine: {machine()}; load {load0[0]:.2f}", flush=True)
     t0 = time.perf_counter()
     aco = bench_aco(args.seeds, args.iterations)
     pso = bench_pso(args.pso_seeds, 30, 30, 300)
     text = "\n".join(
-        ["## Swarm core (bench/bench_core.py)", "", f"Machine: {machine()}.", ""]
+        ["## Swarm core (bench/bench_core.py)", "",
+         f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end.", ""]
         + aco + [""] + pso
         + ["", f"Total bench time {time.perf_counter() - t0:.0f} s.", ""]
     )
