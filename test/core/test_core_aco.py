@@ -134,7 +134,7 @@ def test_ablation_no_evaporation_no_limiting_stagnates_and_reroutes_worse(result
 
 
 # ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
-from collabots_ros.core.aco import AntColony, ColonyRun, shortcut_path, tube_path  # noqa: E402
+from collabots_ros.core.aco import ARRIVED, BOUND, AntColony, ColonyRun, shortcut_path, tube_path  # noqa: E402
 
 
 def test_vectorised_choice_weights_are_the_rule_of_choice_probabilities():
@@ -202,9 +202,9 @@ def test_length_bound_ends_a_walk_where_path_weight_plus_h_reaches_the_limit():
     w = colony.choice_weights(5, 1.0, 0.0)
     for limit, spur in ((1 + math.sqrt(5), [0, 1]), (4.0, [0, 1, 2]), (math.inf, None)):
         walk = colony._walk(0, 5, w, 200, 100, limit)
-        bounded = np.flatnonzero(walk.status == 4)
+        bounded = np.flatnonzero(walk.status == BOUND)
         assert all(walk.path(a) == spur for a in bounded)
-        assert all(walk.path(a) == [0, 4, 5] for a in np.flatnonzero(walk.status == 1))
+        assert all(walk.path(a) == [0, 4, 5] for a in np.flatnonzero(walk.status == ARRIVED))
         assert (bounded.size == pytest.approx(100, abs=25)) if spur else bounded.size == 0
     colony.best_path, colony.best_length = [0, 4, 5], 2.0  # limit = 1.5 x 2 = 3 < 1 + sqrt 5
     st = colony.run(0, 5, 400, 1).stats[0]
