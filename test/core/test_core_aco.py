@@ -134,7 +134,14 @@ def test_ablation_no_evaporation_no_limiting_stagnates_and_reroutes_worse(result
 
 
 # ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
-from collabots_ros.core.aco import ARRIVED, BOUND, AntColony, ColonyRun, shortcut_path, tube_path  # noqa: E402
+from collabots_ros.core.aco import (  # noqa: E402
+    ARRIVED,
+    BOUND,
+    AntColony,
+    ColonyRun,
+    shortcut_path,
+    tube_path,
+)
 
 
 def test_vectorised_choice_weights_are_the_rule_of_choice_probabilities():
