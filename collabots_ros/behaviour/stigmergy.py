@@ -40,6 +40,9 @@ __all__ = ["Stigmergy", "TrailCounters"]
 
 # layers the trail may take over from (see the module docstring); wander always, 2 and 3 when blocked
 WHEN_BLOCKED = (int(Layer.GUIDED), int(Layer.CONGREGATE))
+# a waypoint counts as reached this close (x the map spacing): 0.5 cut the corners of a trail round a wall's
+# end into the wall (trail_wall in the pybullet harness, 45 seeds: the slowest arrived at 73 sim s at 0.5, at 62 s at 0.3)
+WAYPOINT_REACH = 0.3
 BODY_SLACK = 0.08  # m beyond a heard robot's radius within which a ray hit is that robot (odometry noise, latency)
 
 
@@ -117,14 +120,28 @@ class Stigmergy:
         return best
 
     def choose(self, here: int, goal: int | None) -> int | None:
-        """The next place by the pheromone-heuristic rule (None at a dead end)."""
+        """The next place by the pheromone-heuristic rule (None at a dead end), among the trail's links of
+        `here` when it has any that lead on: a link off the trail toward the goal runs into the walls the
+        map does not have (with every link a candidate, a trail just above trail_level lost about one step
+        in four to the straight line, and a walk that had been pushed back along it found its forward links
+        among the places just left and took the straight line into the wall: trail runtime test, harness)."""
         prm = self.params
         h = unit = None
         if goal is not None:
             gx, gy = self.topomap.position(goal)
             h = lambda j: math.dist(self.topomap.position(j), (gx, gy))
             unit = self.spacing
-        return choose_next(self.table, self.topomap, here, set(self.recent) | {here}, prm.trail_alpha,
+        level = self.trail_level()
+        links = [int(j) for j in self.topomap.neighbours(here)]
+        trail = [j for j in links if j != here and self.table.tau(here, j) > level]
+        back = set(self.recent) | {here}
+        ahead = [j for j in trail if j not in back]
+        if trail and not ahead:  # pushed back along the trail: its links were all walked just now
+            self.recent.clear()
+            ahead = trail
+            back = {here}
+        exclude = back | ({j for j in links if j not in ahead} if ahead else set())
+        return choose_next(self.table, self.topomap, here, exclude, prm.trail_alpha,
                            prm.trail_beta, self.rng, h=h, unit=unit)
 
     # ---- arbitration ----------------------------------------------------------------------------
@@ -182,7 +199,7 @@ class Stigmergy:
         if self.waypoint is not None:
             wx, wy = self.topomap.position(self.waypoint)
             late = p.t - self.waypoint_since > 2.0 * self.spacing / prm.trail_speed  # in an unmapped wall, or pushed off
-            if math.hypot(wx - p.x, wy - p.y) < 0.5 * self.spacing or late:
+            if math.hypot(wx - p.x, wy - p.y) < WAYPOINT_REACH * self.spacing or late:
                 self.recent.append(self.waypoint)
                 self.waypoint = None
         if self.waypoint is None:

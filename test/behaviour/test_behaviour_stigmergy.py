@@ -67,6 +67,24 @@ def test_the_choice_rule_keeps_to_the_trail_past_the_straight_line_to_the_goal()
         bare.choose(here, goal) == path[4] for _ in range(400)) / 400
 
 
+def test_a_walk_pushed_back_along_the_trail_keeps_to_it_and_never_takes_a_link_off_it():
+    _, topomap, table, s = world()
+    path = lay(topomap, table)
+    goal = path[-1]
+    here = path[5]  # (2.5, 2.0) on the way up; the goal lies through the wall to the right
+    # it had walked on to path[6] and path[7] and was pushed back here: its forward links are "just left"
+    s.recent.extend([path[4], path[5], path[6], path[7]])
+    picks = {s.choose(here, goal) for _ in range(200)}
+    assert picks <= {path[4], path[6]}, picks  # trail links only, never the straight line toward the goal
+    assert path[6] in picks
+    s.recent.clear()
+    s.recent.append(path[4])
+    assert {s.choose(here, goal) for _ in range(200)} == {path[6]}  # on along the trail
+    # off the trail's end (no trail link leads on) the rule picks among every link again
+    end = topomap.nearest_place(0.0, 3.5)
+    assert s.choose(end, goal) is not None
+
+
 def test_wander_is_taken_over_near_a_trail_and_not_far_from_one():
     _, topomap, table, s = world()
     lay(topomap, table)

@@ -7,6 +7,7 @@ would) on the loop-erased path through the opening at y 2.1-3.0, and follows the
 import itertools
 import math
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -57,12 +58,19 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
                 dep = PheromoneDeposit(sender_id=42, x=1.4, y=1.5, deposit_id="42:1", seq=1, path=path,
                                        edge_from=path[:-1], edge_to=path[1:], amounts=[0.9] * (len(path) - 1),
                                        hops=len(path) - 1)
-                # sent a few times until matched: the robot merges deposit 42:1 once
-                for _ in range(10):
-                    pub.publish(dep)
-                    node.spin_until(lambda: False, 0.3)
-                arrived = node.spin_until(
-                    lambda: track and (math.dist(track[-1][1:], TARGET) <= REACH or track[-1][0] >= 75.0), 240)
+                # the robot subscribes once it has odometry; under load discovery takes seconds (a CI run sent
+                # 10 samples over 3 s before the match and the robot heard none)
+                assert node.spin_until(lambda: pub.get_subscription_count() > 0, 60), "robot never subscribed"
+                sent = [-math.inf]
+
+                def resend_until_there() -> bool:
+                    # re-sent every second until the end: the robot merges deposit 42:1 once and counts the
+                    # rest as duplicates
+                    if time.monotonic() - sent[0] >= 1.0:
+                        pub.publish(dep)
+                        sent[0] = time.monotonic()
+                    return bool(track) and (math.dist(track[-1][1:], TARGET) <= REACH or track[-1][0] >= 75.0)
+                node.spin_until(resend_until_there, 240)
                 arrived = math.dist(track[-1][1:], TARGET) <= REACH
             assert robot.alive()
         finally:
@@ -70,7 +78,9 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
             left = group.alive()
             assert not left, [c.name for c in left]
     t, x, y = track[-1]
-    assert arrived, f"not at the target by sim {t:.1f} s: at ({x:.2f}, {y:.2f})"
+    summary = [ln for ln in (tmp_path / "robot_0.log").read_text().splitlines() if "pheromone:" in ln]
+    assert arrived, f"not at the target by sim {t:.1f} s: at ({x:.2f}, {y:.2f}); {summary}"
+    assert summary and "merged 1," in summary[-1], summary
     crossing = [(px, py) for _, px, py in track if 1.9 < px < 2.1]
     assert crossing and min(py for _, py in crossing) > 2.1, "crossed x = 2 elsewhere than the opening"
     # it walked the trail: the light alone would have pressed it into the wall at y ~ 1
