@@ -9,8 +9,14 @@ reached before a kill and broken by it does not count. Every run is appended to 
 ends, so a long sweep can be split over several invocations; the table in docs/_bench_faults.md is
 rendered from every run recorded there.
 
+With no options it runs the real-process rows: default and perimeter8, 10/25/40 % killed, seeds 1-5 (30 runs,
+a few hours at real time). A later run of the same scenario, fraction and seed supersedes the recorded one;
+each run records the commit it measured (the table's *code*).
+
+    .venv/bin/python bench/bench_faults.py                  # real processes: default + perimeter8, 10/25/40 %, 5 seeds
     .venv/bin/python bench/bench_faults.py --scenario default --fractions 0.25 --seeds 1 2 3 4 5
-    .venv/bin/python bench/bench_faults.py --scenario test/data/perimeter8.yaml --fractions 0.25
+    .venv/bin/python bench/bench_faults.py --kinematic 12 --bodies-stay --seeds 1 2 3 4 5 6 7 8 9 10 --duration 200
+    .venv/bin/python bench/bench_faults.py --harness --scenario test/data/perimeter8.yaml --seeds 1 2 3 4 5 6 7 8 9 10
     .venv/bin/python bench/bench_faults.py --render   # the table from the recorded runs only
 """
 from __future__ import annotations
@@ -110,13 +116,12 @@ def run_kinematic(n: int, fraction: float, seed: int, duration: float, bodies_st
         while pending and sw.t >= pending[0][1]:
             rid = pending.pop(0)[0]
             if bodies_stay:
-                sw.loop.remove(rid)
-                sw.bodies.actuate(rid, 0.0, 0.0)
+                sw.stop(rid)
             else:
                 sw.remove(rid)
         if round(sw.t * 10) % 5:
             continue  # the launcher samples ground truth at a few Hz too
-        alive = sorted(set(sw.loop.controllers))
+        alive = sw.running()
         xy = sw.bodies.pose[alive, :2]
         d = ordering_factor(xy, (target.x, target.y), sw.true_ring_radius(), 0.1, 0.5 * 2 * math.pi / len(xy))
         best = max(best, d)
@@ -133,7 +138,92 @@ def run_kinematic(n: int, fraction: float, seed: int, duration: float, bodies_st
             "duration": duration}
 
 
+def harness_scenario(path: str, seed: int):
+    """The scenario with its seed set to the run's (the seed draws the start headings)."""
+    import yaml
+
+    from collabots_ros.sim.scenario import Scenario
+    d = yaml.safe_load(Path(path).read_text())
+    d["seed"] = int(seed)
+    return Scenario.from_dict(d, source=f"{Path(path).name} (seed {seed})")
+
+
+def run_harness(path: str, fraction: float, seed: int, duration: float, progress: bool = False) -> dict:
+    """The same kill plan in the pybullet World without ROS (sim/assembly_harness.py: the real Controller per
+    robot, layer 5 off, comm_range 1.5 m as config/robot.yaml; no DDS, no processes): a killed robot's
+    controller stops and its body stays where the world brakes it (AssemblyHarness.stop), as with a killed
+    process. Δ from ground truth with the launcher's tolerances (0.1 m, half the expected spacing over the
+    survivors), sampled every 0.5 sim s; *wall s* is CPU s."""
+    import math
+
+    from collabots_ros.behaviour.chirp import TargetEstimate
+    from collabots_ros.behaviour.layers import ring_radius
+    from collabots_ros.behaviour.params import BehaviourParams
+    from collabots_ros.metrics.formation import ordering_factor
+    from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams
+    sc = harness_scenario(path, seed)
+    n = sc.robots.count
+    tgt = sc.targets[0]
+    ring = ring_radius(TargetEstimate(tgt.center[0], tgt.center[1], tgt.radius, 0.0), BehaviourParams())
+    plan = kill_plan(n, fraction, seed, duration)
+    pending = sorted(plan, key=lambda k: k[1])
+    last_kill = max((t for _, t in plan), default=0.0)
+    held, formed_at, best, c0 = None, None, 0.0, time.process_time()
+    load0 = os.getloadavg()[0]
+    with AssemblyHarness(sc, assemble=False, seed=seed, params=HarnessParams(comm_range=1.5)) as h:
+        next_sample = 0.0
+        while h.t < duration and formed_at is None:
+            h.tick()
+            while pending and h.t >= pending[0][1]:
+                h.stop(pending.pop(0)[0])
+            if h.t + 1e-9 < next_sample:
+                continue
+            next_sample += 0.5
+            alive = sorted(h.controllers)
+            xy = np.array([h.world.ground_truth(rid)[:2] for rid in alive])
+            d = ordering_factor(xy, tgt.center, ring, 0.1, 0.5 * 2 * math.pi / len(xy))
+            best = max(best, d)
+            if progress and round(h.t * 2) % 40 == 0:
+                print(f"    sim {h.t:5.1f} s  Δ {d:.2f}", flush=True)
+            if h.t >= last_kill and not pending and d >= FORMED_DELTA:
+                held = h.t if held is None else held
+                if h.t - held >= HOLD:
+                    formed_at = held
+            else:
+                held = None
+        t_end = h.t
+    return {"scenario": f"harness-{Path(path).stem}", "robots": n, "fraction": fraction, "seed": seed,
+            "kills": plan, "killed_ok": True, "formed": formed_at is not None, "formed_at": formed_at,
+            "max_delta": best, "final_delta": best, "sim_time": t_end, "wall": round(time.process_time() - c0, 1),
+            "died": [], "wedged": [], "returncode": 0, "load": [round(load0, 2), round(os.getloadavg()[0], 2)],
+            "rtf": 0.0, "duration": duration}
+
+
+def latest(runs: list[dict]) -> list[dict]:
+    """A later run of the same scenario, robot count, fraction and seed replaces an earlier one (a re-run
+    after a change of code supersedes the old figure instead of being pooled with it)."""
+    keep: dict[tuple, dict] = {}
+    for r in runs:
+        keep[(r["scenario"], r["robots"], r["fraction"], r["seed"])] = r
+    return list(keep.values())
+
+
+def commit() -> str:
+    """The code a run measured: the short commit, '+' when the work tree had changes."""
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        # the code only: the runs file and the table change while a sweep runs
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
+                                "collabots_ros", "config", "bench/bench_faults.py"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+    return head + ("+" if dirty else "")
+
+
 def render(runs: list[dict]) -> str:
+    runs = latest(runs)
     groups: dict[tuple, list[dict]] = {}
     for r in runs:
         groups.setdefault((r["scenario"], r["robots"], r["fraction"]), []).append(r)
@@ -148,15 +238,16 @@ def render(runs: list[dict]) -> str:
              f"over the runs {min(loads, default=0):.1f}-{max(loads, default=0):.1f}. Ids and times are random "
              "(seeded per run); kill times are uniform in (5, duration / 2) sim s. *Formed* = Δ >= 0.8 over "
              "the survivors held 3 sim s, after the last kill."), "",
-             "| scenario | robots | killed | run cap sim s | runs | formed | rate | formation sim s (median, range) | best Δ of the others |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| scenario | robots | killed | run cap sim s | runs | formed | rate | formation sim s (median, range) | best Δ of the others | code |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for (sc, n, frac), rs in sorted(groups.items()):
         ok = [r for r in rs if r["formed"]]
         ts = [r["formed_at"] for r in ok]
         tt = f"{statistics.median(ts):.1f} ({min(ts):.1f}-{max(ts):.1f})" if ts else "-"
         other = ", ".join(f"{r['max_delta']:.2f}" for r in rs if not r["formed"]) or "-"
         k = len(rs[0]["kills"])
-        lines.append(f"| {sc} | {n} | {k} ({frac:.0%}) | {rs[0]['duration']:.0f} | {len(rs)} | {len(ok)} | {len(ok) / len(rs):.2f} | {tt} | {other} |")
+        code = ", ".join(sorted({r.get("commit", "a9dcea6") for r in rs}))  # runs before commits were recorded: a9dcea6
+        lines.append(f"| {sc} | {n} | {k} ({frac:.0%}) | {rs[0]['duration']:.0f} | {len(rs)} | {len(ok)} | {len(ok) / len(rs):.2f} | {tt} | {other} | {code} |")
     lines += ["", "Runs (seed: kills id@sim s -> formed at, best Δ, sim s, wall s, load):", ""]
     for r in sorted(runs, key=lambda r: (r["scenario"], r["fraction"], r["seed"])):
         kills = " ".join(f"{i}@{t}" for i, t in r["kills"]) or "none"
@@ -170,42 +261,57 @@ def render(runs: list[dict]) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
-    ap.add_argument("--fractions", type=float, nargs="+", default=[0.0, 0.1, 0.25, 0.4])
+    ap.add_argument("--scenario", nargs="+", default=["default", "test/data/perimeter8.yaml"],
+                    help="scenario names or YAML paths [default test/data/perimeter8.yaml]")
+    ap.add_argument("--fractions", type=float, nargs="+", default=[0.1, 0.25, 0.4])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--duration", type=float, default=120.0, help="sim s at most per run [120]")
     ap.add_argument("--real-time-factor", type=float, default=1.0, help="world speed [1.0]")
     ap.add_argument("--runs", default=str(RUNS), help="JSON-lines file the runs are appended to")
+    ap.add_argument("--doc", default=str(DOC), help="the table written from the runs file [docs/_bench_faults.md]")
     ap.add_argument("--render", action="store_true", help="only write the table from the recorded runs")
     ap.add_argument("--kinematic", type=int, default=0, metavar="N",
                     help="run N robots in the kinematic world instead of real processes (a quick first table)")
     ap.add_argument("--bodies-stay", action="store_true",
                     help="kinematic: a killed robot's body stays in the world (as in pybullet)")
+    ap.add_argument("--harness", action="store_true",
+                    help="the pybullet World without ROS (sim/assembly_harness.py) instead of real processes")
+    ap.add_argument("--no-record", action="store_true", help="print the runs only; neither the runs file nor the doc")
     ap.add_argument("--fresh", action="store_true", help="forget the recorded runs first")
     a = ap.parse_args()
     runs_file = Path(a.runs)
     if a.fresh and runs_file.exists():
         runs_file.unlink()
+    code = commit()
     if not a.render:
-        path = a.scenario if a.scenario.endswith(".yaml") else str(ROOT / "config" / "scenarios" / f"{a.scenario}.yaml")
-        n = a.kinematic or load_scenario(path).robots.count
-        path = "kinematic" if a.kinematic else path
+        scenarios = ["kinematic"] if a.kinematic else a.scenario
         runs_file.parent.mkdir(parents=True, exist_ok=True)
-        for frac in a.fractions:
-            for seed in a.seeds:
-                print(f"{Path(path).stem} {frac:.0%} seed {seed}: kills {kill_plan(n, frac, seed, a.duration)} "
-                      f"(load {os.getloadavg()[0]:.1f}) ...", flush=True)
-                r = (run_kinematic(n, frac, seed, a.duration, a.bodies_stay) if a.kinematic
-                     else run_one(path, n, frac, seed, a.duration, a.real_time_factor))
-                outcome = f"formed at {r['formed_at']:.1f}" if r["formed"] else "NOT formed"
-                print(f"  -> {outcome}, best Δ "
-                      f"{r['max_delta']:.2f}, {r['sim_time']:.0f} sim s in {r['wall']:.0f} wall s", flush=True)
-                with runs_file.open("a") as f:
-                    f.write(json.dumps(r) + "\n")
+        for name in scenarios:
+            path = name if name.endswith(".yaml") or a.kinematic else str(ROOT / "config" / "scenarios" / f"{name}.yaml")
+            n = a.kinematic or load_scenario(path).robots.count
+            for frac in a.fractions:
+                for seed in a.seeds:
+                    print(f"{Path(path).stem} {frac:.0%} seed {seed}: kills {kill_plan(n, frac, seed, a.duration)} "
+                          f"(load {os.getloadavg()[0]:.1f}) ...", flush=True)
+                    if a.kinematic:
+                        r = run_kinematic(n, frac, seed, a.duration, a.bodies_stay)
+                    elif a.harness:
+                        r = run_harness(path, frac, seed, a.duration)
+                    else:
+                        r = run_one(path, n, frac, seed, a.duration, a.real_time_factor)
+                    r["commit"] = code
+                    outcome = f"formed at {r['formed_at']:.1f}" if r["formed"] else "NOT formed"
+                    print(f"  -> {outcome}, best Δ "
+                          f"{r['max_delta']:.2f}, {r['sim_time']:.0f} sim s in {r['wall']:.0f} wall s", flush=True)
+                    if not a.no_record:
+                        with runs_file.open("a") as f:
+                            f.write(json.dumps(r) + "\n")
+    if a.no_record:
+        return 0
     runs = [json.loads(s) for s in runs_file.read_text().splitlines() if s.strip()] if runs_file.exists() else []
-    DOC.write_text(render(runs))
+    Path(a.doc).write_text(render(runs))
     print(render(runs))
-    print(f"wrote {DOC}")
+    print(f"wrote {a.doc}")
     return 0
 
 

@@ -68,6 +68,8 @@
     ring_capture: 0.35
     k_radial: 1.0
     k_tangential: 0.8
+    explain_margin: 0.08
+    detour_hold: 2.0
     probe_speed: 0.15
     probe_timeout: 40.0
     probe_max_chord: 3.0

@@ -65,6 +65,9 @@ class BehaviourParams:
     ring_capture: float = 0.35  # m; within |d - R| < ring_capture the perimeter layer takes over
     k_radial: float = 1.0  # 1/s
     k_tangential: float = 0.8  # 1/s
+    # a body no RobotState explains (a dead robot) in the way to the ring: slide round it (docs/behaviour.md)
+    explain_margin: float = 0.08  # m; a ray hit this close to a heard neighbour's body is that neighbour
+    detour_hold: float = 2.0  # s of straight approach to the ring after a slide, before the spreading resumes
     # finder's target probe (two chords)
     probe_speed: float = 0.15
     probe_timeout: float = 40.0  # s
@@ -103,7 +106,7 @@ class BehaviourParams:
             "chirp_period", "chirp_ttl", "chirp_decay", "ring_tolerance", "tangential_tolerance",
             "ring_capture", "k_radial", "k_tangential", "probe_speed", "probe_timeout",
             "probe_max_chord", "congregate_speed", "yield_distance", "trail_reach", "trail_blocked",
-            "trail_hold", "trail_speed",
+            "trail_hold", "trail_speed", "explain_margin", "detour_hold",
         )
         for f in fields(self):
             value = getattr(self, f.name)

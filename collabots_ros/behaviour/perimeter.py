@@ -51,7 +51,7 @@ def offset_chord_estimate(
 def circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
     """Least-squares circle through boundary points (Kasa): x^2 + y^2 + D x + E y + F = 0.
 
-    ValueError when the points are too few or too bunched to pin a circle down (collinear, < 60 deg
+    ValueError when the points are too few or too bunched to pin a circle down (collinear, < FIT_ARC deg
     of arc seen from their centroid).
     """
     if len(points) < 3:
@@ -67,9 +67,19 @@ def circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
         raise BehaviourError("circle_fit: degenerate points")
     ang = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
     gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi]))
-    if 2 * math.pi - gaps.max() < math.radians(60):
+    if 2 * math.pi - gaps.max() < math.radians(FIT_ARC):
         raise BehaviourError("circle_fit: boundary points cover too little of the circle")
+    if math.sqrt(r2) < MIN_FIT_RADIUS:
+        raise BehaviourError("circle_fit: the points are one noisy spot, not a boundary")
     return float(cx), float(cy), float(math.sqrt(r2))
+
+
+CROSSING_APART = 0.05  # m; boundary crossings closer than this to the previous one are the same point
+FIT_POINTS = 4  # boundary crossings the fallback fit needs
+# deg of the boundary the fitted points must cover, seen from the fitted centre (at 120 a prober boxed in by a
+# dead robot on the disc crossed at two spots only and never finished; at 60 it finished, 0.08 m off)
+FIT_ARC = 60.0
+MIN_FIT_RADIUS = 0.1  # m; a fitted disc smaller than a robot's body is a cluster of noisy points, not the target
 
 
 class ProbePhase(IntEnum):
@@ -111,6 +121,10 @@ class TargetProbe:
     # to them (circle_fit) instead of retrying forever (bodies pushed off line by avoidance, noise)
     crossings: list[tuple[float, float]] = field(default_factory=list)
     fallback_retries: int = 2
+    # rad; a retried chord leaves its exit point this far off the reversed line (alternating sides), so a dead
+    # robot on the old line is not driven into again and the crossings spread round the boundary for the fit
+    retry_turn: float = 0.6
+    blocked_since: float = math.nan  # sim time the current leg's way was first blocked by a body
     _was_on: bool | None = None
 
     @property
@@ -143,17 +157,36 @@ class TargetProbe:
         """Keep the last off/on positions (entry and exit points lie between two readings)."""
         if self._was_on is not None and on_target != self._was_on:
             other = self.last_off if on_target else self.last_on
-            self.crossings.append(_mid(other, (x, y)))
+            c = _mid(other, (x, y))
+            # a robot jittering on the boundary (pressed there by a body) crosses it again and again at one
+            # spot: one point, or the fit is a tiny circle round that spot
+            if not self.crossings or math.dist(c, self.crossings[-1]) > CROSSING_APART:
+                self.crossings.append(c)
         self._was_on = on_target
         if on_target:
             self.last_on = (x, y)
         else:
             self.last_off = (x, y)
 
+    def obstructed(self, t: float, x: float, y: float, on_target: bool, blocked: bool, hold: float) -> None:
+        """The current leg's way blocked by a body no neighbour explains (a dead robot on the disc) for `hold`
+        s: the leg has failed; the robot turns its back on the body (LEAVE drives away from it) and retries."""
+        if not (blocked and self.active):
+            self.blocked_since = math.nan
+            return
+        if math.isnan(self.blocked_since):
+            self.blocked_since = t
+        elif t - self.blocked_since >= hold:
+            self.blocked_since = math.nan
+            # away from the body and to one side, alternating: the exits (boundary points for the fit) spread
+            self.heading = wrap(self.heading + math.pi + 2.0 * self.retry_turn * (1 if self.retries % 2 else -1))
+            self._retry(t, x, y, on_target)
+
     def _retry(self, t: float, x: float, y: float, on_target: bool) -> None:
         self.retries += 1
         self.t_start = t
-        if self.retries >= self.fallback_retries:
+        # three noisy crossings over a short arc fit a disc 0.1 m off (harness, a dead robot on the disc): four
+        if self.retries >= self.fallback_retries and len(self.crossings) >= FIT_POINTS:
             try:
                 self.estimate = circle_fit(self.crossings[-12:])
                 self.phase = ProbePhase.DONE
@@ -179,7 +212,8 @@ class TargetProbe:
             if on_target:
                 return ("heading", self.heading)
             self.p1 = _mid(prev_on, (x, y))
-            self.heading = wrap(self.heading + math.pi)
+            turn = self.retry_turn * (1 if self.retries % 2 else -1) if self.retries else 0.0
+            self.heading = wrap(self.heading + math.pi + turn)
             self.phase, self.entered, self.t_start = ProbePhase.CHORD, False, t
         if self.phase == ProbePhase.CHORD:
             if not on_target and not self.entered:

@@ -172,6 +172,12 @@ class AssemblyHarness:
         self.loop.remove(robot_id)
         self.assemblies.pop(robot_id, None)
 
+    def stop(self, robot_id: int) -> None:
+        """The robot's controller stops (its node died) but its body stays: with no more commands the world
+        brakes it after cmd_timeout, as the world node does for a robot process that was killed."""
+        self.loop.remove(robot_id)
+        self.assemblies.pop(robot_id, None)
+
     def close(self) -> None:
         self.world.close()
 

@@ -216,7 +216,17 @@ class KinematicSwarm:
         self.loop.remove(i)
         self.bodies.remove(i)
 
+    def stop(self, i: int) -> None:
+        """Robot i's controller stops (its node died) but its body stays where it is, an obstacle to the others'
+        rays and bodies that no message explains, as a killed robot's body in the pybullet world."""
+        self.loop.remove(i)
+        self.bodies.actuate(i, 0.0, 0.0)
+
     # --- ground-truth views for metrics ---------------------------------------------------
+    def running(self) -> list[int]:
+        """Robots whose controller runs (removed and stopped ones excluded)."""
+        return sorted(self.loop.controllers)
+
     def positions(self) -> np.ndarray:
         return self.bodies.pose[self.bodies.alive, :2].copy()
 

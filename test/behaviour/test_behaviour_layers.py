@@ -6,8 +6,18 @@ import pytest
 
 from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.layers import (
-    AssemblyLayer, AvoidLayer, CongregateLayer, GuidedSearchLayer, Memory, PerimeterLayer, WanderLayer,
-    Wish, arbitrate, protect, ring_radius, steer,
+    AssemblyLayer,
+    AvoidLayer,
+    CongregateLayer,
+    GuidedSearchLayer,
+    Memory,
+    PerimeterLayer,
+    WanderLayer,
+    Wish,
+    arbitrate,
+    protect,
+    ring_radius,
+    steer,
 )
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
@@ -24,7 +34,7 @@ def percept(x=0.0, y=0.0, yaw=0.0, t=0.0, ranges=None, light=0.0, **kw):
 
 def with_ray(bearing, rng):
     r = np.full(16, 0.5)
-    r[int(round((bearing + math.pi) / (2 * math.pi / 16))) % 16] = rng
+    r[round((bearing + math.pi) / (2 * math.pi / 16)) % 16] = rng
     return r
 
 
@@ -243,3 +253,78 @@ def test_a_probe_under_way_goes_on_for_an_arrival_and_stops_for_a_lower_id_probe
     assert not probing(Neighbour(robot_id=1, x=0.2, y=0.0, on_target=True, layer=int(Layer.PERIMETER)))
     # a higher id probing: this one goes on
     assert probing(Neighbour(robot_id=5, x=0.2, y=0.0, on_target=True, layer=int(Layer.PERIMETER)))
+
+
+# --- a dead robot in the way to the ring (Detour) ------------------------------------------------------------
+RING_TGT = TargetEstimate(0.0, 0.0, 0.4, 0.0, committed=True)  # ring radius 0.78
+
+
+def ring_pair(R):
+    """Two heard robots on the ring at +-120 deg: a robot at angle 0 has equal gaps (no spreading term)."""
+    return [Neighbour(robot_id=i, x=R * math.cos(a), y=R * math.sin(a)) for i, a in ((1, 2.1), (2, -2.1))]
+
+
+def test_a_ray_hit_on_a_heard_neighbour_is_explained_and_one_elsewhere_is_not():
+    from collabots_ros.behaviour.layers import unexplained
+    ranges = with_ray(0.0, 0.2)
+    assert [h[0] for h in unexplained(percept(ranges=ranges), Memory(0), P)] == [8]
+    heard = Memory(0, neighbours=[Neighbour(robot_id=1, x=0.28, y=0.0)])  # its surface at 0.2 m
+    assert unexplained(percept(ranges=ranges), heard, P) == []
+
+
+def test_a_body_blocks_but_a_wall_is_too_wide_to_go_round():
+    from collabots_ros.behaviour.layers import blocking_body
+    body = blocking_body(percept(ranges=with_ray(0.0, 0.16)), Memory(0), P, 0.0)
+    assert body == pytest.approx((0.16, 0.0))
+    assert blocking_body(percept(ranges=with_ray(0.0, 0.16)), Memory(0), P, math.pi / 2) is None  # not that way
+    assert blocking_body(percept(ranges=with_ray(0.0, 0.3)), Memory(0), P, 0.0) is None  # not close yet
+    wall = np.full(16, 0.5)
+    for k, a in ((6, -0.785), (7, -0.393), (8, 0.0), (9, 0.393), (10, 0.785)):
+        wall[k] = 0.17 / math.cos(a)  # a flat face 0.17 m ahead
+    assert blocking_body(percept(ranges=wall), Memory(0), P, 0.0) is None
+
+
+def test_the_radial_pull_into_a_dead_body_becomes_a_slide_round_it_then_a_straight_approach():
+    layer = PerimeterLayer(P)
+    R = ring_radius(RING_TGT, P)
+    m = Memory(0, target=RING_TGT, neighbours=ring_pair(R))
+    x = R + 0.26  # 0.26 m outside the ring, facing the centre
+    free = layer.propose(percept(x=x, yaw=math.pi), m)
+    assert free.v > 0 and abs(free.omega) < 1e-6  # straight in
+    # a body nobody reports 0.08 m ahead (the diagnosed deadlock): turn to slide round it, not press on
+    blocked = layer.propose(percept(x=x, yaw=math.pi, ranges=with_ray(0.0, 0.16), t=0.1), m)
+    assert blocked.v == pytest.approx(0.0, abs=1e-9) and abs(blocked.omega) > 0.5
+    assert m.detour.sign != 0 and m.detour.slides == 1 and not m.settled
+    # facing along the slide (the tangent), the body now beside: it drives along the ring
+    tangent = math.copysign(math.pi / 2, m.detour.sign)
+    side = layer.propose(percept(x=x, yaw=tangent, ranges=with_ray(-tangent + math.pi, 0.16), t=0.2), m)
+    assert side.v > 0
+    # just beside it, out of the rays' sight: the body is remembered, the slide goes on
+    near = m.detour.wish(percept(x=x, y=0.1 * m.detour.sign, yaw=math.pi, t=0.25), m, P, 0.0, 0.0, 0.26, 0.0, 0.2)
+    assert abs(near[0]) < 0.05 and near[1] * m.detour.sign > 0.15  # along the tangent
+    # past it: straight toward the ring for detour_hold s, then the ring rule again
+    out = m.detour.wish(percept(x=x, y=0.3 * m.detour.sign, yaw=math.pi, t=0.3), m, P, 0.0, 0.0, 0.26, 0.0, 0.2)
+    assert out[0] < 0 and abs(out[1]) < 0.1  # toward the centre
+    assert m.detour.wish(percept(x=x, t=0.3 + P.detour_hold + 0.1), m, P, 0.0, 0.0, 0.26, 0.0, 0.2) is None
+
+
+def test_a_heard_robot_in_the_way_is_no_detour_and_a_pinned_robot_on_the_ring_stays():
+    layer = PerimeterLayer(P)
+    R = ring_radius(RING_TGT, P)
+    x = R + 0.26
+    m = Memory(0, target=RING_TGT, neighbours=ring_pair(R) + [Neighbour(robot_id=3, x=x - 0.24, y=0.0)])
+    layer.propose(percept(x=x, yaw=math.pi, ranges=with_ray(0.0, 0.16)), m)
+    assert m.detour.sign == 0  # a live neighbour moves on (protect slows this robot meanwhile)
+    # on the ring already (radial error under ring_tolerance), a body beside: no slide
+    m = Memory(0, target=RING_TGT, neighbours=ring_pair(R))
+    layer.propose(percept(x=R + 0.01, yaw=math.pi / 2, ranges=with_ray(0.0, 0.16)), m)
+    assert m.detour.sign == 0
+
+
+def test_the_approach_to_the_ring_goes_round_a_dead_body_on_its_line():
+    c = CongregateLayer(P)
+    m = Memory(0, target=RING_TGT)
+    free = c.propose(percept(x=2.0, yaw=math.pi), m)
+    assert free.v > 0 and abs(free.omega) < 1e-6
+    blocked = c.propose(percept(x=2.0, yaw=math.pi, ranges=with_ray(0.0, 0.16)), m)
+    assert blocked.v == pytest.approx(0.0, abs=1e-9) and abs(blocked.omega) > 0.5 and m.detour.slides == 1
