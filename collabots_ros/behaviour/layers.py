@@ -136,8 +136,9 @@ def unexplained(p: Perception, m: Memory, params: BehaviourParams) -> list[tuple
 
 
 # a body, not a wall: the nearby unexplained hits around the blocking ray span at most this many robot radii
-# (one or two bodies side by side; a wall 0.17 m away spans 0.34 m within +-45 deg)
-BODY_SPAN = 3.0
+# (a wall 0.17 m away spans 0.34 m within +-45 deg) and lie within BODY_FIT radii of one body's centre
+BODY_SPAN = 2.2
+BODY_FIT = 1.25
 
 
 def blocking_body(p: Perception, m: Memory, params: BehaviourParams, heading: float,
@@ -163,8 +164,14 @@ def blocking_body(p: Perception, m: Memory, params: BehaviourParams, heading: fl
         while k in by_ray and k != k0 and len(run) < n_rays:
             run.append(by_ray[k][1:3])
             k = (k + step) % n_rays
-    span = max(math.dist(a, b) for a in run for b in run)
-    if span > BODY_SPAN * params.robot_radius:
+    # a body: every hit of the run lies on one circle of robot_radius behind the blocking hit (a wall pressed
+    # close, seen by 8 rays at 45 deg, spans little but lies on a line, not on that circle)
+    r = params.robot_radius
+    d0 = math.hypot(qx - p.x, qy - p.y)
+    bx, by = qx + r * (qx - p.x) / d0, qy + r * (qy - p.y) / d0
+    if any(math.dist(q, (bx, by)) > BODY_FIT * r for q in run):
+        return None
+    if max(math.dist(a, b) for a in run for b in run) > BODY_SPAN * r:
         return None
     return qx, qy
 

@@ -282,6 +282,16 @@ def test_a_body_blocks_but_a_wall_is_too_wide_to_go_round():
     for k, a in ((6, -0.785), (7, -0.393), (8, 0.0), (9, 0.393), (10, 0.785)):
         wall[k] = 0.17 / math.cos(a)  # a flat face 0.17 m ahead
     assert blocking_body(percept(ranges=wall), Memory(0), P, 0.0) is None
+    # pressed against a wall, 8 rays 45 deg apart: three hits close together, but on a line
+    angles8 = np.linspace(-math.pi, math.pi, 8, endpoint=False)
+    close = np.full(8, 0.5)
+    close[3], close[4], close[5] = 0.09 / math.cos(math.pi / 4), 0.09, 0.09 / math.cos(math.pi / 4)
+    pressed = Perception(t=0.0, x=0.0, y=0.0, yaw=0.0, ranges=close, ray_angles=angles8, range_max=0.5)
+    assert blocking_body(pressed, Memory(0), P, 0.0) is None
+    one = np.full(8, 0.5)
+    one[4] = 0.09  # a body touching ahead: one ray sees it
+    assert blocking_body(Perception(t=0.0, x=0.0, y=0.0, yaw=0.0, ranges=one, ray_angles=angles8, range_max=0.5),
+                         Memory(0), P, 0.0) is not None
 
 
 def test_the_radial_pull_into_a_dead_body_becomes_a_slide_round_it_then_a_straight_approach():

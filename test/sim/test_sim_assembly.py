@@ -46,6 +46,20 @@ def test_attach_refused_between_distant_bodies_and_detach_releases_both():
         assert w.ground_truth(0)[0] - w.ground_truth(1)[0] > 0.17 + 0.3
 
 
+def test_a_stopped_robot_keeps_its_body_where_the_world_brakes_it():
+    with AssemblyHarness(line_scenario([2.0, 1.0]), assemble=False, seed=0) as h:
+        for _ in range(10):
+            h.tick()
+        h.stop(0)
+        for _ in range(10):  # cmd_timeout 0.5 s: the world brakes a body whose commands stop
+            h.tick()
+        x = h.world.ground_truth(0)[:2]
+        for _ in range(20):
+            h.tick()
+        assert 0 not in h.controllers and 0 in h.world.robot_ids  # controller gone, body there
+        assert math.dist(h.world.ground_truth(0)[:2], x) < 0.01
+
+
 def test_robot_removed_while_linked_leaves_the_others_free():
     with AssemblyHarness(line_scenario([2.0, 1.83, 1.66]), seed=0) as h:
         w = h.world

@@ -86,3 +86,18 @@ def test_isolated_robot_is_called_only_through_a_relay_chain():
                         world=world, seed=1)
     sw.run(40.0)
     assert not np.isnan(sw.first_called[1]) and np.isnan(sw.first_called[2])
+
+
+def test_a_stopped_robot_stays_as_a_body_no_message_explains():
+    sw = make_swarm(0)
+    sw.run(2.0)
+    before = sw.bodies.pose[3, :2].copy()
+    sw.stop(3)
+    sw.run(sw.t + 3.0)
+    assert 3 not in sw.running() and len(sw.positions()) == 8  # its controller is gone, its body is not
+    assert np.allclose(sw.bodies.pose[3, :2], before, atol=0.03)
+    assert all(n.robot_id != 3 for i in sw.running() for n in sw.controllers[i].memory.neighbours)  # silent
+    # the others' rays still hit it: it is an obstacle, not a gap
+    ranges = sw.bodies._ranges()
+    near = [i for i in sw.running() if math.dist(sw.bodies.pose[i, :2], before) < 0.4]
+    assert all(ranges[i].min() < 0.4 for i in near)
