@@ -290,7 +290,12 @@ def main() -> int:
         scenarios = ["kinematic"] if a.kinematic else a.scenario
         runs_file.parent.mkdir(parents=True, exist_ok=True)
         for name in scenarios:
-            path = name if name.endswith(".yaml") or a.kinematic else str(ROOT / "config" / "scenarios" / f"{name}.yaml")
+            if a.kinematic:
+                path = name
+            elif name.endswith(".yaml"):
+                path = name if Path(name).is_absolute() or not (ROOT / name).exists() else str(ROOT / name)
+            else:
+                path = str(ROOT / "config" / "scenarios" / f"{name}.yaml")
             n = a.kinematic or load_scenario(path).robots.count
             for frac in a.fractions:
                 for seed in a.seeds:
