@@ -349,6 +349,12 @@ class Swarm:
         # a flag, not an exception: a KeyboardInterrupt raised inside rclpy's wait can be swallowed
         self._signalled = signum
 
+    @property
+    def interrupted(self) -> int:
+        """The signal (SIGINT, SIGTERM) that ended the last run early, 0 if none: a caller running several
+        (the experiments) stops there instead of going on with the next run."""
+        return int(self._signalled or 0)
+
     def run(self) -> RunResult:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor

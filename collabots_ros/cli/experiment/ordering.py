@@ -10,6 +10,7 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -93,6 +94,10 @@ def run_all(ap, a) -> tuple[list, list[str]]:
             ap.error(str(e))
         wall0 = time.monotonic()
         res = sw.run()
+        if sw.interrupted:  # Ctrl-C ends the experiment, not only the current run; that run is not kept
+            print(f"ordering experiment: stopped by signal {sw.interrupted} during seed {seed}; the seeds before "
+                  f"it are in {a.out}", file=sys.stderr, flush=True)
+            raise SystemExit(128 + sw.interrupted)
         walls.append(time.monotonic() - wall0)
         runs.append(sw.samples)
         for what in res.died + [f"robot {i} wedged" for i in res.wedged]:

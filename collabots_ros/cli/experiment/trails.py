@@ -11,6 +11,7 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -72,6 +73,14 @@ def parse(argv: list[str]):
     return ap, a
 
 
+class Interrupted(Exception):
+    """A run ended early by SIGINT or SIGTERM."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
 def run_one(scenario: str, condition: str, seed: int, a) -> dict:
     """One swarm run; stops once every robot has reached the target area (or at --duration)."""
     from collabots_ros.metrics.arrival import arrival_times, half_and_all
@@ -93,6 +102,8 @@ def run_one(scenario: str, condition: str, seed: int, a) -> dict:
     sw.stop_when = everyone_there
     load0, cpu0, wall0 = os.getloadavg()[0], _children_cpu(), time.monotonic()
     res = sw.run()
+    if sw.interrupted:
+        raise Interrupted(sw.interrupted)
     m = sw.measurement
     arrivals = arrival_times(m.trajectories, target.center, sw.ring + m.topology.tolerance_r)
     half, every = half_and_all(arrivals, sw.n)
@@ -135,6 +146,11 @@ def main(argv: list[str]) -> int:
             r = run_one(s, c, k, a)
         except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
             ap.error(str(e))
+        except Interrupted as sig:
+            # the cut-short run is not kept (a resumed experiment runs it again); the finished ones are
+            print(f"trails experiment: stopped by signal {sig.signum} during {s} {c} seed {k}; {len(runs)} runs "
+                  f"kept in {path} (run the same command again to go on)", file=sys.stderr, flush=True)
+            return 128 + sig.signum
         runs.append(r)
         path.write_text(json.dumps(_meta(a) | {"runs": runs}, indent=1))
         fmt = lambda t: "-" if t is None else f"{t:.1f}"
