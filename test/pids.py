@@ -2,6 +2,7 @@
 of a launcher's children once its run is under way."""
 import json
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -29,3 +30,15 @@ def launcher_pids(proc, out: Path, lines: list[str], after_sim: float, timeout: 
             if float(line.split("sim")[1].split("s")[0]) > after_sim:
                 return pids
     return {}
+
+
+def reap(proc, pids: dict[str, int]) -> None:
+    """After a test of a launcher: kill its process group if it is still running, and every child of it still
+    there (SIGCONT first, for one a test had stopped)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    for p in pids.values():
+        if alive(p):
+            os.kill(p, signal.SIGCONT)
+            os.kill(p, signal.SIGKILL)

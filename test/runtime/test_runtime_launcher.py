@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from pids import alive, launcher_pids
+from pids import alive, launcher_pids, reap
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,12 +46,7 @@ def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
         left = [n for n, p in pids.items() if alive(p)]
         assert not left, f"left behind: {left}"
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        for p in pids.values():
-            if alive(p):
-                os.kill(p, signal.SIGKILL)
+        reap(proc, pids)
 
 
 def test_ctrl_c_ends_an_experiment_not_only_its_current_run(tmp_path, ros_env):
@@ -83,9 +78,4 @@ def test_ctrl_c_ends_an_experiment_not_only_its_current_run(tmp_path, ros_env):
         left = [n for n, p in pids.items() if alive(p)]
         assert not left, f"left behind: {left}"
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        for p in pids.values():
-            if alive(p):
-                os.kill(p, signal.SIGKILL)
+        reap(proc, pids)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from pids import alive, launcher_pids
+from pids import launcher_pids, reap
 
 
 def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
@@ -38,13 +38,7 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
         assert "wedged (process alive, no RobotState): robots 1" in rest, rest
         assert json.loads((out / "result.json").read_text())["wedged"] == [1]
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        for p in pids.values():
-            if alive(p):
-                os.kill(p, signal.SIGCONT)
-                os.kill(p, signal.SIGKILL)
+        reap(proc, pids)
 
 
 SCENARIO = Path(__file__).resolve().parents[2] / "test" / "data" / "flood.yaml"
