@@ -94,6 +94,16 @@ def run_one(scenario: str, n: int, fraction: float, seed: int, duration: float, 
             "rtf": rtf, "duration": duration, "out": str(out.relative_to(ROOT))}
 
 
+def formed_hold(t: float, delta: float, kills_done: bool, held: float | None,
+                formed_at: float | None) -> tuple[float | None, float | None]:
+    """One Δ sample of the no-ROS backends: (held since, formed at). Formed = Δ >= FORMED_DELTA held HOLD sim s
+    after the last kill, the launcher's rule."""
+    if not (kills_done and delta >= FORMED_DELTA):
+        return None, formed_at
+    held = t if held is None else held
+    return held, (held if t - held >= HOLD else formed_at)
+
+
 def run_kinematic(n: int, fraction: float, seed: int, duration: float, bodies_stay: bool = False) -> dict:
     """The same kill plan in the kinematic world (sim/kinematic.py: the same Controller, no DDS, no pybullet):
     a random target and scatter per seed, as test/sim/test_sim_kinematic.py; the launcher's measurement
@@ -125,12 +135,7 @@ def run_kinematic(n: int, fraction: float, seed: int, duration: float, bodies_st
         xy = sw.bodies.pose[alive, :2]
         d = ordering_factor(xy, (target.x, target.y), sw.true_ring_radius(), 0.1, 0.5 * 2 * math.pi / len(xy))
         best = max(best, d)
-        if sw.t >= last_kill and not pending and d >= FORMED_DELTA:
-            held = sw.t if held is None else held
-            if sw.t - held >= HOLD:
-                formed_at = held
-        else:
-            held = None
+        held, formed_at = formed_hold(sw.t, d, sw.t >= last_kill and not pending, held, formed_at)
     return {"scenario": "kinematic-bodies-stay" if bodies_stay else "kinematic", "robots": n, "fraction": fraction, "seed": seed, "kills": plan,
             "killed_ok": True, "formed": formed_at is not None, "formed_at": formed_at, "max_delta": best,
             "final_delta": best, "sim_time": sw.t, "wall": round(time.process_time() - c0, 1), "died": [],
@@ -185,12 +190,7 @@ def run_harness(path: str, fraction: float, seed: int, duration: float, progress
             best = max(best, d)
             if progress and round(h.t * 2) % 40 == 0:
                 print(f"    sim {h.t:5.1f} s  Δ {d:.2f}", flush=True)
-            if h.t >= last_kill and not pending and d >= FORMED_DELTA:
-                held = h.t if held is None else held
-                if h.t - held >= HOLD:
-                    formed_at = held
-            else:
-                held = None
+            held, formed_at = formed_hold(h.t, d, h.t >= last_kill and not pending, held, formed_at)
         t_end = h.t
     return {"scenario": f"harness-{Path(path).stem}", "robots": n, "fraction": fraction, "seed": seed,
             "kills": plan, "killed_ok": True, "formed": formed_at is not None, "formed_at": formed_at,
