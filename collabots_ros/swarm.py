@@ -78,6 +78,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--stagger", type=float, default=0.15, help="wall seconds between robot starts [0.15]")
     ap.add_argument("--until-formed", action="store_true",
                     help="stop once the ordering factor has reached --target-ordering")
+    ap.add_argument("--until-reached", type=int, default=0, metavar="K",
+                    help="stop once K robots have reached the target area (centre within the ring's radius "
+                    "+ its radial tolerance of the target's centre); 0 = off [0]")
     ap.add_argument("--target-ordering", type=float, default=0.8,
                     help="ordering factor that counts as 'perimeter formed' [0.8]")
     ap.add_argument("--hold", type=float, default=3.0, help="sim s the target ordering must hold [3]")
@@ -123,6 +126,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         raise UsageError(f"--nodes-per-process must be >= 0 (got {a.nodes_per_process})")
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         raise UsageError(f"--domain-id must be in 0..232 (got {a.domain_id})")
+    if a.until_reached < 0:
+        raise UsageError(f"--until-reached must be >= 0 (got {a.until_reached})")
     if not 0 < a.target_ordering <= 1:
         raise UsageError(f"--target-ordering must be in (0, 1] (got {a.target_ordering})")
     for p in a.robot_param:
@@ -228,6 +233,7 @@ class RunResult:
     arena_png: str | None = None
     wedged: list[int] = field(default_factory=list)  # robots whose process was alive but silent
     pheromone_png: str | None = None  # the union of every deposit heard, at the end (viz/pheromone_map.py)
+    reached: dict = field(default_factory=dict)  # robot id -> sim s it first reached the target area
 
 
 class Swarm:
@@ -257,6 +263,7 @@ class Swarm:
         self.wedged: set[int] = set()
         self.restarted: dict[int, float] = {}  # robot -> wall time its process was last restarted
         self.stop_reason = ""
+        self.reached: dict[int, float] = {}  # robot id -> sim s it first reached the target area
         self.stop_when = None  # an experiment's own end: callable(Measurement) -> reason, or None to go on
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
@@ -447,6 +454,12 @@ class Swarm:
                             self.stop_reason = f"perimeter formed (Δ >= {a.target_ordering:g})"
                     else:
                         held_since = None
+                reach = ring + topo.tolerance_r
+                for rid, xy in m.final_positions.items():
+                    if rid not in self.reached and math.dist(xy, target.center) <= reach:
+                        self.reached[rid] = m.sim_time
+                if a.until_reached and len(self.reached) >= a.until_reached:
+                    self.stop_reason = f"{len(self.reached)} robots reached the target area"
                 if s is not None and s.t >= a.duration:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"
                 if self.stop_when is not None and not self.stop_reason:
@@ -526,7 +539,8 @@ class Swarm:
                         final_layers={str(k): v for k, v in sorted(m.layers.items())},
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
                         arena_png=self._arena_png(m), wedged=sorted(self.wedged),
-                        pheromone_png=self._pheromone_png(m))
+                        pheromone_png=self._pheromone_png(m),
+                        reached={str(k): round(v, 2) for k, v in sorted(self.reached.items())})
         (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 

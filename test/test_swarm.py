@@ -47,3 +47,10 @@ def test_default_nodes_per_process_keeps_six_processes_per_core():
     assert parse_args(["--nodes-per-process", "0"]).nodes_per_process == 0  # auto, resolved per run
     with pytest.raises(UsageError, match="nodes-per-process"):
         parse_args(["--nodes-per-process", "-1"])
+
+
+def test_until_reached_counts_robots_and_is_off_by_default():
+    assert parse_args([]).until_reached == 0
+    assert parse_args(["--until-reached", "3"]).until_reached == 3
+    with pytest.raises(UsageError, match="until-reached"):
+        parse_args(["--until-reached", "-1"])
