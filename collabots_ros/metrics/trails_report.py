@@ -30,11 +30,20 @@ def _ratio(times: list, base: list, horizon: float) -> str:
     return f"{c / b:.2f}"
 
 
+def _reached(rs: Sequence[dict]) -> str:
+    """Robots that reached the target area by the horizon: the total of all runs' robots, and each run's count."""
+    if any("arrivals" not in r for r in rs):
+        return "-"
+    got = [sum(t is not None for t in r["arrivals"].values()) for r in rs]
+    return f"{sum(got)} of {sum(r['robots'] for r in rs)} ({' '.join(map(str, got))})"
+
+
 def trails_table(runs: Sequence[dict], horizon: float) -> str:
-    """Markdown: scenario, condition, seeds, N/2 and all medians (each run), both as a ratio to 'on'."""
+    """Markdown: scenario, condition, seeds, N/2 and all medians (each run), both as a ratio to 'on', and
+    how many robots got there by the horizon."""
     lines = [("| scenario | condition | runs | N/2 reached, median s (each seed) | all reached, median s (each seed) "
-              "| N/2, all: condition / on |"),
-             "|---|---|---|---|---|---|"]
+              "| N/2, all: condition / on | robots there by the horizon (each seed) |"),
+             "|---|---|---|---|---|---|---|"]
     groups = _groups(runs)
     for (scenario, condition), rs in groups.items():
         rs = sorted(rs, key=lambda r: r["seed"])
@@ -46,7 +55,7 @@ def trails_table(runs: Sequence[dict], horizon: float) -> str:
             ratio = (f"{_ratio(half, [r['half'] for r in base], horizon)}, "
                      f"{_ratio(every, [r['all'] for r in base], horizon)}")
         lines.append(f"| {scenario} | {condition} | {len(rs)} | {_cell(half, horizon)} | {_cell(every, horizon)} "
-                     f"| {ratio} |")
+                     f"| {ratio} | {_reached(rs)} |")
     lines.append(f"\nA run that never got there is counted at the horizon ({horizon:g} sim s): such a median is a "
                  "lower bound (≥), and no ratio is given for it; '-' marks those runs.")
     return "\n".join(lines)

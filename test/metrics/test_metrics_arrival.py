@@ -24,16 +24,20 @@ def test_censored_median_counts_a_miss_at_the_horizon():
         censored_median([], 1.0)
 
 
-def run(scenario, condition, seed, half, every):
-    return {"scenario": scenario, "condition": condition, "seed": seed, "half": half, "all": every}
+def run(scenario, condition, seed, half, every, arrivals=None):
+    r = {"scenario": scenario, "condition": condition, "seed": seed, "half": half, "all": every}
+    if arrivals is not None:
+        r.update(arrivals=arrivals, robots=len(arrivals))
+    return r
 
 
 def test_table_and_plot(tmp_path):
     runs = [run("wall", "on", 1, 20.0, 40.0), run("wall", "on", 2, 22.0, 50.0),
-            run("wall", "off", 1, 30.0, None), run("wall", "off", 2, 35.0, None)]
+            run("wall", "off", 1, 30.0, None, {"0": 10.0, "1": 30.0, "2": None}),
+            run("wall", "off", 2, 35.0, None, {"0": None, "1": 35.0, "2": None})]
     table = trails_table(runs, 75.0)
-    assert "| wall | on | 2 | 21.0 (20 22) | 45.0 (40 50) | - |" in table
-    assert "| wall | off | 2 | 32.5 (30 35) | ≥ 75.0 (- -), 2 never | 1.55, - |" in table
+    assert "| wall | on | 2 | 21.0 (20 22) | 45.0 (40 50) | - | - |" in table  # no arrivals recorded: not counted
+    assert "| wall | off | 2 | 32.5 (30 35) | ≥ 75.0 (- -), 2 never | 1.55, - | 3 of 6 (2 1) |" in table
     png = plot_trails(runs, 75.0, tmp_path / "t.png")
     assert png.stat().st_size > 1000
     assert plot_trails([], 75.0, tmp_path / "none.png") is None
