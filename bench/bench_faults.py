@@ -254,7 +254,8 @@ def render(runs: list[dict]) -> str:
     lines += ["", "Runs (seed: kills id@sim s -> formed at, best Δ, sim s, wall s, load):", ""]
     for r in sorted(runs, key=lambda r: (r["scenario"], r["fraction"], r["seed"])):
         kills = " ".join(f"{i}@{t}" for i, t in r["kills"]) or "none"
-        extra = (f", died {r['died']}" if r["died"] else "") + (f", wedged {r['wedged']}" if r["wedged"] else "")
+        extra = ((f", real-time factor {r['rtf']:g} asked" if r.get("rtf") else "")
+                 + (f", died {r['died']}" if r["died"] else "") + (f", wedged {r['wedged']}" if r["wedged"] else ""))
         lines.append(f"- {r['scenario']} {r['fraction']:.0%} seed {r['seed']}: {kills} -> "
                      f"{'formed at ' + format(r['formed_at'], '.1f') if r['formed'] else 'NOT formed'}, "
                      f"best Δ {r['max_delta']:.2f}, {r['sim_time']:.0f} sim s, {r['wall']:.0f} wall s, "
