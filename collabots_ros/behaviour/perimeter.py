@@ -206,6 +206,10 @@ class TargetProbe:
         prev_on = self.last_on
         self.observe(x, y, on_target)
         if t - self.t_start > self.probe_timeout:
+            # a leg that has not ended in probe_timeout s is held by something: turn away from its way, as an
+            # obstructed leg does. Retried on the same heading, a finder pressed against a dead robot it could
+            # not tell from contact sat at the disc centre for 75 s, the others waiting for its call (runtime)
+            self.heading = wrap(self.heading + math.pi + 2.0 * self.retry_turn * (1 if self.retries % 2 else -1))
             self._retry(t, x, y, on_target)
             return self.update(t, x, y, on_target) if self.active else None
         if self.phase == ProbePhase.LEAVE:

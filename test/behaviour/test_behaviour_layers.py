@@ -234,6 +234,22 @@ def test_probe_falls_back_to_the_boundary_fit_after_failed_legs():
     assert math.hypot(cx, cy) < 0.02 and abs(r - 0.4) < 0.02
 
 
+def test_a_probe_leg_held_past_its_timeout_is_retried_on_a_new_heading():
+    from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe
+    probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
+    probe.observe(-0.5, 0.0, False)
+    probe.start(0.0, -0.38, 0.0, 0.0)  # entered heading +x, then held where it is (a body it cannot see)
+    headings = []
+    for k in range(1, 1000):
+        cmd = probe.update(0.1 * k, -0.3, 0.0, True)
+        if cmd is not None and cmd[0] == "heading" and (not headings or abs(cmd[1] - headings[-1]) > 1e-9):
+            headings.append(cmd[1])
+    assert probe.retries >= 2 and probe.phase != ProbePhase.IDLE
+    # each timeout turns the way: pi plus 2 x retry_turn, alternating sides; never the held heading again
+    assert len(headings) >= 3 and all(abs(math.remainder(b - a, 2 * math.pi)) > 1.0
+                                      for a, b in zip(headings, headings[1:]))
+
+
 def test_a_probe_under_way_goes_on_for_an_arrival_and_stops_for_a_lower_id_prober():
     from collabots_ros.behaviour.perimeter import TargetProbe
     layer = PerimeterLayer(P)
