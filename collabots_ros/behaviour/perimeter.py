@@ -82,6 +82,10 @@ FIT_ARC = 60.0
 MIN_FIT_RADIUS = 0.1  # m; a fitted disc smaller than a robot's body is a cluster of noisy points, not the target
 
 
+# m from its exit point a re-entering chord may drive without reading the disc before it aims back at the disc
+CHORD_MISS = 0.3
+
+
 class ProbePhase(IntEnum):
     IDLE = 0
     LEAVE = 1  # retry from inside the disc: drive out to get a boundary point, then turn back
@@ -221,6 +225,11 @@ class TargetProbe:
             self.phase, self.entered, self.t_start = ProbePhase.CHORD, False, t
         if self.phase == ProbePhase.CHORD:
             if not on_target and not self.entered:
+                if math.hypot(x - self.p1[0], y - self.p1[1]) > CHORD_MISS:
+                    # the turned chord from a near-tangent exit runs past the disc: aim back at the last point
+                    # read on it (seen over real processes: a prober drove on to the arena wall, 1.9 m off,
+                    # out of everyone's range, until the timeout)
+                    self.heading = math.atan2(self.last_on[1] - y, self.last_on[0] - x)
                 return ("heading", self.heading)  # turning round at the boundary before re-entering
             if on_target:
                 self.entered = True

@@ -250,6 +250,26 @@ def test_a_probe_leg_held_past_its_timeout_is_retried_on_a_new_heading():
                                       for a, b in zip(headings, headings[1:]))
 
 
+def test_a_re_entering_chord_that_misses_the_disc_aims_back_at_it():
+    from collabots_ros.behaviour.perimeter import CHORD_MISS, ProbePhase, TargetProbe
+    probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
+    probe.observe(0.0, 0.0, True)
+    probe.start_inside(0.0, 0.0)  # disc of 0.4 m round the origin, leaving along +x
+    probe.update(0.1, 0.35, 0.0, True)
+    cmd = probe.update(0.2, 0.45, 0.0, False)  # out: turned round to re-enter
+    assert probe.phase == ProbePhase.CHORD and abs(math.remainder(cmd[1] - math.pi, 2 * math.pi)) < 1e-9
+    # the turn did not bring it back (a near-tangent exit): it drifts off north-east, never on the disc
+    for k in range(1, 10):
+        cmd = probe.update(0.2 + 0.1 * k, 0.45 + 0.05 * k, 0.05 * k, False)
+        if math.hypot(0.45 + 0.05 * k - probe.p1[0], 0.05 * k - probe.p1[1]) > CHORD_MISS:
+            x, y = 0.45 + 0.05 * k, 0.05 * k
+            back = math.atan2(probe.last_on[1] - y, probe.last_on[0] - x)
+            assert abs(math.remainder(cmd[1] - back, 2 * math.pi)) < 1e-9  # heads for the last point on the disc
+            break
+    else:
+        raise AssertionError("never went past CHORD_MISS")
+
+
 def test_a_probe_under_way_goes_on_for_an_arrival_and_stops_for_a_lower_id_prober():
     from collabots_ros.behaviour.perimeter import TargetProbe
     layer = PerimeterLayer(P)
