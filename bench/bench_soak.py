@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import re
 import statistics
 import subprocess
@@ -33,6 +32,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+sys.path.insert(0, str(ROOT / "bench"))
+
+from bench_swarm import machine  # noqa: E402
 
 from collabots_ros.processes import DomainLease, apply_dds_env, isolated_env  # noqa: E402
 
@@ -113,16 +116,6 @@ class ChirpListener:
         """origin -> (calls heard, calls missing between its first and last heard)."""
         with self.lock:
             return {o: (len(s), max(s) - min(s) + 1 - len(s)) for o, s in sorted(self.own.items())}
-
-
-def machine() -> str:
-    model = ""
-    try:
-        model = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                     if ln.startswith("model name"))
-    except StopIteration:
-        pass
-    return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
 def figure(samples: dict[str, list[tuple[float, float]]], warmup: float, path: Path, title: str) -> None:
