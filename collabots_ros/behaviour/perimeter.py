@@ -182,9 +182,13 @@ class TargetProbe:
             self.blocked_since = t
         elif t - self.blocked_since >= hold:
             self.blocked_since = math.nan
-            # away from the body and to one side, alternating: the exits (boundary points for the fit) spread
-            self.heading = wrap(self.heading + math.pi + 2.0 * self.retry_turn * (1 if self.retries % 2 else -1))
+            self._turn_away()
             self._retry(t, x, y, on_target)
+
+    def _turn_away(self) -> None:
+        """Reverse the leg's heading, turned 2 retry_turn to alternating sides: away from what held it, and the
+        exits (boundary points for the fit) spread."""
+        self.heading = wrap(self.heading + math.pi + 2.0 * self.retry_turn * (1 if self.retries % 2 else -1))
 
     def _retry(self, t: float, x: float, y: float, on_target: bool) -> None:
         self.retries += 1
@@ -213,7 +217,7 @@ class TargetProbe:
             # a leg that has not ended in probe_timeout s is held by something: turn away from its way, as an
             # obstructed leg does. Retried on the same heading, a finder pressed against a dead robot it could
             # not tell from contact sat at the disc centre for 75 s, the others waiting for its call (runtime)
-            self.heading = wrap(self.heading + math.pi + 2.0 * self.retry_turn * (1 if self.retries % 2 else -1))
+            self._turn_away()
             self._retry(t, x, y, on_target)
             return self.update(t, x, y, on_target) if self.active else None
         if self.phase == ProbePhase.LEAVE:
