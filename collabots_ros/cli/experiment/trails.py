@@ -92,14 +92,8 @@ def run_one(scenario: str, condition: str, seed: int, a) -> dict:
         args += ["--robot-param", p]
     sw = Swarm(parse_args(args))
     target = sw.scenario.targets[0]
-    arrived: set[int] = set()
-
-    def everyone_there(m) -> str | None:
-        reach = sw.ring + m.topology.tolerance_r
-        arrived.update(rid for rid, xy in m.final_positions.items() if math.dist(xy, target.center) <= reach)
-        return "every robot reached the target area" if len(arrived) >= sw.n else None
-
-    sw.stop_when = everyone_there
+    # the launcher keeps who reached the target area (Swarm.reached, the rule of --until-reached)
+    sw.stop_when = lambda m: "every robot reached the target area" if len(sw.reached) >= sw.n else None
     load0, cpu0, wall0 = os.getloadavg()[0], _children_cpu(), time.monotonic()
     res = sw.run()
     if sw.interrupted:
