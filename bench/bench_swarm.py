@@ -79,11 +79,11 @@ def nodes_in(name: str) -> int:
     return int(m.group(2)) - int(m.group(1)) + 1 if m else 1
 
 
-def run(n: int, k: int, config: str, duration: float, tmp: Path) -> dict:
+def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path) -> dict:
     robot_params, world_over = CONFIGS[config]
     out = tmp / f"n{n}_k{k}_{config}"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(scenario_for(n, tmp / f"bench{n}.yaml")),
-           "--duration", str(duration), "--real-time-factor", "0", "--out", str(out), "--progress", "5",
+           "--duration", str(duration), "--real-time-factor", str(rtf), "--out", str(out), "--progress", "5",
            "--stagger", "0.1", "--nodes-per-process", str(k), "--no-markers",
            "--world-params-file", str(world_params(world_over, tmp / f"world_{config}.yaml"))]
     for p in robot_params:
@@ -142,12 +142,13 @@ def figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
     for config, style in (("before", "o--"), ("after", "s-"), ("broadcast", "^:")):
-        for packed, colour in ((False, "tab:blue"), (True, "tab:orange")):
-            sel = sorted((r for r in rows if r["config"] == config and (r["k"] > 1) == packed), key=lambda r: r["n"])
+        for k, colour in zip(sorted({r["k"] for r in rows}), colours * 4):
+            sel = sorted((r for r in rows if r["config"] == config and r["k"] == k), key=lambda r: r["n"])
             if not sel:
                 continue
-            label = f"{config}, {f'{PACKED_K} nodes per process' if packed else 'one process per robot'}"
+            label = f"{config}, {f'{k} nodes per process' if k > 1 else 'one process per robot'}"
             a.plot([r["n"] for r in sel], [r["cpu_node"] for r in sel], style, color=colour, label=label)
             b.plot([r["n"] for r in sel], [r["rtf"] for r in sel], style, color=colour, label=label)
     a.set(xlabel="robots", ylabel="CPU s per robot per sim s", xscale="log", title="CPU per robot node")
@@ -166,7 +167,8 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
     lines = ["## Swarm scaling (bench/bench_swarm.py)", "",
              (f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} at the "
              f"start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives the 1-min load when it "
-             f"ended. World + N robots, 10 Hz control, real_time_factor 0 (as fast as possible), {a.duration:g} sim s "
+             f"ended. World + N robots, 10 Hz control, real_time_factor {a.real_time_factor:g} (0: as fast as possible), "
+             f"{a.duration:g} sim s "
              "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
              "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz); broadcast = "
              "after with comm_range 100 m (every robot takes every message). CPU = "
@@ -198,20 +200,26 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", type=int, nargs="*", default=[10, 20, 40, 80], help="one process per robot")
-    ap.add_argument("--packed", type=int, nargs="*", default=[40, 200], help=f"{PACKED_K} nodes per process")
+    ap.add_argument("--packed", type=int, nargs="*", default=[40, 200], help="robots in the packed runs")
+    ap.add_argument("--packed-k", type=int, nargs="+", default=[PACKED_K],
+                    help=f"robot nodes per process in the packed runs [{PACKED_K}]")
+    ap.add_argument("--real-time-factor", type=float, default=0.0,
+                    help="the world's pace (0: as fast as it can go) [0]")
     ap.add_argument("--duration", type=float, default=20.0, help="sim s per run")
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_swarm.md"))
     ap.add_argument("--png", default=str(ROOT / "docs" / "swarm_scaling.png"))
     a = ap.parse_args()
     load0 = os.getloadavg()
-    runs = [(n, 1) for n in a.robots] + [(n, PACKED_K) for n in a.packed]
+    if a.real_time_factor < 0 or min(a.packed_k) < 1:
+        ap.error("--real-time-factor must be >= 0 and --packed-k >= 1")
+    runs = [(n, 1) for n in a.robots] + [(n, k) for n in a.packed for k in a.packed_k]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-swarm-") as tmp:
         for n, k in runs:
             for config in a.configs:  # side by side: both configurations of one (N, K) in turn
                 print(f"N={n} K={k} {config} ...", flush=True)
-                row = run(n, k, config, a.duration, Path(tmp))
+                row = run(n, k, config, a.duration, a.real_time_factor, Path(tmp))
                 print(f"   rtf {row['rtf']:.2f}, cpu/robot {row['cpu_node']:.3f}, world cpu/robot "
                       f"{row['world_cpu_robot']:.4f} s per sim s, delivered {row['delivered']:.1f}/s "
                       f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, "

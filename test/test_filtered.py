@@ -1,9 +1,11 @@
-"""MovingFilter: a moved box is a new set of subscriptions; the old set lives `grace` s, then goes."""
+"""MovingFilter (content filters): a moved box is a new set of subscriptions; the old set lives `grace` s, then
+goes. FanOut (the default): one set of raw subscriptions per process, screened for each member's box."""
+import pytest
 import rclpy
 from collabots_msgs.msg import Chirp, RobotState
 
 from collabots_ros.neighbourhood import FilterBox
-from collabots_ros.nodes.filtered import MovingFilter, Topic
+from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 
 
 def _node(ros_env: dict):
@@ -17,7 +19,7 @@ def test_moved_box_resubscribes_and_retires_the_old_set_after_grace(ros_env):
     now = [0.0]
     try:
         topics = [Topic(RobotState, "/t/a", lambda m: None, 10), Topic(Chirp, "/t/b", lambda m: None, 10)]
-        mf = MovingFilter(node, topics, FilterBox(1.5, 0.5), use_filter=True, grace=1.0, clock=lambda: now[0])
+        mf = MovingFilter(node, topics, FilterBox(1.5, 0.5), grace=1.0, clock=lambda: now[0])
         base = len(list(node.subscriptions))  # the node's own (e.g. parameter events)
         assert not mf.started
         assert mf.update(1.0, 1.0) and mf.started and len(list(node.subscriptions)) == base + 2
@@ -38,14 +40,19 @@ def test_moved_box_resubscribes_and_retires_the_old_set_after_grace(ros_env):
         rclpy.try_shutdown(context=ctx)
 
 
-def test_without_filter_subscribes_once_and_never_again(ros_env):
+def test_fanout_subscribes_once_for_all_its_members_and_never_again(ros_env):
     ctx, node = _node(ros_env)
     try:
         base = len(list(node.subscriptions))
-        mf = MovingFilter(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5), use_filter=False)
-        assert mf.update(0.0, 0.0)
-        assert not mf.update(5.0, 5.0)
+        fan = FanOut()
+        a = fan.join(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5))
+        b = fan.join(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5))
+        assert len(list(node.subscriptions)) == base + 1 and not a.started
+        assert a.update(0.0, 0.0) and a.started and not b.started
+        assert not a.update(0.3, 0.0) and a.update(5.0, 5.0) and a.box.updates == 2  # the box follows
         assert len(list(node.subscriptions)) == base + 1
+        with pytest.raises(ValueError):
+            fan.join(node, [Topic(RobotState, "/t/other", lambda m: None, 10)], FilterBox(1.5, 0.5))
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
@@ -55,7 +62,7 @@ def test_resized_box_resubscribes_at_the_next_position_without_moving(ros_env):
     ctx, node = _node(ros_env)
     try:
         box = FilterBox(1.5, 0.5)
-        mf = MovingFilter(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], box, use_filter=True, grace=1.0)
+        mf = MovingFilter(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], box, grace=1.0)
         assert mf.update(1.0, 1.0) and not mf.update(1.0, 1.0)
         old = list(mf.current)
         box.resize(3.0, 0.5)  # comm_range set at run time
@@ -92,16 +99,52 @@ def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env
     ctx, node = _node(ros_env)
     got, outside = [], []
     try:
-        mf = MovingFilter(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5), use_filter=False,
-                          on_outside=lambda: outside.append(1))
-        mf.update(0.0, 0.0)
-        take = mf._callbacks[0]
+        fan = FanOut()
+        m = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5),
+                     on_outside=lambda: outside.append(1))
+        take = fan.subscriptions[0].callback
+        take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # before the first position: nobody hears
+        m.update(0.0, 0.0)
         take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # inside the 1.5 m half-box
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))  # outside: dropped, counted
         assert [m.robot_id for m in got] == [1] and len(outside) == 1
-        assert not mf.update(2.0, 0.0) and mf.box.cx == 2.0  # the box follows; no new subscription
+        assert m.update(2.0, 0.0) and m.box.cx == 2.0  # the box follows; no new subscription
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))
-        assert [m.robot_id for m in got] == [1, 2]
+        assert [m.robot_id for m in got] == [1, 2] and fan.taken == 4
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_each_member_of_a_fanout_hears_what_its_own_box_holds_from_one_deserialisation(ros_env, monkeypatch):
+    import collabots_ros.nodes.filtered as filtered
+    from rclpy.serialization import serialize_message
+    ctx, node = _node(ros_env)
+    built = []
+    real = filtered.deserialize_message
+    monkeypatch.setattr(filtered, "deserialize_message", lambda d, t: built.append(1) or real(d, t))
+    try:
+        fan = FanOut()
+        heard = {k: [] for k in "abc"}
+        out = {k: 0 for k in "abc"}
+
+        def join(k, x):
+            def outside():
+                out[k] += 1
+            m = fan.join(node, [Topic(RobotState, "/t/a", heard[k].append, 10)], FilterBox(1.0, 0.5),
+                         on_outside=outside)
+            m.update(x, 0.0)
+        join("a", 0.0), join("b", 1.0), join("c", 10.0)
+        take = fan.subscriptions[0].callback
+        for i, x in enumerate([-1.0, 0.5, 2.0, 10.0]):
+            built.clear()
+            take(serialize_message(RobotState(robot_id=i, x=x, y=0.0)))
+            assert len(built) == 1  # once, whichever members hold it
+        assert {k: [m.robot_id for m in v] for k, v in heard.items()} == {"a": [0, 1], "b": [1, 2], "c": [3]}
+        assert out == {"a": 2, "b": 2, "c": 3}
+        built.clear()
+        take(serialize_message(RobotState(robot_id=9, x=50.0, y=0.0)))  # nobody's: never deserialised
+        assert built == [] and out == {"a": 3, "b": 3, "c": 4}
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

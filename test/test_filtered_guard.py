@@ -1,10 +1,10 @@
-"""MovingFilter's raw take: oversized or malformed samples are refused and counted, never delivered."""
+"""The raw take (FanOut, MovingFilter): oversized or malformed samples are refused and counted, never delivered."""
 import rclpy
 from collabots_msgs.msg import PheromoneDeposit
 from rclpy.serialization import serialize_message
 
 from collabots_ros.neighbourhood import FilterBox
-from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES, MovingFilter, Topic
+from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES, FanOut, Topic
 
 
 def test_oversized_and_malformed_samples_are_refused(ros_env, monkeypatch):
@@ -14,9 +14,10 @@ def test_oversized_and_malformed_samples_are_refused(ros_env, monkeypatch):
     try:
         node = rclpy.create_node("guard", context=ctx, start_parameter_services=False)
         got, rejected = [], []
-        mf = MovingFilter(node, [Topic(PheromoneDeposit, "/t/dep", got.append, 10)], FilterBox(1.5, 0.5),
-                          on_reject=rejected.append)
-        take = mf._callbacks[0]
+        fan = FanOut()
+        fan.join(node, [Topic(PheromoneDeposit, "/t/dep", got.append, 10)], FilterBox(1.5, 0.5),
+                 on_reject=rejected.append).update(0.0, 0.0)
+        take = fan.subscriptions[0].callback
         full = PheromoneDeposit(sender_id=3, deposit_id="3:1", path=list(range(1024)), edge_from=list(range(1023)),
                                 edge_to=list(range(1, 1024)), amounts=[0.5] * 1023)
         good = serialize_message(full)

@@ -1,12 +1,14 @@
-"""The swarm subscriptions of one robot, content-filtered on sender position, following the robot.
+"""The swarm subscriptions of the robot nodes of one process, and the neighbour filter in front of them.
 
-Moving the filter box never calls set_content_filter on a live subscription: with these Fast DDS
-wheels that races with the reception threads evaluating the old filter and aborts the process
-("pure virtual method called", exit -6, or a SIGSEGV); bench/cft_stress.py reproduces it (8-12 deaths
-a minute among 6 processes re-filtering at 10 Hz; none with static filters). Instead a new box is a
-new set of subscriptions; the old set keeps delivering for `grace` seconds, until remote writers have
-matched the new readers, and is then destroyed. Messages inside both boxes during that overlap arrive
-twice: receivers de-duplicate (deposit ids, chirp (sender, origin, seq), pose is latest-wins).
+Default (content_filter false): one set of raw subscriptions per process, shared by its robot nodes
+(FanOut). Each sample is taken once per process, however many robot nodes the process holds; its sender
+position (x, y: the same leading fields of RobotState, Chirp and PheromoneDeposit) is read from the raw
+CDR bytes, a node whose box (comm_range + margin round its own position) does not hold the sender counts
+it as outside, and the sample is deserialised once, for the nodes whose box holds it, each of which then
+checks the exact distance. With one subscription per node instead, a process of K nodes took every sample
+K times through its one Python executor and, at K = 20, fell behind and lost best-effort samples
+(docs/scaling.md). Each node keeps its own box, counters and callbacks: what it hears does not depend on
+how many nodes share its process.
 
 The subscriptions take serialized bytes (raw) and deserialise them here: a sample that fails to
 deserialise inside rmw's take is never removed from the reader, so the executor takes it again forever
@@ -14,19 +16,23 @@ deserialise inside rmw's take is never removed from the reader, so the executor 
 test/runtime/test_runtime_flood.py). Raw, a sample larger than any bounded swarm message or one that
 does not deserialise is refused before a callback sees it, and counted through on_reject.
 
-Before deserialising, the sender position (x, y: the same leading fields of RobotState, Chirp and
-PheromoneDeposit) is read from the raw CDR bytes and a sender outside the box is dropped and counted
-(on_outside): most of what a robot receives in a large swarm is far away, and reading two doubles costs
-a fraction of building the message. This is the whole neighbour filter when DDS content filters are off
-(the default: with these Fast DDS wheels a content-filtered reader loses most samples once more than about
-six writers and readers share a topic, docs/benchmarks.md), and a second check behind them when on.
+content_filter true: each node has its own DDS content-filtered subscriptions (MovingFilter), lossy with
+these Fast DDS wheels once more than about six writers and readers share a topic (docs/scaling.md). Moving
+the filter box never calls set_content_filter on a live subscription: that races with the reception
+threads evaluating the old filter and aborts the process ("pure virtual method called", exit -6, or a
+SIGSEGV); bench/cft_stress.py reproduces it. Instead a new box is a new set of subscriptions; the old set
+keeps delivering for `grace` seconds, until remote writers have matched the new readers, and is then
+destroyed. Messages inside both boxes during that overlap arrive twice: receivers de-duplicate (deposit
+ids, chirp (sender, origin, seq), pose is latest-wins). The position read and the distance check stay
+behind the DDS filter.
 """
 from __future__ import annotations
 
+import math
 import struct
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from rclpy.node import Node
@@ -64,16 +70,98 @@ class Topic:
     qos: Any
 
 
-class MovingFilter:
-    """Subscriptions on `topics` that admit only senders inside `box` (or everything, filter off)."""
+def _nothing(*_: Any) -> None:
+    return None
 
-    def __init__(self, node: Node, topics: list[Topic], box: FilterBox, use_filter: bool = True,
-                 grace: float = 1.0, clock: Callable[[], float] = time.monotonic,
-                 on_reject: Callable[[str], None] = lambda reason: None,
-                 on_outside: Callable[[], None] = lambda: None):
-        self.node, self.topics, self.box, self.use_filter = node, topics, box, use_filter
-        self.on_reject, self.on_outside = on_reject, on_outside
-        self._callbacks = [self._guarded(t) for t in topics]
+
+@dataclass(eq=False)
+class Member:
+    """One robot node's share of its process's swarm subscriptions: its own box, callbacks and counters."""
+    box: FilterBox
+    callbacks: dict[str, Callable]  # topic name -> the node's callback
+    on_reject: Callable[[str], None] = _nothing
+    on_outside: Callable[[], None] = _nothing
+    started: bool = False  # False until the first position: a node without one hears nothing
+    filter_enabled: bool = field(default=True, init=False)  # no DDS filter asked: nothing to lose
+
+    def update(self, x: float, y: float) -> bool:
+        """Call with each own position; True when the box was (re)centred on it."""
+        if self.started and not self.box.needs_update(x, y):
+            return False
+        self.box.recentre(x, y)
+        self.started = True
+        return True
+
+    def admits(self, pos: tuple[float, float] | None) -> bool:
+        """Whether a sender at pos may be deserialised for this node (counted as outside if not)."""
+        if pos is None or math.isnan(self.box.cx) or self.box.contains(*pos):  # cx NaN: resized, not recentred
+            return True
+        self.on_outside()
+        return False
+
+
+def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None:
+    """Hand one raw sample to each member whose box holds its sender, deserialised once; refuse and count an
+    oversized or malformed one at each member it would have reached."""
+    if len(data) > MAX_SAMPLE_BYTES:
+        for m in members:
+            m.on_reject("oversized sample")
+        return
+    pos = sender_position(data)
+    msg, malformed = None, False
+    for m in [m for m in members if m.admits(pos)]:
+        if msg is None and not malformed:
+            try:
+                msg = deserialize_message(data, msg_type)
+            except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
+                malformed = True
+        if malformed:
+            m.on_reject("malformed sample")
+        else:
+            m.callbacks[name](msg)
+
+
+class FanOut:
+    """One process's raw subscriptions to the swarm topics, shared by its robot nodes (its members)."""
+
+    def __init__(self) -> None:
+        self.members: list[Member] = []
+        self.topics: list[Topic] = []
+        self.subscriptions: list = []
+        self.taken = 0  # samples taken, whatever their fate
+
+    def join(self, node: Node, topics: list[Topic], box: FilterBox,
+             on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing) -> Member:
+        """A new member with these callbacks; the first member's node holds the subscriptions."""
+        if not self.subscriptions:
+            self.topics = list(topics)
+            self.subscriptions = [node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos, raw=True)
+                                  for t in topics]
+        elif [t.name for t in topics] != [t.name for t in self.topics]:
+            raise ValueError("every member of a FanOut subscribes to the same topics")
+        m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside)
+        self.members.append(m)
+        return m
+
+    def leave(self, member: Member) -> None:
+        if member in self.members:
+            self.members.remove(member)
+
+    def _taker(self, topic: Topic) -> Callable[[bytes], None]:
+        def take(data: bytes) -> None:
+            self.taken += 1
+            screen(data, topic.msg_type, topic.name, [m for m in self.members if m.started])
+        return take
+
+
+class MovingFilter:
+    """One node's own subscriptions on `topics`, DDS content-filtered on `box` and following it."""
+
+    def __init__(self, node: Node, topics: list[Topic], box: FilterBox, grace: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic,
+                 on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing):
+        self.node, self.topics, self.box = node, topics, box
+        self.member = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, started=True)
         self.grace, self.clock = grace, clock
         self.current: list = []
         self.retiring: list[tuple[float, list]] = []  # (destroy after, subscriptions)
@@ -88,36 +176,19 @@ class MovingFilter:
         self._retire_expired()
         if self.current and not self.box.needs_update(x, y):
             return False
-        params = self.box.recentre(x, y)
-        if self.current and not self.use_filter:
-            return False  # the box moved; the subscriptions stay (it is only read from raw samples here)
-        opts = (ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=params)
-                if self.use_filter else None)
-        new = [self.node.create_subscription(t.msg_type, t.name, cb, t.qos, content_filter_options=opts, raw=True)
-               for t, cb in zip(self.topics, self._callbacks)]
-        if self.use_filter and not all(s.is_cft_enabled for s in new):
+        opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=self.box.recentre(x, y))
+        new = [self.node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos, content_filter_options=opts,
+                                             raw=True)
+               for t in self.topics]
+        if not all(s.is_cft_enabled for s in new):
             self.filter_enabled = False
         if self.current:
             self.retiring.append((self.clock() + self.grace, self.current))
         self.current = new
         return True
 
-    def _guarded(self, topic: Topic) -> Callable[[bytes], None]:
-        def take(data: bytes) -> None:
-            if len(data) > MAX_SAMPLE_BYTES:
-                self.on_reject("oversized sample")
-                return
-            pos = sender_position(data)
-            if pos is not None and self.box.cx == self.box.cx and not self.box.contains(*pos):  # cx NaN: unset
-                self.on_outside()
-                return
-            try:
-                msg = deserialize_message(data, topic.msg_type)
-            except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
-                self.on_reject("malformed sample")
-                return
-            topic.callback(msg)
-        return take
+    def _taker(self, topic: Topic) -> Callable[[bytes], None]:
+        return lambda data: screen(data, topic.msg_type, topic.name, [self.member])
 
     def _retire_expired(self) -> None:
         now = self.clock()

@@ -3,8 +3,9 @@ comm_range told it, runs the subsumption controller, and drives its body through
 
     ros2 run collabots_ros robot --ros-args -p robot_id:=3 -r __ns:=/robot_3 --params-file config/robot.yaml
 
-Subscriptions to the swarm topics carry a DDS content filter on the sender position (collabots_ros.
-neighbourhood); every message is then checked for exact distance and validity, and counted.
+The swarm topics are heard through a neighbour filter on the sender position (collabots_ros.nodes.filtered:
+shared by the robot nodes of one process, or DDS content filters with content_filter true); every message
+is then checked for exact distance and validity, and counted.
 """
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ from collabots_ros.node_params import (
     read_only,
 )
 from collabots_ros.nodes import convert
-from collabots_ros.nodes.filtered import MovingFilter, Topic
+from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
@@ -117,7 +118,9 @@ _BEHAVIOUR_NAMES = {s.name for s in _BEHAVIOUR}
 
 
 class RobotNode(Node):
-    def __init__(self, **node_kwargs) -> None:
+    def __init__(self, fanout: FanOut | None = None, **node_kwargs) -> None:
+        """fanout: the swarm subscriptions shared by the robot nodes of this process (collabots_ros.nodes.
+        filtered; None: this node's own). Content-filtered subscriptions (content_filter true) are per node."""
         super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)], **node_kwargs)
         p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
         self.values = p
@@ -173,12 +176,16 @@ class RobotNode(Node):
         self.pose_pub = self.create_publisher(RobotState, SWARM_POSE, POSE_QOS)
         self.chirp_pub = self.create_publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
         self.deposit_pub = self.create_publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
-        # created once the first odometry gives the filter its centre (collabots_ros.nodes.filtered)
-        self.swarm = MovingFilter(self, [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
-                                         Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
-                                         Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)],
-                                  self.box, self.use_filter, on_reject=self.hood.reject,
-                                  on_outside=self.hood.outside)
+        # the neighbour filter (collabots_ros.nodes.filtered): nothing is heard before the first odometry
+        # gives the box its centre
+        topics = [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
+                  Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
+                  Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)]
+        if self.use_filter:
+            self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside)
+        else:
+            self.swarm = (fanout or FanOut()).join(self, topics, self.box, on_reject=self.hood.reject,
+                                                   on_outside=self.hood.outside)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
@@ -225,7 +232,7 @@ class RobotNode(Node):
         if not (math.isfinite(x) and math.isfinite(y)):
             return
         first = not self.swarm.started
-        self.swarm.update(x, y)  # subscribes on the first fix, re-subscribes when the box must move
+        self.swarm.update(x, y)  # centres the box on the first fix, moves it when the robot has moved
         if first and self.use_filter and not self.swarm.filter_enabled:
             self.get_logger().warn("content filter not enabled by the middleware; distance check only")
         if msg.header.stamp.sec or msg.header.stamp.nanosec:
@@ -415,9 +422,10 @@ def _run(args: list[str] | None) -> int:
             nodes.append(RobotNode())
         else:
             own = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+            fanout = FanOut()  # one set of swarm subscriptions for the whole group
             for i in ids:
                 cli = ["--ros-args", *own, "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}"]
-                nodes.append(RobotNode(cli_args=cli, use_global_arguments=False))
+                nodes.append(RobotNode(fanout=fanout, cli_args=cli, use_global_arguments=False))
         for n in nodes:
             executor.add_node(n)
         executor.spin()
