@@ -47,8 +47,10 @@ def test_fanout_subscribes_once_for_all_its_members_and_never_again(ros_env):
         fan = FanOut()
         a = fan.join(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5))
         b = fan.join(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5))
-        assert len(list(node.subscriptions)) == base + 1 and not a.started
+        assert len(list(node.subscriptions)) == base and not a.started  # made at the first position
         assert a.update(0.0, 0.0) and a.started and not b.started
+        assert len(list(node.subscriptions)) == base + 1 and fan.subscriptions[0].qos_profile.depth == 20  # 2 x 10
+        assert b.update(1.0, 0.0)
         assert not a.update(0.3, 0.0) and a.update(5.0, 5.0) and a.box.updates == 2  # the box follows
         assert len(list(node.subscriptions)) == base + 1
         with pytest.raises(ValueError):
@@ -102,15 +104,16 @@ def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env
         fan = FanOut()
         m = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5),
                      on_outside=lambda: outside.append(1))
-        take = fan.subscriptions[0].callback
-        take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # before the first position: nobody hears
+        other = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5))
         m.update(0.0, 0.0)
+        take = fan.subscriptions[0].callback
+        del other  # a member without a position hears nothing
         take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # inside the 1.5 m half-box
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))  # outside: dropped, counted
         assert [m.robot_id for m in got] == [1] and len(outside) == 1
         assert m.update(2.0, 0.0) and m.box.cx == 2.0  # the box follows; no new subscription
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))
-        assert [m.robot_id for m in got] == [1, 2] and fan.taken == 4
+        assert [m.robot_id for m in got] == [1, 2] and fan.taken == 3
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

@@ -28,6 +28,7 @@ behind the DDS filter.
 """
 from __future__ import annotations
 
+import copy
 import math
 import struct
 import time
@@ -44,6 +45,7 @@ from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
 # above the largest bounded swarm message (PheromoneDeposit, about 20.6 KB: docs/messages.md)
 MAX_SAMPLE_BYTES = 32 * 1024
 MAX_FRAME_ID = 65  # Header.frame_id is string<=64, plus its NUL
+DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, beyond the one it was called for
 
 
 def sender_position(data: bytes) -> tuple[float, float] | None:
@@ -82,6 +84,7 @@ class Member:
     on_reject: Callable[[str], None] = _nothing
     on_outside: Callable[[], None] = _nothing
     started: bool = False  # False until the first position: a node without one hears nothing
+    fanout: FanOut | None = None
     filter_enabled: bool = field(default=True, init=False)  # no DDS filter asked: nothing to lose
 
     def update(self, x: float, y: float) -> bool:
@@ -89,6 +92,8 @@ class Member:
         if self.started and not self.box.needs_update(x, y):
             return False
         self.box.recentre(x, y)
+        if not self.started and self.fanout is not None:
+            self.fanout.subscribe()
         self.started = True
         return True
 
@@ -122,35 +127,64 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
 
 
 class FanOut:
-    """One process's raw subscriptions to the swarm topics, shared by its robot nodes (its members)."""
+    """One process's raw subscriptions to the swarm topics, shared by its robot nodes (its members).
+
+    The subscriptions are made when the first member has a position, so after every node of the process
+    has joined: each history is `depth x members` deep, holding what one subscription per node held.
+    """
 
     def __init__(self) -> None:
         self.members: list[Member] = []
         self.topics: list[Topic] = []
+        self.node: Node | None = None
         self.subscriptions: list = []
         self.taken = 0  # samples taken, whatever their fate
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
              on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing) -> Member:
-        """A new member with these callbacks; the first member's node holds the subscriptions."""
-        if not self.subscriptions:
-            self.topics = list(topics)
-            self.subscriptions = [node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos, raw=True)
-                                  for t in topics]
+        """A new member with these callbacks; the first member's node will hold the subscriptions."""
+        if self.node is None:
+            self.node, self.topics = node, list(topics)
         elif [t.name for t in topics] != [t.name for t in self.topics]:
             raise ValueError("every member of a FanOut subscribes to the same topics")
-        m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside)
+        m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, fanout=self)
         self.members.append(m)
         return m
+
+    def subscribe(self) -> None:
+        if self.subscriptions or self.node is None:
+            return
+        for t in self.topics:
+            qos = t.qos
+            if isinstance(qos, int):
+                qos *= len(self.members)
+            else:
+                qos = copy.copy(qos)
+                qos.depth *= len(self.members)
+            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t), qos, raw=True))
 
     def leave(self, member: Member) -> None:
         if member in self.members:
             self.members.remove(member)
 
     def _taker(self, topic: Topic) -> Callable[[bytes], None]:
+        index = len(self.subscriptions)  # this topic's subscription, once made
+
         def take(data: bytes) -> None:
+            members = [m for m in self.members if m.started]
             self.taken += 1
-            screen(data, topic.msg_type, topic.name, [m for m in self.members if m.started])
+            screen(data, topic.msg_type, topic.name, members)
+            # rclpy's executor takes one sample per subscription per pass over the whole wait set (every
+            # entity of every node in the process): a shared reader fed by N senders falls behind and its
+            # history overflows. Drain what has queued up meanwhile, bounded so that timers still run.
+            sub = self.subscriptions[index]
+            for _ in range(DRAIN_MAX):
+                with sub.handle:
+                    got = sub.handle.take_message(topic.msg_type, True)
+                if got is None:
+                    return
+                self.taken += 1
+                screen(got[0], topic.msg_type, topic.name, members)
         return take
 
 

@@ -11,6 +11,10 @@
       <transport_descriptor>
         <transport_id>collabots_udp_localhost</transport_id>
         <type>UDPv4</type>
+        <!-- 4 MB asked (the kernel caps it at net.core.rmem_max): a process of K robot nodes takes the
+             world's sensor burst for all K at each tick; at the default 208 KB, 40 robots in 2 processes
+             overflowed it about 4,300 times in 10 sim s, at 4 MB not once (docs/scaling.md) -->
+        <receiveBufferSize>4194304</receiveBufferSize>
         <maxInitialPeersRange>100</maxInitialPeersRange>
         <interfaces>
           <allowlist>
