@@ -73,6 +73,12 @@ def cpu_seconds(pid: int) -> float | None:
         return None
 
 
+def udp_overflows() -> int:
+    """The kernel's count of UDP datagrams dropped for a full socket receive buffer (all sockets)."""
+    rows = [ln.split() for ln in Path("/proc/net/snmp").read_text().splitlines() if ln.startswith("Udp:")]
+    return int(rows[1][rows[0].index("RcvbufErrors")])
+
+
 def nodes_in(name: str) -> int:
     """robot_3 -> 1; robots_0-19 -> 20 (the launcher's child names)."""
     m = re.fullmatch(r"robots_(\d+)-(\d+)", name)
@@ -106,9 +112,9 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path) -> 
 
     th = threading.Thread(target=sample, daemon=True)
     th.start()
-    t0 = time.monotonic()
+    t0, drops0 = time.monotonic(), udp_overflows()
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600, check=False)
-    wall = time.monotonic() - t0
+    wall, drops = time.monotonic() - t0, udp_overflows() - drops0
     done.set()
     th.join()
     rtf = [float(m) for m in re.findall(r"rtf\s+([\d.]+)", r.stdout)[1:]]  # the first line is the start
@@ -124,7 +130,7 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path) -> 
             "cpu_node": statistics.median(per_node) if per_node else math.nan,
             "world_cpu_robot": cpu.get("world", math.nan) / sim / n,
             "delivered": statistics.median(delivered) if delivered else math.nan,
-            "reports": len(delivered), "rc": r.returncode, "load": os.getloadavg()[0]}
+            "reports": len(delivered), "rc": r.returncode, "load": os.getloadavg()[0], "udp_drops": drops}
 
 
 def machine() -> str:
@@ -173,13 +179,14 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
              "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz); broadcast = "
              "after with comm_range 100 m (every robot takes every message). CPU = "
              "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
-             "Delivered = swarm messages per robot per sim s within comm_range (median)."), "",
+             "Delivered = swarm messages per robot per sim s within comm_range (median). UDP drops = datagrams the kernel "
+             "dropped for a full socket receive buffer during the run (start-up included)."), "",
              ("| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
-              "| delivered /robot/s | load |"),
-             "|---|---|---|---|---|---|---|---|"]
+              "| delivered /robot/s | UDP drops | load |"),
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
-                     f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r['load']:.0f} |")
+                     f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r.get('udp_drops', 0)} | {r['load']:.0f} |")
     lines.append("")
     for n, k in runs:
         pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
@@ -222,7 +229,7 @@ def main() -> int:
                 row = run(n, k, config, a.duration, a.real_time_factor, Path(tmp))
                 print(f"   rtf {row['rtf']:.2f}, cpu/robot {row['cpu_node']:.3f}, world cpu/robot "
                       f"{row['world_cpu_robot']:.4f} s per sim s, delivered {row['delivered']:.1f}/s "
-                      f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, "
+                      f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, UDP drops {row['udp_drops']}, "
                       f"load {row['load']:.1f})", flush=True)
                 rows.append(row)
                 write(rows, runs, load0, a)  # after every run: a long sweep stopped early still leaves its table
