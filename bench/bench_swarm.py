@@ -85,10 +85,11 @@ def nodes_in(name: str) -> int:
     return int(m.group(2)) - int(m.group(1)) + 1 if m else 1
 
 
-def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path) -> dict:
+def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, python: str = sys.executable) -> dict:
+    """One swarm run; `python` is the interpreter whose collabots_ros is run (another checkout's venv)."""
     robot_params, world_over = CONFIGS[config]
     out = tmp / f"n{n}_k{k}_{config}"
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(scenario_for(n, tmp / f"bench{n}.yaml")),
+    cmd = [python, "-m", "collabots_ros.swarm", "--scenario", str(scenario_for(n, tmp / f"bench{n}.yaml")),
            "--duration", str(duration), "--real-time-factor", str(rtf), "--out", str(out), "--progress", "5",
            "--stagger", "0.1", "--nodes-per-process", str(k), "--no-markers",
            "--world-params-file", str(world_params(world_over, tmp / f"world_{config}.yaml"))]
@@ -113,7 +114,7 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path) -> 
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     t0, drops0 = time.monotonic(), udp_overflows()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600, check=False)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600, check=False, cwd=tmp)
     wall, drops = time.monotonic() - t0, udp_overflows() - drops0
     done.set()
     th.join()

@@ -1,7 +1,10 @@
 """Come-hither chirps: plausibility, relay by hop count, and the target estimate they carry.
 
 A chirp spreads through the swarm by relay only: each robot re-chirps each (origin, seq) at most
-once, with hops + 1 (never beyond max_hops) and strength * chirp_decay.
+once, with hops + 1 (never beyond max_hops) and strength * chirp_decay. The relay is counter-based
+(Ni et al., "The broadcast storm problem in a mobile ad hoc network", 1999): it waits a back-off of up to
+relay_backoff s, spread over the robots by a hash of (robot, origin, seq), and is dropped if meanwhile
+relay_suppress distinct robots were heard passing the same call on: in a crowd a few relay, not all.
 
 Before a chirp is used or relayed it must be plausible (docs/behaviour.md, "Trusting a chirp"):
 - its sender is a robot heard on /swarm/pose (a fresh RobotState) near where the chirp says it is;
@@ -39,6 +42,23 @@ STATE_AGE_TTLS = 4.0
 MEET_REACH = 3.0  # m
 UNCONFIRMED_RELAY = 0.5  # relay strength factor of a call this robot has not confirmed
 CONFIRMING_SENDERS = 2  # distinct heard senders that confirm a target
+
+
+@dataclass
+class PendingRelay:
+    """A relay waiting out its back-off, and the distinct robots heard with the same call meanwhile."""
+    out: ChirpOut
+    due: float
+    senders: set[int]
+
+
+def backoff_fraction(robot_id: int, origin: int, seq: int) -> float:
+    """In [0, 1): where in the back-off this robot relays this call; differs between robots and calls,
+    reproducibly, without drawing from the behaviour's random stream."""
+    h = (robot_id * 2654435761 + origin * 40503 + seq * 2246822519) & 0xFFFFFFFF
+    h ^= h >> 15
+    h = (h * 2654435761) & 0xFFFFFFFF
+    return (h >> 8) / float(1 << 24)
 
 
 @dataclass
@@ -138,6 +158,9 @@ class ChirpRelay:
     rejected: dict[str, int] = field(default_factory=dict)  # reason -> count (since start)
     unbacked: int = 0  # target chirps held back: the sender's RobotState advertised no target yet
     fresh_rejections: list[str] = field(default_factory=list)  # this tick's, for the node's counters
+    pending: dict[tuple[int, int], PendingRelay] = field(default_factory=dict)  # (origin, seq) -> relay
+    relayed: int = 0  # relays sent (since start)
+    suppressed: int = 0  # relays dropped: enough robots were heard passing the call on
 
     def _reject(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
@@ -158,6 +181,9 @@ class ChirpRelay:
         # strongest first: the shortest relay path of a call is the one relayed
         for c in sorted(chirps, key=lambda c: -c.strength):
             key = (c.origin, c.seq)
+            if key in self.pending:
+                self._heard_again(self.pending[key], c, t, neighbours)
+                continue
             if c.origin == self.robot_id or key in self.seen:
                 continue
             if t - c.stamp > p.chirp_ttl or c.strength < p.min_strength:
@@ -185,13 +211,22 @@ class ChirpRelay:
             elif c.kind == ChirpKind.ASSEMBLE:
                 self.assemble_calls.append(c)
             if c.hops + 1 <= p.max_hops:
-                relays.append(
-                    ChirpOut(
-                        kind=int(c.kind), origin=c.origin, target_x=c.target_x, target_y=c.target_y,
-                        target_radius=c.target_radius, strength=strength, hops=c.hops + 1, seq=c.seq,
-                    )
+                out = ChirpOut(
+                    kind=int(c.kind), origin=c.origin, target_x=c.target_x, target_y=c.target_y,
+                    target_radius=c.target_radius, strength=strength, hops=c.hops + 1, seq=c.seq,
                 )
+                due = t + p.relay_backoff * backoff_fraction(self.robot_id, c.origin, c.seq)
+                self.pending[key] = PendingRelay(out, due if p.relay_suppress > 0 else t, {c.sender})
         target = self._fold(t, told, target)
+        for key, r in list(self.pending.items()):
+            if r.due > t:
+                continue
+            del self.pending[key]
+            if 0 < p.relay_suppress <= len(r.senders):
+                self.suppressed += 1
+                continue
+            self.relayed += 1
+            relays.append(r.out)
         if target is not None and target.told and not target.confirmed:
             for r in relays:
                 if r.kind != ChirpKind.ASSEMBLE:
@@ -202,6 +237,18 @@ class ChirpRelay:
             self.seen = {k: s for k, s in self.seen.items() if s >= horizon}
         self.origins = {o: e for o, e in self.origins.items() if t - e[3] <= p.chirp_ttl}
         return relays, target
+
+    def _heard_again(self, r: PendingRelay, c: ChirpHeard, t: float, neighbours: dict[int, Neighbour] | None) -> None:
+        """A copy of a call this robot is about to relay: a plausible one from a new robot counts towards
+        suppression, and a stronger one (a shorter path) is what gets relayed."""
+        if c.sender in r.senders or t - c.stamp > self.params.chirp_ttl:
+            return
+        if neighbours is not None and implausible(c, neighbours, t, self.params, self.arena) is not None:
+            return  # not counted (nor rejected twice: the first copy was the one checked and counted)
+        r.senders.add(c.sender)
+        strength = c.strength * self.params.chirp_decay
+        if strength > r.out.strength:
+            r.out.strength, r.out.hops = strength, c.hops + 1
 
     def _fold(self, t: float, told: list[ChirpHeard], target: TargetEstimate | None) -> TargetEstimate | None:
         """The median of the fresh origins' estimates in this target's area (a robot's own probe stays)."""

@@ -52,6 +52,11 @@ class BehaviourParams:
     chirp_ttl: float = 5.0  # s; target knowledge from chirps expires after this without a new chirp
     chirp_decay: float = 0.8  # strength *= chirp_decay per hop
     min_strength: float = 0.0  # chirps weaker than this are neither used nor relayed
+    # relay suppression (counter-based broadcast): a new call is relayed after a back-off of up to
+    # relay_backoff s, and not at all if relay_suppress robots were heard passing it on meanwhile (0: always,
+    # at once). Without it every robot relays every call: O(N^2) chirps once the target is found.
+    relay_backoff: float = 0.3  # s
+    relay_suppress: int = 3
     estimate_gain: float = 0.2  # consensus step toward a heard target estimate
     # layer 3: congregation
     congregate_speed: float = 0.2
@@ -122,7 +127,7 @@ class BehaviourParams:
                 raise BehaviourError(f"BehaviourParams.{f.name} must be > 0, got {value}")
             if value < 0:
                 raise BehaviourError(f"BehaviourParams.{f.name} must be >= 0, got {value}")
-        for name in ("max_hops", "trail_relay_hops"):
+        for name in ("max_hops", "trail_relay_hops", "relay_suppress"):
             if not isinstance(getattr(self, name), int):
                 raise BehaviourError(f"BehaviourParams.{name} must be an int, got {getattr(self, name)!r}")
         if self.stop_distance >= self.avoid_distance:

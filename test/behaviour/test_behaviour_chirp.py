@@ -15,7 +15,7 @@ from collabots_ros.behaviour.perception import (
 )
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, diameter_estimate
 
-P = BehaviourParams()
+P = BehaviourParams(relay_suppress=0)  # relays at once (relay suppression: its own tests below)
 
 
 def heard(origin=7, seq=1, hops=0, strength=1.0, stamp=0.0, tx=1.0, ty=2.0, tr=0.3, kind=ChirpKind.COME_HITHER):
@@ -37,13 +37,13 @@ def test_relay_once_with_hops_and_decay():
 
 
 def test_no_relay_beyond_max_hops_but_call_is_heard():
-    r = ChirpRelay(0, BehaviourParams(max_hops=3))
+    r = ChirpRelay(0, BehaviourParams(max_hops=3, relay_suppress=0))
     out, tgt = r.receive(0.0, [heard(hops=3)], None)
     assert out == [] and tgt is not None
 
 
 def test_ignores_own_echo_stale_and_weak_chirps():
-    r = ChirpRelay(7, BehaviourParams(min_strength=0.3))
+    r = ChirpRelay(7, BehaviourParams(min_strength=0.3, relay_suppress=0))
     assert r.receive(0.0, [heard(origin=7)], None) == ([], None)
     assert r.receive(10.0, [heard(origin=1, stamp=0.0)], None) == ([], None)  # older than chirp_ttl
     assert r.receive(0.0, [heard(origin=2, strength=0.2)], None) == ([], None)
@@ -150,7 +150,7 @@ def test_controller_becomes_finder_on_the_disc():
 def test_relay_chain_calls_an_isolated_robot_only_through_a_relay():
     """A calls; B hears A; C hears only B. C learns the target from B's relay (hops 1)."""
     def run(max_hops):
-        prm = BehaviourParams(max_hops=max_hops)
+        prm = BehaviourParams(max_hops=max_hops, relay_suppress=0)
         ctl = {k: Controller(i, prm, np.random.default_rng(i)) for i, k in enumerate("ABC")}
         ctl["A"].memory.target = TargetEstimate(0.0, 0.0, 0.3, 0.0, committed=True)  # A found the disc
         links = {"A": ["B"], "B": ["A", "C"], "C": ["B"]}  # who hears whom
@@ -188,3 +188,62 @@ def test_relay_chain_calls_an_isolated_robot_only_through_a_relay():
     assert hops["B"] == 0 and hops["C"] == 1
     called_at, _ = run(max_hops=0)
     assert "B" in called_at and "C" not in called_at
+
+
+def _copy(sender, hops=1, strength=0.8, seq=1, stamp=0.0):
+    c = heard(origin=7, seq=seq, hops=hops, strength=strength, stamp=stamp)
+    c.sender = sender
+    return c
+
+
+def _due(robot_id, params, seq=1):
+    from collabots_ros.behaviour.chirp import backoff_fraction
+    return params.relay_backoff * backoff_fraction(robot_id, 7, seq)
+
+
+def test_a_call_is_relayed_once_after_its_back_off_when_few_pass_it_on():
+    prm = BehaviourParams()  # relay_suppress 3
+    r = ChirpRelay(0, prm)
+    due = _due(0, prm)
+    out, _ = r.receive(0.0, [heard()], None)
+    assert out == [] or due == 0.0
+    out, _ = r.receive(due / 2, [_copy(11)], None)  # a second robot passes it on: 2 of 3
+    assert out == [] or due == 0.0
+    out, _ = r.receive(due + 1e-6, [], None)
+    assert len(out) == 1 and out[0].hops == 1 and r.relayed == 1 and r.suppressed == 0
+    assert r.receive(due + 0.1, [_copy(12)], None)[0] == []  # never twice
+
+
+def test_a_call_heard_from_relay_suppress_robots_during_the_back_off_is_not_relayed():
+    prm = BehaviourParams(relay_backoff=1.0)
+    rid = next(i for i in range(50) if _due(i, prm) > 0.5)  # a robot whose turn comes late in the back-off
+    r = ChirpRelay(rid, prm)
+    r.receive(0.0, [heard()], None)
+    r.receive(0.1, [_copy(11), _copy(11)], None)  # the same robot twice counts once
+    out, _ = r.receive(0.2, [_copy(12)], None)
+    assert out == []
+    out, _ = r.receive(1.0, [], None)
+    assert out == [] and r.suppressed == 1 and r.relayed == 0 and not r.pending
+
+
+def test_a_stronger_copy_during_the_back_off_is_the_one_relayed():
+    prm = BehaviourParams(relay_backoff=1.0, relay_suppress=5)
+    r = ChirpRelay(0, prm)
+    r.receive(0.0, [_copy(11, hops=3, strength=0.4)], None)
+    r.receive(0.1, [heard(hops=0, strength=1.0)], None)  # the origin itself, heard late
+    out, _ = r.receive(1.0, [], None)
+    assert len(out) == 1 and out[0].hops == 1 and out[0].strength == pytest.approx(0.8)  # from the origin's copy
+
+
+def test_without_suppression_every_robot_relays_at_once():
+    r = ChirpRelay(0, BehaviourParams(relay_suppress=0, relay_backoff=1.0))
+    out, _ = r.receive(0.0, [heard()], None)
+    assert len(out) == 1 and r.relayed == 1
+
+
+def test_back_offs_spread_over_robots_and_calls():
+    from collabots_ros.behaviour.chirp import backoff_fraction
+    f = [backoff_fraction(i, o, s) for i in range(20) for o in range(5) for s in range(10)]
+    assert all(0.0 <= x < 1.0 for x in f)
+    assert len(set(f)) > 0.99 * len(f) and 0.4 < sum(f) / len(f) < 0.6
+    assert min(f) < 0.05 and max(f) > 0.95
