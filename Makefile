@@ -20,7 +20,8 @@ test: setup
 bench: setup
 	@$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
 	$(PY) bench/bench_swarm.py && $(PY) bench/cft_stress.py --write docs/_bench_cft.md && $(PY) bench/bench_assembly.py && \
-	$(PY) bench/bench_transport.py && $(PY) bench/bench_discovery.py && $(PY) bench/bench_convert.py && $(PY) bench/bench_auth.py && $(PY) bench/bench_soak.py && $(PY) tools/benchmarks_md.py
+	$(PY) bench/bench_transport.py && $(PY) bench/bench_discovery.py && $(PY) bench/bench_convert.py && $(PY) bench/bench_auth.py && $(PY) bench/bench_soak.py && $(PY) bench/bench_relay.py && \
+	$(PY) tools/benchmarks_md.py
 
 # the recording kept in bags/ (default scenario, sensors left out to keep it small)
 bag: setup
