@@ -1,5 +1,5 @@
 """Chirp relay suppression in the pybullet harness (the robots' own controllers, no ROS): relay_suppress 0
-(every robot relays every call at once) against the default, same scenario and seed side by side.
+(the default: every robot relays every call at once) against --suppress (3), same scenario and seed side by side.
 
 Per run: when the perimeter formed (ordering factor >= 0.8), the final ordering factor, how many robots
 know a target at the end, own calls, relays sent and relays suppressed. Writes bench/data/relay_runs.jsonl
@@ -11,6 +11,7 @@ and docs/_bench_relay.md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -38,10 +39,17 @@ DOC = ROOT / "docs" / "_bench_relay.md"
 
 
 def scenario(name: str, tmp: Path):
-    """A scenario file or name; bench<N> is bench_swarm's constant-density arena with N robots."""
+    """A scenario file or name, with :N for N robots (as the world's robot_count); bench<N> is bench_swarm's
+    constant-density arena with N robots."""
+    name, _, count = name.partition(":")
     if name.startswith("bench") and name[5:].isdigit():
         return load_scenario(str(bench_swarm.scenario_for(int(name[5:]), tmp / f"{name}.yaml")))
-    return load_scenario(str(ROOT / "config" / "scenarios" / f"{name}.yaml") if "/" not in name else str(ROOT / name))
+    sc = load_scenario(str(ROOT / "config" / "scenarios" / f"{name}.yaml") if "/" not in name else str(ROOT / name))
+    if count:
+        if not count.isdigit() or int(count) < 1 or sc.robots.start is None:
+            raise ScenarioError(f"{name}: cannot run {count!r} robots (a count >= 1, in a scenario with robots.start)")
+        sc = dataclasses.replace(sc, robots=dataclasses.replace(sc.robots, count=int(count), positions=None))
+    return sc
 
 
 def run(sc, label: str, seed: int, suppress: int, duration: float) -> dict:
@@ -70,8 +78,8 @@ def write(rows: list[dict], doc: Path, load: tuple[float, float, float]) -> str:
     lines = ["## Chirp relay suppression (bench/bench_relay.py)", "",
              (f"Machine: {bench_swarm.machine()}; load {load[0]:.1f} at the start (the harness is one process and "
               "deterministic: the figures below do not depend on the load). Pybullet harness with the robots' own "
-              "controllers, no ROS; each seed runs with relay_suppress 0 (every robot relays every call at once, "
-              "the old relay) and with the default (3, back-off 0.3 s). formed = first sim s with ordering factor "
+              "controllers, no ROS; each seed runs with relay_suppress 0 (the default: every robot relays every call "
+              "at once) and with relay_suppress 3, back-off 0.3 s. formed = first sim s with ordering factor "
               ">= 0.8; know = robots with a target estimate at the end."), "",
              "| scenario | robots | seed | formed: all relay / suppressed | final Δ | know | own calls "
              "| relays: all / suppressed | ratio |", "|---|---|---|---|---|---|---|---|---|"]
@@ -99,14 +107,16 @@ def write(rows: list[dict], doc: Path, load: tuple[float, float, float]) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenarios", nargs="+", default=["default", "test/data/perimeter8.yaml", "bench40"])
+    ap.add_argument("--scenarios", nargs="+", default=["default", "default:20", "test/data/perimeter8.yaml", "bench40"],
+                    help="names or files; NAME:N runs N robots; bench<N> is bench_swarm's arena")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--duration", type=float, default=120.0, help="sim s per run [120]")
+    ap.add_argument("--suppress", type=int, default=3, help="relay_suppress of the runs set against 0 [3]")
     ap.add_argument("--runs", default=str(RUNS))
     ap.add_argument("--doc", default=str(DOC))
     a = ap.parse_args()
-    if a.duration <= 0:
-        ap.error("--duration must be > 0")
+    if a.duration <= 0 or a.suppress < 1:
+        ap.error("--duration must be > 0 and --suppress >= 1")
     load = os.getloadavg()
     runs = Path(a.runs)
     rows = [json.loads(ln) for ln in runs.read_text().splitlines() if ln.strip()] if runs.exists() else []
@@ -116,9 +126,9 @@ def main() -> int:
                 sc = scenario(name, Path(tmp))
             except ScenarioError as e:
                 ap.error(str(e))
-            label = Path(name).stem
+            label = Path(name.partition(":")[0]).stem + (f" ({sc.robots.count} robots)" if ":" in name else "")
             for seed in a.seeds:
-                for suppress in (0, BehaviourParams().relay_suppress):
+                for suppress in (0, a.suppress):
                     rows = [r for r in rows if (r["scenario"], r["seed"], r["suppress"], r["duration"])
                             != (label, seed, suppress, a.duration)]
                     r = run(sc, label, seed, suppress, a.duration)

@@ -58,7 +58,7 @@
     chirp_decay: 0.8
     min_strength: 0.0
     relay_backoff: 0.3
-    relay_suppress: 3
+    relay_suppress: 0
     estimate_gain: 0.2
     congregate_speed: 0.2
     yield_distance: 0.8

@@ -1,10 +1,11 @@
 """Come-hither chirps: plausibility, relay by hop count, and the target estimate they carry.
 
 A chirp spreads through the swarm by relay only: each robot re-chirps each (origin, seq) at most
-once, with hops + 1 (never beyond max_hops) and strength * chirp_decay. The relay is counter-based
-(Ni et al., "The broadcast storm problem in a mobile ad hoc network", 1999): it waits a back-off of up to
-relay_backoff s, spread over the robots by a hash of (robot, origin, seq), and is dropped if meanwhile
-relay_suppress distinct robots were heard passing the same call on: in a crowd a few relay, not all.
+once, with hops + 1 (never beyond max_hops) and strength * chirp_decay. With relay_suppress > 0 (off by
+default) the relay is counter-based (Ni et al., "The broadcast storm problem in a mobile ad hoc network",
+1999): it waits a back-off of up to relay_backoff s, spread over the robots by a hash of (robot, origin,
+seq), and is dropped if meanwhile relay_suppress distinct robots were heard passing the same call on: in a
+crowd a few relay, not all.
 
 Before a chirp is used or relayed it must be plausible (docs/behaviour.md, "Trusting a chirp"):
 - its sender is a robot heard on /swarm/pose (a fresh RobotState) near where the chirp says it is;

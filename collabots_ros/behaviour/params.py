@@ -52,11 +52,13 @@ class BehaviourParams:
     chirp_ttl: float = 5.0  # s; target knowledge from chirps expires after this without a new chirp
     chirp_decay: float = 0.8  # strength *= chirp_decay per hop
     min_strength: float = 0.0  # chirps weaker than this are neither used nor relayed
-    # relay suppression (counter-based broadcast): a new call is relayed after a back-off of up to
-    # relay_backoff s, and not at all if relay_suppress robots were heard passing it on meanwhile (0: always,
-    # at once). Without it every robot relays every call: O(N^2) chirps once the target is found.
+    # relay suppression (counter-based broadcast), off by default: with relay_suppress > 0 a new call is
+    # relayed after a back-off of up to relay_backoff s, and not at all if relay_suppress robots were heard
+    # passing it on meanwhile. Off (0), every robot relays every call at once: O(N^2) chirps once the target
+    # is found. Not the default: 20 robots over real processes formed the perimeter less often with it on
+    # (docs/behaviour.md, "Relay suppression").
     relay_backoff: float = 0.3  # s
-    relay_suppress: int = 3
+    relay_suppress: int = 0
     estimate_gain: float = 0.2  # consensus step toward a heard target estimate
     # layer 3: congregation
     congregate_speed: float = 0.2

@@ -15,7 +15,7 @@ from collabots_ros.behaviour.perception import (
 )
 from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, diameter_estimate
 
-P = BehaviourParams(relay_suppress=0)  # relays at once (relay suppression: its own tests below)
+P = BehaviourParams()
 
 
 def heard(origin=7, seq=1, hops=0, strength=1.0, stamp=0.0, tx=1.0, ty=2.0, tr=0.3, kind=ChirpKind.COME_HITHER):
@@ -37,13 +37,13 @@ def test_relay_once_with_hops_and_decay():
 
 
 def test_no_relay_beyond_max_hops_but_call_is_heard():
-    r = ChirpRelay(0, BehaviourParams(max_hops=3, relay_suppress=0))
+    r = ChirpRelay(0, BehaviourParams(max_hops=3))
     out, tgt = r.receive(0.0, [heard(hops=3)], None)
     assert out == [] and tgt is not None
 
 
 def test_ignores_own_echo_stale_and_weak_chirps():
-    r = ChirpRelay(7, BehaviourParams(min_strength=0.3, relay_suppress=0))
+    r = ChirpRelay(7, BehaviourParams(min_strength=0.3))
     assert r.receive(0.0, [heard(origin=7)], None) == ([], None)
     assert r.receive(10.0, [heard(origin=1, stamp=0.0)], None) == ([], None)  # older than chirp_ttl
     assert r.receive(0.0, [heard(origin=2, strength=0.2)], None) == ([], None)
@@ -150,7 +150,7 @@ def test_controller_becomes_finder_on_the_disc():
 def test_relay_chain_calls_an_isolated_robot_only_through_a_relay():
     """A calls; B hears A; C hears only B. C learns the target from B's relay (hops 1)."""
     def run(max_hops):
-        prm = BehaviourParams(max_hops=max_hops, relay_suppress=0)
+        prm = BehaviourParams(max_hops=max_hops)
         ctl = {k: Controller(i, prm, np.random.default_rng(i)) for i, k in enumerate("ABC")}
         ctl["A"].memory.target = TargetEstimate(0.0, 0.0, 0.3, 0.0, committed=True)  # A found the disc
         links = {"A": ["B"], "B": ["A", "C"], "C": ["B"]}  # who hears whom
@@ -202,7 +202,7 @@ def _due(robot_id, params, seq=1):
 
 
 def test_a_call_is_relayed_once_after_its_back_off_when_few_pass_it_on():
-    prm = BehaviourParams()  # relay_suppress 3
+    prm = BehaviourParams(relay_suppress=3)
     r = ChirpRelay(0, prm)
     due = _due(0, prm)
     out, _ = r.receive(0.0, [heard()], None)
@@ -215,7 +215,7 @@ def test_a_call_is_relayed_once_after_its_back_off_when_few_pass_it_on():
 
 
 def test_a_call_heard_from_relay_suppress_robots_during_the_back_off_is_not_relayed():
-    prm = BehaviourParams(relay_backoff=1.0)
+    prm = BehaviourParams(relay_backoff=1.0, relay_suppress=3)
     rid = next(i for i in range(50) if _due(i, prm) > 0.5)  # a robot whose turn comes late in the back-off
     r = ChirpRelay(rid, prm)
     r.receive(0.0, [heard()], None)
@@ -236,7 +236,7 @@ def test_a_stronger_copy_during_the_back_off_is_the_one_relayed():
 
 
 def test_without_suppression_every_robot_relays_at_once():
-    r = ChirpRelay(0, BehaviourParams(relay_suppress=0, relay_backoff=1.0))
+    r = ChirpRelay(0, BehaviourParams(relay_backoff=1.0))  # relay_suppress 0, the default
     out, _ = r.receive(0.0, [heard()], None)
     assert len(out) == 1 and r.relayed == 1
 

@@ -14,7 +14,7 @@ from collabots_ros.behaviour.perception import (
     Perception,
 )
 
-P = BehaviourParams(relay_suppress=0)  # relays at once (relay suppression: test_behaviour_chirp.py)
+P = BehaviourParams()
 ARENA = Arena(0.0, 0.0, 8.0, 8.0)
 
 
