@@ -137,14 +137,17 @@ class FanOut:
         self.members: list[Member] = []
         self.topics: list[Topic] = []
         self.node: Node | None = None
+        self.event_callbacks: Any = None
         self.subscriptions: list = []
         self.taken = 0  # samples taken, whatever their fate
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
-             on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing) -> Member:
-        """A new member with these callbacks; the first member's node will hold the subscriptions."""
+             on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
+             event_callbacks: Any = None) -> Member:
+        """A new member with these callbacks; the first member's node will hold the subscriptions (with the
+        first member's event_callbacks: rclpy's SubscriptionEventCallbacks, None for its defaults)."""
         if self.node is None:
-            self.node, self.topics = node, list(topics)
+            self.node, self.topics, self.event_callbacks = node, list(topics), event_callbacks
         elif [t.name for t in topics] != [t.name for t in self.topics]:
             raise ValueError("every member of a FanOut subscribes to the same topics")
         m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, fanout=self)
@@ -161,7 +164,8 @@ class FanOut:
             else:
                 qos = copy.copy(qos)
                 qos.depth *= len(self.members)
-            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t), qos, raw=True))
+            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t), qos, raw=True,
+                                                                    event_callbacks=self.event_callbacks))
 
     def leave(self, member: Member) -> None:
         if member in self.members:

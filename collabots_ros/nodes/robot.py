@@ -20,6 +20,7 @@ from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -81,6 +82,9 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("content_filter", False, None, None,
               "DDS content filters on sender position (lossy past about six robots: docs/scaling.md); "
               "false: the sender position is read from each raw sample, then the distance check"),
+    ParamSpec("qos_event_warnings", False, None, None,
+              "rclpy's default QoS-event handlers (warnings on incompatible QoS or type) on this robot's topics; "
+              "false: none, as each is an entity every executor pass visits (docs/scaling.md)"),
     ParamSpec("assembly", True, None, None,
               "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
@@ -165,17 +169,21 @@ class RobotNode(Node):
         self.light = 0.0
         self.on_target = False
         self.cliff = math.nan  # m of drop ahead (nan until the world's cliff sensor is heard)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
-        self.create_subscription(Range, "cliff", self._on_cliff, qos_profile_sensor_data)
-        self.create_subscription(LaserScan, "proximity", self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Illuminance, "light", self._on_light, qos_profile_sensor_data)
-        self.create_subscription(Bool, "ground", self._on_ground, qos_profile_sensor_data)
+        warn = bool(p["qos_event_warnings"])
+        sub_events = None if warn else SubscriptionEventCallbacks(use_default_callbacks=False)
+        pub_events = None if warn else PublisherEventCallbacks(use_default_callbacks=False)
+        for msg_type, topic, cb in ((Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
+                                    (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
+                                    (Bool, "ground", self._on_ground)):
+            self.create_subscription(msg_type, topic, cb, qos_profile_sensor_data, event_callbacks=sub_events)
 
-        self.cmd_pub = self.create_publisher(Twist, "cmd_vel", 10)
-        self.status_pub = self.create_publisher(RobotStatus, "status", 10)
-        self.pose_pub = self.create_publisher(RobotState, SWARM_POSE, POSE_QOS)
-        self.chirp_pub = self.create_publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
-        self.deposit_pub = self.create_publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
+        def publisher(msg_type, topic: str, qos):
+            return self.create_publisher(msg_type, topic, qos, event_callbacks=pub_events)
+        self.cmd_pub = publisher(Twist, "cmd_vel", 10)
+        self.status_pub = publisher(RobotStatus, "status", 10)
+        self.pose_pub = publisher(RobotState, SWARM_POSE, POSE_QOS)
+        self.chirp_pub = publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
+        self.deposit_pub = publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
         # the neighbour filter (collabots_ros.nodes.filtered): nothing is heard before the first odometry
         # gives the box its centre
         topics = [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
@@ -185,7 +193,7 @@ class RobotNode(Node):
             self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside)
         else:
             self.swarm = (fanout or FanOut()).join(self, topics, self.box, on_reject=self.hood.reject,
-                                                   on_outside=self.hood.outside)
+                                                   on_outside=self.hood.outside, event_callbacks=sub_events)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
