@@ -8,7 +8,7 @@ def _waitables(ros_env, *params: str) -> int:
     rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     try:
         args = ["--ros-args", *(a for p in params for a in ("-p", p))] if params else None
-        node = RobotNode(context=ctx, cli_args=args)
+        node = RobotNode(context=ctx, cli_args=args, namespace="/robot_0")
         try:
             return len(list(node.waitables))
         finally:

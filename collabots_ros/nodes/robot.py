@@ -160,7 +160,7 @@ class RobotNode(Node):
         self._link_pending: set[tuple[int, bool]] = set()
         expected_ns = f"/robot_{self.robot_id}"
         if self.get_namespace() != expected_ns:
-            self.get_logger().warn(f"namespace is {self.get_namespace()!r}; the world drives robot "
+            self.get_logger().warning(f"namespace is {self.get_namespace()!r}; the world drives robot "
                                    f"{self.robot_id} on {expected_ns}")
 
         # own sensors (published by the world node in this namespace)
@@ -242,7 +242,7 @@ class RobotNode(Node):
         first = not self.swarm.started
         self.swarm.update(x, y)  # centres the box on the first fix, moves it when the robot has moved
         if first and self.use_filter and not self.swarm.filter_enabled:
-            self.get_logger().warn("content filter not enabled by the middleware; distance check only")
+            self.get_logger().warning("content filter not enabled by the middleware; distance check only")
         if msg.header.stamp.sec or msg.header.stamp.nanosec:
             self._watch_timers()  # once the clock runs
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
@@ -263,7 +263,7 @@ class RobotNode(Node):
         process runs its due timer in the same executor pass as the odometry): make them anew."""
         self.odom_since_tick += 1
         if self.odom_since_tick > 20 and self.timers_made < 10:
-            self.get_logger().warn(f"no control tick since sim {self.last_tick:.1f} s while odometry arrived: "
+            self.get_logger().warning(f"no control tick since sim {self.last_tick:.1f} s while odometry arrived: "
                                    "making the timers anew")
             self.odom_since_tick = 0
             self._make_timers()
