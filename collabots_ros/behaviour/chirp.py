@@ -216,8 +216,12 @@ class ChirpRelay:
                     kind=int(c.kind), origin=c.origin, target_x=c.target_x, target_y=c.target_y,
                     target_radius=c.target_radius, strength=strength, hops=c.hops + 1, seq=c.seq,
                 )
-                due = t + p.relay_backoff * backoff_fraction(self.robot_id, c.origin, c.seq)
-                self.pending[key] = PendingRelay(out, due if p.relay_suppress > 0 else t, {c.sender})
+                if p.relay_suppress > 0:
+                    due = t + p.relay_backoff * backoff_fraction(self.robot_id, c.origin, c.seq)
+                    self.pending[key] = PendingRelay(out, due, {c.sender})
+                else:
+                    self.relayed += 1
+                    relays.append(out)
         target = self._fold(t, told, target)
         for key, r in list(self.pending.items()):
             if r.due > t:
