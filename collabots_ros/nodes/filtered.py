@@ -157,23 +157,18 @@ class FanOut:
     def subscribe(self) -> None:
         if self.subscriptions or self.node is None:
             return
-        for t in self.topics:
+        for i, t in enumerate(self.topics):
             qos = t.qos
             if isinstance(qos, int):
                 qos *= len(self.members)
             else:
                 qos = copy.copy(qos)
                 qos.depth *= len(self.members)
-            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t), qos, raw=True,
+            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t, i), qos, raw=True,
                                                                     event_callbacks=self.event_callbacks))
 
-    def leave(self, member: Member) -> None:
-        if member in self.members:
-            self.members.remove(member)
-
-    def _taker(self, topic: Topic) -> Callable[[bytes], None]:
-        index = len(self.subscriptions)  # this topic's subscription, once made
-
+    def _taker(self, topic: Topic, index: int) -> Callable[[bytes], None]:
+        """The callback of self.subscriptions[index], the subscription to `topic`."""
         def take(data: bytes) -> None:
             members = [m for m in self.members if m.started]
             self.taken += 1

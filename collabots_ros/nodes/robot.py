@@ -161,7 +161,7 @@ class RobotNode(Node):
         expected_ns = f"/robot_{self.robot_id}"
         if self.get_namespace() != expected_ns:
             self.get_logger().warning(f"namespace is {self.get_namespace()!r}; the world drives robot "
-                                   f"{self.robot_id} on {expected_ns}")
+                                      f"{self.robot_id} on {expected_ns}")
 
         # own sensors (published by the world node in this namespace)
         self.odom: Odometry | None = None
@@ -264,7 +264,7 @@ class RobotNode(Node):
         self.odom_since_tick += 1
         if self.odom_since_tick > 20 and self.timers_made < 10:
             self.get_logger().warning(f"no control tick since sim {self.last_tick:.1f} s while odometry arrived: "
-                                   "making the timers anew")
+                                      "making the timers anew")
             self.odom_since_tick = 0
             self._make_timers()
 
