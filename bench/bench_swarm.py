@@ -2,7 +2,8 @@
 
 Two configurations side by side for each (N, nodes per process):
 - before: DDS content filters on sender position and /clock at every world tick (60 Hz), as until now;
-- after:  the defaults (sender position read from each raw sample, /clock at 10 Hz);
+- after:  the defaults (sender position read from each raw sample, /clock at 10 Hz, inputs polled at the tick);
+- events: the defaults but poll_inputs false: every swarm message and sensor reading wakes the executor;
 - broadcast: the defaults with comm_range 100 m (beyond the arena): every robot takes every swarm message,
   the baseline that neighbour-limited delivery must not cost more than.
 For each run: achieved real-time factor, CPU per robot node and per sim second (its process's CPU divided by
@@ -34,6 +35,8 @@ TICK = os.sysconf("SC_CLK_TCK")
 # the configurations compared: robot parameters and world parameter overrides
 CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
            "after": ([], {}),
+           # the same, but every swarm message and sensor reading wakes the executor (as before poll_inputs)
+           "events": (["poll_inputs:=false"], {}),
            # no neighbour limit: comm_range beyond the arena, so every robot takes every swarm message
            "broadcast": (["comm_range:=100.0"], {})}
 PACKED_K = 20  # robot nodes per process in the packed runs (--packed N)

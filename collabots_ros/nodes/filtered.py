@@ -16,6 +16,10 @@ deserialise inside rmw's take is never removed from the reader, so the executor 
 test/runtime/test_runtime_flood.py). Raw, a sample larger than any bounded swarm message or one that
 does not deserialise is refused before a callback sees it, and counted through on_reject.
 
+poll true (the robot's `poll_inputs`): the subscriptions are in a `Polled` callback group
+(collabots_ros.nodes.polled) and are drained at each control tick (`poll()`) instead of waking the executor
+for each sample; their histories are POLL_DEPTH_FACTOR times deeper, as a tick's worth of samples queues.
+
 content_filter true: each node has its own DDS content-filtered subscriptions (MovingFilter), lossy with
 these Fast DDS wheels once more than about six writers and readers share a topic (docs/scaling.md). Moving
 the filter box never calls set_content_filter on a live subscription: that races with the reception
@@ -41,11 +45,14 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription_content_filter_options import ContentFilterOptions
 
 from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
+from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
 
 # above the largest bounded swarm message (PheromoneDeposit, about 20.6 KB: docs/messages.md)
 MAX_SAMPLE_BYTES = 32 * 1024
 MAX_FRAME_ID = 65  # Header.frame_id is string<=64, plus its NUL
 DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, beyond the one it was called for
+POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples queue until it; a late tick more)
+POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
 
 
 def sender_position(data: bytes) -> tuple[float, float] | None:
@@ -97,6 +104,10 @@ class Member:
         self.started = True
         return True
 
+    def poll(self) -> int:
+        """Polled FanOut: take what its subscriptions hold, for every member (see FanOut.poll)."""
+        return self.fanout.poll() if self.fanout is not None else 0
+
     def admits(self, pos: tuple[float, float] | None) -> bool:
         """Whether a sender at pos may be deserialised for this node (counted as outside if not)."""
         if pos is None or math.isnan(self.box.cx) or self.box.contains(*pos):  # cx NaN: resized, not recentred
@@ -140,16 +151,21 @@ class FanOut:
         self.event_callbacks: Any = None
         self.subscriptions: list = []
         self.taken = 0  # samples taken, whatever their fate
+        self.group: Polled | None = None  # polled: the subscriptions' callback group
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
              on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
-             event_callbacks: Any = None) -> Member:
+             event_callbacks: Any = None, poll: bool = False) -> Member:
         """A new member with these callbacks; the first member's node will hold the subscriptions (with the
-        first member's event_callbacks: rclpy's SubscriptionEventCallbacks, None for its defaults)."""
+        first member's event_callbacks: rclpy's SubscriptionEventCallbacks, None for its defaults). poll: the
+        members take their samples by calling poll() (every member of a FanOut must say the same)."""
         if self.node is None:
             self.node, self.topics, self.event_callbacks = node, list(topics), event_callbacks
+            self.group = Polled() if poll else None
         elif [t.name for t in topics] != [t.name for t in self.topics]:
             raise ValueError("every member of a FanOut subscribes to the same topics")
+        elif poll != (self.group is not None):
+            raise ValueError("every member of a FanOut polls, or none does")
         m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, fanout=self)
         self.members.append(m)
         return m
@@ -157,15 +173,35 @@ class FanOut:
     def subscribe(self) -> None:
         if self.subscriptions or self.node is None:
             return
+        deeper = len(self.members) * (POLL_DEPTH_FACTOR if self.group is not None else 1)
         for i, t in enumerate(self.topics):
             qos = t.qos
             if isinstance(qos, int):
-                qos *= len(self.members)
+                qos *= deeper
             else:
                 qos = copy.copy(qos)
-                qos.depth *= len(self.members)
-            self.subscriptions.append(self.node.create_subscription(t.msg_type, t.name, self._taker(t, i), qos, raw=True,
-                                                                    event_callbacks=self.event_callbacks))
+                qos.depth *= deeper
+            if self.group is not None:
+                sub = polled_subscription(self.node, self.group, t.msg_type, t.name, qos, self.event_callbacks)
+            else:
+                sub = self.node.create_subscription(t.msg_type, t.name, self._taker(t, i), qos, raw=True,
+                                                    event_callbacks=self.event_callbacks)
+            self.subscriptions.append(sub)
+
+    def poll(self) -> int:
+        """Polled: take every queued sample and hand it to the members; returns how many were taken. Any
+        member may call it (at its tick): what has queued since the last call goes to all of them."""
+        members = [m for m in self.members if m.started]
+        n = 0
+        for t, sub in zip(self.topics, self.subscriptions):
+            for _ in range(POLL_MAX):
+                data = take_raw(sub, t.msg_type)
+                if data is None:
+                    break
+                n += 1
+                screen(data, t.msg_type, t.name, members)
+        self.taken += n
+        return n
 
     def _taker(self, topic: Topic, index: int) -> Callable[[bytes], None]:
         """The callback of self.subscriptions[index], the subscription to `topic`."""
@@ -192,8 +228,10 @@ class MovingFilter:
 
     def __init__(self, node: Node, topics: list[Topic], box: FilterBox, grace: float = 1.0,
                  clock: Callable[[], float] = time.monotonic,
-                 on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing):
+                 on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
+                 poll: bool = False):
         self.node, self.topics, self.box = node, topics, box
+        self.group = Polled() if poll else None  # polled: poll() takes what the subscriptions hold
         self.member = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, started=True)
         self.grace, self.clock = grace, clock
         self.current: list = []
@@ -210,9 +248,13 @@ class MovingFilter:
         if self.current and not self.box.needs_update(x, y):
             return False
         opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=self.box.recentre(x, y))
-        new = [self.node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos, content_filter_options=opts,
-                                             raw=True)
-               for t in self.topics]
+        if self.group is not None:
+            new = [polled_subscription(self.node, self.group, t.msg_type, t.name, self._deeper(t.qos),
+                                       content_filter_options=opts) for t in self.topics]
+        else:
+            new = [self.node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos,
+                                                 content_filter_options=opts, raw=True)
+                   for t in self.topics]
         if not all(s.is_cft_enabled for s in new):
             self.filter_enabled = False
         if self.current:
@@ -222,6 +264,28 @@ class MovingFilter:
 
     def _taker(self, topic: Topic) -> Callable[[bytes], None]:
         return lambda data: screen(data, topic.msg_type, topic.name, [self.member])
+
+    @staticmethod
+    def _deeper(qos: Any) -> Any:
+        if isinstance(qos, int):
+            return qos * POLL_DEPTH_FACTOR
+        qos = copy.copy(qos)
+        qos.depth *= POLL_DEPTH_FACTOR
+        return qos
+
+    def poll(self) -> int:
+        """Polled: take what the current and the retiring subscriptions hold; returns how many."""
+        self._retire_expired()
+        n = 0
+        for subs in [self.current] + [s for _, s in self.retiring]:
+            for t, sub in zip(self.topics, subs):
+                for _ in range(POLL_MAX):
+                    data = take_raw(sub, t.msg_type)
+                    if data is None:
+                        break
+                    n += 1
+                    screen(data, t.msg_type, t.name, [self.member])
+        return n
 
     def _retire_expired(self) -> None:
         now = self.clock()

@@ -61,6 +61,7 @@ from collabots_ros.node_params import (
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
+from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
@@ -82,6 +83,9 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("content_filter", False, None, None,
               "DDS content filters on sender position (lossy past about six robots: docs/scaling.md); "
               "false: the sender position is read from each raw sample, then the distance check"),
+    ParamSpec("poll_inputs", True, None, None,
+              "take the swarm messages and the proximity, light, ground and cliff sensors at each control tick "
+              "instead of waking the executor for each sample (docs/scaling.md); false: a callback per sample"),
     ParamSpec("qos_event_warnings", False, None, None,
               "rclpy's default QoS-event handlers (warnings on incompatible QoS or type) on this robot's topics; "
               "false: none, as each is an entity every executor pass visits (docs/scaling.md)"),
@@ -172,10 +176,19 @@ class RobotNode(Node):
         warn = bool(p["qos_event_warnings"])
         sub_events = None if warn else SubscriptionEventCallbacks(use_default_callbacks=False)
         pub_events = None if warn else PublisherEventCallbacks(use_default_callbacks=False)
-        for msg_type, topic, cb in ((Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
-                                    (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
-                                    (Bool, "ground", self._on_ground)):
-            self.create_subscription(msg_type, topic, cb, qos_profile_sensor_data, event_callbacks=sub_events)
+        # odometry wakes the node (it moves the filter box, tells a waiting world the robot is up, and
+        # watches the timers); with poll_inputs the other sensors are read at the control tick
+        self.poll_inputs = bool(p["poll_inputs"])
+        self.polled = Polled() if self.poll_inputs else None
+        self.sensors: list[Latest] = []
+        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, event_callbacks=sub_events)
+        for msg_type, topic, cb in ((Range, "cliff", self._on_cliff), (LaserScan, "proximity", self._on_scan),
+                                    (Illuminance, "light", self._on_light), (Bool, "ground", self._on_ground)):
+            if self.polled is not None:
+                sub = polled_subscription(self, self.polled, msg_type, topic, qos_profile_sensor_data, sub_events)
+                self.sensors.append(Latest(sub, msg_type, cb, self.hood.reject))
+            else:
+                self.create_subscription(msg_type, topic, cb, qos_profile_sensor_data, event_callbacks=sub_events)
 
         def publisher(msg_type, topic: str, qos):
             return self.create_publisher(msg_type, topic, qos, event_callbacks=pub_events)
@@ -190,10 +203,12 @@ class RobotNode(Node):
                   Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
                   Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)]
         if self.use_filter:
-            self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside)
+            self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside,
+                                      poll=self.poll_inputs)
         else:
             self.swarm = (fanout or FanOut()).join(self, topics, self.box, on_reject=self.hood.reject,
-                                                   on_outside=self.hood.outside, event_callbacks=sub_events)
+                                                   on_outside=self.hood.outside, event_callbacks=sub_events,
+                                                   poll=self.poll_inputs)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
@@ -327,9 +342,17 @@ class RobotNode(Node):
                     self.deposit_pub.publish(convert.sign(self.swarm_key, out))
 
     # --- control -------------------------------------------------------------------------------
+    def _take_inputs(self) -> None:
+        """poll_inputs: what arrived since the last tick, through the same callbacks as when it wakes us."""
+        for sensor in self.sensors:
+            sensor.poll()
+        if self.polled is not None and self.swarm.started:
+            self.swarm.poll()
+
     def _control(self) -> None:
         if self.odom is None:
             return
+        self._take_inputs()
         now = self._now()
         self.last_tick, self.odom_since_tick = now, 0
         drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)

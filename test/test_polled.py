@@ -1,0 +1,117 @@
+"""Polled inputs (poll_inputs, the default): the executor never waits on the swarm and the tick-read sensor
+subscriptions; the node takes what queued at its tick, through the same callbacks."""
+import time
+
+import rclpy
+from collabots_msgs.msg import RobotState
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Illuminance
+
+from collabots_ros.neighbourhood import FilterBox
+from collabots_ros.nodes.filtered import FanOut, Topic
+from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
+from collabots_ros.nodes.robot import RobotNode
+
+
+def _context(ros_env):
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))  # a leased domain: no cross-talk
+    return ctx
+
+
+def _until(pred, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return pred()
+
+
+def test_a_polled_fanout_is_never_run_by_the_executor_and_poll_hands_out_what_queued(ros_env):
+    ctx = _context(ros_env)
+    node = rclpy.create_node("polled_test", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    got, outside = [], []
+    try:
+        fan = FanOut()
+        m = fan.join(node, [Topic(RobotState, "/t/pose", got.append, 10)], FilterBox(1.0, 0.5),
+                     on_outside=lambda: outside.append(1), poll=True)
+        m.update(0.0, 0.0)
+        assert not any(executor.can_execute(s) for s in fan.subscriptions)
+        pub = node.create_publisher(RobotState, "/t/pose", 10)
+        assert _until(lambda: pub.get_subscription_count() == 1)
+        for i, x in enumerate([0.5, 5.0, 1.0]):
+            pub.publish(RobotState(robot_id=i, x=x, y=0.0))
+        executor.spin_once(timeout_sec=0.3)  # a polled subscription's callback raises if the executor runs it
+        taken = []
+        assert _until(lambda: taken.append(m.poll()) or sum(taken) == 3)
+        assert [s.robot_id for s in got] == [0, 2] and len(outside) == 1
+        assert m.poll() == 0 and fan.taken == 3
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_members_of_a_fanout_all_poll_or_none_does(ros_env):
+    ctx = _context(ros_env)
+    node = rclpy.create_node("polled_mix", context=ctx)
+    try:
+        fan = FanOut()
+        fan.join(node, [Topic(RobotState, "/t/pose", print, 10)], FilterBox(1.0, 0.5), poll=True)
+        try:
+            fan.join(node, [Topic(RobotState, "/t/pose", print, 10)], FilterBox(1.0, 0.5), poll=False)
+        except ValueError as e:
+            assert "polls" in str(e)
+        else:
+            raise AssertionError("a FanOut took a member that does not poll beside one that does")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_latest_hands_on_the_newest_reading_and_counts_a_malformed_one(ros_env):
+    ctx = _context(ros_env)
+    node = rclpy.create_node("polled_latest", context=ctx)
+    seen, rejected = [], []
+    try:
+        sub = polled_subscription(node, Polled(), Illuminance, "/t/light", qos_profile_sensor_data)
+        light = Latest(sub, Illuminance, lambda m: seen.append(m.illuminance), rejected.append)
+        pub = node.create_publisher(Illuminance, "/t/light", qos_profile_sensor_data)
+        assert _until(lambda: pub.get_subscription_count() == 1)
+        assert light.poll() is False and seen == []
+        for v in (1.0, 2.0, 3.0):
+            pub.publish(Illuminance(illuminance=v))
+        assert _until(lambda: light.poll())
+        assert _until(lambda: (light.poll() or True) and seen and seen[-1] == 3.0)
+        assert len(seen) <= 3 and 1.0 not in seen[-1:]
+        pub.publish(b"\x00\x01\x00\x00\xff")  # serialized bytes that are no Illuminance
+        assert _until(lambda: light.poll() or bool(rejected))
+        assert rejected == ["malformed sensor sample"]
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _waited_subscriptions(ros_env, *params: str) -> int:
+    ctx = _context(ros_env)
+    try:
+        args = ["--ros-args", *(a for p in params for a in ("-p", p))] if params else None
+        node = RobotNode(context=ctx, cli_args=args, namespace="/robot_0")
+        executor = SingleThreadedExecutor(context=ctx)
+        try:
+            return sum(1 for s in node.subscriptions if executor.can_execute(s))
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_a_polling_robot_node_leaves_four_sensors_out_of_the_wait_set(ros_env):
+    polling = _waited_subscriptions(ros_env)
+    waking = _waited_subscriptions(ros_env, "poll_inputs:=false")
+    assert waking - polling == 4, (polling, waking)  # cliff, proximity, light, ground; odometry still wakes it
