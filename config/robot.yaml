@@ -5,6 +5,7 @@
     comm_range: 1.5
     filter_margin: 0.5
     content_filter: false
+    poll_inputs: true
     qos_event_warnings: false
     assembly: true
     control_rate: 10.0

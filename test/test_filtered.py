@@ -88,6 +88,29 @@ def test_sender_position_reads_x_y_of_every_swarm_message_from_its_bytes():
             assert sender_position(serialize_message(msg)) == (1.25, -7.5), (type(msg).__name__, frame_id)
 
 
+def test_sender_reads_the_id_too_and_a_member_skips_its_own_echo_unread(ros_env, monkeypatch):
+    import collabots_ros.nodes.filtered as filtered
+    from rclpy.serialization import serialize_message
+    assert filtered.sender(serialize_message(Chirp(sender_id=77, x=0.5, y=2.0))) == (77, 0.5, 2.0)
+    ctx, node = _node(ros_env)
+    built, got, outside = [], [], []
+    real = filtered.deserialize_message
+    monkeypatch.setattr(filtered, "deserialize_message", lambda d, t: built.append(1) or real(d, t))
+    try:
+        fan = FanOut()
+        m = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5),
+                     on_outside=lambda: outside.append(1), own_id=4)
+        m.update(0.0, 0.0)
+        take = fan.subscriptions[0].callback
+        take(serialize_message(RobotState(robot_id=4, x=0.0, y=0.0)))  # its own: neither read nor counted
+        assert built == [] and got == [] and outside == []
+        take(serialize_message(RobotState(robot_id=5, x=float("nan"), y=0.0)))  # the node's checks decide
+        assert len(built) == 1 and len(got) == 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_sender_position_refuses_what_is_not_plain_cdr_of_that_shape():
     from collabots_ros.nodes.filtered import sender_position
     assert sender_position(b"") is None
@@ -108,12 +131,13 @@ def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env
         m.update(0.0, 0.0)
         take = fan.subscriptions[0].callback
         del other  # a member without a position hears nothing
-        take(serialize_message(RobotState(robot_id=1, x=1.4, y=0.0)))  # inside the 1.5 m half-box
-        take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))  # outside: dropped, counted
-        assert [m.robot_id for m in got] == [1] and len(outside) == 1
+        take(serialize_message(RobotState(robot_id=1, x=0.9, y=0.0)))  # within comm_range 1.0
+        take(serialize_message(RobotState(robot_id=2, x=1.4, y=0.0)))  # in the 1.5 m half-box, beyond range
+        take(serialize_message(RobotState(robot_id=3, x=1.6, y=0.0)))  # outside the box: dropped, counted
+        assert [m.robot_id for m in got] == [1] and len(outside) == 2
         assert m.update(2.0, 0.0) and m.box.cx == 2.0  # the box follows; no new subscription
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))
-        assert [m.robot_id for m in got] == [1, 2] and fan.taken == 3
+        assert [m.robot_id for m in got] == [1, 2] and fan.taken == 4
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

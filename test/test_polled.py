@@ -111,7 +111,7 @@ def _waited_subscriptions(ros_env, *params: str) -> int:
         rclpy.try_shutdown(context=ctx)
 
 
-def test_a_polling_robot_node_leaves_four_sensors_out_of_the_wait_set(ros_env):
+def test_a_polling_robot_node_leaves_its_five_sensors_out_of_the_wait_set(ros_env):
     polling = _waited_subscriptions(ros_env)
     waking = _waited_subscriptions(ros_env, "poll_inputs:=false")
-    assert waking - polling == 4, (polling, waking)  # cliff, proximity, light, ground; odometry still wakes it
+    assert waking - polling == 5, (polling, waking)  # odometry, cliff, proximity, light, ground

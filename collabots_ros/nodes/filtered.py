@@ -2,10 +2,10 @@
 
 Default (content_filter false): one set of raw subscriptions per process, shared by its robot nodes
 (FanOut). Each sample is taken once per process, however many robot nodes the process holds; its sender
-position (x, y: the same leading fields of RobotState, Chirp and PheromoneDeposit) is read from the raw
-CDR bytes, a node whose box (comm_range + margin round its own position) does not hold the sender counts
-it as outside, and the sample is deserialised once, for the nodes whose box holds it, each of which then
-checks the exact distance. With one subscription per node instead, a process of K nodes took every sample
+id and position (id, x, y: the same leading fields of RobotState, Chirp and PheromoneDeposit) are read from
+the raw CDR bytes; a node skips its own echo unread, a node beyond whose comm_range (from its latest
+position) the sender is counts it as outside, and the sample is deserialised once, for the nodes within
+range, each of which then checks it and counts it as delivered. With one subscription per node instead, a process of K nodes took every sample
 K times through its one Python executor and, at K = 20, fell behind and lost best-effort samples
 (docs/scaling.md). Each node keeps its own box, counters and callbacks: what it hears does not depend on
 how many nodes share its process.
@@ -55,20 +55,26 @@ POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples qu
 POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
 
 
-def sender_position(data: bytes) -> tuple[float, float] | None:
-    """(x, y) of a serialized swarm message (Header, uint32 id, float64 x, float64 y, ...), or None when the
-    bytes are not plain CDR (XCDR1) of that shape: the full deserialisation then decides."""
+def sender(data: bytes) -> tuple[int, float, float] | None:
+    """(id, x, y) of a serialized swarm message (Header, uint32 id, float64 x, float64 y, ...), or None when
+    the bytes are not plain CDR (XCDR1) of that shape: the full deserialisation then decides."""
     if len(data) < 24 or data[0] != 0 or data[1] not in (0, 1):
         return None
     order = "<" if data[1] == 1 else ">"
     n = struct.unpack_from(order + "I", data, 12)[0]  # frame_id length, after the stamp (payload offset 8)
     if n > MAX_FRAME_ID:
         return None
-    p = (12 + n + 3) & ~3  # payload offset of the uint32 id (4-aligned), after the frame_id's chars
-    p = (p + 4 + 7) & ~7  # x: float64, 8-aligned in XCDR1
+    q = (12 + n + 3) & ~3  # payload offset of the uint32 id (4-aligned), after the frame_id's chars
+    p = (q + 4 + 7) & ~7  # x: float64, 8-aligned in XCDR1
     if len(data) < 4 + p + 16:
         return None
-    return struct.unpack_from(order + "dd", data, 4 + p)
+    return (struct.unpack_from(order + "I", data, 4 + q)[0], *struct.unpack_from(order + "dd", data, 4 + p))
+
+
+def sender_position(data: bytes) -> tuple[float, float] | None:
+    """(x, y) of a serialized swarm message, or None (see sender)."""
+    got = sender(data)
+    return None if got is None else got[1:]
 
 
 @dataclass
@@ -92,10 +98,13 @@ class Member:
     on_outside: Callable[[], None] = _nothing
     started: bool = False  # False until the first position: a node without one hears nothing
     fanout: FanOut | None = None
+    own_id: int | None = None  # the node's own robot id: its own messages come back and are skipped unread
     filter_enabled: bool = field(default=True, init=False)  # no DDS filter asked: nothing to lose
+    here: tuple[float, float] = field(default=(math.nan, math.nan), init=False)  # the latest own position
 
     def update(self, x: float, y: float) -> bool:
         """Call with each own position; True when the box was (re)centred on it."""
+        self.here = (x, y)
         if self.started and not self.box.needs_update(x, y):
             return False
         self.box.recentre(x, y)
@@ -108,9 +117,18 @@ class Member:
         """Polled FanOut: take what its subscriptions hold, for every member (see FanOut.poll)."""
         return self.fanout.poll() if self.fanout is not None else 0
 
-    def admits(self, pos: tuple[float, float] | None) -> bool:
-        """Whether a sender at pos may be deserialised for this node (counted as outside if not)."""
-        if pos is None or math.isnan(self.box.cx) or self.box.contains(*pos):  # cx NaN: resized, not recentred
+    def admits(self, who: tuple[int, float, float] | None) -> bool:
+        """Whether a sample from `who` (sender id, x, y) may be deserialised for this node: not its own echo
+        and not beyond comm_range of its latest position, the check the node makes after deserialising
+        (counted as outside if beyond). Unreadable or non-finite: deserialise, and the node decides."""
+        if who is None:
+            return True
+        rid, x, y = who
+        if rid == self.own_id:
+            return False
+        hx, hy = self.here
+        d = math.hypot(x - hx, y - hy)
+        if not d > self.box.comm_range:  # within, or NaN somewhere: deserialised, then checked and counted
             return True
         self.on_outside()
         return False
@@ -123,9 +141,9 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
         for m in members:
             m.on_reject("oversized sample")
         return
-    pos = sender_position(data)
+    who = sender(data)
     msg, malformed = None, False
-    for m in [m for m in members if m.admits(pos)]:
+    for m in [m for m in members if m.admits(who)]:
         if msg is None and not malformed:
             try:
                 msg = deserialize_message(data, msg_type)
@@ -155,7 +173,7 @@ class FanOut:
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
              on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
-             event_callbacks: Any = None, poll: bool = False) -> Member:
+             event_callbacks: Any = None, poll: bool = False, own_id: int | None = None) -> Member:
         """A new member with these callbacks; the first member's node will hold the subscriptions (with the
         first member's event_callbacks: rclpy's SubscriptionEventCallbacks, None for its defaults). poll: the
         members take their samples by calling poll() (every member of a FanOut must say the same)."""
@@ -166,7 +184,7 @@ class FanOut:
             raise ValueError("every member of a FanOut subscribes to the same topics")
         elif poll != (self.group is not None):
             raise ValueError("every member of a FanOut polls, or none does")
-        m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, fanout=self)
+        m = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, fanout=self, own_id=own_id)
         self.members.append(m)
         return m
 
@@ -229,10 +247,11 @@ class MovingFilter:
     def __init__(self, node: Node, topics: list[Topic], box: FilterBox, grace: float = 1.0,
                  clock: Callable[[], float] = time.monotonic,
                  on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
-                 poll: bool = False):
+                 poll: bool = False, own_id: int | None = None):
         self.node, self.topics, self.box = node, topics, box
         self.group = Polled() if poll else None  # polled: poll() takes what the subscriptions hold
-        self.member = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, started=True)
+        self.member = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, started=True,
+                             own_id=own_id)
         self.grace, self.clock = grace, clock
         self.current: list = []
         self.retiring: list[tuple[float, list]] = []  # (destroy after, subscriptions)
@@ -245,6 +264,7 @@ class MovingFilter:
     def update(self, x: float, y: float) -> bool:
         """Call with each own position; (re)subscribes when needed. True if it did."""
         self._retire_expired()
+        self.member.here = (x, y)
         if self.current and not self.box.needs_update(x, y):
             return False
         opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=self.box.recentre(x, y))

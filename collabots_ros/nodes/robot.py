@@ -21,6 +21,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -67,6 +68,8 @@ from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
+WALL_PERIOD = 0.5  # wall s between the steady-clock ticks (watchdog; sensors while sim time is 0)
+STALL_SIM_S = 2.0  # sim s without a control tick that mean dead timers (at least 20 control periods)
 POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
@@ -176,14 +179,14 @@ class RobotNode(Node):
         warn = bool(p["qos_event_warnings"])
         sub_events = None if warn else SubscriptionEventCallbacks(use_default_callbacks=False)
         pub_events = None if warn else PublisherEventCallbacks(use_default_callbacks=False)
-        # odometry wakes the node (it moves the filter box, tells a waiting world the robot is up, and
-        # watches the timers); with poll_inputs the other sensors are read at the control tick
+        # with poll_inputs every sensor is read at the control tick (odometry first: it moves the filter box),
+        # and while sim time stands at 0 by the wall-clock tick (a waiting world needs to hear "up")
         self.poll_inputs = bool(p["poll_inputs"])
         self.polled = Polled() if self.poll_inputs else None
         self.sensors: list[Latest] = []
-        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, event_callbacks=sub_events)
-        for msg_type, topic, cb in ((Range, "cliff", self._on_cliff), (LaserScan, "proximity", self._on_scan),
-                                    (Illuminance, "light", self._on_light), (Bool, "ground", self._on_ground)):
+        for msg_type, topic, cb in ((Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
+                                    (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
+                                    (Bool, "ground", self._on_ground)):
             if self.polled is not None:
                 sub = polled_subscription(self, self.polled, msg_type, topic, qos_profile_sensor_data, sub_events)
                 self.sensors.append(Latest(sub, msg_type, cb, self.hood.reject))
@@ -204,24 +207,32 @@ class RobotNode(Node):
                   Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)]
         if self.use_filter:
             self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside,
-                                      poll=self.poll_inputs)
+                                      poll=self.poll_inputs, own_id=self.robot_id)
         else:
             self.swarm = (fanout or FanOut()).join(self, topics, self.box, on_reject=self.hood.reject,
                                                    on_outside=self.hood.outside, event_callbacks=sub_events,
-                                                   poll=self.poll_inputs)
+                                                   poll=self.poll_inputs, own_id=self.robot_id)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
         self.chirps: list[ChirpHeard] = []
         self.last_action = None
-        self.periods = {self._control: 1.0 / float(p["control_rate"]),
-                        self._publish_state: 1.0 / float(p["state_rate"]),
+        # RobotState goes out from the control tick when it is not faster than the control (one timer less
+        # for the executor to wake for); a faster state_rate gets its own timer
+        self.control_period, self.state_period = 1.0 / float(p["control_rate"]), 1.0 / float(p["state_rate"])
+        self.state_in_tick = self.state_period >= self.control_period - 1e-9
+        self.state_due = 0.0  # sim time the next RobotState is due at (state_in_tick)
+        self.periods = {self._control: self.control_period,
+                        **({} if self.state_in_tick else {self._publish_state: self.state_period}),
                         self._publish_status: 1.0 / float(p["status_rate"]),
                         self.pheromone.evaporate: float(p["evaporation_period"])}
-        self.timers_made = 0  # sets of timers created: 1, plus one per re-creation by the odometry watchdog
+        self.timers_made = 0  # sets of timers created: 1, plus one per re-creation by the watchdog
         self.last_tick = math.nan  # sim time of the last control tick
-        self.odom_since_tick = 0  # odometry messages taken since then
+        self.timers_made_at = math.nan  # sim time the timers were last made at
+        self.stalled = 0  # wall ticks in a row that saw sim time run on without a control tick
         self._make_timers()
+        # a wall-clock (steady) tick: the timer watchdog, and the sensors' reading while sim time stands at 0
+        self.wall_timer = self.create_timer(WALL_PERIOD, self._wall_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
                                f"content filter {'on' if self.use_filter else 'off'}, "
@@ -258,8 +269,6 @@ class RobotNode(Node):
         self.swarm.update(x, y)  # centres the box on the first fix, moves it when the robot has moved
         if first and self.use_filter and not self.swarm.filter_enabled:
             self.get_logger().warning("content filter not enabled by the middleware; distance check only")
-        if msg.header.stamp.sec or msg.header.stamp.nanosec:
-            self._watch_timers()  # once the clock runs
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             # "up": tells a world holding its clock at 0 (wait_for_robots) that this robot is running;
             # repeated until the clock moves, as the world may not have matched us yet
@@ -270,17 +279,25 @@ class RobotNode(Node):
             self.destroy_timer(t)
         self._timers_own = [self.create_timer(period, cb) for cb, period in self.periods.items()]
         self.timers_made += 1
+        self.timers_made_at = self._now()
 
-    def _watch_timers(self) -> None:
-        """Sim-time timers created before /clock ran were seen, rarely (1 robot of 12 in one demo run), never
-        to fire while the executor went on delivering odometry: the robot sat silent. 20 odometry messages
-        (2 sim s) taken with no control tick between them mean the timers are dead, not late (a starved
-        process runs its due timer in the same executor pass as the odometry): make them anew."""
-        self.odom_since_tick += 1
-        if self.odom_since_tick > 20 and self.timers_made < 10:
-            self.get_logger().warning(f"no control tick since sim {self.last_tick:.1f} s while odometry arrived: "
-                                      "making the timers anew")
-            self.odom_since_tick = 0
+    def _wall_tick(self) -> None:
+        """Every WALL_PERIOD wall s. Sim-time timers created before /clock ran were seen, rarely (1 robot of
+        12 in one demo run), never to fire while the executor went on serving everything else: the robot sat
+        silent. Sim time run on by more than STALL_SIM_S with no control tick, seen at two wall ticks in a row
+        (a starved process runs its due timers in the same executor pass as the clock), means the timers are
+        dead, not late: make them anew."""
+        now = self._now()
+        if now <= 0.0:
+            if self.sensors:
+                self._take_sensors()  # odometry stamped 0: tells a world holding its clock that we are up
+            return
+        since = now - max(x for x in (self.last_tick, self.timers_made_at, 0.0) if not math.isnan(x))
+        self.stalled = self.stalled + 1 if since > max(STALL_SIM_S, 20 * self.control_period) else 0
+        if self.stalled >= 2 and self.timers_made < 10:
+            self.get_logger().warning(f"no control tick since sim {self.last_tick:.1f} s while sim time ran on to "
+                                      f"{now:.1f} s: making the timers anew")
+            self.stalled = 0
             self._make_timers()
 
     def _on_scan(self, msg: LaserScan) -> None:
@@ -342,19 +359,23 @@ class RobotNode(Node):
                     self.deposit_pub.publish(convert.sign(self.swarm_key, out))
 
     # --- control -------------------------------------------------------------------------------
-    def _take_inputs(self) -> None:
-        """poll_inputs: what arrived since the last tick, through the same callbacks as when it wakes us."""
+    def _take_sensors(self) -> None:
         for sensor in self.sensors:
             sensor.poll()
-        if self.polled is not None and self.swarm.started:
-            self.swarm.poll()
+
+    def _take_inputs(self) -> None:
+        """poll_inputs: what arrived since the last tick, through the same callbacks as when it wakes us."""
+        if self.polled is not None:
+            self._take_sensors()  # odometry first: it moves the box the swarm messages are screened on
+            if self.swarm.started:
+                self.swarm.poll()
 
     def _control(self) -> None:
-        if self.odom is None:
-            return
         self._take_inputs()
         now = self._now()
-        self.last_tick, self.odom_since_tick = now, 0
+        self.last_tick = now
+        if self.odom is None:
+            return
         drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)
         chirps, self.chirps = self.chirps, []
         action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
@@ -381,6 +402,10 @@ class RobotNode(Node):
         self.cmd_pub.publish(convert.twist(action.v, action.omega))
         for c in action.chirps:
             self.chirp_pub.publish(convert.sign(self.swarm_key, convert.chirp_msg(self.robot_id, x, y, c, stamp)))
+        if self.state_in_tick and now + 1e-9 >= self.state_due:
+            # the next due time advances by whole periods from the last (no drift, no burst after a stall)
+            self.state_due = max(self.state_due + self.state_period, now + self.state_period - self.control_period / 2)
+            self._publish_state()
 
     def _request_link(self, other: int, attach: bool) -> None:
         """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
