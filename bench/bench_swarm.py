@@ -22,6 +22,7 @@ import math
 import os
 import platform
 import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -88,7 +89,7 @@ def nodes_in(name: str) -> int:
     return int(m.group(2)) - int(m.group(1)) + 1 if m else 1
 
 
-def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, python: str = sys.executable) -> dict:
+def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, wall_limit: float = 3600.0, python: str = sys.executable) -> dict:
     """One swarm run; `python` is the interpreter whose collabots_ros is run (another checkout's venv)."""
     robot_params, world_over = CONFIGS[config]
     out = tmp / f"n{n}_k{k}_{config}"
@@ -117,13 +118,29 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, pyt
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     t0, drops0 = time.monotonic(), udp_overflows()
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600, check=False, cwd=tmp)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp)
+    limited = False
+    try:
+        stdout, _ = proc.communicate(timeout=wall_limit)
+    except subprocess.TimeoutExpired:
+        # past the wall limit: stopped as Ctrl-C stops it (its children go, result.json says how far it got)
+        limited = True
+        proc.send_signal(signal.SIGINT)
+        try:
+            stdout, _ = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, _ = proc.communicate()
     wall, drops = time.monotonic() - t0, udp_overflows() - drops0
     done.set()
     th.join()
-    rtf = [float(m) for m in re.findall(r"rtf\s+([\d.]+)", r.stdout)[1:]]  # the first line is the start
+    rtf = [float(m) for m in re.findall(r"rtf\s+([\d.]+)", stdout)[1:]]  # the first line is the start
     res = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else {}
-    sim = res.get("sim_time") or duration
+    sim = res.get("sim_time")
+    if not sim and world_log.exists():  # stopped before the launcher wrote its result: the world's last report
+        reached = re.findall(r"sim\s+([\d.]+) s", world_log.read_text(errors="replace"))
+        sim = float(reached[-1]) if reached else None
+    sim = sim or duration
     delivered = []
     for log in (out / "logs").glob("robot*.log"):
         delivered += [int(d) / sim for d in re.findall(r"robot \d+: delivered (\d+)", log.read_text(errors="replace"))]
@@ -134,7 +151,8 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, pyt
             "cpu_node": statistics.median(per_node) if per_node else math.nan,
             "world_cpu_robot": cpu.get("world", math.nan) / sim / n,
             "delivered": statistics.median(delivered) if delivered else math.nan,
-            "reports": len(delivered), "rc": r.returncode, "load": os.getloadavg()[0], "udp_drops": drops}
+            "reports": len(delivered), "rc": proc.returncode, "load": os.getloadavg()[0], "udp_drops": drops,
+            "limited": limited}
 
 
 def machine() -> str:
@@ -153,9 +171,10 @@ def figure(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
-    for config, style in (("before", "o--"), ("after", "s-"), ("broadcast", "^:")):
+    for config, style in (("before", "o--"), ("after", "s-"), ("events", "x-."), ("broadcast", "^:")):
         for k, colour in zip(sorted({r["k"] for r in rows}), colours * 4):
-            sel = sorted((r for r in rows if r["config"] == config and r["k"] == k), key=lambda r: r["n"])
+            sel = sorted((r for r in rows if r["config"] == config and r["k"] == k and not r.get("limited")),
+                         key=lambda r: r["n"])
             if not sel:
                 continue
             label = f"{config}, {f'{k} nodes per process' if k > 1 else 'one process per robot'}"
@@ -180,22 +199,25 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
              f"ended. World + N robots, 10 Hz control, real_time_factor {a.real_time_factor:g} (0: as fast as possible), "
              f"{a.duration:g} sim s "
              "per run, constant density (~2.6 m² per robot). before = DDS content filters and /clock at every tick "
-             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz); broadcast = "
+             "(60 Hz); after = the defaults (sender position read from each raw sample, /clock at 10 Hz, inputs taken at "
+             "the control tick); events = after with poll_inputs false (every sample wakes the executor); broadcast = "
              "after with comm_range 100 m (every robot takes every message). CPU = "
              "user+system s per sim s once the clock runs: per robot node (its process's CPU / its nodes, median), the world's per robot. "
              "Delivered = swarm messages per robot per sim s within comm_range (median). UDP drops = datagrams the kernel "
-             "dropped for a full socket receive buffer during the run (start-up included)."), "",
+             "dropped for a full socket receive buffer during the run (start-up included). A run still going after "
+             f"{a.wall_limit:g} wall s was stopped: its row says how far it got."), "",
              ("| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
               "| delivered /robot/s | UDP drops | load |"),
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
+        config = r["config"] + (f" (stopped at sim {r['sim']:.1f} s, {r['wall']:.0f} wall s)" if r.get("limited") else "")
+        lines.append(f"| {r['n']} | {r['k']} | {config} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
                      f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r.get('udp_drops', 0)} | {r['load']:.0f} |")
     lines.append("")
     for n, k in runs:
         pair = {r["config"]: r for r in rows if r["n"] == n and r["k"] == k}
         f = pair.get("after")
-        for base in ("before", "broadcast"):
+        for base in ("before", "events", "broadcast"):
             b = pair.get(base)
             if f and b and b["cpu_node"] > 0 and b["rtf"] > 0 and b["delivered"] > 0:
                 lines.append(f"- N={n}, {k} per process: after / {base} = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
@@ -220,22 +242,37 @@ def main() -> int:
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_swarm.md"))
     ap.add_argument("--png", default=str(ROOT / "docs" / "swarm_scaling.png"))
+    ap.add_argument("--wall-limit", type=float, default=900.0,
+                    help="wall s a run may take; past it the run is stopped and its row marked [900]")
+    ap.add_argument("--data", default=str(ROOT / "bench" / "data" / "swarm_runs.json"),
+                    help="every run's row, rewritten after each run (JSON)")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the rows in --data and run only the (N, K, config) they lack")
     a = ap.parse_args()
     load0 = os.getloadavg()
+    data = Path(a.data)
     if a.real_time_factor < 0 or min(a.packed_k) < 1:
         ap.error("--real-time-factor must be >= 0 and --packed-k >= 1")
     runs = [(n, 1) for n in a.robots] + [(n, k) for n in a.packed for k in a.packed_k]
     rows = []
+    if a.resume and data.is_file():
+        saved = json.loads(data.read_text())
+        rows, load0 = saved["rows"], tuple(saved["load0"])
+        print(f"resuming: {len(rows)} rows from {data}", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench-swarm-") as tmp:
         for n, k in runs:
             for config in a.configs:  # side by side: both configurations of one (N, K) in turn
+                if any((r["n"], r["k"], r["config"]) == (n, k, config) for r in rows):
+                    continue
                 print(f"N={n} K={k} {config} ...", flush=True)
-                row = run(n, k, config, a.duration, a.real_time_factor, Path(tmp))
+                row = run(n, k, config, a.duration, a.real_time_factor, Path(tmp), a.wall_limit)
                 print(f"   rtf {row['rtf']:.2f}, cpu/robot {row['cpu_node']:.3f}, world cpu/robot "
                       f"{row['world_cpu_robot']:.4f} s per sim s, delivered {row['delivered']:.1f}/s "
                       f"({row['reports']} robots reported, exit {row['rc']}, wall {row['wall']:.0f} s, UDP drops {row['udp_drops']}, "
                       f"load {row['load']:.1f})", flush=True)
                 rows.append(row)
+                data.parent.mkdir(parents=True, exist_ok=True)
+                data.write_text(json.dumps({"load0": list(load0), "machine": machine(), "rows": rows}, indent=1) + "\n")
                 write(rows, runs, load0, a)  # after every run: a long sweep stopped early still leaves its table
     print(write(rows, runs, load0, a))
     return 0

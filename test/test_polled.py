@@ -115,3 +115,32 @@ def test_a_polling_robot_node_leaves_its_five_sensors_out_of_the_wait_set(ros_en
     polling = _waited_subscriptions(ros_env)
     waking = _waited_subscriptions(ros_env, "poll_inputs:=false")
     assert waking - polling == 5, (polling, waking)  # odometry, cliff, proximity, light, ground
+
+
+def test_the_wall_tick_makes_the_timers_anew_when_sim_time_runs_on_without_a_control_tick(ros_env):
+    ctx = _context(ros_env)
+    try:
+        node = RobotNode(context=ctx, namespace="/robot_0")
+        try:
+            assert node.timers_made == 1 and node.state_in_tick  # state_rate 5 Hz <= control_rate 10 Hz
+            sim = [0.0]
+            node._now = lambda: sim[0]
+            node._wall_tick()  # sim time at 0: the sensors are read, nothing is judged
+            sim[0] = 1.5
+            node._wall_tick(), node._wall_tick()
+            assert node.timers_made == 1  # 1.5 s without a tick: late, not dead
+            sim[0] = 5.0
+            node.last_tick = 4.9
+            node._wall_tick(), node._wall_tick()
+            assert node.timers_made == 1  # ticking
+            sim[0] = 8.0
+            node._wall_tick()
+            assert node.timers_made == 1  # one wall tick that sees a stall may be a starved process
+            node._wall_tick()
+            assert node.timers_made == 2 and node.timers_made_at == 8.0
+            node._wall_tick()
+            assert node.timers_made == 2  # counted from the new timers
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

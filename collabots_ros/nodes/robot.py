@@ -87,8 +87,8 @@ _NODE_PARAMS: list[ParamSpec] = [
               "DDS content filters on sender position (lossy past about six robots: docs/scaling.md); "
               "false: the sender position is read from each raw sample, then the distance check"),
     ParamSpec("poll_inputs", True, None, None,
-              "take the swarm messages and the proximity, light, ground and cliff sensors at each control tick "
-              "instead of waking the executor for each sample (docs/scaling.md); false: a callback per sample"),
+              "take the swarm messages and the sensors (odometry, proximity, light, ground, cliff) at each control "
+              "tick instead of waking the executor for each sample (docs/scaling.md); false: a callback per sample"),
     ParamSpec("qos_event_warnings", False, None, None,
               "rclpy's default QoS-event handlers (warnings on incompatible QoS or type) on this robot's topics; "
               "false: none, as each is an entity every executor pass visits (docs/scaling.md)"),
