@@ -209,9 +209,12 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
              ("| robots | nodes/process | config | achieved RTF | CPU per robot [s/sim s] | world CPU per robot [s/sim s] "
               "| delivered /robot/s | UDP drops | load |"),
              "|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        config = r["config"] + (f" (stopped at sim {r['sim']:.1f} s, {r['wall']:.0f} wall s)" if r.get("limited") else "")
-        lines.append(f"| {r['n']} | {r['k']} | {config} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
+    for r in sorted(rows, key=lambda r: (r["k"] > 1, r["n"], r["k"], list(CONFIGS).index(r["config"]))):
+        if r.get("limited"):  # its per-sim-second figures divide by the little sim time it reached: not shown
+            lines.append(f"| {r['n']} | {r['k']} | {r['config']}: stopped after {r['wall']:.0f} wall s at sim "
+                         f"{r['sim']:.1f} s | — | — | — | — | {r.get('udp_drops', 0)} | {r['load']:.0f} |")
+            continue
+        lines.append(f"| {r['n']} | {r['k']} | {r['config']} | {r['rtf']:.2f} | {r['cpu_node']:.3f} | "
                      f"{r['world_cpu_robot']:.4f} | {r['delivered']:.1f} | {r.get('udp_drops', 0)} | {r['load']:.0f} |")
     lines.append("")
     for n, k in runs:
@@ -219,7 +222,8 @@ def write(rows: list[dict], runs: list[tuple[int, int]], load0: tuple[float, flo
         f = pair.get("after")
         for base in ("before", "events", "broadcast"):
             b = pair.get(base)
-            if f and b and b["cpu_node"] > 0 and b["rtf"] > 0 and b["delivered"] > 0:
+            if (f and b and not f.get("limited") and not b.get("limited")
+                    and b["cpu_node"] > 0 and b["rtf"] > 0 and b["delivered"] > 0):
                 lines.append(f"- N={n}, {k} per process: after / {base} = CPU per robot {f['cpu_node'] / b['cpu_node']:.2f}, "
                              f"world CPU {f['world_cpu_robot'] / max(b['world_cpu_robot'], 1e-9):.2f}, "
                              f"RTF {f['rtf'] / b['rtf']:.2f}, delivered {f['delivered'] / b['delivered']:.2f}")
