@@ -13,6 +13,8 @@ docs/_bench_swarm.md and the figure docs/swarm_scaling.png.
 
     .venv/bin/python bench/bench_swarm.py                        # N = 10 20 40 80 processes, 40 and 200 nodes packed
     .venv/bin/python bench/bench_swarm.py --robots 10 20 --packed 40 --duration 10 --configs after
+    .venv/bin/python bench/bench_swarm.py --resume --duration 10   # run only what bench/data/swarm_runs.json lacks
+A run still going after --wall-limit wall s (900) is stopped as Ctrl-C stops it and its row says so.
 """
 from __future__ import annotations
 

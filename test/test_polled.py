@@ -144,3 +144,32 @@ def test_the_wall_tick_makes_the_timers_anew_when_sim_time_runs_on_without_a_con
             node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_a_polled_moving_filter_takes_from_its_current_and_retiring_sets(ros_env):
+    from collabots_ros.nodes.filtered import MovingFilter
+    ctx = _context(ros_env)
+    node = rclpy.create_node("polled_filter", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    got, now = [], [0.0]
+    try:
+        mf = MovingFilter(node, [Topic(RobotState, "/t/cf", got.append, 10)], FilterBox(1.0, 0.5), grace=5.0,
+                          clock=lambda: now[0], poll=True)
+        mf.update(0.0, 0.0)
+        mf.update(1.0, 0.0)  # moved: a new set, the old one retiring for 5 s
+        assert len(mf.current) == 1 and len(mf.retiring) == 1
+        assert not any(executor.can_execute(s) for s in node.subscriptions if s in mf.current)
+        pub = node.create_publisher(RobotState, "/t/cf", 10)
+        assert _until(lambda: pub.get_subscription_count() == 2)
+        pub.publish(RobotState(robot_id=1, x=0.5, y=0.0))  # in both boxes: taken from both sets
+        executor.spin_once(timeout_sec=0.3)
+        taken = []
+        assert _until(lambda: taken.append(mf.poll()) or sum(taken) >= 2)
+        assert [m.robot_id for m in got] == [1, 1]  # the node de-duplicates (pose is latest-wins)
+        now[0] = 6.0
+        assert mf.poll() == 0 and mf.retiring == []  # the retired set goes at the next poll
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

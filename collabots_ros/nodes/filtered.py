@@ -155,6 +155,16 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
             m.callbacks[name](msg)
 
 
+def drain(sub: Any, topic: Topic, members: list[Member]) -> int:
+    """Take every sample queued on a polled raw subscription (at most POLL_MAX) and screen it for members."""
+    for n in range(POLL_MAX):
+        data = take_raw(sub, topic.msg_type)
+        if data is None:
+            return n
+        screen(data, topic.msg_type, topic.name, members)
+    return POLL_MAX
+
+
 class FanOut:
     """One process's raw subscriptions to the swarm topics, shared by its robot nodes (its members).
 
@@ -210,14 +220,7 @@ class FanOut:
         """Polled: take every queued sample and hand it to the members; returns how many were taken. Any
         member may call it (at its tick): what has queued since the last call goes to all of them."""
         members = [m for m in self.members if m.started]
-        n = 0
-        for t, sub in zip(self.topics, self.subscriptions):
-            for _ in range(POLL_MAX):
-                data = take_raw(sub, t.msg_type)
-                if data is None:
-                    break
-                n += 1
-                screen(data, t.msg_type, t.name, members)
+        n = sum(drain(sub, t, members) for t, sub in zip(self.topics, self.subscriptions))
         self.taken += n
         return n
 
@@ -296,16 +299,8 @@ class MovingFilter:
     def poll(self) -> int:
         """Polled: take what the current and the retiring subscriptions hold; returns how many."""
         self._retire_expired()
-        n = 0
-        for subs in [self.current] + [s for _, s in self.retiring]:
-            for t, sub in zip(self.topics, subs):
-                for _ in range(POLL_MAX):
-                    data = take_raw(sub, t.msg_type)
-                    if data is None:
-                        break
-                    n += 1
-                    screen(data, t.msg_type, t.name, [self.member])
-        return n
+        return sum(drain(sub, t, [self.member])
+                   for subs in [self.current] + [s for _, s in self.retiring] for t, sub in zip(self.topics, subs))
 
     def _retire_expired(self) -> None:
         now = self.clock()
