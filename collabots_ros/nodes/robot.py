@@ -67,9 +67,9 @@ from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
-# pose is a stream (latest wins); chirps and deposits are events, delivered reliably
 WALL_PERIOD = 0.5  # wall s between the steady-clock ticks (watchdog; sensors while sim time is 0)
 STALL_SIM_S = 2.0  # sim s without a control tick that mean dead timers (at least 20 control periods)
+# pose is a stream (latest wins); chirps and deposits are events, delivered reliably
 POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
