@@ -155,14 +155,23 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
             m.callbacks[name](msg)
 
 
-def drain(sub: Any, topic: Topic, members: list[Member]) -> int:
-    """Take every sample queued on a polled raw subscription (at most POLL_MAX) and screen it for members."""
-    for n in range(POLL_MAX):
+def drain(sub: Any, topic: Topic, members: list[Member], limit: int = POLL_MAX) -> int:
+    """Take the samples queued on a raw subscription (at most limit) and screen each for members."""
+    for n in range(limit):
         data = take_raw(sub, topic.msg_type)
         if data is None:
             return n
         screen(data, topic.msg_type, topic.name, members)
-    return POLL_MAX
+    return limit
+
+
+def deeper(qos: Any, factor: int) -> Any:
+    """A copy of qos (a QoSProfile or a bare depth) with a history `factor` times deeper."""
+    if isinstance(qos, int):
+        return qos * factor
+    qos = copy.copy(qos)
+    qos.depth *= factor
+    return qos
 
 
 class FanOut:
@@ -201,14 +210,9 @@ class FanOut:
     def subscribe(self) -> None:
         if self.subscriptions or self.node is None:
             return
-        deeper = len(self.members) * (POLL_DEPTH_FACTOR if self.group is not None else 1)
+        factor = len(self.members) * (POLL_DEPTH_FACTOR if self.group is not None else 1)
         for i, t in enumerate(self.topics):
-            qos = t.qos
-            if isinstance(qos, int):
-                qos *= deeper
-            else:
-                qos = copy.copy(qos)
-                qos.depth *= deeper
+            qos = deeper(t.qos, factor)
             if self.group is not None:
                 sub = polled_subscription(self.node, self.group, t.msg_type, t.name, qos, self.event_callbacks)
             else:
@@ -233,14 +237,7 @@ class FanOut:
             # rclpy's executor takes one sample per subscription per pass over the whole wait set (every
             # entity of every node in the process): a shared reader fed by N senders falls behind and its
             # history overflows. Drain what has queued up meanwhile, bounded so that timers still run.
-            sub = self.subscriptions[index]
-            for _ in range(DRAIN_MAX):
-                with sub.handle:
-                    got = sub.handle.take_message(topic.msg_type, True)
-                if got is None:
-                    return
-                self.taken += 1
-                screen(got[0], topic.msg_type, topic.name, members)
+            self.taken += drain(self.subscriptions[index], topic, members, DRAIN_MAX)
         return take
 
 
@@ -272,7 +269,7 @@ class MovingFilter:
             return False
         opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=self.box.recentre(x, y))
         if self.group is not None:
-            new = [polled_subscription(self.node, self.group, t.msg_type, t.name, self._deeper(t.qos),
+            new = [polled_subscription(self.node, self.group, t.msg_type, t.name, deeper(t.qos, POLL_DEPTH_FACTOR),
                                        content_filter_options=opts) for t in self.topics]
         else:
             new = [self.node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos,
@@ -287,14 +284,6 @@ class MovingFilter:
 
     def _taker(self, topic: Topic) -> Callable[[bytes], None]:
         return lambda data: screen(data, topic.msg_type, topic.name, [self.member])
-
-    @staticmethod
-    def _deeper(qos: Any) -> Any:
-        if isinstance(qos, int):
-            return qos * POLL_DEPTH_FACTOR
-        qos = copy.copy(qos)
-        qos.depth *= POLL_DEPTH_FACTOR
-        return qos
 
     def poll(self) -> int:
         """Polled: take what the current and the retiring subscriptions hold; returns how many."""

@@ -20,8 +20,8 @@ from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -181,8 +181,8 @@ class RobotNode(Node):
         pub_events = None if warn else PublisherEventCallbacks(use_default_callbacks=False)
         # with poll_inputs every sensor is read at the control tick (odometry first: it moves the filter box),
         # and while sim time stands at 0 by the wall-clock tick (a waiting world needs to hear "up")
-        self.poll_inputs = bool(p["poll_inputs"])
-        self.polled = Polled() if self.poll_inputs else None
+        poll = bool(p["poll_inputs"])
+        self.polled = Polled() if poll else None  # None: every sample wakes the executor
         self.sensors: list[Latest] = []
         for msg_type, topic, cb in ((Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
                                     (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
@@ -207,11 +207,11 @@ class RobotNode(Node):
                   Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)]
         if self.use_filter:
             self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside,
-                                      poll=self.poll_inputs, own_id=self.robot_id)
+                                      poll=poll, own_id=self.robot_id)
         else:
             self.swarm = (fanout or FanOut()).join(self, topics, self.box, on_reject=self.hood.reject,
                                                    on_outside=self.hood.outside, event_callbacks=sub_events,
-                                                   poll=self.poll_inputs, own_id=self.robot_id)
+                                                   poll=poll, own_id=self.robot_id)
         self.chirps_seen = SeenChirps()  # the overlap of the old and the new filter delivers twice
 
         self.neighbours: dict[int, Neighbour] = {}
