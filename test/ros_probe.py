@@ -13,6 +13,23 @@ from collabots_ros.processes import apply_dds_env
 
 
 @contextlib.contextmanager
+def robot_node(ros_env: dict[str, str], *params: str):
+    """A RobotNode (namespace /robot_0) with these NAME:=VALUE parameters, in its own rclpy Context."""
+    from collabots_ros.nodes.robot import RobotNode
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        args = ["--ros-args", *(a for p in params for a in ("-p", p))] if params else None
+        node = RobotNode(context=ctx, cli_args=args, namespace="/robot_0")
+        try:
+            yield node
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@contextlib.contextmanager
 def probe_node(ros_env: dict[str, str], name: str = "test_probe"):
     old = dict(os.environ)
     apply_dds_env(ros_env)  # the children's transports and discovery (UDP only, no shared memory)

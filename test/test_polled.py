@@ -11,7 +11,7 @@ from sensor_msgs.msg import Illuminance
 from collabots_ros.neighbourhood import FilterBox
 from collabots_ros.nodes.filtered import FanOut, Topic
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
-from collabots_ros.nodes.robot import RobotNode
+from ros_probe import robot_node
 
 
 def _context(ros_env):
@@ -97,18 +97,12 @@ def test_latest_hands_on_the_newest_reading_and_counts_a_malformed_one(ros_env):
 
 
 def _waited_subscriptions(ros_env, *params: str) -> int:
-    ctx = _context(ros_env)
-    try:
-        args = ["--ros-args", *(a for p in params for a in ("-p", p))] if params else None
-        node = RobotNode(context=ctx, cli_args=args, namespace="/robot_0")
-        executor = SingleThreadedExecutor(context=ctx)
+    with robot_node(ros_env, *params) as node:
+        executor = SingleThreadedExecutor(context=node.context)
         try:
             return sum(1 for s in node.subscriptions if executor.can_execute(s))
         finally:
             executor.shutdown()
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_a_polling_robot_node_leaves_its_five_sensors_out_of_the_wait_set(ros_env):
@@ -118,32 +112,25 @@ def test_a_polling_robot_node_leaves_its_five_sensors_out_of_the_wait_set(ros_en
 
 
 def test_the_wall_tick_makes_the_timers_anew_when_sim_time_runs_on_without_a_control_tick(ros_env):
-    ctx = _context(ros_env)
-    try:
-        node = RobotNode(context=ctx, namespace="/robot_0")
-        try:
-            assert node.timers_made == 1 and node.state_in_tick  # state_rate 5 Hz <= control_rate 10 Hz
-            sim = [0.0]
-            node._now = lambda: sim[0]
-            node._wall_tick()  # sim time at 0: the sensors are read, nothing is judged
-            sim[0] = 1.5
-            node._wall_tick(), node._wall_tick()
-            assert node.timers_made == 1  # 1.5 s without a tick: late, not dead
-            sim[0] = 5.0
-            node.last_tick = 4.9
-            node._wall_tick(), node._wall_tick()
-            assert node.timers_made == 1  # ticking
-            sim[0] = 8.0
-            node._wall_tick()
-            assert node.timers_made == 1  # one wall tick that sees a stall may be a starved process
-            node._wall_tick()
-            assert node.timers_made == 2 and node.timers_made_at == 8.0
-            node._wall_tick()
-            assert node.timers_made == 2  # counted from the new timers
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    with robot_node(ros_env) as node:
+        assert node.timers_made == 1 and node.state_in_tick  # state_rate 5 Hz <= control_rate 10 Hz
+        sim = [0.0]
+        node._now = lambda: sim[0]
+        node._wall_tick()  # sim time at 0: the sensors are read, nothing is judged
+        sim[0] = 1.5
+        node._wall_tick(), node._wall_tick()
+        assert node.timers_made == 1  # 1.5 s without a tick: late, not dead
+        sim[0] = 5.0
+        node.last_tick = 4.9
+        node._wall_tick(), node._wall_tick()
+        assert node.timers_made == 1  # ticking
+        sim[0] = 8.0
+        node._wall_tick()
+        assert node.timers_made == 1  # one wall tick that sees a stall may be a starved process
+        node._wall_tick()
+        assert node.timers_made == 2 and node.timers_made_at == 8.0
+        node._wall_tick()
+        assert node.timers_made == 2  # counted from the new timers
 
 
 def test_a_polled_moving_filter_takes_from_its_current_and_retiring_sets(ros_env):

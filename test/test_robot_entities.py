@@ -1,20 +1,10 @@
 """A robot node's executor entities: no default QoS-event handlers unless qos_event_warnings is set."""
-import rclpy
-from collabots_ros.nodes.robot import RobotNode
+from ros_probe import robot_node
 
 
 def _waitables(ros_env, *params: str) -> int:
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
-    try:
-        args = ["--ros-args", *(a for p in params for a in ("-p", p))] if params else None
-        node = RobotNode(context=ctx, cli_args=args, namespace="/robot_0")
-        try:
-            return len(list(node.waitables))
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    with robot_node(ros_env, *params) as node:
+        return len(list(node.waitables))
 
 
 def test_default_robot_has_no_qos_event_handlers_and_the_parameter_brings_them_back(ros_env):
