@@ -1,22 +1,30 @@
 """Self-assembly on a gap layout (real pybullet, no ROS): success rate and time to reach the light
-against robot count, with and without layer 5; and (--slope) linked groups driven straight up a ramp:
-does a chain of N climb it; writes docs/_bench_assembly.md.
+against robot count, with and without layer 5; (--slope) linked groups driven straight up a ramp:
+does a chain of N climb it; and (--processes) the same gap layouts over real processes, the launcher
+(python -m collabots_ros.swarm) once per seed, judged as test/runtime/test_runtime_assembly.py judges a run;
+writes docs/_bench_assembly.md.
 
 Usage: python bench/bench_assembly.py [--scenario gap|gap_narrow|gap_two] [--seeds 5] [--until 150]
                                      [--counts 3 4 6 8] [--no-cliff] [--layer5 both|on|off] [--jobs 1] [--append]
        python bench/bench_assembly.py --slope [--angles 25 20] [--counts 4 6 8 10] [--jobs 1] [--append]
+       python bench/bench_assembly.py --processes [--scenario gap] [--seeds 5] [--until 150] [--counts 6]
+                                     [--real-time-factor 1.5] [--append]
 """
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
 import datetime
+import json
 import math
 import os
 import platform
+import re
+import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -123,23 +131,201 @@ def median_or_dash(xs: list[float]) -> str:
     return f"{statistics.median(xs):.1f}" if xs else "-"
 
 
+# --- real processes (--processes): the launcher once per seed, judged as test/runtime/test_runtime_assembly.py
+
+
+def far_edge(scenario: dict) -> float:
+    """The x (m) a robot must be beyond to have crossed: the largest centre x + width / 2 over the scenario's
+    difficult zones of kind gap with axis x (gap.yaml 3.1, gap_two.yaml 5.0)."""
+    edges = [z["center"][0] + z["width"] / 2 for z in (scenario.get("terrain") or {}).get("difficult_zones") or []
+             if z.get("kind") == "gap" and z.get("axis", "x") == "x"]
+    if not edges:
+        raise ValueError("the scenario has no gap zone along x")
+    return max(edges)
+
+
+def needed_across(count: int) -> int:
+    """Robots that must end beyond the far edge: max(3, ceil(count / 2)), at most count."""
+    return min(count, max(3, math.ceil(count / 2)))
+
+
+def judge(result: dict | None, logs: str, edge: float, count: int) -> dict:
+    """One launcher run, as the runtime test judges it: links made (robot logs' "link attach A-B: ok"),
+    robots whose final x is beyond `edge`, first_on_target; crossed = a link made, needed_across(count)
+    robots across and one on the target area. result None (no result.json): not crossed."""
+    links = len(re.findall(r"link attach (\d+)-(\d+): ok", logs))
+    result = result or {}
+    across = sorted((rid for rid, (x, _) in (result.get("final_positions") or {}).items() if x > edge),
+                    key=lambda r: (len(str(r)), str(r)))
+    first = result.get("first_on_target")
+    return {"links": links, "across": across, "first_on_target": first,
+            "crossed": bool(links) and len(across) >= needed_across(count) and first is not None}
+
+
+def launch(cmd: list[str], stdout_path: Path, wall_limit: float) -> tuple[int, str]:
+    """Run the launcher to its end: (return code, why it ended early or ""). Past wall_limit, or on Ctrl-C
+    here, it is stopped as Ctrl-C stops it (SIGINT, then waited for; killed only if it does not end within
+    120 s); a KeyboardInterrupt is re-raised once it has ended."""
+    with open(stdout_path, "w") as log:
+        root = Path(__file__).resolve().parents[1]
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=root, env=env)
+        why, interrupted = "", False
+        try:
+            proc.wait(timeout=wall_limit)
+        except subprocess.TimeoutExpired:
+            why = "wall limit"
+        except KeyboardInterrupt:
+            why, interrupted = "interrupted", True
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            while True:
+                try:
+                    proc.wait(timeout=120)
+                    break
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                except KeyboardInterrupt:  # a second Ctrl-C: it is still stopping; keep waiting
+                    continue
+    if interrupted:
+        raise KeyboardInterrupt(proc.returncode)
+    return proc.returncode, why
+
+
+def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, tmp: Path, edge: float) -> dict:
+    """One launcher run on `scenario` with `count` robots and `seed`, judged; raises KeyboardInterrupt with
+    the row (args[0]) after stopping the launcher on Ctrl-C."""
+    out = tmp / f"{scenario}_n{count}_s{seed}"
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", scenario, "--robots", str(count),
+           "--seed", str(seed), "--duration", f"{until:g}", "--until-formed", "--real-time-factor", f"{rtf:g}",
+           "--out", str(out), "--progress", "25", "--no-markers"]
+    wall_limit = 180.0 + 5.0 * until / (rtf if rtf > 0 else 1.0)
+    load0, t0 = os.getloadavg()[0], time.monotonic()
+    interrupted = False
+    try:
+        rc, why = launch(cmd, tmp / f"{out.name}.stdout", wall_limit)
+    except KeyboardInterrupt as e:
+        rc, why, interrupted = (e.args[0] if e.args else None), "interrupted", True
+    wall, load1 = time.monotonic() - t0, os.getloadavg()[0]
+    try:
+        result = json.loads((out / "result.json").read_text())
+    except (OSError, ValueError):
+        result = None
+    logs = "\n".join(p.read_text(errors="replace") for p in sorted((out / "logs").glob("robot_*.log")))
+    sim = result.get("sim_time") if result else None
+    world_log = out / "logs" / "world.log"
+    if sim is None and world_log.exists():  # no result.json: the world's last progress line
+        reached = re.findall(r"sim\s+([\d.]+) s", world_log.read_text(errors="replace"))
+        sim = float(reached[-1]) if reached else None
+    row = {"scenario": scenario, "count": count, "seed": seed, "rc": rc, "why": why, "sim": sim, "wall": wall,
+           "load0": load0, "load1": load1, "died": (result or {}).get("died") or [], "result": result is not None,
+           **judge(result, logs, edge, count)}
+    first = row["first_on_target"]
+    print(f"  {scenario} robots {count} seed {seed}: rc {rc}{' (' + why + ')' if why else ''}, "
+          f"sim {'-' if sim is None else f'{sim:.1f}'} s, wall {wall:.0f} s, links {row['links']}, "
+          f"across {len(row['across'])}/{count} (need {needed_across(count)}), "
+          f"on target {'-' if first is None else f'{first:.1f} s'}, crossed {'yes' if row['crossed'] else 'no'}, "
+          f"load {load0:.1f} -> {load1:.1f}", flush=True)
+    if interrupted:
+        raise KeyboardInterrupt(row)
+    return row
+
+
+def process_rows_table(rows: list[dict]) -> list[str]:
+    def status(r: dict) -> str:
+        s = "ok" if r["rc"] == 0 else f"rc {r['rc']}"
+        if r["why"]:
+            s += f" ({r['why']})"
+        if not r["result"]:
+            s += ", no result.json"
+        if r["died"]:
+            s += f", died {' '.join(map(str, r['died']))}"
+        return s
+
+    out = [("| robots | seed | launcher | sim s reached | wall s | links made | robots across | first on target"
+            " (sim s) | crossed | load at start / end (1 min) |"), "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = (r["count"], r["seed"], status(r), "-" if r["sim"] is None else f"{r['sim']:.1f}", f"{r['wall']:.0f}",
+                 r["links"], f"{len(r['across'])}/{r['count']}",
+                 "-" if r["first_on_target"] is None else f"{r['first_on_target']:.1f}",
+                 "yes" if r["crossed"] else "no", f"{r['load0']:.1f} / {r['load1']:.1f}")
+        out.append("| " + " | ".join(map(str, cells)) + " |")
+    return out
+
+
+def processes_main(args: argparse.Namespace) -> None:
+    args.counts = args.counts or [6]
+    scen = yaml.safe_load((SCENARIOS / f"{args.scenario}.yaml").read_text())
+    edge = far_edge(scen)
+    tmp = Path(tempfile.mkdtemp(prefix="bench-assembly-proc-"))
+    print(f"{args.scenario}: far edge x {edge:g} m; launcher output under {tmp}", flush=True)
+    load0 = os.getloadavg()
+    rows: list[dict] = []
+    stopped = False
+    try:
+        for count in args.counts:
+            for seed in range(1, args.seeds + 1):
+                rows.append(process_run(args.scenario, count, seed, args.until, args.real_time_factor, tmp, edge))
+    except KeyboardInterrupt as e:
+        stopped = True
+        if e.args and isinstance(e.args[0], dict):
+            rows.append(e.args[0])
+        print("interrupted: writing the rows done so far", flush=True)
+    load1 = os.getloadavg()
+    lines = [
+        (f"## Self-assembly on {args.scenario}.yaml over real processes (`python bench/bench_assembly.py --processes"
+         f" --scenario {args.scenario}`)"), "",
+        (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
+         f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
+         f" {load1[2]:.1f} at the end; one run at a time."),
+        (f"The launcher (`python -m collabots_ros.swarm --scenario {args.scenario} --robots N --seed S --duration"
+         f" {args.until:g} --until-formed --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers`):"
+         f" the pybullet world and every robot a ROS 2 node in its own process; seeds 1..{args.seeds};"
+         f" counts {' '.join(map(str, args.counts))}."
+         + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
+        (f"Judged as test/runtime/test_runtime_assembly.py: crossed = at least one link made (robot logs' `link"
+         f" attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the trench's far edge"
+         f" (x {edge:g} m: the largest centre x + width/2 over {args.scenario}.yaml's gap zones along x), and a"
+         f" robot on the target area (result.json's first_on_target). Launcher: its return code (1: a robot died"
+         f" or was wedged; 2: a usage error; 130: interrupted); an interrupted run is listed but not counted"
+         f" below."), "",
+    ] + process_rows_table(rows) + [""]
+    for count in args.counts:
+        done = [r for r in rows if r["count"] == count and r["why"] != "interrupted"]
+        k = sum(r["crossed"] for r in done)
+        lines.append(f"{count} robots: crossed {k} of {len(done)} seeds.")
+    old = Path(args.out).read_text() + "\n" if args.append and Path(args.out).exists() else ""
+    Path(args.out).write_text(old + "\n".join(lines) + "\n")
+    for ln in lines[-len(args.counts):]:
+        print(ln)
+    print(f"wrote {args.out}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
-    ap.add_argument("--counts", type=int, nargs="+", default=None, help="[3 4 6 8]; --slope: [4 6 8 10]")
+    ap.add_argument("--counts", type=int, nargs="+", default=None,
+                    help="[3 4 6 8]; --slope: [4 6 8 10]; --processes: [6]")
     ap.add_argument("--scenario", default="gap", choices=("gap", "gap_narrow", "gap_two"))
     ap.add_argument("--slope", action="store_true", help="linked groups driven up slope.yaml's ramp instead")
     ap.add_argument("--angles", type=float, nargs="+", default=[25.0, 20.0], help="--slope: ramp angles (deg)")
+    ap.add_argument("--processes", action="store_true",
+                    help="over real processes: the launcher once per seed (seeds 1..--seeds), one run at a time")
+    ap.add_argument("--real-time-factor", type=float, default=1.5, help="--processes: the launcher's [1.5]")
     ap.add_argument("--no-cliff", action="store_true", help="robots without the cliff (drop) sensor")
     ap.add_argument("--layer5", choices=("both", "on", "off"), default="both", help="which cases to run")
-    ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (processes); CPU time is per run")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="runs in parallel (processes); CPU time is per run; ignored with --processes (one at a time)")
     ap.add_argument("--append", action="store_true", help="append the table to --out instead of replacing it")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     if args.slope:
         args.counts = args.counts or [4, 6, 8, 10]
         slope_main(args)
+        return
+    if args.processes:
+        processes_main(args)
         return
     args.counts = args.counts or [3, 4, 6, 8]
     rows = []

@@ -1,0 +1,75 @@
+"""bench/bench_assembly.py --processes: the trench's far edge from a scenario, and judging one launcher run
+(result.json + robot logs) as test/runtime/test_runtime_assembly.py does. Pure functions only: no ROS."""
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+import bench_assembly
+
+SCENARIOS = ROOT / "config" / "scenarios"
+
+
+@pytest.mark.parametrize("name, edge", [("gap", 3.1), ("gap_narrow", 3.1), ("gap_two", 5.0)])
+def test_far_edge_of_the_gap_scenarios(name, edge):
+    d = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
+    assert bench_assembly.far_edge(d) == pytest.approx(edge)
+
+
+def test_far_edge_ignores_other_zones_and_other_axes():
+    d = {"terrain": {"difficult_zones": [
+        {"kind": "gap", "center": [2.0, 1.0], "width": 0.2, "axis": "x"},
+        {"kind": "gap", "center": [9.0, 1.0], "width": 0.2, "axis": "y"},
+        {"kind": "ramp", "center": [8.0, 1.0], "width": 1.0, "length": 1.0},
+    ]}}
+    assert bench_assembly.far_edge(d) == pytest.approx(2.1)
+    with pytest.raises(ValueError):
+        bench_assembly.far_edge({"terrain": {"difficult_zones": []}})
+    with pytest.raises(ValueError):
+        bench_assembly.far_edge({})
+
+
+@pytest.mark.parametrize("count, need", [(1, 1), (2, 2), (3, 3), (4, 3), (6, 3), (7, 4), (8, 4), (10, 5)])
+def test_needed_across(count, need):
+    assert bench_assembly.needed_across(count) == need
+
+
+LOGS = ("[robot_0]: link attach 0-1: ok\n[robot_2]: link attach 2-1: refused\n"
+        "[robot_3]: link attach 3-4: ok\n[robot_0]: link detach 0-1: ok\n")
+
+
+def result(xs, first=42.5):
+    return {"final_positions": {str(i): [x, 1.5] for i, x in enumerate(xs)}, "first_on_target": first, "died": []}
+
+
+def test_judge_crossed():
+    j = bench_assembly.judge(result([3.5, 3.2, 4.9, 1.0, 3.0, 2.0]), LOGS, 3.1, 6)
+    assert j == {"links": 2, "across": ["0", "1", "2"], "first_on_target": 42.5, "crossed": True}
+
+
+def test_judge_sorts_ids_numerically():
+    j = bench_assembly.judge(result([0.0] * 10 + [4.0, 4.0]), LOGS, 3.1, 12)
+    assert j["across"] == ["10", "11"] and not j["crossed"]
+
+
+@pytest.mark.parametrize("xs, logs, first, why", [
+    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], "", 42.5, "no link made"),
+    ([3.5, 3.2, 3.1, 1.0, 3.0, 2.0], LOGS, 42.5, "only 2 beyond the edge (3.1 itself is not beyond)"),
+    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], LOGS, None, "nobody on the target area"),
+])
+def test_judge_not_crossed(xs, logs, first, why):
+    assert not bench_assembly.judge(result(xs, first), logs, 3.1, 6)["crossed"], why
+
+
+def test_judge_needs_half_of_a_larger_swarm():
+    xs = [4.0, 4.0, 4.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    assert not bench_assembly.judge(result(xs), LOGS, 3.1, 8)["crossed"]
+    assert bench_assembly.judge(result(xs[:3] + [4.0] + xs[4:]), LOGS, 3.1, 8)["crossed"]
+
+
+def test_judge_without_a_result_json():
+    j = bench_assembly.judge(None, LOGS, 3.1, 6)
+    assert j == {"links": 2, "across": [], "first_on_target": None, "crossed": False}
