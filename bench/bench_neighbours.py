@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_swarm  # noqa: E402
+import bench_swarm
 
 ROOT = Path(__file__).resolve().parent.parent
 SLOW = 0.005  # m/s: every speed limit of the still robots
@@ -87,9 +87,9 @@ def judge(heard: dict[int, set[int]], must: dict[int, set[int]], may: dict[int, 
 
 
 def read_bag(path: Path) -> list[tuple[list[int], np.ndarray]]:
+    from collabots_msgs.msg import SwarmGroundTruth
     from rclpy.serialization import deserialize_message
 
-    from collabots_msgs.msg import SwarmGroundTruth
     from collabots_ros.bag.reader import BagReader
     samples = []
     for m in BagReader(path).messages(["/world/ground_truth"]):
@@ -148,8 +148,8 @@ def write(rows: list[dict], a, load0: tuple[float, float, float]) -> str:
               f"sample interval + {a.lag:g} s). Must pairs: within comm_range - tol in some sample; heard: the senders in "
               "each robot's final summary; band: pairs between comm_range - tol and + tol (not judged). Missed = must "
               "senders a robot never heard; extra = heard senders never within comm_range + tol."), "",
-             "| robots | nodes/process | motion | RTF asked / achieved | tol (m) | must pairs | heard pairs | band pairs "
-             "| missed | extra | delivered /robot/s | exact | load |",
+             ("| robots | nodes/process | motion | RTF asked / achieved | tol (m) | must pairs | heard pairs | band pairs "
+             "| missed | extra | delivered /robot/s | exact | load |"),
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:

@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
-import bench_neighbours as bn  # noqa: E402
+import bench_neighbours as bn
 
 
 def test_pair_bounds_split_must_band_and_out_of_range():
