@@ -359,6 +359,29 @@ def test_a_stalled_chain_backs_off_and_a_chain_that_gives_up_detaches_off_the_tr
     assert a.phase is Phase.IDLE and 7 not in a.served  # not across: free to call or join again
 
 
+def test_a_chain_that_backed_off_drives_on_before_it_can_stall_again():
+    # a window spanning the turn from reversing to driving nets no progress: judged a stall, it made the
+    # chain back off again and again, each time 0.4 m back for 0.15 m on, walking it away from the trench
+    prm = AssemblyParams(chain_length=2, chain_min=2, vote_self=0.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.propose(perc(0.0, 2.0, 1.0, chirps=[call(7, 2.0, 1.0)]), m)  # seeds at M = (2, 1)
+    a.heading_vote, a.links, a._links_seen = 0.0, {2}, {2}
+    nb = AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1,), heading_vote=0.0, stamp=0.0)
+    m.neighbours = [nb]
+    t, x, v, lowest, reversals = 0.1, 2.0, 0.0, math.inf, 0
+    while t < 30.0:  # the chain moves as commanded, the far lip holds it at x = 2.5
+        x = min(2.5, x + v * 0.1)
+        nb.x, nb.stamp = x - 0.17, t
+        w = a.propose(perc(t, x, 1.0), m)
+        reversals += v >= 0 > w.v
+        v = w.v
+        if t > 3.0:
+            lowest = min(lowest, x)
+        t += 0.1
+    assert a.phase is Phase.CROSS and reversals >= 2  # it does back off a stall, more than once
+    assert lowest >= 2.5 - prm.back_time * prm.chain_speed - 0.03, lowest  # and always drives back to the lip
+
+
 def test_heard_light_samples_sit_where_the_reading_was_taken():
     """The robot node's RobotState carries fitness at (best_x, best_y); the harness's at the robot itself."""
     a, m = SelfAssembly(0), Memory(robot_id=0)
