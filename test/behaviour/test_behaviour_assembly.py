@@ -282,6 +282,25 @@ def test_drop_without_progress_needs_the_light_ahead():
     assert not a.calling and a.phase is Phase.IDLE
 
 
+def test_a_robot_that_crossed_calls_at_the_next_lip_but_not_back_over_the_one_behind_it():
+    def held(a, m, light_towards):
+        for k in range(40):  # the light grows along light_towards (+1: +x, the way on; -1: back); 0.1 at the lip
+            x, y = 4.2 + 0.01 * k, 1.4 + 0.05 * (k % 5)
+            a.slope.add(k * 0.05, x, y, 0.1 + 0.1 * light_towards * (x - 4.6))
+        t = 2.0
+        while t < 6.0 and a.phase is Phase.DONE:
+            a.propose(cliff_perc(t, 4.6, 0.05), m)  # held at a lip ahead (+x), no progress
+            t += 0.1
+    a, m = SelfAssembly(2), Memory(robot_id=2)
+    a.phase, a.served = Phase.DONE, {7: (1.6, 1.5)}  # crossed the first trench for robot 7's call
+    held(a, m, +1)
+    assert a.phase is Phase.SCAN  # the next trench: it finds the lip's normal, then calls
+    b, mb = SelfAssembly(3), Memory(robot_id=3)
+    b.phase, b.served = Phase.DONE, {7: (1.6, 1.5)}
+    held(b, mb, -1)
+    assert b.phase is Phase.DONE and not b.calling  # the lip it crossed lies behind it: no call
+
+
 def test_a_caller_hearing_a_lower_origin_call_stops_calling_and_joins_it():
     a, m = SelfAssembly(5), Memory(robot_id=5)
     t = 0.0

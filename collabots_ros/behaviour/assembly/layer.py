@@ -115,7 +115,9 @@ class SelfAssembly:
         self._hear_calls(p)
         self._learn_crossing(peers)
         drop = self.detect.observe(p)
-        if self.phase is Phase.IDLE:
+        if self.phase in (Phase.IDLE, Phase.DONE):
+            # DONE too: a robot that crossed one trench is held at the next lip like any other (its own
+            # light-ahead test keeps it from calling at the lip it just crossed, which lies behind it)
             if self.detect.at_cliff(p, self.slope):
                 self.phase, self.scan = Phase.SCAN, phases.LipScan(p.t, p.yaw)  # find the lip's normal first
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
