@@ -154,10 +154,11 @@ class RobotNode(Node):
         self.trail = Trail(self.topomap, self.pheromone, max_len=self.limits.max_path_len)
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # layer 5: its link requests go to the world's /world/link service, answers come back to it
-        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY))
-                         if bool(p["assembly"]) else None)
-        # the arena this robot knows (its map's extent): meeting points outside it are rejected
+        # the arena this robot knows (its map's extent): meeting points outside it are rejected, its own
+        # are kept inside it
         arena = Arena(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
+        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY),
+                                      arena) if bool(p["assembly"]) else None)
         # stigmergic navigation reads the same table the trail deposits on (behaviour/stigmergy.py)
         self.stigmergy = Stigmergy(self.behaviour, self.topomap, self.pheromone, rng, float(p["map_spacing"]))
         self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly, arena=arena,

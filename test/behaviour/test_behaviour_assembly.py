@@ -301,6 +301,22 @@ def test_a_robot_that_crossed_calls_at_the_next_lip_but_not_back_over_the_one_be
     assert b.phase is Phase.DONE and not b.calling  # the lip it crossed lies behind it: no call
 
 
+def test_a_meeting_point_behind_a_wall_is_moved_inside_the_arena_the_robot_knows():
+    # seen in the harness (gap_two seed 2): a lip scanned 0.3 m from the south wall gave a normal 0.25 rad
+    # off, M = lip - meet_back n came out at y = -0.04, behind the wall; every joiner stayed in GOTO
+    from collabots_ros.behaviour.assembly.layer import MEET_MARGIN
+    from collabots_ros.behaviour.chirp import Arena
+    p = Perception(t=1.0, x=2.25, y=0.31, yaw=0.25, light=0.1)
+    free = SelfAssembly(2)
+    free.become_caller(p, stranded=False, across=0.25)
+    assert free.call.my < 0.0  # without an arena: straight behind the lip
+    walled = SelfAssembly(2, arena=Arena(0.0, 0.0, 6.0, 3.0))
+    walled.become_caller(p, stranded=False, across=0.25)
+    assert walled.call.my == pytest.approx(MEET_MARGIN) and walled.call.mx == pytest.approx(free.call.mx)
+    assert walled.call.crossing == pytest.approx(0.25)  # the way across is still the lip's normal
+    assert walled.inside(3.0, 1.5) == (3.0, 1.5) and walled.inside(9.0, 5.0) == (6.0 - MEET_MARGIN, 3.0 - MEET_MARGIN)
+
+
 def test_a_caller_hearing_a_lower_origin_call_stops_calling_and_joins_it():
     a, m = SelfAssembly(5), Memory(robot_id=5)
     t = 0.0

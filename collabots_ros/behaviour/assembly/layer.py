@@ -10,6 +10,7 @@ from collabots_ros.behaviour.assembly.detect import TerrainDetector
 from collabots_ros.behaviour.assembly.links import LinkBook
 from collabots_ros.behaviour.assembly.params import AssemblyParams
 from collabots_ros.behaviour.assembly.phases import Call, Phase
+from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.gradient import LightSlope
 from collabots_ros.behaviour.layers import Memory, Wish
 from collabots_ros.behaviour.perception import (
@@ -22,14 +23,21 @@ from collabots_ros.behaviour.perception import (
 )
 
 
+# m: a meeting point is kept this far inside the arena the robot knows (a body and a half from the wall,
+# so that a chain seeded there can be docked at from either end)
+MEET_MARGIN = 0.25
+
+
 class SelfAssembly:
-    """Layer 5 behaviour (Behaviour protocol: `.layer`, `.propose(p, m)`) with its state machine."""
+    """Layer 5 behaviour (Behaviour protocol: `.layer`, `.propose(p, m)`) with its state machine.
+    `arena`: the rectangle the robot knows it lives in; a meeting point is kept inside it."""
 
     layer = int(Layer.ASSEMBLY)
 
-    def __init__(self, robot_id: int, params: AssemblyParams | None = None) -> None:
+    def __init__(self, robot_id: int, params: AssemblyParams | None = None, arena: Arena | None = None) -> None:
         self.robot_id = int(robot_id)
         self.params = params if params is not None else AssemblyParams()
+        self.arena = arena
         self.phase = Phase.IDLE
         self.call: Call | None = None
         # origin -> meeting point of the calls this robot has answered by crossing: the same origin may
@@ -197,8 +205,17 @@ class SelfAssembly:
         self.phase = Phase.CALLER if stranded else Phase.GOTO
         h = p.yaw if across is None or not math.isfinite(across) else across
         # meet behind me, against the way across: the hazard lies ahead
-        mx, my = p.x - prm.meet_back * math.cos(h), p.y - prm.meet_back * math.sin(h)
+        mx, my = self.inside(p.x - prm.meet_back * math.cos(h), p.y - prm.meet_back * math.sin(h))
         self.call = Call(self.robot_id, mx, my, p.t, crossing=h)
+
+    def inside(self, x: float, y: float) -> tuple[float, float]:
+        """(x, y) moved to MEET_MARGIN inside the known arena, if it lies nearer the walls or beyond them.
+        A lip scanned near a wall can give a normal that points M behind that wall; nobody could reach it."""
+        a = self.arena
+        if a is None:
+            return x, y
+        m = min(MEET_MARGIN, 0.5 * (a.x_max - a.x_min), 0.5 * (a.y_max - a.y_min))
+        return min(max(x, a.x_min + m), a.x_max - m), min(max(y, a.y_min + m), a.y_max - m)
 
     def _chirp_call(self, p: Perception) -> None:
         """Chirp the own call every chirp_period while it is out and the chain has not left."""
