@@ -22,7 +22,6 @@ from collabots_ros.behaviour.perception import (
     Perception,
 )
 
-
 # m: a meeting point is kept this far inside the arena the robot knows (a body and a half from the wall,
 # so that a chain seeded there can be docked at from either end)
 MEET_MARGIN = 0.25
