@@ -139,7 +139,8 @@ def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     heading = circular_mean([n.heading_vote for n in chain])
     ux, uy = math.cos(heading), math.sin(heading)
     if any(math.hypot(n.vx, n.vy) > 0.05 for n in chain):
-        return Wish(0.0, 0.0)  # the chain has left: wait clear of its path, then seed a new one at M
+        # the chain has left: wait clear of its path, then seed a new one at M
+        return stand_aside(a, p, chain, ux, uy)
     # dock at the nearer end of the chain (members advertise positions and the chain's heading),
     # lined up on its axis, facing it: sigma = +1 the head, -1 the tail
     proj = [n.x * ux + n.y * uy for n in chain]
@@ -180,6 +181,29 @@ def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     return goto(a, p, qx, qy, prm.travel_speed)
 
 
+def stand_aside(a: SelfAssembly, p: Perception, chain: list[Neighbour], ux: float, uy: float) -> Wish:
+    """A joiner ahead of a chain that drives off stands in its way (one queued at the head end stands
+    between the head and the lip: seen over real processes, the chain stalled on it and pushed it into
+    the trench). Ahead of the chain and within its corridor, it moves out sideways, to the side with more
+    room inside the arena; elsewhere it waits where it is."""
+    prm = a.params
+    head = max(n.x * ux + n.y * uy for n in chain)
+    cx = sum(n.x for n in chain) / len(chain)
+    cy = sum(n.y for n in chain) / len(chain)
+    lat = -(p.x - cx) * uy + (p.y - cy) * ux  # left of the chain's axis > 0
+    corridor = 4.0 * prm.robot_radius + 0.05  # the chain's half width, this robot's and a margin
+    if p.x * ux + p.y * uy < head - 2.0 * prm.robot_radius or abs(lat) >= corridor:
+        return Wish(0.0, 0.0)
+    out = corridor + 0.1 - abs(lat)  # how far to move out sideways
+
+    def aside(side: float) -> tuple[float, float]:
+        return a.inside(p.x - side * out * uy, p.y + side * out * ux)
+
+    sides = (1.0, -1.0) if lat >= 0 else (-1.0, 1.0)  # the nearer way out first
+    tx, ty = max((aside(s) for s in sides), key=lambda q: abs(-(q[0] - cx) * uy + (q[1] - cy) * ux))
+    return goto(a, p, tx, ty, prm.travel_speed)
+
+
 def member(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     """MEMBER: vote, wait for joiners, set off when the chain is long enough or no one else comes."""
     prm = a.params
@@ -200,8 +224,9 @@ def member(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     if size >= prm.chain_length or (size >= prm.chain_min and waited > prm.join_wait):
         a.phase, a.cross_start = Phase.CROSS, p.t
         return cross(a, p, peers)
-    # a member that hears the chain moving goes with it
-    for rid in a.links:
+    # a member that hears the chain moving goes with it, if the chain is one that sets off (a joiner
+    # bumping a pair is not a chain driving off: a pair set off that way over real processes)
+    for rid in (a.links if size >= prm.chain_min else ()):
         n = peers.get(rid)
         if n is not None and getattr(n, "layer", 0) == Layer.ASSEMBLY and math.hypot(n.vx, n.vy) > 0.08:
             a.phase, a.cross_start = Phase.CROSS, p.t
