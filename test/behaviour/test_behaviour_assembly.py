@@ -317,6 +317,46 @@ def test_a_meeting_point_behind_a_wall_is_moved_inside_the_arena_the_robot_knows
     assert walled.inside(3.0, 1.5) == (3.0, 1.5) and walled.inside(9.0, 5.0) == (6.0 - MEET_MARGIN, 3.0 - MEET_MARGIN)
 
 
+def _moving_chain(t: float) -> list[Neighbour]:
+    """Three linked members of robot 1's chain at M = (1.4, 1.5), driving east at 0.2 m/s."""
+    ids = (1, 2, 3)
+    return [AssemblyNeighbour(robot_id=r, x=1.4 + 0.17 * k, y=1.5, vx=0.2, heading_vote=0.0, layer=int(Layer.ASSEMBLY),
+                              links=tuple(o for o in ids if abs(o - r) == 1), stamp=t) for k, r in enumerate(ids)]
+
+
+@pytest.mark.parametrize("x, y, moves", [(2.1, 1.55, True),    # ahead of the head, in its corridor: out of the way
+                                         (2.1, 2.1, False),    # ahead but well beside it: waits
+                                         (0.9, 1.5, False)])   # behind the tail: the chain drives away from it
+def test_a_joiner_in_the_way_of_a_chain_that_drives_off_moves_out_sideways(x, y, moves):
+    from collabots_ros.behaviour.chirp import Arena
+    a, m = SelfAssembly(9, arena=Arena(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=9)
+    a.propose(perc(0.0, x, y, chirps=[call(1, 1.4, 1.5)]), m)
+    m.neighbours = _moving_chain(0.1)
+    w = a.propose(perc(0.1, x, y), m)
+    assert a.phase is Phase.GOTO
+    if not moves:
+        assert (w.v, w.omega) == (0.0, 0.0)
+        return
+    assert w.v == 0.0 and w.omega > 0.0  # turns left first: the chain's axis lies just right of it
+    w = a.propose(perc(0.2, x, y, yaw=math.pi / 2), m)
+    assert w.v > 0.0  # then drives out, north, away from the chain's corridor
+
+
+def test_a_linked_pair_that_is_bumped_does_not_set_off_but_a_chain_of_chain_min_does():
+    prm = AssemblyParams(chain_length=5, chain_min=3, join_wait=100.0)
+    for size, goes in ((2, False), (3, True)):
+        a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+        a.propose(perc(0.0, 1.4, 1.5, chirps=[call(7, 1.4, 1.5)]), m)
+        a.heading_vote, a.links, a._links_seen, a.last_joiner = 0.0, {2}, {2}, 0.0
+        m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.57, y=1.5, vx=0.1, heading_vote=0.0, layer=int(Layer.ASSEMBLY),
+                                          links=(1, 3) if size == 3 else (1,), stamp=0.1)]
+        if size == 3:
+            m.neighbours.append(AssemblyNeighbour(robot_id=3, x=1.74, y=1.5, heading_vote=0.0, layer=int(Layer.ASSEMBLY),
+                                                  links=(2,), stamp=0.1))
+        a.propose(perc(0.2, 1.4, 1.5), m)
+        assert (a.phase is Phase.CROSS) is goes, size
+
+
 def test_a_caller_hearing_a_lower_origin_call_stops_calling_and_joins_it():
     a, m = SelfAssembly(5), Memory(robot_id=5)
     t = 0.0
