@@ -35,7 +35,7 @@
     max_drive_force: 1.5
     motor_tau: 0.05
     link_max_force: 200.0
-    solver_iterations: 40
+    solver_iterations: 80
     solver_iterations_unlinked: 10
     cliff_ahead: 0.12
     cliff_range: 0.05

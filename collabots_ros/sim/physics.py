@@ -51,8 +51,9 @@ class WorldParams:
     max_drive_force: float = 1.5  # N, both motors: climbs asin(1.5 / (0.5 * 9.81)) = 17.8 deg at most
     motor_tau: float = 0.05  # s, time constant of the wheel speed loop
     link_max_force: float = 200.0  # N, strength of a self-assembly link
-    # with the 5 mm bevel, 3/4/5-robot chains driven over gap.yaml crossed 2/5/6 of 9 runs at 20, 7/9/9 at 40
-    solver_iterations: int = 40  # while links exist: with fewer a chain's lead sags and jams on a gap's far lip
+    # with the 5 mm bevel, 3/4/5-robot chains driven over gap.yaml crossed 2/5/6 of 9 runs at 20, 7/9/9 at 40;
+    # at 40 a 5-chain's lead still jammed on the far lip in 5 of 20 gap_narrow harness seeds, at 80 in none
+    solver_iterations: int = 80  # while links exist: with fewer a chain's lead sags and jams on a gap's far lip
     solver_iterations_unlinked: int = 10  # contacts alone are fine with 10, and it is cheaper with many robots
     cliff_ahead: float = 0.12  # m from the centre along the heading: 4 cm before the hull, room to brake
     cliff_range: float = 0.05  # m below the bottom face the cliff sensor reaches (reads this when no floor)
