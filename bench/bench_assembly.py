@@ -86,7 +86,7 @@ def climb(count: int, angle: float, hinge: bool, until: float = 45.0) -> tuple[b
 
 def slope_main(args: argparse.Namespace) -> None:
     load0 = os.getloadavg()
-    cases = [(a, n, hinge) for a in args.angles for hinge in (False, True) for n in [1, *args.counts]
+    cases = [(a, n, hinge) for a in args.angles for hinge in (False, True) for n in sorted({1, *args.counts})
              if not (n == 1 and hinge)]
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
         futures = {c: pool.submit(climb, c[1], c[0], c[2]) for c in cases}
@@ -331,7 +331,7 @@ def main() -> None:
     rows = []
     load0 = os.getloadavg()
     modes = {"both": (False, True), "on": (True,), "off": (False,)}[args.layer5]
-    cases = [(n, a) for n in [1, *args.counts] for a in modes]
+    cases = [(n, a) for n in sorted({1, *args.counts}) for a in modes]
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
         futures = {(count, assemble, s): pool.submit(run, count, s, assemble, args.until, not args.no_cliff,
                                                        args.scenario)
@@ -357,7 +357,7 @@ def main() -> None:
          f" {load1[2]:.1f} at the end."),
         (f"Real pybullet (dt 1/120), the one simulation loop (sim.loop) at 10 Hz, each robot the real Controller"
         f" (layers 0-4, layer 5 = SelfAssembly when on), cliff sensor {'off' if args.no_cliff else 'on'};"
-        f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts 1 {' '.join(map(str, args.counts))};"
+        f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts {' '.join(map(str, sorted({1, *args.counts})))};"
          f" layer 5 {args.layer5}; {args.jobs} run(s) in parallel."),
         ("Success: 3 robots (1 for a lone robot) have reached the target within the bound: on the disc or on its"
         " perimeter ring (centre within ring radius + one body radius of the disc's centre; layer 4 rings the"
