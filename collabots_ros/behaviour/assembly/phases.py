@@ -139,7 +139,7 @@ def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     heading = circular_mean([n.heading_vote for n in chain])
     ux, uy = math.cos(heading), math.sin(heading)
     if any(math.hypot(n.vx, n.vy) > 0.05 for n in chain):
-        # the chain has left: wait clear of its path, then seed a new one at M
+        # the chain has left: keep out of its path, then seed a new one at M
         return stand_aside(a, p, chain, ux, uy)
     # dock at the nearer end of the chain (members advertise positions and the chain's heading),
     # lined up on its axis, facing it: sigma = +1 the head, -1 the tail
@@ -190,17 +190,19 @@ def stand_aside(a: SelfAssembly, p: Perception, chain: list[Neighbour], ux: floa
     head = max(n.x * ux + n.y * uy for n in chain)
     cx = sum(n.x for n in chain) / len(chain)
     cy = sum(n.y for n in chain) / len(chain)
-    lat = -(p.x - cx) * uy + (p.y - cy) * ux  # left of the chain's axis > 0
+
+    def lateral(x: float, y: float) -> float:  # offset from the chain's axis, left > 0
+        return -(x - cx) * uy + (y - cy) * ux
+
+    lat = lateral(p.x, p.y)
     corridor = 4.0 * prm.robot_radius + 0.05  # the chain's half width, this robot's and a margin
     if p.x * ux + p.y * uy < head - 2.0 * prm.robot_radius or abs(lat) >= corridor:
         return Wish(0.0, 0.0)
     out = corridor + 0.1 - abs(lat)  # how far to move out sideways
-
-    def aside(side: float) -> tuple[float, float]:
-        return a.inside(p.x - side * out * uy, p.y + side * out * ux)
-
-    sides = (1.0, -1.0) if lat >= 0 else (-1.0, 1.0)  # the nearer way out first
-    tx, ty = max((aside(s) for s in sides), key=lambda q: abs(-(q[0] - cx) * uy + (q[1] - cy) * ux))
+    # out to either side, kept inside the arena; the nearer way out first, so it wins a tie
+    sides = (1.0, -1.0) if lat >= 0 else (-1.0, 1.0)
+    targets = [a.inside(p.x - side * out * uy, p.y + side * out * ux) for side in sides]
+    tx, ty = max(targets, key=lambda q: abs(lateral(*q)))
     return goto(a, p, tx, ty, prm.travel_speed)
 
 
