@@ -28,6 +28,7 @@ _RAY_BATCH = 8192  # stay below pybullet's per-call ray limit
 # 7 of 80 straight runs on 3 mm roughness: a terrain vertex against a 45 deg face needs m g tan 45 = 4.9 N
 # of push, over max_drive_force; at 14 deg it is 1.2 N (docs/simulation.md)
 _BEVEL_IN, _BEVEL_UP = 0.02, 0.005
+_BAR_MASS = 0.05  # kg, a hinged pair's drawbar (a tenth of a robot: the solver copes with the mass ratio)
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,7 @@ class World:
         self._cache: _States | None = None
         self._held: list[tuple[int, list[float], list[float], list[float]]] = []  # (body, force, at, torque)
         self._links: dict[tuple[int, int], tuple[int, ...]] = {}  # pair -> its constraint ids
+        self._bars: dict[tuple[int, int], int] = {}  # hinged pair -> the body of its drawbar
         self._spawned = False
         self._index_bodies()
 
@@ -493,7 +495,7 @@ class World:
             return False, f"robots {a} and {b} are {d:.2f} m apart; contact range is {reach:.2f} m"
         ia_p, ia_q = p.invertTransform(pa, qa)
         if hinge:
-            cons = self._hinge(ba, bb, np.asarray(pa), np.asarray(pb), (ia_p, ia_q))
+            cons = self._hinge(key, ba, bb, np.asarray(pa), np.asarray(pb))
         else:
             # child frame = identity; parent frame = pose of b expressed in a: inv(Ta) * Tb
             rel_p, rel_q = p.multiplyTransforms(ia_p, ia_q, pb, qb)
@@ -506,33 +508,51 @@ class World:
         self._set_solver()
         return True, f"robots {key[0]} and {key[1]} {'hinged' if hinge else 'linked'}"
 
-    def _hinge(self, ba: int, bb: int, pa: np.ndarray, pb: np.ndarray, inv_a: tuple) -> tuple[int, ...]:
-        """Two point-to-point joints half a body apart on the horizontal axis across the pair's midpoint."""
-        c = self._cid
+    def _hinge(self, key: tuple[int, int], ba: int, bb: int, pa: np.ndarray, pb: np.ndarray) -> tuple[int, ...]:
+        """A drawbar from centre to centre, pinned at each end on a horizontal axis across the pair.
+
+        Free in pitch at both ends, so the bar tilts and the two bodies may stand at different heights: it
+        carries push, pull, sideways force and yaw, never one body's weight to the other. (Two ball joints
+        straight between the bodies carried weight: in a 10-chain pushed up 25 deg two robots hung on their
+        neighbours with no load on their wheels, docs/assembly.md "Slopes".)
+        """
+        c, r = self._cid, self.params.robot_radius
         along = pb - pa
-        lateral = np.array([-along[1], along[0], 0.0])
-        lateral /= max(float(np.linalg.norm(lateral)), 1e-9)
+        yaw = math.atan2(float(along[1]), float(along[0]))
+        lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
         mid = (pa + pb) / 2
-        ib_p, ib_q = p.invertTransform(pb.tolist(), p.getBasePositionAndOrientation(bb, physicsClientId=c)[1])
+        q = p.getQuaternionFromEuler([0.0, 0.0, yaw])
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[float(np.linalg.norm(along)) / 2, r / 2, 0.005],
+                                       physicsClientId=c)
+        bar = p.createMultiBody(baseMass=_BAR_MASS, baseCollisionShapeIndex=shape, basePosition=mid.tolist(),
+                                baseOrientation=q, physicsClientId=c)
+        p.setCollisionFilterGroupMask(bar, -1, 0, 0, physicsClientId=c)  # a gripper arm above the hulls
+        ibar = p.invertTransform(mid.tolist(), q)
         out = []
-        for side in (-1.0, 1.0):
-            pivot = (mid + side * 0.5 * self.params.robot_radius * lateral).tolist()
-            in_a = p.multiplyTransforms(inv_a[0], inv_a[1], pivot, [0, 0, 0, 1])[0]
-            in_b = p.multiplyTransforms(ib_p, ib_q, pivot, [0, 0, 0, 1])[0]
-            out.append(p.createConstraint(ba, -1, bb, -1, p.JOINT_POINT2POINT, [0, 0, 0], in_a, in_b,
-                                          physicsClientId=c))
-        # the pair bends at the joint: their hulls must not meet at the top edge in a ramp's foot
+        for body, centre in ((ba, pa), (bb, pb)):
+            ib = p.invertTransform(*p.getBasePositionAndOrientation(body, physicsClientId=c))
+            for side in (-1.0, 1.0):
+                pivot = (centre + side * 0.5 * r * lateral).tolist()
+                in_body = p.multiplyTransforms(ib[0], ib[1], pivot, [0, 0, 0, 1])[0]
+                in_bar = p.multiplyTransforms(ibar[0], ibar[1], pivot, [0, 0, 0, 1])[0]
+                out.append(p.createConstraint(body, -1, bar, -1, p.JOINT_POINT2POINT, [0, 0, 0], in_body, in_bar,
+                                              physicsClientId=c))
+        self._bars[key] = bar
+        # the pair bends at the bar: their hulls must not meet at the top edge in a ramp's foot
         p.setCollisionFilterPair(ba, bb, -1, -1, 0, physicsClientId=c)
         return tuple(out)
 
     def detach(self, a: int, b: int) -> bool:
         """Remove the link between a and b; False when there was none."""
-        cons = self._links.pop((min(a, b), max(a, b)), None)
+        key = (min(a, b), max(a, b))
+        cons = self._links.pop(key, None)
         if cons is None:
             return False
         for k in cons:
             p.removeConstraint(k, physicsClientId=self._cid)
-        if len(cons) > 1:
+        bar = self._bars.pop(key, None)
+        if bar is not None:
+            p.removeBody(bar, physicsClientId=self._cid)
             ba, bb = int(self._bodies[a]), int(self._bodies[b])
             p.setCollisionFilterPair(ba, bb, -1, -1, 1, physicsClientId=self._cid)
         self._set_solver()

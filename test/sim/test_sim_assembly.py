@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import pybullet as p
 import pytest
 
 from collabots_ros.behaviour.assembly import Phase
@@ -160,7 +161,7 @@ def test_swarm_self_assembles_crosses_the_gap_and_reaches_the_light():
 
 def ramp_line(count: int, angle: float) -> Scenario:
     """slope.yaml's 1.0 m ramp (foot at x = 2.5) and terrain (seed 3) at `angle`, `count` robots in a line at
-    its foot. 10 is the margin (docs/assembly.md, "Slopes"): on the roughness of seed 0 they stop short."""
+    its foot."""
     return Scenario.from_dict({
         "name": "ramp", "seed": 3, "arena": {"width": 6.0, "height": 3.0},
         "terrain": {"roughness": 0.003, "resolution": 48, "difficult_zones": [
@@ -182,16 +183,31 @@ def drive_up(w: World, count: int, seconds: float) -> float:
     return rear
 
 
-def test_ten_hinged_robots_climb_a_19_deg_ramp_that_stops_one_robot():
-    with World(ramp_line(1, 19.0)) as w:
+def test_eight_hinged_robots_climb_a_20_deg_ramp_that_stops_one_robot_and_seven():
+    """The force budget (docs/assembly.md, "Slopes"): 6.5 bodies fit on the 20 deg ramp and each lacks 0.18 N,
+    so a chain needs 8 robots with every wheel loaded. The drawbar keeps them loaded."""
+    with World(ramp_line(1, 20.0)) as w:
         w.spawn_robots([0.0])
-        assert drive_up(w, 1, 15.0) < 2.7  # 1.63 N of weight along the ramp against 1.5 N of motor
-    with World(ramp_line(10, 19.0)) as w:
-        w.spawn_robots([0.0] * 10)
+        assert drive_up(w, 1, 15.0) < 2.7  # 1.68 N of weight along the ramp against 1.5 N of motor
+    with World(ramp_line(7, 20.0)) as w:
+        w.spawn_robots([0.0] * 7)
         w.step(24)
-        for k in range(9):
+        for k in range(6):
+            assert w.attach(k, k + 1, hinge=True)[0]
+        assert drive_up(w, 7, 30.0) < 3.58  # 7 x 1.5 N < 6.5 x 1.68 N once the ramp is full
+    with World(ramp_line(8, 20.0)) as w:
+        w.spawn_robots([0.0] * 8)
+        w.step(24)
+        bodies = p.getNumBodies(physicsClientId=w._cid)
+        for k in range(7):
             ok, reason = w.attach(k, k + 1, hinge=True)
             assert ok and "hinged" in reason
-        assert drive_up(w, 10, 30.0) > 3.58  # the rear-most robot is on the plateau (14.7 s measured)
+        assert p.getNumBodies(physicsClientId=w._cid) == bodies + 7  # one drawbar per pair
+        w.step(120)
+        # no robot hangs on its neighbours: every one carries its own weight (two ball joints straight
+        # between the bodies left two of ten with no load on their wheels)
+        assert min(w._reaction[:8, 2]) > 0.7 * 0.5 * 9.81
+        assert drive_up(w, 8, 30.0) > 3.58  # the rear-most robot is on the plateau (13.6 s measured)
         w.detach(0, 1)
-        assert (0, 1) not in w.links() and len(w.links()) == 8
+        assert (0, 1) not in w.links() and len(w.links()) == 6
+        assert p.getNumBodies(physicsClientId=w._cid) == bodies + 6
