@@ -135,12 +135,14 @@ def median_or_dash(xs: list[float]) -> str:
 
 
 def far_edge(scenario: dict) -> float:
-    """The x (m) a robot must be beyond to have crossed: the largest centre x + width / 2 over the scenario's
-    difficult zones of kind gap with axis x (gap.yaml 3.1, gap_two.yaml 5.0)."""
-    edges = [z["center"][0] + z["width"] / 2 for z in (scenario.get("terrain") or {}).get("difficult_zones") or []
-             if z.get("kind") == "gap" and z.get("axis", "x") == "x"]
+    """The x (m) a robot must be beyond to have crossed: the largest far side over the scenario's difficult
+    zones along x: a gap's centre x + width / 2 (gap.yaml 3.1, gap_two.yaml 5.0), a slope's crest, centre x +
+    length / 2 (slope_group.yaml 3.5)."""
+    zones = [z for z in (scenario.get("terrain") or {}).get("difficult_zones") or [] if z.get("axis", "x") == "x"]
+    edges = [z["center"][0] + z["width"] / 2 for z in zones if z.get("kind") == "gap"]
+    edges += [z["center"][0] + z["length"] / 2 for z in zones if z.get("kind") == "slope"]
     if not edges:
-        raise ValueError("the scenario has no gap zone along x")
+        raise ValueError("the scenario has no gap or slope zone along x")
     return max(edges)
 
 
@@ -284,8 +286,8 @@ def processes_main(args: argparse.Namespace) -> None:
          f" counts {' '.join(map(str, args.counts))}."
          + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
         (f"Judged as test/runtime/test_runtime_assembly.py: crossed = at least one link made (robot logs' `link"
-         f" attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the trench's far edge"
-         f" (x {edge:g} m: the largest centre x + width/2 over {args.scenario}.yaml's gap zones along x), and a"
+         f" attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the far side"
+         f" (x {edge:g} m: the largest gap far edge or ramp crest over {args.scenario}.yaml's zones along x), and a"
          f" robot on the target area (result.json's first_on_target). Launcher: its return code (1: a robot died"
          f" or was wedged; 2: a usage error; 130: interrupted); an interrupted run is listed but not counted"
          f" below."), "",

@@ -105,7 +105,7 @@ def check_state(robot_id: int, x: float, y: float, vx: float, vy: float, omega: 
     return None
 
 
-CHIRP_KINDS = (0, 1, 2)  # Chirp.COME_HITHER, TARGET_FOUND, ASSEMBLE
+CHIRP_KINDS = (0, 1, 2, 3)  # Chirp.COME_HITHER, TARGET_FOUND, ASSEMBLE, ASSEMBLE_HINGED
 
 
 def check_chirp(sender: int, origin: int, x: float, y: float, tx: float, ty: float, radius: float,

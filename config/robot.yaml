@@ -113,3 +113,7 @@
     assembly_link_ttl: 2.0
     assembly_heading_window: 6.0
     assembly_cliff_drop: 0.02
+    assembly_ramp_chain_length: 8
+    assembly_ramp_meet_back: 0.4
+    assembly_ramp_pass: 1.4
+    assembly_ramp_clear: 0.3

@@ -13,7 +13,7 @@ import bench_assembly
 SCENARIOS = ROOT / "config" / "scenarios"
 
 
-@pytest.mark.parametrize("name, edge", [("gap", 3.1), ("gap_narrow", 3.1), ("gap_two", 5.0)])
+@pytest.mark.parametrize("name, edge", [("gap", 3.1), ("gap_narrow", 3.1), ("gap_two", 5.0), ("slope_group", 3.5)])
 def test_far_edge_of_the_gap_scenarios(name, edge):
     d = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
     assert bench_assembly.far_edge(d) == pytest.approx(edge)
@@ -24,8 +24,11 @@ def test_far_edge_ignores_other_zones_and_other_axes():
         {"kind": "gap", "center": [2.0, 1.0], "width": 0.2, "axis": "x"},
         {"kind": "gap", "center": [9.0, 1.0], "width": 0.2, "axis": "y"},
         {"kind": "ramp", "center": [8.0, 1.0], "width": 1.0, "length": 1.0},
+        {"kind": "slope", "center": [9.0, 1.0], "width": 1.0, "length": 1.0, "axis": "y"},
     ]}}
     assert bench_assembly.far_edge(d) == pytest.approx(2.1)
+    d["terrain"]["difficult_zones"].append({"kind": "slope", "center": [3.0, 1.5], "width": 3.0, "length": 1.0})
+    assert bench_assembly.far_edge(d) == pytest.approx(3.5)  # a ramp's crest
     with pytest.raises(ValueError):
         bench_assembly.far_edge({"terrain": {"difficult_zones": []}})
     with pytest.raises(ValueError):

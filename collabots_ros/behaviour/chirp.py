@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import (
+    ASSEMBLE_KINDS,
     ChirpHeard,
     ChirpKind,
     ChirpOut,
@@ -128,7 +129,7 @@ def implausible(c: ChirpHeard, neighbours: dict[int, Neighbour], t: float, param
         return "chirp sender not where its RobotState says"
     if c.hops == 0 and c.origin != c.sender:
         return "hops-0 chirp not from its origin"
-    if c.kind == ChirpKind.ASSEMBLE:
+    if c.kind in ASSEMBLE_KINDS:
         if arena is not None and not arena.contains(c.target_x, c.target_y):
             return "meeting point outside the arena"
         if math.hypot(c.target_x - c.x, c.target_y - c.y) > MEET_REACH * (c.hops + 1):
@@ -209,7 +210,7 @@ class ChirpRelay:
                 if math.isfinite(c.target_radius) and c.target_radius > 0:
                     told.append(c)
                     self.origins[c.origin] = (c.target_x, c.target_y, c.target_radius, t)
-            elif c.kind == ChirpKind.ASSEMBLE:
+            elif c.kind in ASSEMBLE_KINDS:
                 self.assemble_calls.append(c)
             if c.hops + 1 <= p.max_hops:
                 out = ChirpOut(
@@ -234,7 +235,7 @@ class ChirpRelay:
             relays.append(r.out)
         if target is not None and target.told and not target.confirmed:
             for r in relays:
-                if r.kind != ChirpKind.ASSEMBLE:
+                if r.kind not in ASSEMBLE_KINDS:
                     r.strength *= UNCONFIRMED_RELAY
         # forget keys long after any copy of them could still be travelling
         horizon = t - 4.0 * p.chirp_ttl

@@ -117,6 +117,7 @@ class Controller:
         unprotected = layer == 5 and bool(getattr(top, "unprotected", False))
         safe = wish if unprotected else protect(wish, p, m, self.params)  # protection has the last word
         chirps.extend(getattr(top, "outbox", []))  # layer 5's own ASSEMBLE calls
+        m.commanded_v = safe.v
         if m.target is not None and m.target.confirmed and (m.on_ring or m.target.committed):
             own = self.relay.own_chirp(p.t, m.target)
             if own is not None:

@@ -49,6 +49,7 @@ class Memory:
     n_best: tuple[np.ndarray, float] | None = None  # best (position, fitness) among neighbours
     claimant: Neighbour | None = None  # lowest-id neighbour on the disc that has no estimate yet
     detour: Detour = field(default_factory=lambda: Detour())  # getting round a body on the way to the ring
+    commanded_v: float = 0.0  # m/s, the forward speed the controller commanded on its last tick
 
     @property
     def probing(self) -> bool:

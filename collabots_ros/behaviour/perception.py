@@ -19,7 +19,11 @@ class ChirpKind(IntEnum):
 
     COME_HITHER = 0  # "come hither": congregate at the reported target
     TARGET_FOUND = 1  # treated like COME_HITHER on reception (same content)
-    ASSEMBLE = 2  # the self-assembly layer's (5) call to a meeting point
+    ASSEMBLE = 2  # the self-assembly layer's (5) call to a meeting point: a rigid chain (a beam over a gap)
+    ASSEMBLE_HINGED = 3  # the same for a hinged chain (up a ramp)
+
+
+ASSEMBLE_KINDS = (ChirpKind.ASSEMBLE, ChirpKind.ASSEMBLE_HINGED)
 
 
 class Layer(IntEnum):

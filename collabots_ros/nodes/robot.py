@@ -423,8 +423,9 @@ class RobotNode(Node):
             self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
-        self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach)
-                                    ).add_done_callback(done)
+        # a ramp call's chain is hinged (it bends over the foot and the crest), a gap's is rigid (a beam)
+        self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
+                                                 hinge=self.assembly.hinged)).add_done_callback(done)
 
     def _publish_state(self) -> None:
         if self.odom is not None:

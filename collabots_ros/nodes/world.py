@@ -156,12 +156,13 @@ class WorldNode(Node):
     def _on_link(self, req: Link.Request, res: Link.Response) -> Link.Response:
         with self.lock:
             if req.attach:
-                res.success, res.message = self.world.attach(int(req.robot_a), int(req.robot_b))
+                res.success, res.message = self.world.attach(int(req.robot_a), int(req.robot_b), hinge=bool(req.hinge))
             else:
                 res.success = self.world.detach(int(req.robot_a), int(req.robot_b))
                 res.message = (f"robots {req.robot_a} and {req.robot_b} released" if res.success
                                else f"robots {req.robot_a} and {req.robot_b} were not linked")
-        self.get_logger().info(f"link request {req.robot_a}-{req.robot_b} attach={req.attach}: {res.message}")
+        self.get_logger().info(f"link request {req.robot_a}-{req.robot_b} attach={req.attach} hinge={req.hinge}: "
+                               f"{res.message}")
         return res
 
     # --- outputs ---------------------------------------------------------------------------------

@@ -95,9 +95,9 @@ class WorldBodies:
     def actuate(self, robot_id: int, v: float, omega: float) -> None:
         self.world.set_command(robot_id, v, omega)
 
-    def link(self, a: int, b: int, attach: bool) -> bool:
+    def link(self, a: int, b: int, attach: bool, hinge: bool = False) -> bool:
         if attach:
-            ok, reason = self.world.attach(a, b)
+            ok, reason = self.world.attach(a, b, hinge=hinge)
             self.attach_ok += ok
             self.attach_refused += not ok
             if not ok:
@@ -206,8 +206,12 @@ class AssemblyHarness:
 
     # -- measurement (ground truth) --------------------------------------------------------------
     def far_edge(self) -> float:
-        gaps = [z for z in self.world.scenario.terrain.difficult_zones if getattr(z, "kind", "") == "gap"]
-        return max((z.center[0] + z.width / 2 for z in gaps), default=math.inf)
+        """x of the far side of the terrain to cross: a gap's far edge, or a ramp's crest (axis x)."""
+        zones = self.world.scenario.terrain.difficult_zones
+        edges = [z.center[0] + z.width / 2 for z in zones if getattr(z, "kind", "") == "gap"]
+        edges += [z.center[0] + z.length / 2 for z in zones if getattr(z, "kind", "") == "slope"
+                  and getattr(z, "axis", "x") == "x"]
+        return max(edges, default=math.inf)
 
     def result(self, need: int) -> RunResult:
         w, b = self.world, self.bodies

@@ -134,7 +134,7 @@ class KinematicWorld:
     def actuate(self, robot_id: int, v: float, omega: float) -> None:
         self.cmd[robot_id] = (clamp(v, self.max_speed), clamp(omega, self.max_omega))
 
-    def link(self, a: int, b: int, attach: bool) -> bool:
+    def link(self, a: int, b: int, attach: bool, hinge: bool = False) -> bool:
         return False  # kinematic bodies have no links
 
     def _free(self, i: int, x: float, y: float) -> bool:

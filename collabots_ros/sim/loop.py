@@ -52,8 +52,9 @@ class Physics(Protocol):
     def actuate(self, robot_id: int, v: float, omega: float) -> None:
         """The wheel command until the next tick."""
 
-    def link(self, a: int, b: int, attach: bool) -> bool:
-        """Attach (or detach) a physical link between robots a and b; False when refused."""
+    def link(self, a: int, b: int, attach: bool, hinge: bool = False) -> bool:
+        """Attach (or detach) a physical link between robots a and b (hinged: a drawbar free in pitch, else
+        rigid); False when refused."""
 
     def advance(self) -> None:
         """Physics for one control period."""
@@ -144,7 +145,8 @@ class SimLoop:
         """Layer 5's link requests are an actuator: the backend answers each, the answer goes back."""
         top = c.layers[int(Layer.ASSEMBLY)]
         for other, attach in getattr(top, "link_requests", ()):
-            top.link_result(other, attach, self.physics.link(c.robot_id, int(other), bool(attach)))
+            hinge = bool(getattr(top, "hinged", False))
+            top.link_result(other, attach, self.physics.link(c.robot_id, int(other), bool(attach), hinge))
 
     def remove(self, robot_id: int) -> None:
         """The robot's controller stops (its node died); the backend removes the body."""

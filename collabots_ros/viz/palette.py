@@ -23,8 +23,9 @@ TARGET: RGBA = (1.00, 0.85, 0.10, 0.45)
 RING: RGBA = (0.00, 0.70, 0.75, 1.0)
 LINK: RGBA = (0.05, 0.05, 0.05, 1.0)
 COMM_RANGE: RGBA = (0.30, 0.50, 0.90, 0.25)
-# Chirp.kind: COME_HITHER, TARGET_FOUND, ASSEMBLE
-CHIRP_COLOURS: tuple[RGBA, ...] = ((1.0, 0.45, 0.0, 0.9), (0.95, 0.80, 0.0, 0.9), (0.60, 0.30, 0.80, 0.9))
+# Chirp.kind: COME_HITHER, TARGET_FOUND, ASSEMBLE, ASSEMBLE_HINGED
+CHIRP_COLOURS: tuple[RGBA, ...] = ((1.0, 0.45, 0.0, 0.9), (0.95, 0.80, 0.0, 0.9), (0.60, 0.30, 0.80, 0.9),
+                                   (0.35, 0.20, 0.60, 0.9))
 KILLED: RGBA = (0.0, 0.0, 0.0, 1.0)
 
 

@@ -3,6 +3,7 @@
 uint8 COME_HITHER=0
 uint8 TARGET_FOUND=1
 uint8 ASSEMBLE=2
+uint8 ASSEMBLE_HINGED=3               # a call for a hinged chain: a ramp, not a gap
 
 Header header
 uint32 sender_id                  # the robot that sent this copy (the relay)

@@ -465,3 +465,98 @@ def test_heard_light_samples_sit_where_the_reading_was_taken():
                                   best_x=2.0 + 0.01 * (k % 3), best_y=1.0 + 0.1 * k)]
         a.propose(perc(0.1 * k, 0.0, 0.0, light=math.nan), m)  # own reading left out: only the heard ones
     assert a.slope.heading(1.2) == pytest.approx(math.pi / 2, abs=0.35)
+
+
+# -- ramps: a hinged chain ---------------------------------------------------------------------------------
+def ramp_perc(t: float, x: float, ahead: float = 0.5, cliff: float = 0.0, chirps=None) -> Perception:
+    """Driving along +x with a cliff sensor reading `cliff` and 8 proximity rays, the front three reading `ahead`."""
+    angles = np.arange(8) * math.pi / 4
+    ranges = np.full(8, 0.5)
+    ranges[[0, 1, 7]] = ahead
+    return Perception(t=t, x=x, y=1.5, yaw=0.0, light=0.1, cliff=cliff, ranges=ranges, ray_angles=angles,
+                      range_max=0.5, chirps=list(chirps or []))
+
+
+def push_into(a: SelfAssembly, m: Memory, v: float = 0.2, ahead: float = 0.5, cliff: float = 0.0,
+              until: float = 4.0) -> float:
+    """Travel along +x at 0.2 m/s for 1.6 s, then stay put while the controller keeps commanding v."""
+    t, x = 0.0, 1.0
+    while t < until:
+        moving = t < 1.6
+        m.commanded_v = 0.2 if moving else v
+        a.propose(ramp_perc(t, x, ahead, cliff), m)
+        t, x = t + 0.1, x + (0.02 if moving else 0.0)
+    return x
+
+
+def test_a_robot_held_without_a_drop_while_driving_calls_for_a_hinged_chain_just_behind_it():
+    prm = AssemblyParams()
+    a, m = SelfAssembly(0, prm), Memory(robot_id=0)
+    x = push_into(a, m)
+    assert a.phase is Phase.GOTO and a.call is not None and a.call.hinged and a.hinged
+    assert (a.call.mx, a.call.my) == pytest.approx((x - prm.ramp_meet_back, 1.5))
+    out = []
+    for k in range(12):
+        a.propose(ramp_perc(4.0 + 0.1 * k, x), m)
+        out += a.outbox
+    assert out and out[0].kind == ChirpKind.ASSEMBLE_HINGED
+
+
+@pytest.mark.parametrize("v, ahead, cliff, why", [
+    (0.0, 0.5, 0.0, "the controller stopped it"),
+    (0.2, 0.2, 0.0, "a wall in front"),
+    (0.2, 0.5, 0.05, "a drop: a lip, not a ramp"),
+])
+def test_no_ramp_call_when_stopped_facing_a_wall_or_at_a_drop(v, ahead, cliff, why):
+    a, m = SelfAssembly(0), Memory(robot_id=0)
+    push_into(a, m, v=v, ahead=ahead, cliff=cliff)
+    assert a.call is None or not a.call.hinged, why
+
+
+def test_a_hinged_call_is_heard_as_one_and_its_joiners_dock_at_the_tail_end_only():
+    prm = AssemblyParams()
+    a, m = SelfAssembly(4, prm), Memory(robot_id=4)
+    hinged = ChirpHeard(sender=7, origin=7, kind=int(ChirpKind.ASSEMBLE_HINGED), x=2.4, y=1.0, target_x=2.0,
+                        target_y=1.0, target_radius=0.0, strength=1.0, hops=0, seq=1, stamp=0.0)
+    chain = [AssemblyNeighbour(robot_id=r, x=2.0 - 0.17 * k, y=1.0, layer=int(Layer.ASSEMBLY), heading_vote=0.0,
+                               links=(), stamp=0.0) for k, r in enumerate((1, 2))]
+    m.neighbours = chain
+    a.propose(perc(0.0, 2.3, 1.0, chirps=[hinged]), m)  # nearer the head (uphill) than the tail
+    assert a.hinged and a.call.crossing == pytest.approx(0.0)
+    gap = 2 * prm.robot_radius + 0.005
+    sx = 1.83 - gap - prm.dock_standoff  # the staging point behind the tail
+    a.propose(perc(0.1, sx, 1.0, yaw=0.0), m)
+    assert a.phase is Phase.DOCK and a.dock_target == 2
+    g = AssemblyParams()
+    rigid = SelfAssembly(5, g)
+    mm = Memory(robot_id=5, neighbours=chain)
+    rigid.propose(perc(0.0, 2.3, 1.0, chirps=[call(7, 2.0, 1.0)]), mm)
+    sx_head = 2.0 + gap + g.dock_standoff
+    rigid.propose(perc(0.1, sx_head, 1.0, yaw=math.pi), mm)
+    assert rigid.phase is Phase.DOCK and rigid.dock_target == 1  # a gap's joiner may dock at the head
+
+
+def test_a_hinged_chain_waits_for_ramp_chain_length_and_lets_go_past_ramp_pass():
+    prm = AssemblyParams(ramp_chain_length=4, chain_length=3, chain_min=2, vote_self=0.0)
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.call = Call(7, 2.0, 1.0, 0.0, crossing=0.0, hinged=True)
+    a.phase, a.heading_vote, a.links, a._links_seen = Phase.MEMBER, 0.0, {2}, {2}
+    a.last_joiner = -100.0  # nobody heard joining for long: a gap's chain of chain_min would go now
+    m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1, 3), heading_vote=0.0, stamp=0.1),
+                    AssemblyNeighbour(robot_id=3, x=1.66, y=1.0, links=(2,), heading_vote=0.0, stamp=0.1)]
+    a.propose(perc(0.2, 2.0, 1.0), m)
+    assert a.phase is Phase.MEMBER  # 3 < ramp_chain_length
+    m.neighbours[1] = AssemblyNeighbour(robot_id=3, x=1.66, y=1.0, links=(2, 4), heading_vote=0.0, stamp=0.2)
+    m.neighbours.append(AssemblyNeighbour(robot_id=4, x=1.49, y=1.0, links=(3,), heading_vote=0.0, stamp=0.2))
+    a.propose(perc(0.3, 2.0, 1.0), m)
+    assert a.phase is Phase.CROSS
+    line = 2.0 + prm.ramp_meet_back + prm.ramp_pass  # the rear-most member must pass this
+    shift = line - 1.49 - 0.01
+    for nb in m.neighbours:
+        nb.x += shift
+    a.propose(perc(0.4, 2.0 + shift, 1.0), m)
+    assert a.phase is Phase.CROSS  # 1 cm short of ramp_meet_back + ramp_pass past M
+    for nb in m.neighbours:
+        nb.x += 0.02
+    a.propose(perc(0.5, 2.0 + shift + 0.02, 1.0), m)
+    assert a.phase is Phase.RELEASE

@@ -5,6 +5,10 @@ needed to detect, and a heard robot close by explains a stop (that is traffic, n
   meanwhile (the cliff guard holds it), and the light lies ahead (its own light slope, when known);
 - blocked: no progress for `stuck_time` after travelling (`moving_progress` in the `stuck_time` before),
   with no heard robot within `block_clearance` (without a cliff sensor: fell into the trench);
+- at a ramp: blocked (as above) while driving forward at half travel_speed or more all along, the cliff
+  sensor reading floor, no proximity ray within 50 deg of the
+  heading reads anything nearer than `ramp_clear` (a wall or an obstacle would), and the light lies ahead.
+  A robot pitched up at a ramp's foot sees over the ramp: its forward rays read clear;
 - pushing: the layer itself wished to drive forward on every tick of the last 2 `stuck_time`, so a stop
   on the way to the meeting point is the terrain's doing, not the layer's.
 """
@@ -15,11 +19,15 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from collabots_ros.behaviour.assembly.params import AssemblyParams
 from collabots_ros.behaviour.gradient import LightSlope
 from collabots_ros.behaviour.layers import Memory
 from collabots_ros.behaviour.perception import Neighbour, Perception
 from collabots_ros.behaviour.perimeter import wrap
+
+_AHEAD = math.radians(50.0)  # rad either side of the heading: the rays that would see a wall in front
 
 
 @dataclass
@@ -28,11 +36,16 @@ class TerrainDetector:
     track: deque = field(default_factory=deque)  # (t, x, y) odometry history for the stuck test
     wished: deque = field(default_factory=deque)  # (t, v) the layer's own forward wishes while travelling
     drop_since: float = math.nan  # sim time the cliff sensor started reading a drop ahead
+    driven: deque = field(default_factory=deque)  # (t, v) the controller's forward commands, last stuck_time
 
-    def observe(self, p: Perception) -> bool:
-        """Record odometry and the cliff reading; True while the cliff sensor reads a drop ahead."""
+    def observe(self, p: Perception, commanded_v: float = 0.0) -> bool:
+        """Record odometry, the last forward command and the cliff reading; True while the cliff sensor reads
+        a drop ahead."""
         prm = self.params
         self.track.append((p.t, p.x, p.y))
+        self.driven.append((p.t, commanded_v))
+        while self.driven and p.t - self.driven[0][0] > prm.stuck_time + 0.05:
+            self.driven.popleft()
         while self.track and p.t - self.track[0][0] > 2.0 * prm.stuck_time + 0.2:
             self.track.popleft()
         drop = p.cliff > prm.cliff_drop  # nan (no cliff sensor) compares False
@@ -62,6 +75,21 @@ class TerrainDetector:
         if p.on_target or not math.isfinite(self.drop_since) or p.t - self.drop_since < prm.stuck_time:
             return False
         if not self.stalled(p):
+            return False
+        h = slope.heading(p.t)
+        return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+
+    def at_ramp(self, p: Perception, peers: dict[int, Neighbour], m: Memory, slope: LightSlope) -> bool:
+        """Held without a drop and with nothing in front (a cliff sensor is needed to tell), the light ahead."""
+        if not math.isfinite(p.cliff) or math.isfinite(self.drop_since) or not self.blocked(p, peers, m):
+            return False
+        # it was driving forward all along: a robot that stopped (or was stopped) is not held by terrain
+        if not self.driven or p.t - self.driven[0][0] < self.params.stuck_time - 0.05:
+            return False
+        if any(v < 0.5 * self.params.travel_speed for _, v in self.driven):
+            return False
+        ahead = np.abs(np.arctan2(np.sin(p.ray_angles), np.cos(p.ray_angles))) <= _AHEAD
+        if np.any(p.ranges[ahead] < self.params.ramp_clear):
             return False
         h = slope.heading(p.t)
         return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0

@@ -14,6 +14,7 @@ from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.gradient import LightSlope
 from collabots_ros.behaviour.layers import Memory, Wish
 from collabots_ros.behaviour.perception import (
+    ASSEMBLE_KINDS,
     ChirpHeard,
     ChirpKind,
     ChirpOut,
@@ -98,6 +99,11 @@ class SelfAssembly:
         """Docking and the linked chain touch other robots on purpose: the protection filter must not stop them."""
         return self.phase in (Phase.DOCK, Phase.MEMBER, Phase.CROSS, Phase.RELEASE)
 
+    @property
+    def hinged(self) -> bool:
+        """The call this robot answers is a ramp's: its links are hinged (a gap's are rigid)."""
+        return self.call is not None and self.call.hinged
+
     def advertised(self) -> tuple[tuple[int, ...], float]:
         """RobotState fields: links (sorted ids) and heading_vote (nan unless a chain member)."""
         return tuple(sorted(self.links)), float(self.heading_vote)
@@ -121,7 +127,7 @@ class SelfAssembly:
         self.book.sync(p.t, peers, self.params.link_ttl)
         self._hear_calls(p)
         self._learn_crossing(peers)
-        drop = self.detect.observe(p)
+        drop = self.detect.observe(p, m.commanded_v)
         if self.phase in (Phase.IDLE, Phase.DONE):
             # DONE too: a robot that crossed one trench is held at the next lip like any other (its own
             # light-ahead test keeps it from calling at the lip it just crossed, which lies behind it)
@@ -129,6 +135,9 @@ class SelfAssembly:
                 self.phase, self.scan = Phase.SCAN, phases.LipScan(p.t, p.yaw)  # find the lip's normal first
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
                 self.become_caller(p, stranded=True)
+            elif self.call is None and self.detect.at_ramp(p, peers, m, self.slope):
+                # up towards the light (the robot may have stalled askew), else the way it pushed
+                self.become_caller(p, stranded=False, across=self.slope.heading(p.t), hinged=True)
             elif self.call is not None:
                 self.phase = Phase.GOTO
         self._chirp_call(p)
@@ -158,7 +167,7 @@ class SelfAssembly:
 
     def _hear_calls(self, p: Perception) -> None:
         for c in p.chirps:
-            if c.kind != ChirpKind.ASSEMBLE or c.origin == self.robot_id:
+            if c.kind not in ASSEMBLE_KINDS or c.origin == self.robot_id:
                 continue
             if not (math.isfinite(c.target_x) and math.isfinite(c.target_y)) or self.was_served(c):
                 continue
@@ -171,13 +180,14 @@ class SelfAssembly:
                 if self.call is not None and self.phase is Phase.MEMBER:
                     self.phase, self.heading_vote = Phase.GOTO, math.nan  # an unlinked seed moves over
                 self.calling = False  # a lower origin's call wins over my own
-                self.call = Call(c.origin, c.target_x, c.target_y, p.t)  # the lowest origin wins
+                self.call = Call(c.origin, c.target_x, c.target_y, p.t,  # the lowest origin wins
+                                 hinged=c.kind == ChirpKind.ASSEMBLE_HINGED)
             elif c.origin == self.call.origin:
                 self.call.heard = p.t
             if c.origin == self.call.origin and not math.isfinite(self.call.crossing) and c.hops == 0:
                 # the caller meets its helpers on the line M -> lip, so M -> caller is the crossing direction
                 d = math.hypot(c.x - c.target_x, c.y - c.target_y)
-                if d > 0.5 * self.params.meet_back:
+                if d > 0.5 * self.meet_distance(self.call):
                     self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
 
     def _learn_crossing(self, peers: dict[int, Neighbour]) -> None:
@@ -187,25 +197,32 @@ class SelfAssembly:
         if c is None or math.isfinite(c.crossing) or c.origin not in peers:
             return
         n = peers[c.origin]
-        if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.params.meet_back:
+        if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.meet_distance(c):
             c.crossing = math.atan2(n.y - c.my, n.x - c.mx)
+
+    def meet_distance(self, c: Call) -> float:
+        """How far behind its caller a call meets: a gap's chain grows at its head towards the lip, so it
+        meets meet_back behind; a ramp's chain grows back from the foot."""
+        return self.params.ramp_meet_back if c.hinged else self.params.meet_back
 
     def was_served(self, c: ChirpHeard) -> bool:
         """A call this robot already crossed for: same origin, meeting point within chain_reach."""
         m = self.served.get(c.origin)
         return m is not None and math.hypot(c.target_x - m[0], c.target_y - m[1]) <= self.params.chain_reach
 
-    def become_caller(self, p: Perception, stranded: bool, across: float | None = None) -> None:
+    def become_caller(self, p: Perception, stranded: bool, across: float | None = None,
+                      hinged: bool = False) -> None:
         """stranded: stopped by the terrain itself (fell in): it stays and only chirps. Otherwise (held at
-        a lip by its cliff sensor) it calls and then answers its own call like any joiner; `across` is the
-        lip's normal from the scan (else the heading)."""
-        prm = self.params
+        a lip by its cliff sensor, or at a ramp's foot: `hinged`) it calls and then answers its own call
+        like any joiner; `across` is the lip's normal from the scan (else the heading)."""
         self.called_at, self.calling = p.t, True
         self.phase = Phase.CALLER if stranded else Phase.GOTO
         h = p.yaw if across is None or not math.isfinite(across) else across
+        call = Call(self.robot_id, math.nan, math.nan, p.t, crossing=h, hinged=hinged)
         # meet behind me, against the way across: the hazard lies ahead
-        mx, my = self.inside(p.x - prm.meet_back * math.cos(h), p.y - prm.meet_back * math.sin(h))
-        self.call = Call(self.robot_id, mx, my, p.t, crossing=h)
+        back = self.meet_distance(call)
+        call.mx, call.my = self.inside(p.x - back * math.cos(h), p.y - back * math.sin(h))
+        self.call = call
 
     def inside(self, x: float, y: float) -> tuple[float, float]:
         """(x, y) moved to MEET_MARGIN inside the known arena, if it lies nearer the walls or beyond them.
@@ -226,10 +243,11 @@ class SelfAssembly:
             return
         if p.t - self.called_at <= prm.call_duration and p.t - self.last_chirp >= prm.chirp_period:
             self.last_chirp, self.seq = p.t, self.seq + 1
-            self.outbox.append(ChirpOut(kind=int(ChirpKind.ASSEMBLE), origin=self.robot_id, target_x=c.mx,
+            kind = ChirpKind.ASSEMBLE_HINGED if c.hinged else ChirpKind.ASSEMBLE
+            self.outbox.append(ChirpOut(kind=int(kind), origin=self.robot_id, target_x=c.mx,
                                         target_y=c.my, target_radius=0.0, strength=1.0, hops=0, seq=self.seq))
 
 
 def assemble_calls(chirps: list[ChirpHeard]) -> list[ChirpHeard]:
-    """The ASSEMBLE chirps among those heard (what ChirpRelay.assemble_calls keeps)."""
-    return [c for c in chirps if c.kind == ChirpKind.ASSEMBLE]
+    """The ASSEMBLE and ASSEMBLE_HINGED chirps among those heard (what ChirpRelay.assemble_calls keeps)."""
+    return [c for c in chirps if c.kind in ASSEMBLE_KINDS]

@@ -44,6 +44,11 @@ class AssemblyParams:
     link_ttl: float = 2.0  # s a linked neighbour may stay silent before the link is dropped
     heading_window: float = 6.0  # s of (position, light) samples behind the light-slope heading
     cliff_drop: float = 0.02  # m; a cliff reading above this is a drop ahead (the floor's roughness is mm)
+    # a ramp (blocked with no drop ahead, nothing in front, the light ahead): a hinged chain pushes up it
+    ramp_chain_length: int = 8  # members a hinged chain sets off with: 8 x 1.5 N lift 6.5 bodies up 20 deg
+    ramp_meet_back: float = 0.4  # m behind a ramp caller to meet: the chain grows back from the foot
+    ramp_pass: float = 1.4  # m past the call point along the chain before a hinged chain lets go: a 1 m ramp 35 deg askew
+    ramp_clear: float = 0.3  # m; a proximity ray within 50 deg of the heading reading less is a wall, not a ramp
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -57,6 +62,9 @@ class AssemblyParams:
             raise BehaviourError(f"AssemblyParams.chain_min: must be an integer >= 2 (got {self.chain_min!r})")
         if int(self.chain_length) != self.chain_length or self.chain_length < self.chain_min:
             raise BehaviourError(f"AssemblyParams.chain_length: must be an integer >= chain_min (got {self.chain_length!r})")
+        if int(self.ramp_chain_length) != self.ramp_chain_length or self.ramp_chain_length < 2:
+            raise BehaviourError("AssemblyParams.ramp_chain_length: must be an integer >= 2 "
+                                 f"(got {self.ramp_chain_length!r})")
         if self.contact_range <= 2 * self.robot_radius:
             raise BehaviourError(f"AssemblyParams.contact_range: must be > 2*robot_radius (got {self.contact_range!r})")
 

@@ -42,6 +42,7 @@ class Call:
     my: float
     heard: float
     crossing: float = math.nan  # heading from M towards the caller's lip (the way the chain must go)
+    hinged: bool = False  # a ramp's call: a hinged chain of ramp_chain_length (else a gap's, rigid)
 
 
 # the lip scan: slow enough that one control tick turns the sensor point by a few degrees only
@@ -145,7 +146,8 @@ def join(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     # lined up on its axis, facing it: sigma = +1 the head, -1 the tail
     proj = [n.x * ux + n.y * uy for n in chain]
     mid = 0.5 * (max(proj) + min(proj))
-    sigma = 1.0 if p.x * ux + p.y * uy > mid else -1.0
+    # a ramp's chain has its head at the foot: its joiners all dock at the tail (the head end is uphill)
+    sigma = 1.0 if p.x * ux + p.y * uy > mid and not a.hinged else -1.0
     end = max(chain, key=lambda n: sigma * (n.x * ux + n.y * uy))
     gap = 2 * prm.robot_radius + 0.005
     dx, dy = end.x + sigma * gap * ux, end.y + sigma * gap * uy  # dock point: touching the end
@@ -223,12 +225,14 @@ def member(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
         a.last_joiner = p.t
     size = len(a.book.component(peers))
     waited = p.t - a.last_joiner if math.isfinite(a.last_joiner) else 0.0
-    if size >= prm.chain_length or (size >= prm.chain_min and waited > prm.join_wait):
+    # a ramp needs its force budget: the hinged chain waits for all ramp_chain_length members
+    enough, least = (prm.ramp_chain_length, prm.ramp_chain_length) if a.hinged else (prm.chain_length, prm.chain_min)
+    if size >= enough or (size >= least and waited > prm.join_wait):
         a.phase, a.cross_start = Phase.CROSS, p.t
         return cross(a, p, peers)
     # a member that hears the chain moving goes with it, if the chain is one that sets off (a joiner
     # bumping a pair is not a chain driving off: a pair set off that way over real processes)
-    for rid in (a.links if size >= prm.chain_min else ()):
+    for rid in (a.links if size >= least else ()):
         n = peers.get(rid)
         if n is not None and getattr(n, "layer", 0) == Layer.ASSEMBLY and math.hypot(n.vx, n.vy) > 0.08:
             a.phase, a.cross_start = Phase.CROSS, p.t
@@ -245,7 +249,9 @@ def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     ux, uy = math.cos(h), math.sin(h)
     pos = [(p.x, p.y)] + [(peers[r].x, peers[r].y) for r in comp if r in peers]
     rear = min(x * ux + y * uy for x, y in pos)
-    line = (c.mx * ux + c.my * uy + prm.meet_back + prm.pass_margin) if c is not None else -math.inf
+    # past the call point by pass_margin (a gap), or by ramp_pass (a ramp: over its crest before letting go)
+    beyond = (prm.ramp_pass if c.hinged else prm.pass_margin) if c is not None else 0.0
+    line = (c.mx * ux + c.my * uy + a.meet_distance(c) + beyond) if c is not None else -math.inf
     a.across = rear >= line
     backing = p.t < a.back_until
     if rear >= line or not a.links or (a.giving_up and not backing):
