@@ -194,13 +194,16 @@ def launch(cmd: list[str], stdout_path: Path, wall_limit: float) -> tuple[int, s
     return proc.returncode, why
 
 
-def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, tmp: Path, edge: float) -> dict:
+def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, tmp: Path, edge: float,
+                robot_params: tuple[str, ...] = ()) -> dict:
     """One launcher run on `scenario` with `count` robots and `seed`, judged; raises KeyboardInterrupt with
     the row (args[0]) after stopping the launcher on Ctrl-C."""
     out = tmp / f"{scenario}_n{count}_s{seed}"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", scenario, "--robots", str(count),
            "--seed", str(seed), "--duration", f"{until:g}", "--until-formed", "--real-time-factor", f"{rtf:g}",
            "--out", str(out), "--progress", "25", "--no-markers"]
+    for rp in robot_params:
+        cmd += ["--robot-param", rp]
     wall_limit = 180.0 + 5.0 * until / (rtf if rtf > 0 else 1.0)
     load0, t0 = os.getloadavg()[0], time.monotonic()
     interrupted = False
@@ -267,7 +270,8 @@ def processes_main(args: argparse.Namespace) -> None:
     try:
         for count in args.counts:
             for seed in range(1, args.seeds + 1):
-                rows.append(process_run(args.scenario, count, seed, args.until, args.real_time_factor, tmp, edge))
+                rows.append(process_run(args.scenario, count, seed, args.until, args.real_time_factor, tmp, edge,
+                                        tuple(args.robot_param)))
     except KeyboardInterrupt as e:
         stopped = True
         if e.args and isinstance(e.args[0], dict):
@@ -281,7 +285,8 @@ def processes_main(args: argparse.Namespace) -> None:
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end; one run at a time."),
         (f"The launcher (`python -m collabots_ros.swarm --scenario {args.scenario} --robots N --seed S --duration"
-         f" {args.until:g} --until-formed --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers`):"
+         f" {args.until:g} --until-formed --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers"
+         + "".join(f" --robot-param {rp}" for rp in args.robot_param) + "`):"
          f" the pybullet world and every robot a ROS 2 node in its own process; seeds 1..{args.seeds};"
          f" counts {' '.join(map(str, args.counts))}."
          + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
@@ -309,7 +314,9 @@ def main() -> None:
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
     ap.add_argument("--counts", type=int, nargs="+", default=None,
                     help="[3 4 6 8]; --slope: [4 6 8 10]; --processes: [6]")
-    ap.add_argument("--scenario", default="gap", choices=("gap", "gap_narrow", "gap_two"))
+    ap.add_argument("--scenario", default="gap", choices=("gap", "gap_narrow", "gap_two", "slope_group", "slope"))
+    ap.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="--processes: passed on to the launcher (e.g. assembly_ramp_chain_length:=12)")
     ap.add_argument("--slope", action="store_true", help="linked groups driven up slope.yaml's ramp instead")
     ap.add_argument("--angles", type=float, nargs="+", default=[25.0, 20.0], help="--slope: ramp angles (deg)")
     ap.add_argument("--processes", action="store_true",
