@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pybullet as p
 import pytest
@@ -211,3 +212,24 @@ def test_eight_hinged_robots_climb_a_20_deg_ramp_that_stops_one_robot_and_seven(
         w.detach(0, 1)
         assert (0, 1) not in w.links() and len(w.links()) == 6
         assert p.getNumBodies(physicsClientId=w._cid) == bodies + 6
+
+
+SLOPE_GROUP = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "slope_group.yaml"
+
+
+def test_swarm_assembles_a_hinged_chain_by_local_rules_and_climbs_the_ramp():
+    """slope_group.yaml (20 deg), 10 robots, seed 2: a robot held at the foot with no drop ahead calls for a
+    hinged chain; 8 dock at its tail, push up together, let go on the plateau, and reach the light. Layer 5
+    off (or a lone robot), nobody gets up (test_eight_hinged_robots_... above)."""
+    seed = 2
+    with AssemblyHarness(gap_scenario(10, seed, SLOPE_GROUP), seed=seed) as h:
+        r = h.run(160.0, need=3)
+        end = h.t + 20.0  # the chain lets go once its rear-most is ramp_pass past the call point
+        while h.t < end and any(a.phase in (Phase.CROSS, Phase.RELEASE) for a in h.assemblies.values()):
+            h.tick()
+        r = h.result(3)
+        hinged = [rid for rid, a in h.assemblies.items() if a.served]  # crossed for a call and let go
+        bars = len(h.world._bars)
+    assert r.success and len(r.crossed) >= 5
+    assert r.max_links >= 7 and r.attach_ok >= 7 and r.detach_ok >= 7
+    assert len(hinged) >= 5 and bars <= 2  # the climbers let go (a leftover pair below may still hold)

@@ -136,8 +136,10 @@ class SelfAssembly:
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
                 self.become_caller(p, stranded=True)
             elif self.call is None and self.detect.at_ramp(p, peers, m, self.slope):
-                # up towards the light (the robot may have stalled askew), else the way it pushed
-                self.become_caller(p, stranded=False, across=self.slope.heading(p.t), hinged=True)
+                # up the way it pushed: one robot stalls only within 27 deg of a 20 deg ramp's fall line
+                # (m g sin a cos phi > max_drive_force), and the light slope near a wall points the chain's
+                # tail into the wall (over real processes a chain grown that way bent along it and stalled)
+                self.become_caller(p, stranded=False, hinged=True)
             elif self.call is not None:
                 self.phase = Phase.GOTO
         self._chirp_call(p)

@@ -260,12 +260,13 @@ def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     if not backing and p.t - a.cross_start > prm.cross_timeout:
         # give up: first back the whole chain off the trench (detaching over it drops the lead in)
         a.giving_up, a.back_until, backing = True, p.t + prm.back_time, True
-    elif (not backing and p.t - a.cross_start > 2.0 * prm.stuck_time and p.t - a.back_until > prm.stuck_time
-          and a.detect.stalled(p)):
+    elif (not backing and not a.hinged and p.t - a.cross_start > 2.0 * prm.stuck_time
+          and p.t - a.back_until > prm.stuck_time and a.detect.stalled(p)):
         # stalled (the lead against the far lip): every member sees the same stall, all back off together.
         # Only once a whole stuck_time window lies after the last back-off: a window that spans the turn
         # from reversing to driving on nets no progress, and backing off again then walked the chain
-        # away from the trench a back-off at a time
+        # away from the trench a back-off at a time. A hinged chain on a ramp keeps pushing: backing down
+        # gives away height it has no spare force to win back
         a.back_until, backing = p.t + prm.back_time, True
     # a rigid chain cannot turn on its wheels: drive along its axis, only trimming the heading;
     # a member that docked at the head faces backwards and drives in reverse
