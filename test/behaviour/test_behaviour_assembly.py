@@ -16,7 +16,9 @@ from collabots_ros.behaviour.assembly import (
     SelfAssembly,
     circular_mean,
 )
+from collabots_ros.behaviour.assembly.layer import MEET_MARGIN, RAMP_MEET_MARGIN
 from collabots_ros.behaviour.assembly.phases import LipScan
+from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.layers import Memory
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
@@ -305,7 +307,6 @@ def test_a_meeting_point_behind_a_wall_is_moved_inside_the_arena_the_robot_knows
     # seen in the harness (gap_two seed 2): a lip scanned 0.3 m from the south wall gave a normal 0.25 rad
     # off, M = lip - meet_back n came out at y = -0.04, behind the wall; every joiner stayed in GOTO
     from collabots_ros.behaviour.assembly.layer import MEET_MARGIN
-    from collabots_ros.behaviour.chirp import Arena
     p = Perception(t=1.0, x=2.25, y=0.31, yaw=0.25, light=0.1)
     free = SelfAssembly(2)
     free.become_caller(p, stranded=False, across=0.25)
@@ -328,7 +329,6 @@ def _moving_chain(t: float) -> list[Neighbour]:
                                          (2.1, 2.1, False),    # ahead but well beside it: waits
                                          (0.9, 1.5, False)])   # behind the tail: the chain drives away from it
 def test_a_joiner_in_the_way_of_a_chain_that_drives_off_moves_out_sideways(x, y, moves):
-    from collabots_ros.behaviour.chirp import Arena
     a, m = SelfAssembly(9, arena=Arena(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=9)
     a.propose(perc(0.0, x, y, chirps=[call(1, 1.4, 1.5)]), m)
     m.neighbours = _moving_chain(0.1)
@@ -468,23 +468,23 @@ def test_heard_light_samples_sit_where_the_reading_was_taken():
 
 
 # -- ramps: a hinged chain ---------------------------------------------------------------------------------
-def ramp_perc(t: float, x: float, ahead: float = 0.5, cliff: float = 0.0, chirps=None) -> Perception:
+def ramp_perc(t: float, x: float, ahead: float = 0.5, cliff: float = 0.0, chirps=None, y: float = 1.5) -> Perception:
     """Driving along +x with a cliff sensor reading `cliff` and 8 proximity rays, the front three reading `ahead`."""
     angles = np.arange(8) * math.pi / 4
     ranges = np.full(8, 0.5)
     ranges[[0, 1, 7]] = ahead
-    return Perception(t=t, x=x, y=1.5, yaw=0.0, light=0.1, cliff=cliff, ranges=ranges, ray_angles=angles,
+    return Perception(t=t, x=x, y=y, yaw=0.0, light=0.1, cliff=cliff, ranges=ranges, ray_angles=angles,
                       range_max=0.5, chirps=list(chirps or []))
 
 
 def push_into(a: SelfAssembly, m: Memory, v: float = 0.2, ahead: float = 0.5, cliff: float = 0.0,
-              until: float = 4.0) -> float:
+              until: float = 4.0, y: float = 1.5) -> float:
     """Travel along +x at 0.2 m/s for 1.6 s, then stay put while the controller keeps commanding v."""
     t, x = 0.0, 1.0
     while t < until:
         moving = t < 1.6
         m.commanded_v = 0.2 if moving else v
-        a.propose(ramp_perc(t, x, ahead, cliff), m)
+        a.propose(ramp_perc(t, x, ahead, cliff, y=y), m)
         t, x = t + 0.1, x + (0.02 if moving else 0.0)
     return x
 
@@ -560,3 +560,13 @@ def test_a_hinged_chain_waits_for_ramp_chain_length_and_lets_go_past_ramp_pass()
         nb.x += 0.02
     a.propose(perc(0.5, 2.0 + shift + 0.02, 1.0), m)
     assert a.phase is Phase.RELEASE
+
+
+def test_a_ramp_call_beside_a_wall_meets_well_inside_the_arena():
+    """A hinged chain grown beside the wall scraped it on the ramp and turned: its M keeps 0.6 m off the walls
+    (a gap's keeps MEET_MARGIN, 0.25 m: a gap may lie in a corridor)."""
+    a, m = SelfAssembly(0, AssemblyParams(), Arena(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=0)
+    x = push_into(a, m, y=2.85)
+    assert a.call is not None and a.call.hinged
+    assert (a.call.mx, a.call.my) == pytest.approx((x - a.params.ramp_meet_back, 3.0 - RAMP_MEET_MARGIN))
+    assert RAMP_MEET_MARGIN > MEET_MARGIN

@@ -26,6 +26,10 @@ from collabots_ros.behaviour.perception import (
 # m: a meeting point is kept this far inside the arena the robot knows (a body and a half from the wall,
 # so that a chain seeded there can be docked at from either end)
 MEET_MARGIN = 0.25
+# m: a ramp's meeting point is kept this far inside: a hinged chain grown beside a wall scraped it with its
+# lead on the ramp and turned (over real processes, slope_group seed 3). A ramp as wide as the arena can be
+# climbed anywhere, so moving M off the wall costs nothing; a gap may lie in a corridor (gap_narrow: 1.5 m)
+RAMP_MEET_MARGIN = 0.6
 
 
 class SelfAssembly:
@@ -223,16 +227,17 @@ class SelfAssembly:
         call = Call(self.robot_id, math.nan, math.nan, p.t, crossing=h, hinged=hinged)
         # meet behind me, against the way across: the hazard lies ahead
         back = self.meet_distance(call)
-        call.mx, call.my = self.inside(p.x - back * math.cos(h), p.y - back * math.sin(h))
+        call.mx, call.my = self.inside(p.x - back * math.cos(h), p.y - back * math.sin(h),
+                                       RAMP_MEET_MARGIN if hinged else MEET_MARGIN)
         self.call = call
 
-    def inside(self, x: float, y: float) -> tuple[float, float]:
-        """(x, y) moved to MEET_MARGIN inside the known arena, if it lies nearer the walls or beyond them.
+    def inside(self, x: float, y: float, margin: float = MEET_MARGIN) -> tuple[float, float]:
+        """(x, y) moved to `margin` inside the known arena, if it lies nearer the walls or beyond them.
         A lip scanned near a wall can give a normal that points M behind that wall; nobody could reach it."""
         a = self.arena
         if a is None:
             return x, y
-        m = min(MEET_MARGIN, 0.5 * (a.x_max - a.x_min), 0.5 * (a.y_max - a.y_min))
+        m = min(margin, 0.5 * (a.x_max - a.x_min), 0.5 * (a.y_max - a.y_min))
         return min(max(x, a.x_min + m), a.x_max - m), min(max(y, a.y_min + m), a.y_max - m)
 
     def _chirp_call(self, p: Perception) -> None:
