@@ -570,3 +570,17 @@ def test_a_ramp_call_beside_a_wall_meets_well_inside_the_arena():
     assert a.call is not None and a.call.hinged
     assert (a.call.mx, a.call.my) == pytest.approx((x - a.params.ramp_meet_back, 3.0 - RAMP_MEET_MARGIN))
     assert RAMP_MEET_MARGIN > MEET_MARGIN
+
+
+@pytest.mark.parametrize("nx, ny, calls", [(1.32, 1.69, True), (1.5, 1.5, False)])
+def test_a_robot_at_the_foot_beside_another_calls_but_one_behind_another_does_not(nx, ny, calls):
+    """Robots reach the foot side by side: only a heard robot ahead explains a stop, and no travel just before
+    is needed (a robot pushing at the foot since long still calls once it is free to)."""
+    a, m = SelfAssembly(0), Memory(robot_id=0)
+    m.neighbours = [AssemblyNeighbour(robot_id=1, x=nx, y=ny, stamp=0.0)]
+    t = 0.0
+    while t < 3.0:  # pushing at x = 1.32 all along: never travelled within the window
+        m.commanded_v = 0.2
+        a.propose(ramp_perc(t, 1.32), m)
+        t += 0.1
+    assert (a.call is not None and a.call.hinged) is calls

@@ -5,10 +5,11 @@ needed to detect, and a heard robot close by explains a stop (that is traffic, n
   meanwhile (the cliff guard holds it), and the light lies ahead (its own light slope, when known);
 - blocked: no progress for `stuck_time` after travelling (`moving_progress` in the `stuck_time` before),
   with no heard robot within `block_clearance` (without a cliff sensor: fell into the trench);
-- at a ramp: blocked (as above) while driving forward at half travel_speed or more all along, the cliff
-  sensor reading floor, no proximity ray within 50 deg of the
-  heading reads anything nearer than `ramp_clear` (a wall or an obstacle would), and the light lies ahead.
-  A robot pitched up at a ramp's foot sees over the ramp: its forward rays read clear;
+- at a ramp: no progress over `stuck_time` while commanded forward at half travel_speed or more all along
+  (no travel before is needed), no heard robot ahead within `block_clearance`, the cliff sensor reading
+  floor, no proximity ray within 50 deg of the heading reading anything nearer than `ramp_clear` (a wall or an
+  obstacle would), and the light ahead. A robot pitched up at a ramp's foot sees over the ramp: its forward
+  rays read clear;
 - pushing: the layer itself wished to drive forward on every tick of the last 2 `stuck_time`, so a stop
   on the way to the meeting point is the terrain's doing, not the layer's.
 """
@@ -80,17 +81,26 @@ class TerrainDetector:
         return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
 
     def at_ramp(self, p: Perception, peers: dict[int, Neighbour], m: Memory, slope: LightSlope) -> bool:
-        """Held without a drop and with nothing in front (a cliff sensor is needed to tell), the light ahead."""
-        if not math.isfinite(p.cliff) or math.isfinite(self.drop_since) or not self.blocked(p, peers, m):
+        """Held without a drop and with nothing in front (a cliff sensor is needed to tell), the light ahead.
+
+        Unlike `blocked` it needs no travel before the stall: the commanded speed says the robot is trying,
+        and a robot that arrived at the foot beside another (heard within block_clearance) must still call
+        once that one has gone. Only a heard robot ahead explains the stop."""
+        prm = self.params
+        if p.on_target or m.target is not None or not math.isfinite(p.cliff) or math.isfinite(self.drop_since):
             return False
         # it was driving forward all along: a robot that stopped (or was stopped) is not held by terrain
-        if not self.driven or p.t - self.driven[0][0] < self.params.stuck_time - 0.05:
+        if not self.driven or p.t - self.driven[0][0] < prm.stuck_time - 0.05:
             return False
-        if any(v < 0.5 * self.params.travel_speed for _, v in self.driven):
+        if any(v < 0.5 * prm.travel_speed for _, v in self.driven) or not self.stalled(p):
             return False
         ahead = np.abs(np.arctan2(np.sin(p.ray_angles), np.cos(p.ray_angles))) <= _AHEAD
-        if np.any(p.ranges[ahead] < self.params.ramp_clear):
+        if np.any(p.ranges[ahead] < prm.ramp_clear):
             return False
+        for n in peers.values():
+            dx, dy = n.x - p.x, n.y - p.y
+            if math.hypot(dx, dy) <= prm.block_clearance and abs(wrap(math.atan2(dy, dx) - p.yaw)) <= _AHEAD:
+                return False
         h = slope.heading(p.t)
         return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
 
