@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from collabots_ros.behaviour.assembly import phases
+from collabots_ros.behaviour.assembly.consensus import circular_mean
 from collabots_ros.behaviour.assembly.detect import TerrainDetector
 from collabots_ros.behaviour.assembly.links import LinkBook
 from collabots_ros.behaviour.assembly.params import AssemblyParams
@@ -140,10 +141,7 @@ class SelfAssembly:
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
                 self.become_caller(p, stranded=True)
             elif self.call is None and self.detect.at_ramp(p, peers, m, self.slope):
-                # up the way it pushed: one robot stalls only within 27 deg of a 20 deg ramp's fall line
-                # (m g sin a cos phi > max_drive_force), and the light slope near a wall points the chain's
-                # tail into the wall (over real processes a chain grown that way bent along it and stalled)
-                self.become_caller(p, stranded=False, hinged=True)
+                self.become_caller(p, stranded=False, across=self.ramp_heading(p), hinged=True)
             elif self.call is not None:
                 self.phase = Phase.GOTO
         self._chirp_call(p)
@@ -205,6 +203,15 @@ class SelfAssembly:
         n = peers[c.origin]
         if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.meet_distance(c):
             c.crossing = math.atan2(n.y - c.my, n.x - c.mx)
+
+    def ramp_heading(self, p: Perception) -> float:
+        """The way up a ramp, from two estimates the robot has (it senses no tilt): the yaw it pushed along (one
+        robot stalls only within 27 deg of a 20 deg ramp's fall line, where m g sin a cos phi > max_drive_force)
+        and its light slope (the light it climbs to), averaged. Either alone failed over real processes: the
+        yaw led a chain 25 deg askew into the wall; the light slope, pointing away from a near wall, grew the
+        chain's tail into it. The mean of the two is never further off the fall line than the worse one."""
+        h = self.slope.heading(p.t)
+        return p.yaw if not math.isfinite(h) else circular_mean([p.yaw, h])
 
     def meet_distance(self, c: Call) -> float:
         """How far behind its caller a call meets: a gap's chain grows at its head towards the lip, so it
