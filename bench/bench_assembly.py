@@ -102,7 +102,8 @@ def slope_main(args: argparse.Namespace) -> None:
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end; {args.jobs} run(s) in parallel."),
         ("N robots in a line at the foot of slope.yaml's 1.0 m ramp (its angle set as below), linked pair by"
-         " pair (rigid: World.attach's fixed joint; hinged: attach(hinge=True), free in pitch), all driven"
+         " pair (rigid: World.attach's fixed joint; hinged: attach(hinge=True), a drawbar free in pitch at both"
+         " ends), all driven"
          " forward at 0.2 m/s for at most 45 sim s. Climbed: the rear-most robot's centre got onto the plateau."
          " Deterministic (no noise in this probe): one run per case."), "",
         "| angle (deg) | robots | links | climbed | sim s | rear x at the end (m) | CPU s |",
@@ -313,12 +314,12 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--until", type=float, default=150.0, help="sim-time bound (s)")
     ap.add_argument("--counts", type=int, nargs="+", default=None,
-                    help="[3 4 6 8]; --slope: [4 6 8 10]; --processes: [6]")
+                    help="[3 4 6 8]; --slope: [4 6 8 10 12]; --processes: [6]")
     ap.add_argument("--scenario", default="gap", choices=("gap", "gap_narrow", "gap_two", "slope_group", "slope"))
     ap.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="--processes: passed on to the launcher (e.g. assembly_ramp_chain_length:=12)")
     ap.add_argument("--slope", action="store_true", help="linked groups driven up slope.yaml's ramp instead")
-    ap.add_argument("--angles", type=float, nargs="+", default=[25.0, 20.0], help="--slope: ramp angles (deg)")
+    ap.add_argument("--angles", type=float, nargs="+", default=[25.0, 22.0, 20.0], help="--slope: ramp angles (deg)")
     ap.add_argument("--processes", action="store_true",
                     help="over real processes: the launcher once per seed (seeds 1..--seeds), one run at a time")
     ap.add_argument("--real-time-factor", type=float, default=1.5, help="--processes: the launcher's [1.5]")
@@ -330,7 +331,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     if args.slope:
-        args.counts = args.counts or [4, 6, 8, 10]
+        args.counts = args.counts or [4, 6, 8, 10, 12]
         slope_main(args)
         return
     if args.processes:
@@ -370,7 +371,8 @@ def main() -> None:
          f" layer 5 {args.layer5}; {args.jobs} run(s) in parallel."),
         ("Success: 3 robots (1 for a lone robot) have reached the target within the bound: on the disc or on its"
         " perimeter ring (centre within ring radius + one body radius of the disc's centre; layer 4 rings the"
-        " disc, it does not park robots on it). Time to cross: sim s until 3 robots (1) are past the trench,"
+        " disc, it does not park robots on it). Time to cross: sim s until 3 robots (1) are past the trench (a"
+        " ramp: its crest),"
         " median over the seeds where they got there; found: sim s when the first robot stood on the disc"
         " (median over the seeds where one did); time to the target: median over successes. Crossed / fell"
         " in: medians over seeds; max links: the most at once over all seeds; CPU s per run (process time)."), "",

@@ -522,7 +522,8 @@ def test_a_hinged_call_is_heard_as_one_and_its_joiners_dock_at_the_tail_end_only
                                links=(), stamp=0.0) for k, r in enumerate((1, 2))]
     m.neighbours = chain
     a.propose(perc(0.0, 2.3, 1.0, chirps=[hinged]), m)  # nearer the head (uphill) than the tail
-    assert a.hinged and a.call.crossing == pytest.approx(0.0)
+    # a ramp's M may have been moved off a wall, so M -> caller is not taken as the way up: the chain's votes are
+    assert a.hinged and math.isnan(a.call.crossing)
     gap = 2 * prm.robot_radius + 0.005
     sx = 1.83 - gap - prm.dock_standoff  # the staging point behind the tail
     a.propose(perc(0.1, sx, 1.0, yaw=0.0), m)

@@ -188,8 +188,13 @@ class SelfAssembly:
                                  hinged=c.kind == ChirpKind.ASSEMBLE_HINGED)
             elif c.origin == self.call.origin:
                 self.call.heard = p.t
-            if c.origin == self.call.origin and not math.isfinite(self.call.crossing) and c.hops == 0:
-                # the caller meets its helpers on the line M -> lip, so M -> caller is the crossing direction
+            if (c.origin == self.call.origin and not math.isfinite(self.call.crossing) and c.hops == 0
+                    and not self.call.hinged):
+                # the caller meets its helpers on the line M -> lip, so M -> caller is the crossing direction.
+                # Not for a ramp: its M, 0.4 m behind, is moved 0.6 m off a near wall, and M -> caller then
+                # pointed up to 41 deg into the wall (over real processes the chains drove into it); a ramp
+                # chain takes its heading from its seed's vote (the caller's way up) and the members' light
+                # slopes
                 d = math.hypot(c.x - c.target_x, c.y - c.target_y)
                 if d > 0.5 * self.meet_distance(self.call):
                     self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
@@ -198,8 +203,8 @@ class SelfAssembly:
         """Out of range of the caller's first chirps, its RobotState tells the way too: from the lip it drives
         back to M along the line, so M -> caller is the crossing direction while it is far from M."""
         c = self.call
-        if c is None or math.isfinite(c.crossing) or c.origin not in peers:
-            return
+        if c is None or c.hinged or math.isfinite(c.crossing) or c.origin not in peers:
+            return  # a ramp's M may have been moved off a wall: M -> caller is no heading (_hear_calls)
         n = peers[c.origin]
         if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.meet_distance(c):
             c.crossing = math.atan2(n.y - c.my, n.x - c.mx)
