@@ -585,3 +585,12 @@ def test_a_robot_at_the_foot_beside_another_calls_but_one_behind_another_does_no
         a.propose(ramp_perc(t, 1.32), m)
         t += 0.1
     assert (a.call is not None and a.call.hinged) is calls
+
+
+def test_a_robot_that_crossed_does_not_go_back_for_a_call_behind_it_but_answers_one_ahead():
+    a, m = SelfAssembly(3), Memory(robot_id=3)
+    a.phase, a.crossed_heading = Phase.DONE, 0.0  # it crossed along +x
+    a.propose(perc(0.0, 4.0, 1.5, chirps=[call(8, 2.3, 1.2)]), m)  # a call from below the ramp
+    assert a.phase is Phase.DONE and a.call is None
+    a.propose(perc(0.1, 4.0, 1.5, chirps=[call(9, 5.0, 1.5)]), m)  # the next trench, ahead
+    assert a.phase is Phase.GOTO and a.call.origin == 9

@@ -48,6 +48,7 @@ class SelfAssembly:
         # origin -> meeting point of the calls this robot has answered by crossing: the same origin may
         # call again at the next trench, with another meeting point
         self.served: dict[int, tuple[float, float]] = {}
+        self.crossed_heading = math.nan  # the way the last chain this robot crossed with went
         self.book = LinkBook(self.robot_id)
         self.detect = TerrainDetector(self.params)
         self.outbox: list[ChirpOut] = []  # own ASSEMBLE chirps to send this tick
@@ -178,6 +179,8 @@ class SelfAssembly:
             if self.phase in (Phase.CALLER, Phase.STUCK):
                 continue
             if self.phase is Phase.DONE:
+                if self.behind(p, c):
+                    continue  # a call from the side it came from: it does not go back over
                 self.phase = Phase.IDLE  # a new call, not the one this robot crossed for
             committed = bool(self.links) or self.phase in (Phase.CROSS, Phase.RELEASE)
             if self.call is None or (c.origin < self.call.origin and not committed):
@@ -222,6 +225,14 @@ class SelfAssembly:
         """How far behind its caller a call meets: a gap's chain grows at its head towards the lip, so it
         meets meet_back behind; a ramp's chain grows back from the foot."""
         return self.params.ramp_meet_back if c.hinged else self.params.meet_back
+
+    def behind(self, p: Perception, c: ChirpHeard) -> bool:
+        """The call's meeting point lies behind this robot, against the way it last crossed. Over real
+        processes robots that had climbed a ramp went back down to answer the two left below (a chain needs
+        8) and the swarm never stayed up (slope_group seed 2 at 1b28b36); a call at the next trench lies
+        ahead and is answered."""
+        h = self.crossed_heading
+        return math.isfinite(h) and (c.target_x - p.x) * math.cos(h) + (c.target_y - p.y) * math.sin(h) < 0.0
 
     def was_served(self, c: ChirpHeard) -> bool:
         """A call this robot already crossed for: same origin, meeting point within chain_reach."""

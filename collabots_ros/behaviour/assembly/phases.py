@@ -282,10 +282,12 @@ def release(a: SelfAssembly, p: Perception, peers: Peers) -> Wish | None:
         a.book.request(p.t, other, False, a.params.link_retry)
     if a.links:
         return Wish(0.0, 0.0)
+    crossed_heading = a.heading_vote
     a.phase, a.heading_vote = Phase.DONE, math.nan
     a.detect.track.clear()
     if a.call is not None and a.across:
         a.served[a.call.origin] = (a.call.mx, a.call.my)
+        a.crossed_heading = crossed_heading
     elif not a.across:
         a.phase = Phase.IDLE  # the chain gave up short of the line: free to call or join again
     a.call, a.calling, a.across = None, False, False
