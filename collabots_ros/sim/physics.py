@@ -493,10 +493,10 @@ class World:
         reach = self.contact_range()
         if d > reach:
             return False, f"robots {a} and {b} are {d:.2f} m apart; contact range is {reach:.2f} m"
-        ia_p, ia_q = p.invertTransform(pa, qa)
         if hinge:
             cons = self._hinge(key, ba, bb, np.asarray(pa), np.asarray(pb))
         else:
+            ia_p, ia_q = p.invertTransform(pa, qa)
             # child frame = identity; parent frame = pose of b expressed in a: inv(Ta) * Tb
             rel_p, rel_q = p.multiplyTransforms(ia_p, ia_q, pb, qb)
             cons = (p.createConstraint(ba, -1, bb, -1, p.JOINT_FIXED, [0, 0, 0], rel_p, [0, 0, 0],

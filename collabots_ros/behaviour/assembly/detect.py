@@ -31,6 +31,12 @@ from collabots_ros.behaviour.perimeter import wrap
 _AHEAD = math.radians(50.0)  # rad either side of the heading: the rays that would see a wall in front
 
 
+def light_ahead(p: Perception, slope: LightSlope) -> bool:
+    """The own light-slope heading lies within 90 deg of the yaw (an unknown light slope counts as ahead)."""
+    h = slope.heading(p.t)
+    return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+
+
 @dataclass
 class TerrainDetector:
     params: AssemblyParams
@@ -77,8 +83,7 @@ class TerrainDetector:
             return False
         if not self.stalled(p):
             return False
-        h = slope.heading(p.t)
-        return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+        return light_ahead(p, slope)
 
     def at_ramp(self, p: Perception, peers: dict[int, Neighbour], m: Memory, slope: LightSlope) -> bool:
         """Held without a drop and with nothing in front (a cliff sensor is needed to tell), the light ahead.
@@ -101,8 +106,7 @@ class TerrainDetector:
             dx, dy = n.x - p.x, n.y - p.y
             if math.hypot(dx, dy) <= prm.block_clearance and abs(wrap(math.atan2(dy, dx) - p.yaw)) <= _AHEAD:
                 return False
-        h = slope.heading(p.t)
-        return not math.isfinite(h) or math.cos(wrap(h - p.yaw)) > 0.0
+        return light_ahead(p, slope)
 
     def pushing(self, p: Perception) -> bool:
         """This layer wished to drive forward on every tick of the last 2 stuck_time (not turning in place)."""

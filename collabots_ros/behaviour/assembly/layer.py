@@ -199,7 +199,7 @@ class SelfAssembly:
                 # chain takes its heading from its seed's vote (the caller's way up) and the members' light
                 # slopes
                 d = math.hypot(c.x - c.target_x, c.y - c.target_y)
-                if d > 0.5 * self.meet_distance(self.call):
+                if d > 0.5 * self.meet_distance(self.call.hinged):
                     self.call.crossing = math.atan2(c.y - c.target_y, c.x - c.target_x)
 
     def _learn_crossing(self, peers: dict[int, Neighbour]) -> None:
@@ -209,7 +209,7 @@ class SelfAssembly:
         if c is None or c.hinged or math.isfinite(c.crossing) or c.origin not in peers:
             return  # a ramp's M may have been moved off a wall: M -> caller is no heading (_hear_calls)
         n = peers[c.origin]
-        if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.meet_distance(c):
+        if math.hypot(n.x - c.mx, n.y - c.my) > 0.5 * self.meet_distance(c.hinged):
             c.crossing = math.atan2(n.y - c.my, n.x - c.mx)
 
     def ramp_heading(self, p: Perception) -> float:
@@ -221,10 +221,10 @@ class SelfAssembly:
         h = self.slope.heading(p.t)
         return p.yaw if not math.isfinite(h) else circular_mean([p.yaw, h])
 
-    def meet_distance(self, c: Call) -> float:
-        """How far behind its caller a call meets: a gap's chain grows at its head towards the lip, so it
+    def meet_distance(self, hinged: bool) -> float:
+        """How far behind its caller a call (a ramp's: `hinged`) meets: a gap's chain grows at its head towards the lip, so it
         meets meet_back behind; a ramp's chain grows back from the foot."""
-        return self.params.ramp_meet_back if c.hinged else self.params.meet_back
+        return self.params.ramp_meet_back if hinged else self.params.meet_back
 
     def behind(self, p: Perception, c: ChirpHeard) -> bool:
         """The call's meeting point lies behind this robot, against the way it last crossed. Over real
@@ -247,12 +247,11 @@ class SelfAssembly:
         self.called_at, self.calling = p.t, True
         self.phase = Phase.CALLER if stranded else Phase.GOTO
         h = p.yaw if across is None or not math.isfinite(across) else across
-        call = Call(self.robot_id, math.nan, math.nan, p.t, crossing=h, hinged=hinged)
         # meet behind me, against the way across: the hazard lies ahead
-        back = self.meet_distance(call)
-        call.mx, call.my = self.inside(p.x - back * math.cos(h), p.y - back * math.sin(h),
-                                       RAMP_MEET_MARGIN if hinged else MEET_MARGIN)
-        self.call = call
+        back = self.meet_distance(hinged)
+        mx, my = self.inside(p.x - back * math.cos(h), p.y - back * math.sin(h),
+                             RAMP_MEET_MARGIN if hinged else MEET_MARGIN)
+        self.call = Call(self.robot_id, mx, my, p.t, crossing=h, hinged=hinged)
 
     def inside(self, x: float, y: float, margin: float = MEET_MARGIN) -> tuple[float, float]:
         """(x, y) moved to `margin` inside the known arena, if it lies nearer the walls or beyond them.

@@ -251,7 +251,7 @@ def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     rear = min(x * ux + y * uy for x, y in pos)
     # past the call point by pass_margin (a gap), or by ramp_pass (a ramp: over its crest before letting go)
     beyond = (prm.ramp_pass if c.hinged else prm.pass_margin) if c is not None else 0.0
-    line = (c.mx * ux + c.my * uy + a.meet_distance(c) + beyond) if c is not None else -math.inf
+    line = (c.mx * ux + c.my * uy + a.meet_distance(c.hinged) + beyond) if c is not None else -math.inf
     a.across = rear >= line
     backing = p.t < a.back_until
     if rear >= line or not a.links or (a.giving_up and not backing):
