@@ -5,7 +5,8 @@ does a chain of N climb it; and (--processes) the same gap layouts over real pro
 writes docs/_bench_assembly.md.
 
 Usage: python bench/bench_assembly.py [--scenario gap|gap_narrow|gap_two] [--seeds 5] [--until 150]
-                                     [--counts 3 4 6 8] [--no-cliff] [--layer5 both|on|off] [--jobs 1] [--append]
+                                     [--counts 3 4 6 8] [--no-cliff] [--comm-range 1.5] [--layer5 both|on|off]
+                                     [--jobs 1] [--append]
        python bench/bench_assembly.py --slope [--angles 25 20] [--counts 4 6 8 10] [--jobs 1] [--append]
        python bench/bench_assembly.py --processes [--scenario gap] [--seeds 5] [--until 150] [--counts 6]
                                      [--real-time-factor 1.5] [--append]
@@ -114,11 +115,12 @@ def slope_main(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
-def run(count: int, seed: int, assemble: bool, until: float, cliff: bool, scenario: str = "gap") -> tuple:
+def run(count: int, seed: int, assemble: bool, until: float, cliff: bool, scenario: str = "gap",
+        comm_range: float = 1.5) -> tuple:
     need = 1 if count == 1 else 3
     t0 = time.process_time()
     with AssemblyHarness(gap_scenario(count, seed, SCENARIOS / f"{scenario}.yaml"), assemble=assemble, seed=seed,
-                         params=HarnessParams(cliff=cliff)) as h:
+                         params=HarnessParams(cliff=cliff, comm_range=comm_range)) as h:
         r = h.run(until, need)
     cpu = time.process_time() - t0
     print(f"  {scenario} robots {count} layer 5 {'on' if assemble else 'off'} seed {seed}: success {r.success} "
@@ -152,17 +154,19 @@ def needed_across(count: int) -> int:
     return min(count, max(3, math.ceil(count / 2)))
 
 
-def judge(result: dict | None, logs: str, edge: float, count: int) -> dict:
-    """One launcher run, as the runtime test judges it: links made (robot logs' "link attach A-B: ok"),
-    robots whose final x is beyond `edge`, first_on_target; crossed = a link made, needed_across(count)
-    robots across and one on the target area. result None (no result.json): not crossed."""
+def judge(result: dict | None, logs: str, edge: float, count: int, stdout: str = "") -> dict:
+    """One launcher run (--until-reached 3), as the runtime tests judge it: links made (robot logs' "link
+    attach A-B: ok"), robots whose final x is beyond `edge`, and whether the run stopped because 3 robots
+    reached the target area holding no link (the launcher's stop line); crossed = a link made,
+    needed_across(count) robots across and that stop. result None (no result.json): not crossed."""
     links = len(re.findall(r"link attach (\d+)-(\d+): ok", logs))
     result = result or {}
     across = sorted((rid for rid, (x, _) in (result.get("final_positions") or {}).items() if x > edge),
                     key=lambda r: (len(str(r)), str(r)))
-    first = result.get("first_on_target")
-    return {"links": links, "across": across, "first_on_target": first,
-            "crossed": bool(links) and len(across) >= needed_across(count) and first is not None}
+    let_go = "robots reached the target area" in stdout
+    reached = result.get("sim_time") if let_go else None
+    return {"links": links, "across": across, "first_on_target": result.get("first_on_target"), "reached": reached,
+            "crossed": bool(links) and len(across) >= needed_across(count) and let_go}
 
 
 def launch(cmd: list[str], stdout_path: Path, wall_limit: float) -> tuple[int, str]:
@@ -201,7 +205,7 @@ def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, 
     the row (args[0]) after stopping the launcher on Ctrl-C."""
     out = tmp / f"{scenario}_n{count}_s{seed}"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", scenario, "--robots", str(count),
-           "--seed", str(seed), "--duration", f"{until:g}", "--until-formed", "--real-time-factor", f"{rtf:g}",
+           "--seed", str(seed), "--duration", f"{until:g}", "--until-reached", "3", "--real-time-factor", f"{rtf:g}",
            "--out", str(out), "--progress", "25", "--no-markers"]
     for rp in robot_params:
         cmd += ["--robot-param", rp]
@@ -225,12 +229,12 @@ def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, 
         sim = float(reached[-1]) if reached else None
     row = {"scenario": scenario, "count": count, "seed": seed, "rc": rc, "why": why, "sim": sim, "wall": wall,
            "load0": load0, "load1": load1, "died": (result or {}).get("died") or [], "result": result is not None,
-           **judge(result, logs, edge, count)}
-    first = row["first_on_target"]
+           **judge(result, logs, edge, count, (tmp / f"{out.name}.stdout").read_text(errors="replace"))}
+    first = row["reached"]
     print(f"  {scenario} robots {count} seed {seed}: rc {rc}{' (' + why + ')' if why else ''}, "
           f"sim {'-' if sim is None else f'{sim:.1f}'} s, wall {wall:.0f} s, links {row['links']}, "
           f"across {len(row['across'])}/{count} (need {needed_across(count)}), "
-          f"on target {'-' if first is None else f'{first:.1f} s'}, crossed {'yes' if row['crossed'] else 'no'}, "
+          f"3 reached, let go {'-' if first is None else f'{first:.1f} s'}, crossed {'yes' if row['crossed'] else 'no'}, "
           f"load {load0:.1f} -> {load1:.1f}", flush=True)
     if interrupted:
         raise KeyboardInterrupt(row)
@@ -248,12 +252,12 @@ def process_rows_table(rows: list[dict]) -> list[str]:
             s += f", died {' '.join(map(str, r['died']))}"
         return s
 
-    out = [("| robots | seed | launcher | sim s reached | wall s | links made | robots across | first on target"
-            " (sim s) | crossed | load at start / end (1 min) |"), "|---|---|---|---|---|---|---|---|---|---|"]
+    out = [("| robots | seed | launcher | sim s reached | wall s | links made | robots across | 3 on the target area,"
+            " let go (sim s) | crossed | load at start / end (1 min) |"), "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = (r["count"], r["seed"], status(r), "-" if r["sim"] is None else f"{r['sim']:.1f}", f"{r['wall']:.0f}",
                  r["links"], f"{len(r['across'])}/{r['count']}",
-                 "-" if r["first_on_target"] is None else f"{r['first_on_target']:.1f}",
+                 "-" if r.get("reached") is None else f"{r['reached']:.1f}",
                  "yes" if r["crossed"] else "no", f"{r['load0']:.1f} / {r['load1']:.1f}")
         out.append("| " + " | ".join(map(str, cells)) + " |")
     return out
@@ -286,22 +290,25 @@ def processes_main(args: argparse.Namespace) -> None:
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end; one run at a time."),
         (f"The launcher (`python -m collabots_ros.swarm --scenario {args.scenario} --robots N --seed S --duration"
-         f" {args.until:g} --until-formed --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers"
+         f" {args.until:g} --until-reached 3 --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers"
          + "".join(f" --robot-param {rp}" for rp in args.robot_param) + "`):"
          f" the pybullet world and every robot a ROS 2 node in its own process; seeds 1..{args.seeds};"
          f" counts {' '.join(map(str, args.counts))}."
          + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
-        (f"Judged as test/runtime/test_runtime_assembly.py: crossed = at least one link made (robot logs' `link"
-         f" attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the far side"
-         f" (x {edge:g} m: the largest gap far edge or ramp crest over {args.scenario}.yaml's zones along x), and a"
-         f" robot on the target area (result.json's first_on_target). Launcher: its return code (1: a robot died"
+        (f"Judged as test/runtime/test_runtime_assembly.py and test_runtime_ramp.py: crossed = at least one link"
+         f" made (robot logs' `link attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the"
+         f" far side (x {edge:g} m: the largest gap far edge or ramp crest over {args.scenario}.yaml's zones along"
+         f" x), and the run stopped because 3 robots reached the target area holding no link (the chain let them"
+         f" go); its sim time is the time column. Launcher: its return code (1: a robot died"
          f" or was wedged; 2: a usage error; 130: interrupted); an interrupted run is listed but not counted"
          f" below."), "",
     ] + process_rows_table(rows) + [""]
     for count in args.counts:
         done = [r for r in rows if r["count"] == count and r["why"] != "interrupted"]
         k = sum(r["crossed"] for r in done)
-        lines.append(f"{count} robots: crossed {k} of {len(done)} seeds.")
+        t = median_or_dash([r["reached"] for r in done if r["crossed"]])
+        lines.append(f"{count} robots: crossed {k} of {len(done)} seeds; median time to 3 on the target area, let go:"
+                     f" {t} sim s.")
     old = Path(args.out).read_text() + "\n" if args.append and Path(args.out).exists() else ""
     Path(args.out).write_text(old + "\n".join(lines) + "\n")
     for ln in lines[-len(args.counts):]:
@@ -324,6 +331,8 @@ def main() -> None:
                     help="over real processes: the launcher once per seed (seeds 1..--seeds), one run at a time")
     ap.add_argument("--real-time-factor", type=float, default=1.5, help="--processes: the launcher's [1.5]")
     ap.add_argument("--no-cliff", action="store_true", help="robots without the cliff (drop) sensor")
+    ap.add_argument("--comm-range", type=float, default=1.5,
+                    help="harness: the range (m) RobotState and chirps are heard within [1.5, the robot node's default]")
     ap.add_argument("--layer5", choices=("both", "on", "off"), default="both", help="which cases to run")
     ap.add_argument("--jobs", type=int, default=1,
                     help="runs in parallel (processes); CPU time is per run; ignored with --processes (one at a time)")
@@ -344,7 +353,7 @@ def main() -> None:
     cases = [(n, a) for n in sorted({1, *args.counts}) for a in modes]
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
         futures = {(count, assemble, s): pool.submit(run, count, s, assemble, args.until, not args.no_cliff,
-                                                       args.scenario)
+                                                       args.scenario, args.comm_range)
                    for count, assemble in cases for s in range(args.seeds)}
     for count, assemble in cases:
         res = [futures[(count, assemble, s)].result() for s in range(args.seeds)]
@@ -367,6 +376,7 @@ def main() -> None:
          f" {load1[2]:.1f} at the end."),
         (f"Real pybullet (dt 1/120), the one simulation loop (sim.loop) at 10 Hz, each robot the real Controller"
         f" (layers 0-4, layer 5 = SelfAssembly when on), cliff sensor {'off' if args.no_cliff else 'on'};"
+        f" RobotState and chirps heard within {args.comm_range:g} m;"
         f" seeds 0..{args.seeds - 1}; bound {args.until:g} s sim; counts {' '.join(map(str, sorted({1, *args.counts})))};"
          f" layer 5 {args.layer5}; {args.jobs} run(s) in parallel."),
         ("Success: 3 robots (1 for a lone robot) have reached the target within the bound: on the disc or on its"

@@ -80,7 +80,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="stop once the ordering factor has reached --target-ordering")
     ap.add_argument("--until-reached", type=int, default=0, metavar="K",
                     help="stop once K robots have reached the target area (centre within the ring's radius "
-                    "+ its radial tolerance of the target's centre); 0 = off [0]")
+                    "+ its radial tolerance of the target's centre) and hold no link; 0 = off [0]")
     ap.add_argument("--target-ordering", type=float, default=0.8,
                     help="ordering factor that counts as 'perimeter formed' [0.8]")
     ap.add_argument("--hold", type=float, default=3.0, help="sim s the target ordering must hold [3]")
@@ -458,7 +458,9 @@ class Swarm:
                 for rid, xy in m.final_positions.items():
                     if rid not in self.reached and math.dist(xy, target.center) <= reach:
                         self.reached[rid] = m.sim_time
-                if a.until_reached and len(self.reached) >= a.until_reached:
+                # a robot carried there in a chain has not arrived until the chain let it go
+                linked = {r for pair in m.link_pairs for r in pair}
+                if a.until_reached and len(set(self.reached) - linked) >= a.until_reached:
                     self.stop_reason = f"{len(self.reached)} robots reached the target area"
                 if s is not None and s.t >= a.duration:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"

@@ -44,35 +44,43 @@ LOGS = ("[robot_0]: link attach 0-1: ok\n[robot_2]: link attach 2-1: refused\n"
         "[robot_3]: link attach 3-4: ok\n[robot_0]: link detach 0-1: ok\n")
 
 
-def result(xs, first=42.5):
-    return {"final_positions": {str(i): [x, 1.5] for i, x in enumerate(xs)}, "first_on_target": first, "died": []}
+# the launcher's stop line when --until-reached 3 ended the run (3 on the target area holding no link)
+LET_GO = "swarm: stopping (3 robots reached the target area) ...\n"
+BOUND = "swarm: stopping (duration 150 sim s reached) ...\n"
+
+
+def result(xs, first=42.5, sim=61.0):
+    return {"final_positions": {str(i): [x, 1.5] for i, x in enumerate(xs)}, "first_on_target": first, "died": [],
+            "sim_time": sim}
 
 
 def test_judge_crossed():
-    j = bench_assembly.judge(result([3.5, 3.2, 4.9, 1.0, 3.0, 2.0]), LOGS, 3.1, 6)
-    assert j == {"links": 2, "across": ["0", "1", "2"], "first_on_target": 42.5, "crossed": True}
+    j = bench_assembly.judge(result([3.5, 3.2, 4.9, 1.0, 3.0, 2.0]), LOGS, 3.1, 6, LET_GO)
+    assert j == {"links": 2, "across": ["0", "1", "2"], "first_on_target": 42.5, "reached": 61.0, "crossed": True}
 
 
 def test_judge_sorts_ids_numerically():
-    j = bench_assembly.judge(result([0.0] * 10 + [4.0, 4.0]), LOGS, 3.1, 12)
+    j = bench_assembly.judge(result([0.0] * 10 + [4.0, 4.0]), LOGS, 3.1, 12, LET_GO)
     assert j["across"] == ["10", "11"] and not j["crossed"]
 
 
-@pytest.mark.parametrize("xs, logs, first, why", [
-    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], "", 42.5, "no link made"),
-    ([3.5, 3.2, 3.1, 1.0, 3.0, 2.0], LOGS, 42.5, "only 2 beyond the edge (3.1 itself is not beyond)"),
-    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], LOGS, None, "nobody on the target area"),
+@pytest.mark.parametrize("xs, logs, stdout, why", [
+    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], "", LET_GO, "no link made"),
+    ([3.5, 3.2, 3.1, 1.0, 3.0, 2.0], LOGS, LET_GO, "only 2 beyond the edge (3.1 itself is not beyond)"),
+    ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], LOGS, BOUND, "the bound ended it: 3 never reached the target area let go"),
 ])
-def test_judge_not_crossed(xs, logs, first, why):
-    assert not bench_assembly.judge(result(xs, first), logs, 3.1, 6)["crossed"], why
+def test_judge_not_crossed(xs, logs, stdout, why):
+    j = bench_assembly.judge(result(xs), logs, 3.1, 6, stdout)
+    assert not j["crossed"], why
+    assert (j["reached"] is None) == (stdout is BOUND)
 
 
 def test_judge_needs_half_of_a_larger_swarm():
     xs = [4.0, 4.0, 4.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-    assert not bench_assembly.judge(result(xs), LOGS, 3.1, 8)["crossed"]
-    assert bench_assembly.judge(result(xs[:3] + [4.0] + xs[4:]), LOGS, 3.1, 8)["crossed"]
+    assert not bench_assembly.judge(result(xs), LOGS, 3.1, 8, LET_GO)["crossed"]
+    assert bench_assembly.judge(result(xs[:3] + [4.0] + xs[4:]), LOGS, 3.1, 8, LET_GO)["crossed"]
 
 
 def test_judge_without_a_result_json():
-    j = bench_assembly.judge(None, LOGS, 3.1, 6)
-    assert j == {"links": 2, "across": [], "first_on_target": None, "crossed": False}
+    j = bench_assembly.judge(None, LOGS, 3.1, 6, "")
+    assert j == {"links": 2, "across": [], "first_on_target": None, "reached": None, "crossed": False}

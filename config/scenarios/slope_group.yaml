@@ -13,7 +13,7 @@ terrain:
 targets:
   - center: [5.0, 1.5]
     radius: 0.5
-    light: {intensity: 1.0, d0: 1.0, height: 0.7}   # absolute height: 0.34 m above the plateau (rise 0.36 m)
+    light: {intensity: 1.0, d0: 1.5, height: 0.7}   # 0.34 m above the plateau (rise 0.36 m); d0 1.5: read above light_threshold from x 1.6 on, the foot included
 robots:
   count: 10
   start: {center: [1.2, 1.5], radius: 0.7}

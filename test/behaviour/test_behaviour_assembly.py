@@ -16,6 +16,7 @@ from collabots_ros.behaviour.assembly import (
     SelfAssembly,
     circular_mean,
 )
+from collabots_ros.behaviour.assembly.detect import pushing_speed
 from collabots_ros.behaviour.assembly.layer import MEET_MARGIN, RAMP_MEET_MARGIN
 from collabots_ros.behaviour.assembly.phases import LipScan
 from collabots_ros.behaviour.chirp import Arena
@@ -511,6 +512,61 @@ def test_no_ramp_call_when_stopped_facing_a_wall_or_at_a_drop(v, ahead, cliff, w
     a, m = SelfAssembly(0), Memory(robot_id=0)
     push_into(a, m, v=v, ahead=ahead, cliff=cliff)
     assert a.call is None or not a.call.hinged, why
+
+
+@pytest.mark.parametrize("v, calls", [
+    (0.1 * math.cos(0.5), True),  # the search layer's floor (pso_min_speed) half a radian off its heading
+    (0.06, True),  # just above pushing_speed: 0.09 m in stuck_time on the flat, twice stuck_progress
+    (0.04, False),  # 0.06 m: a robot that slow could have been creeping, not held
+])
+def test_a_robot_held_while_commanded_above_pushing_speed_calls_whatever_layer_drives_it(v, calls):
+    prm = AssemblyParams()
+    assert pushing_speed(prm) == pytest.approx(2.0 * prm.stuck_progress / prm.stuck_time)
+    a, m = SelfAssembly(0, prm), Memory(robot_id=0)
+    push_into(a, m, v=v)
+    assert (a.call is not None and a.call.hinged) is calls
+
+
+def _crossing_hinged_chain(prm: AssemblyParams) -> tuple[SelfAssembly, Memory]:
+    a, m = SelfAssembly(1, prm), Memory(robot_id=1)
+    a.call = Call(7, 2.0, 1.0, 0.0, crossing=0.0, hinged=True)
+    a.phase, a.heading_vote, a.links, a._links_seen = Phase.MEMBER, 0.0, {2}, {2}
+    m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1,), heading_vote=0.0, stamp=0.0)]
+    a.propose(perc(0.0, 2.0, 1.0), m)
+    assert a.phase is Phase.CROSS
+    return a, m
+
+
+def test_a_hinged_chain_held_on_the_ramp_takes_on_a_joiner_and_its_clock_restarts():
+    prm = AssemblyParams(ramp_chain_length=2, cross_timeout=10.0, vote_self=0.0)
+    a, m = _crossing_hinged_chain(prm)
+    t = 0.1
+    while t < 8.0:  # held on the ramp: no progress at all, and it keeps pushing (no back-off)
+        w = a.propose(perc(t, 2.0, 1.0), m)
+        assert a.phase is Phase.CROSS and w.v == pytest.approx(prm.chain_speed)
+        t += 0.1
+    # a third robot docks at the tail: the chain is 3 now
+    m.neighbours = [AssemblyNeighbour(robot_id=2, x=1.83, y=1.0, links=(1, 3), heading_vote=0.0, stamp=t),
+                    AssemblyNeighbour(robot_id=3, x=1.66, y=1.0, links=(2,), heading_vote=0.0, stamp=t)]
+    grown = t
+    while t < grown + prm.cross_timeout - 0.2:  # past the first clock's 10 s: still pushing
+        a.propose(perc(t, 2.0, 1.0), m)
+        assert a.phase is Phase.CROSS, f"gave up at {t:.1f} s"
+        t += 0.1
+    while t < grown + prm.cross_timeout + prm.back_time + 0.5 and a.phase is Phase.CROSS:
+        a.propose(perc(t, 2.0, 1.0), m)
+        t += 0.1
+    assert a.phase is Phase.RELEASE  # nobody more came: cross_timeout after the last joiner it gives up
+
+
+def test_a_held_hinged_chain_gives_up_cross_timeout_after_setting_off_if_nobody_joins():
+    prm = AssemblyParams(ramp_chain_length=2, cross_timeout=10.0, vote_self=0.0)
+    a, m = _crossing_hinged_chain(prm)
+    t = 0.1
+    while a.phase is Phase.CROSS and t < 20.0:
+        a.propose(perc(t, 2.0, 1.0), m)
+        t += 0.1
+    assert a.phase is Phase.RELEASE and prm.cross_timeout + prm.back_time - 0.2 < t < prm.cross_timeout + prm.back_time + 0.5
 
 
 def test_a_hinged_call_is_heard_as_one_and_its_joiners_dock_at_the_tail_end_only():

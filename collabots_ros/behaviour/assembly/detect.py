@@ -5,7 +5,8 @@ needed to detect, and a heard robot close by explains a stop (that is traffic, n
   meanwhile (the cliff guard holds it), and the light lies ahead (its own light slope, when known);
 - blocked: no progress for `stuck_time` after travelling (`moving_progress` in the `stuck_time` before),
   with no heard robot within `block_clearance` (without a cliff sensor: fell into the trench);
-- at a ramp: no progress over `stuck_time` while commanded forward at half travel_speed or more all along
+- at a ramp: no progress over `stuck_time` while commanded forward all along at a speed that would have
+  covered twice `stuck_progress` on the flat (`pushing_speed`)
   (no travel before is needed), no heard robot ahead within `block_clearance`, the cliff sensor reading
   floor, no proximity ray within 50 deg of the heading reading anything nearer than `ramp_clear` (a wall or an
   obstacle would), and the light ahead. A robot pitched up at a ramp's foot sees over the ramp: its forward
@@ -29,6 +30,15 @@ from collabots_ros.behaviour.perception import Neighbour, Perception
 from collabots_ros.behaviour.perimeter import wrap
 
 _AHEAD = math.radians(50.0)  # rad either side of the heading: the rays that would see a wall in front
+
+
+def pushing_speed(prm: AssemblyParams) -> float:
+    """The least forward command (m/s) that, held for stuck_time on the flat, covers twice stuck_progress: a
+    robot commanded at it or faster that made no progress is held (the drive's integrator then pushes
+    with the motors' whole force). Half travel_speed was used first and is what the search layer commands
+    at its floor (pso_min_speed, 0.1 m/s) times the cosine of its heading error: robots pushing at a ramp's
+    foot then read as not trying, and in the harness at comm_range 1.5 m seed 7 made no call in 220 s."""
+    return 2.0 * prm.stuck_progress / prm.stuck_time
 
 
 def light_ahead(p: Perception, slope: LightSlope) -> bool:
@@ -97,7 +107,7 @@ class TerrainDetector:
         # it was driving forward all along: a robot that stopped (or was stopped) is not held by terrain
         if not self.driven or p.t - self.driven[0][0] < prm.stuck_time - 0.05:
             return False
-        if any(v < 0.5 * prm.travel_speed for _, v in self.driven) or not self.stalled(p):
+        if any(v < pushing_speed(prm) for _, v in self.driven) or not self.stalled(p):
             return False
         ahead = np.abs(np.arctan2(np.sin(p.ray_angles), np.cos(p.ray_angles))) <= _AHEAD
         if np.any(p.ranges[ahead] < prm.ramp_clear):

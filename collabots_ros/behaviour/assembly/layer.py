@@ -60,6 +60,7 @@ class SelfAssembly:
         self.called_at = math.nan
         self.last_joiner = math.nan
         self.cross_start = math.nan
+        self.cross_size = 0  # the most members the chain had while crossing (a hinged chain grows while held)
         self.dock_target: int | None = None
         self.dock_heading = math.nan  # the chain's heading while docking: the new member's first vote
         self.calling = False  # this robot's own call is out (it chirps while it is not yet crossing)

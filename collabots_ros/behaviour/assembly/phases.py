@@ -245,6 +245,13 @@ def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     prm, c = a.params, a.call
     update_vote(a, p, peers)
     comp = a.book.component(peers)
+    if a.hinged and len(comp) > a.cross_size:
+        # a hinged chain held on a ramp keeps its height and stands, so joiners dock at its tail as at a
+        # waiting chain: each is force it lacked, and the crossing clock restarts. In the harness a chain of
+        # 8 held below the crest took a ninth on at 36 s and gave up at 40 s, on the ramp (slope_group seed 4)
+        if a.cross_size:
+            a.cross_start = p.t
+        a.cross_size = len(comp)
     h = a.heading_vote if math.isfinite(a.heading_vote) else p.yaw
     ux, uy = math.cos(h), math.sin(h)
     pos = [(p.x, p.y)] + [(peers[r].x, peers[r].y) for r in comp if r in peers]
@@ -255,7 +262,7 @@ def cross(a: SelfAssembly, p: Perception, peers: Peers) -> Wish:
     a.across = rear >= line
     backing = p.t < a.back_until
     if rear >= line or not a.links or (a.giving_up and not backing):
-        a.phase, a.giving_up = Phase.RELEASE, False
+        a.phase, a.giving_up, a.cross_size = Phase.RELEASE, False, 0
         return Wish(0.0, 0.0)
     if not backing and p.t - a.cross_start > prm.cross_timeout:
         # give up: first back the whole chain off the trench (detaching over it drops the lead in)
