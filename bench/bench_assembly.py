@@ -221,7 +221,7 @@ def process_run(scenario: str, count: int, seed: int, until: float, rtf: float, 
         result = json.loads((out / "result.json").read_text())
     except (OSError, ValueError):
         result = None
-    logs = "\n".join(p.read_text(errors="replace") for p in sorted((out / "logs").glob("robot_*.log")))
+    logs = "\n".join(p.read_text(errors="replace") for p in sorted((out / "logs").glob("robot*.log")))
     sim = result.get("sim_time") if result else None
     world_log = out / "logs" / "world.log"
     if sim is None and world_log.exists():  # no result.json: the world's last progress line
@@ -292,7 +292,8 @@ def processes_main(args: argparse.Namespace) -> None:
         (f"The launcher (`python -m collabots_ros.swarm --scenario {args.scenario} --robots N --seed S --duration"
          f" {args.until:g} --until-reached 3 --real-time-factor {args.real_time_factor:g} --progress 25 --no-markers"
          + "".join(f" --robot-param {rp}" for rp in args.robot_param) + "`):"
-         f" the pybullet world and every robot a ROS 2 node in its own process; seeds 1..{args.seeds};"
+         f" the pybullet world and every robot a ROS 2 node, one process per robot up to 12 processes (the launcher's"
+         f" default on 2 cores; 14 robots run as 7 processes of 2, logs robots_A-B.log); seeds 1..{args.seeds};"
          f" counts {' '.join(map(str, args.counts))}."
          + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
         (f"Judged as test/runtime/test_runtime_assembly.py and test_runtime_ramp.py: crossed = at least one link"

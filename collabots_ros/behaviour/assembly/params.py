@@ -45,7 +45,7 @@ class AssemblyParams:
     heading_window: float = 6.0  # s of (position, light) samples behind the light-slope heading
     cliff_drop: float = 0.02  # m; a cliff reading above this is a drop ahead (the floor's roughness is mm)
     # a ramp (blocked with no drop ahead, nothing in front, the light ahead): a hinged chain pushes up it
-    ramp_chain_length: int = 8  # members a hinged chain sets off with: 8 x 1.5 N lift 6.5 bodies up 20 deg
+    ramp_chain_length: int = 8  # members a hinged chain sets off with (held, it takes more on): 8 x 1.5 N lift 6.5 bodies up 20 deg
     ramp_meet_back: float = 0.4  # m behind a ramp caller to meet: the chain grows back from the foot
     ramp_pass: float = 1.4  # m past the call point along the chain before a hinged chain lets go: a 1 m ramp 35 deg askew
     ramp_clear: float = 0.3  # m; a proximity ray within 50 deg of the heading reading less is a wall, not a ramp
