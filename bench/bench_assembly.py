@@ -296,7 +296,7 @@ def processes_main(args: argparse.Namespace) -> None:
          f" default on 2 cores; 14 robots run as 7 processes of 2, logs robots_A-B.log); seeds 1..{args.seeds};"
          f" counts {' '.join(map(str, args.counts))}."
          + (" Interrupted (Ctrl-C): the rows done so far." if stopped else "")),
-        (f"Judged as test/runtime/test_runtime_assembly.py and test_runtime_ramp.py: crossed = at least one link"
+        (f"Judged as test/runtime/test_runtime_assembly.py judges a run: crossed = at least one link"
          f" made (robot logs' `link attach A-B: ok`), max(3, ceil(N/2)) robots (at most N) with final x beyond the"
          f" far side (x {edge:g} m: the largest gap far edge or ramp crest over {args.scenario}.yaml's zones along"
          f" x), and the run stopped because 3 robots reached the target area holding no link (the chain let them"
