@@ -27,9 +27,10 @@ pytestmark = pytest.mark.timeout(900)
 
 
 def run_swarm(out: Path, scenario: str, robots: int, seed: int, bound: float, ros_env: dict) -> dict:
-    """One launcher run: result.json, plus the robot logs, the world log and the launcher's stdout."""
+    """One launcher run at 2x real time (10 robot processes on 2 cores keep it; the benches run 1.5x):
+    result.json, plus the robot logs, the world log and whether the launcher stopped at 3 let go."""
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", scenario, "--robots", str(robots),
-           "--seed", str(seed), "--duration", str(bound), "--until-reached", "3", "--real-time-factor", "1.5",
+           "--seed", str(seed), "--duration", str(bound), "--until-reached", "3", "--real-time-factor", "2.0",
            "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "25", "--no-markers"]
     r = subprocess.run(cmd, check=False, env=ros_env, capture_output=True, text=True, timeout=500)
     res = json.loads((out / "result.json").read_text())

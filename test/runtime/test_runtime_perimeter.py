@@ -20,7 +20,7 @@ pytestmark = pytest.mark.timeout(900)
 
 def run_swarm(out: Path, seed: int, ros_env: dict, *extra: str) -> dict:
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", str(seed),
-           "--duration", str(BOUND), "--until-formed", "--real-time-factor", "1.5", "--out", str(out),
+           "--duration", str(BOUND), "--until-formed", "--real-time-factor", "2.0", "--out", str(out),
            "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "10", *extra]
     r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=600)
     (out / "stdout.txt").write_text(r.stdout + r.stderr)
