@@ -35,9 +35,10 @@ _AHEAD = math.radians(50.0)  # rad either side of the heading: the rays that wou
 def pushing_speed(prm: AssemblyParams) -> float:
     """The least forward command (m/s) that, held for stuck_time on the flat, covers twice stuck_progress: a
     robot commanded at it or faster that made no progress is held (the drive's integrator then pushes
-    with the motors' whole force). Half travel_speed was used first and is what the search layer commands
-    at its floor (pso_min_speed, 0.1 m/s) times the cosine of its heading error: robots pushing at a ramp's
-    foot then read as not trying, and in the harness at comm_range 1.5 m seed 7 made no call in 220 s."""
+    with the motors' whole force). Half travel_speed (0.1 m/s) was used first: that is the search layer's
+    floor (pso_min_speed), which it commands times the cosine of its heading error, so a robot it pushes
+    into a ramp's foot a little askew read as not trying. The threshold now follows from the stall test's
+    own distance instead of from another layer's speed."""
     return 2.0 * prm.stuck_progress / prm.stuck_time
 
 
