@@ -458,10 +458,11 @@ class Swarm:
                 for rid, xy in m.final_positions.items():
                     if rid not in self.reached and math.dist(xy, target.center) <= reach:
                         self.reached[rid] = m.sim_time
-                # a robot carried there in a chain has not arrived until the chain let it go
-                linked = {r for pair in m.link_pairs for r in pair}
-                if a.until_reached and len(set(self.reached) - linked) >= a.until_reached:
-                    self.stop_reason = f"{len(self.reached)} robots reached the target area"
+                if a.until_reached and len(self.reached) >= a.until_reached:
+                    # a robot carried there in a chain has not arrived until the chain let it go
+                    linked = {r for pair in m.link_pairs for r in pair}
+                    if len(set(self.reached) - linked) >= a.until_reached:
+                        self.stop_reason = f"{len(self.reached)} robots reached the target area"
                 if s is not None and s.t >= a.duration:
                     self.stop_reason = f"duration {a.duration:g} sim s reached"
                 if self.stop_when is not None and not self.stop_reason:
