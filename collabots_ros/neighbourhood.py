@@ -140,11 +140,21 @@ def check_deposit(sender: int, x: float, y: float, edge_from: list[int], edge_to
         return "path too long"
     if len(deposit_id) > lim.max_deposit_id:
         return "deposit id too long"
+    if not _deposit_id_ok(deposit_id, sender):
+        return "malformed deposit id (not <origin id>:<seq>)"
     if any(not math.isfinite(a) or a < 0 or a > 1.0 for a in amounts):
         return "amount not in [0, 1]"
     if any(i >= n_places or j >= n_places for i, j in zip(edge_from, edge_to)):
         return "unknown place"
     return None
+
+
+def _deposit_id_ok(deposit_id: str, sender: int) -> bool:
+    """"<origin>:<seq>", both decimal, origin a robot id, seq a uint32 (the id is the deposit's origin, which a
+    relay keeps; only its form can be checked)."""
+    origin, sep, seq = deposit_id.partition(":")
+    return (bool(sep) and origin.isascii() and origin.isdigit() and seq.isascii() and seq.isdigit()
+            and int(seq) <= 0xFFFFFFFF and int(origin) <= 0xFFFFFFFF)
 
 
 @dataclass

@@ -392,8 +392,16 @@ class Swarm:
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
         from collabots_ros.core.pheromone import PheromoneParams
         from collabots_ros.node_params import dataclass_from
+        from collabots_ros.core.topomap import TopologicalMap
+        from collabots_ros.neighbourhood import Limits
+        arena = self.scenario.arena
+        places = TopologicalMap.grid(0.0, 0.0, arena.width, arena.height,
+                                     float(self.robot_values["map_spacing"])).n_places
+        limits = Limits(max_robot_id=int(self.robot_values["max_robot_id"]),
+                        position_limit=float(self.robot_values["position_limit"]))
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
-                           pheromone=dataclass_from(PheromoneParams, self.robot_values), context=ctx)
+                           pheromone=dataclass_from(PheromoneParams, self.robot_values), n_places=places,
+                           limits=limits, context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = node.m

@@ -19,5 +19,13 @@ def test_limits_are_the_message_bounds():
 def test_oversized_deposits_are_rejected():
     assert check_deposit(**_dep(1024)) is None
     assert check_deposit(**_dep(1025)) == "path too long"
-    assert check_deposit(**_dep(3, "9" * 32)) is None
+    assert check_deposit(**_dep(3, "9" * 21 + ":" + "9" * 10)) == "malformed deposit id (not <origin id>:<seq>)"
+    assert check_deposit(**_dep(3, "0" * 20 + "3:" + "0" * 9 + "1")) is None  # 32 characters
     assert check_deposit(**_dep(3, "A" * 1_000_000)) == "deposit id too long"
+
+
+def test_deposit_ids_must_be_origin_colon_seq():
+    for bad in ("", "abc", "3", "3:", ":1", "3:1:2", "3:-1", "-3:1", "3:4294967296", "3:1x", "３:1"):
+        assert check_deposit(**_dep(3, bad)) == "malformed deposit id (not <origin id>:<seq>)", bad
+    for good in ("3:0", "0:4294967295", "17:42"):
+        assert check_deposit(**_dep(3, good)) is None, good

@@ -101,6 +101,12 @@ def deposit_reject_reason(m: PheromoneDeposit, n_places: int, lim: Limits) -> st
                          n_places=n_places, lim=lim, deposit_id=m.deposit_id)
 
 
+def deposit_seq(deposit_id: str) -> int:
+    """The seq of a "<sender>:<seq>" deposit id (check_deposit has made sure of the form); 0 otherwise."""
+    _, _, seq = deposit_id.partition(":")
+    return int(seq) if seq.isdigit() and seq.isascii() else 0
+
+
 def deposit_from_msg(m: PheromoneDeposit) -> Deposit:
     return Deposit(deposit_id=m.deposit_id, sender=str(m.sender_id), edges=list(zip(m.edge_from, m.edge_to)),
                    amounts=list(m.amounts), hops=float(m.hops))
@@ -255,11 +261,19 @@ def chirp_msg(robot_id: int, x: float, y: float, c: ChirpOut, stamp: Time) -> Ch
     return m
 
 
-def deposit_msg(robot_id: int, x: float, y: float, dep: Deposit, path: list[int], stamp: Time) -> PheromoneDeposit:
+U16, U32 = 0xFFFF, 0xFFFFFFFF
+
+
+def deposit_msg(robot_id: int, x: float, y: float, dep: Deposit, path: list[int], stamp: Time,
+                relay_hops: int = 0) -> PheromoneDeposit:
+    """A deposit (an own one, or a heard one relayed): every integer is clamped to its field's type, so that
+    no value taken from a neighbour can make the publish fail (rclpy refuses an out-of-range int)."""
     m = PheromoneDeposit(sender_id=robot_id, x=x, y=y, deposit_id=dep.deposit_id,
-                         seq=int(dep.deposit_id.split(":")[1]), path=path,
+                         seq=min(max(deposit_seq(dep.deposit_id), 0), U32),
+                         path=[int(v) for v in path[:1024]],
                          edge_from=[a for a, _ in dep.edges], edge_to=[b for _, b in dep.edges],
-                         amounts=[float(a) for a in dep.amounts], hops=min(len(path) - 1, 65535))
+                         amounts=[float(a) for a in dep.amounts], hops=min(max(len(path) - 1, 0), U16),
+                         relay_hops=min(max(int(relay_hops), 0), U16))
     m.header.stamp = stamp
     m.header.frame_id = "world"
     return m

@@ -18,6 +18,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
+from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.node_params import ParameterError, ParamSpec, declare_all
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
@@ -65,10 +66,13 @@ class MarkersNode(Node):
         self.drawing = SwarmMarkers(scenario, ring, look, MarkerSchedule(p["rate"], p["static_period"],
                                                                          p["pheromone_period"]))
         self.pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
-        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", self._on_truth, INPUT_QOS)
-        self.create_subscription(RobotState, "/swarm/pose", self._on_pose, INPUT_QOS)
-        self.create_subscription(Chirp, "/swarm/chirp", self._on_chirp, INPUT_QOS)
-        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", self._on_deposit, INPUT_QOS)
+        # an input that makes drawing fail is dropped and counted, never the end of the node
+        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
+        g = self.guard.wrap
+        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), INPUT_QOS)
+        self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose), INPUT_QOS)
+        self.create_subscription(Chirp, "/swarm/chirp", g(self._on_chirp), INPUT_QOS)
+        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit), INPUT_QOS)
         self.published = 0
 
     def _on_truth(self, m: SwarmGroundTruth) -> None:
@@ -102,7 +106,8 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         if node is not None:
-            print(f"markers: {node.published} marker arrays published, {node.view.rejected} inputs rejected",
+            print(f"markers: {node.published} marker arrays published, {node.view.rejected} inputs rejected, "
+                  f"{node.guard.total} callback errors",
                   file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -25,7 +25,9 @@ from collabots_ros.metrics.formation import (
     mean_velocity_magnitude,
     ordering_factor,
 )
-from collabots_ros.nodes.convert import deposit_from_msg
+from collabots_ros.neighbourhood import Limits
+from collabots_ros.nodes.convert import deposit_from_msg, deposit_reject_reason, state_reject_reason
+from collabots_ros.nodes.guard import CallbackGuard
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
 VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
@@ -155,24 +157,39 @@ class Measurement:
 
 class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
-                 comm_range: float = 1.5, pheromone: PheromoneParams | None = None, **node_kwargs):
+                 comm_range: float = 1.5, pheromone: PheromoneParams | None = None, n_places: int = 0,
+                 limits: Limits | None = None, **node_kwargs):
+        """n_places: the robots' topological map's size (deposits naming other places are rejected; 0: any);
+        limits: what a plausible RobotState or deposit is, as the robots check it."""
         super().__init__("measure", **node_kwargs)
         self.comm_range = comm_range
+        self.n_places = n_places if n_places > 0 else 2**32
+        self.limits = limits or Limits()
+        self.rejected: dict[str, int] = {}  # reason -> inputs refused (as the robots check them, or a callback error)
+        g = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None,
+                          self._reject).wrap
         self.m = Measurement(topology, pheromone=PheromoneTable(pheromone, owner="measure"))
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
         self.bodies: set[int] = set()  # robot ids the world has bodies for: anything else is not a robot
-        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", self._on_truth, 10)
-        self.create_subscription(WorldStatus, "/world/status", self._on_status, 10)
-        self.create_subscription(RobotState, "/swarm/pose", self._on_pose,
+        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), 10)
+        self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
+        self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose),
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", self._on_deposit,
+        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit),
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
         self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
         self.v_pub = self.create_publisher(Float64, VELOCITY_TOPIC, 10)
 
+    def _reject(self, reason: str) -> None:
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+
     def _on_truth(self, msg: SwarmGroundTruth) -> None:
+        n = len(msg.robot_ids)
+        if not all(len(a) == n for a in (msg.x, msg.y, msg.yaw, msg.vx, msg.vy)):
+            self._reject("ground truth arrays differ in length")
+            return
         self.bodies.update(int(rid) for rid in msg.robot_ids)
         keep = [k for k, rid in enumerate(msg.robot_ids) if rid not in self.exclude]
         xy = np.column_stack([np.asarray(msg.x)[keep], np.asarray(msg.y)[keep]]) if keep else np.zeros((0, 2))
@@ -189,10 +206,16 @@ class MeasureNode(Node):
             self.v_pub.publish(Float64(data=float(s.v_norm)))
 
     def _on_deposit(self, msg: PheromoneDeposit) -> None:
+        if reason := deposit_reject_reason(msg, self.n_places, self.limits):
+            self._reject(reason)
+            return
         self.m.evaporate_to(self.m.sim_time)
         self.m.pheromone.merge(deposit_from_msg(msg))  # once per deposit_id; invalid ones are counted, not used
 
     def _on_status(self, msg: WorldStatus) -> None:
+        if not (math.isfinite(msg.sim_time) and 0.0 <= msg.sim_time < 1e9 and len(msg.links_a) == len(msg.links_b)):
+            self._reject("implausible world status")
+            return
         self.m.evaporate_to(msg.sim_time)
         self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
@@ -202,6 +225,9 @@ class MeasureNode(Node):
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
             return  # a dead robot, or an id no robot has (a spoofed pose)
+        if reason := state_reject_reason(msg, self.limits):
+            self._reject(reason)
+            return
         self.m.heard_from(msg.robot_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         self.m.layers[msg.robot_id] = msg.layer
         if msg.on_target:

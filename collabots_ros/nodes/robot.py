@@ -62,6 +62,7 @@ from collabots_ros.node_params import (
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
+from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
@@ -147,6 +148,9 @@ class RobotNode(Node):
         self.freshness = Freshness(float(p["swarm_key_window"]))
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
+        # every callback below runs guarded: an exception drops its input, counts as a rejection, the robot goes on
+        self.guard = CallbackGuard(self._log_error, self.hood.reject)
+        g = self.guard.wrap
         # the discrete topological map, this robot's own pheromone table and its way to the target
         self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
                                            float(p["map_spacing"]))
@@ -190,9 +194,9 @@ class RobotNode(Node):
                                     (Bool, "ground", self._on_ground)):
             if self.polled is not None:
                 sub = polled_subscription(self, self.polled, msg_type, topic, qos_profile_sensor_data, sub_events)
-                self.sensors.append(Latest(sub, msg_type, cb, self.hood.reject))
+                self.sensors.append(Latest(sub, msg_type, g(cb), self.hood.reject))
             else:
-                self.create_subscription(msg_type, topic, cb, qos_profile_sensor_data, event_callbacks=sub_events)
+                self.create_subscription(msg_type, topic, g(cb), qos_profile_sensor_data, event_callbacks=sub_events)
 
         def publisher(msg_type, topic: str, qos):
             return self.create_publisher(msg_type, topic, qos, event_callbacks=pub_events)
@@ -203,9 +207,9 @@ class RobotNode(Node):
         self.deposit_pub = publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
         # the neighbour filter (collabots_ros.nodes.filtered): nothing is heard before the first odometry
         # gives the box its centre
-        topics = [Topic(RobotState, SWARM_POSE, self._on_state, POSE_QOS),
-                  Topic(Chirp, SWARM_CHIRP, self._on_chirp, EVENT_QOS),
-                  Topic(PheromoneDeposit, SWARM_PHEROMONE, self._on_deposit, EVENT_QOS)]
+        topics = [Topic(RobotState, SWARM_POSE, g(self._on_state), POSE_QOS),
+                  Topic(Chirp, SWARM_CHIRP, g(self._on_chirp), EVENT_QOS),
+                  Topic(PheromoneDeposit, SWARM_PHEROMONE, g(self._on_deposit), EVENT_QOS)]
         if self.use_filter:
             self.swarm = MovingFilter(self, topics, self.box, on_reject=self.hood.reject, on_outside=self.hood.outside,
                                       poll=poll, own_id=self.robot_id)
@@ -233,11 +237,16 @@ class RobotNode(Node):
         self.stalled = 0  # wall ticks in a row that saw sim time run on without a control tick
         self._make_timers()
         # a wall-clock (steady) tick: the timer watchdog, and the sensors' reading while sim time stands at 0
-        self.wall_timer = self.create_timer(WALL_PERIOD, self._wall_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.wall_timer = self.create_timer(WALL_PERIOD, g(self._wall_tick), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(
+            g(self._on_set_parameters, default=SetParametersResult(successful=False, reason="internal error")))
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
                                f"content filter {'on' if self.use_filter else 'off'}, "
                                f"swarm key {'on' if self.swarm_key else 'off'}")
+
+    def _log_error(self, text: str) -> None:
+        if self.context.ok():  # a publish racing the shutdown is a stop, not an error
+            self.get_logger().error(text)
 
     # --- parameters set at run time (read-only ones never get here: rclpy refuses them) ------------
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -278,7 +287,7 @@ class RobotNode(Node):
     def _make_timers(self) -> None:
         for t in getattr(self, "_timers_own", []):
             self.destroy_timer(t)
-        self._timers_own = [self.create_timer(period, cb) for cb, period in self.periods.items()]
+        self._timers_own = [self.create_timer(period, self.guard.wrap(cb)) for cb, period in self.periods.items()]
         self.timers_made += 1
         self.timers_made_at = self._now()
 
@@ -355,8 +364,7 @@ class RobotNode(Node):
                 relay = self.stigmergy.heard(dep, list(m.path), int(m.relay_hops))
                 if relay is not None:  # passed on with the hop count, to the own neighbours only
                     out = convert.deposit_msg(self.robot_id, *convert.odom_xy(self.odom), relay, list(m.path),
-                                              self.get_clock().now().to_msg())
-                    out.relay_hops = int(m.relay_hops) + 1
+                                              self.get_clock().now().to_msg(), relay_hops=int(m.relay_hops) + 1)
                     self.deposit_pub.publish(convert.sign(self.swarm_key, out))
 
     # --- control -------------------------------------------------------------------------------
@@ -425,7 +433,7 @@ class RobotNode(Node):
 
         # a ramp call's chain is hinged (it bends over the foot and the crest), a gap's is rigid (a beam)
         self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
-                                                 hinge=self.assembly.hinged)).add_done_callback(done)
+                                                 hinge=self.assembly.hinged)).add_done_callback(self.guard.wrap(done))
 
     def _publish_state(self) -> None:
         if self.odom is not None:
@@ -440,6 +448,7 @@ class RobotNode(Node):
         h = self.hood
         reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
+                f"callback errors {self.guard.total}, "
                 f"rejected {h.rejected} ({reasons}), chirps held back unbacked {self.controller.relay.unbacked}, "
                 f"filter updates {self.box.updates}, timers made anew {self.timers_made - 1}, "
                 f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "

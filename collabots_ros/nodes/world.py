@@ -39,6 +39,7 @@ from collabots_ros.node_params import (
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
+from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
@@ -111,6 +112,9 @@ class WorldNode(Node):
         self.commands: dict[int, tuple[float, float]] = {}  # written by the spinner, taken by run(): self.lock
         self.rtf_target = float(p["real_time_factor"])  # settable at run time
 
+        # a command or link request that makes a callback fail is dropped and counted; the world goes on
+        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
+        g = self.guard.wrap
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.status_pub = self.create_publisher(WorldStatus, "/world/status", 10)
         self.truth_pub = self.create_publisher(SwarmGroundTruth, "/world/ground_truth", 10)
@@ -122,14 +126,16 @@ class WorldNode(Node):
                               self.create_publisher(Illuminance, f"{ns}/light", SENSOR_QOS),
                               self.create_publisher(Bool, f"{ns}/ground", SENSOR_QOS),
                               self.create_publisher(Range, f"{ns}/cliff", SENSOR_QOS))
-            self.create_subscription(Twist, f"{ns}/cmd_vel", self._cmd_cb(rid), 10)
-        self.create_service(Link, "/world/link", self._on_link)
+            self.create_subscription(Twist, f"{ns}/cmd_vel", g(self._cmd_cb(rid), "cmd_vel"), 10)
+        self.create_service(Link, "/world/link", g(self._on_link, default=Link.Response(success=False,
+                                                                                    message="request failed")))
         self.sched = {k: Every(p[f"{k}_rate"]) for k in ("odom", "proximity", "light", "ground",
                                                           "ground_truth", "status")}
         # every robot process handles each /clock message in Python: send no more than its timers need
         self.clock_due = Every(p["clock_rate"])
         self.rejected_cmds = 0
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(
+            g(self._on_set_parameters, default=SetParametersResult(successful=False, reason="internal error")))
         self.get_logger().info(
             f"world up: scenario {scenario.name} ({scenario.source}), {len(self.ids)} robots, "
             f"time step {wp.time_step:.4f} s, real_time_factor {p['real_time_factor']}")

@@ -243,3 +243,78 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     print(f"keyed attack: {seq} rounds, reliable attack messages {sent}, rejected "
           f"{[after[i].rejected - before[i].rejected for i in (0, 1)]}, replayed {replayed}, "
           f"load {os.getloadavg()[0]:.1f}")
+
+
+# --- without a key: a flood of well-typed messages with every field over its type's range -------------
+FUZZ_S = 8.0
+FUZZ_RATE = 200  # messages per second, over the three swarm topics
+
+
+def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) -> bool:
+    """Whether robot (id, position) must count m as rejected: not its own echo, within range or unreadable
+    there, and refused by the checks every robot makes (convert.*_reject_reason)."""
+    from collabots_ros.neighbourhood import Limits
+    from collabots_ros.nodes import convert
+    rid, (x, y) = robot
+    sender = m.robot_id if isinstance(m, RobotState) else m.sender_id
+    if sender == rid or math.hypot(m.x - x, m.y - y) > comm_range:
+        return False
+    lim = Limits()
+    if isinstance(m, Chirp):
+        return convert.chirp_reject_reason(m, lim) is not None
+    return convert.deposit_reject_reason(m, 20 * 20, lim) is not None
+
+
+@pytest.mark.timeout(150)
+def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_counted(ros_env, procs):
+    """The fuzz that once killed every robot of a swarm (a deposit whose counters sat at their types' maximum,
+    relayed): 8 s at 200 messages/s of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
+    deposit. Both robots live on, keep publishing their RobotState, count every reliable fake they must refuse,
+    and name no callback error in their summaries."""
+    from msg_fuzz import random_message
+
+    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    robots = start_world_and_two_robots(procs, ros_env)
+    status: dict[int, list[RobotStatus]] = {0: [], 1: []}
+    states: dict[int, float] = {}  # robot -> wall time of its last RobotState
+    rng = np.random.default_rng(30)
+    with probe_node(ros_env, "fuzzer") as node:
+        for i in (0, 1):
+            node.create_subscription(RobotStatus, f"/robot_{i}/status", status[i].append, 10)
+        node.create_subscription(RobotState, "/swarm/pose", lambda m: states.__setitem__(m.robot_id, time.monotonic()),
+                                 POSE_QOS)
+        pubs = {RobotState: node.create_publisher(RobotState, "/swarm/pose", POSE_QOS),
+                Chirp: node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS),
+                PheromoneDeposit: node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)}
+        assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
+            "the robots never heard each other"
+        before = {i: s[-1].rejected for i, s in status.items()}
+        must_reject, sent = 0, 0
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < FUZZ_S:
+            for _ in range(FUZZ_RATE // 10):
+                t = (RobotState, Chirp, PheromoneDeposit)[int(rng.integers(3))]
+                m = random_message(t, rng, near=(1.1, 1.0))
+                if t is PheromoneDeposit and rng.random() < 0.2:  # the deposit that killed them, valid but extreme
+                    m = PheromoneDeposit(sender_id=1 + int(rng.integers(5)), x=1.2, y=1.0, deposit_id=f"7:{2**32 - 1}",
+                                         seq=2**32 - 1, path=[0, 1], edge_from=[0], edge_to=[1], amounts=[0.5],
+                                         hops=65535, relay_hops=0)
+                pubs[t].publish(m)
+                sent += 1
+                if t is not RobotState and _would_reject(m, (0, (1.0, 1.0)), 1.0):
+                    must_reject += 1
+            node.spin_until(lambda: False, 0.1)
+        n0 = len(status[0])
+        node.spin_until(lambda: len(status[0]) >= n0 + 2, 10)
+        after = {i: s[-1].rejected for i, s in status.items()}
+        end = time.monotonic()
+        node.spin_until(lambda: False, 1.5)
+        fresh = {i: end - 1.0 <= states.get(i, -1.0) for i in (0, 1)}
+    assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
+    assert all(fresh.values()), f"a robot stopped publishing its RobotState: {fresh}"
+    assert must_reject > 0.2 * sent * 2 / 3, (must_reject, sent)
+    # every reliable fake robot 0 had to refuse is counted (chirps the plausibility rules refuse add more)
+    assert after[0] - before[0] >= must_reject, (before, after, must_reject, sent)
+    for r in robots:
+        procs.stop(r)
+        assert "callback errors 0," in r.log_tail(5), r.log_tail(5)
