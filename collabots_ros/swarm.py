@@ -64,6 +64,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--real-time-factor", type=float, default=0.0,
                     help="world speed, sim s per wall s; 0 = as fast as the machine allows [0]")
     ap.add_argument("--seed", type=int, default=1, help="seed for the robots and sensor noise [1]")
+    ap.add_argument("--free-running", action="store_true",
+                    help="robots on sim-time timers instead of lockstep with the world (docs/lockstep.md): runs "
+                    "then depend on the machine's speed and load")
     ap.add_argument("--params-file", default=None, help="ROS 2 params file for every robot "
                     "[config/robot.yaml]")
     ap.add_argument("--world-params-file", default=None, help="ROS 2 params file for the world "
@@ -268,6 +271,10 @@ class Swarm:
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
         self.kill_times: list[tuple[int, float]] = []
+        self.kill_queue: list[tuple[int, float]] = []  # kills decided on a sample, for the loop to carry out
+        self.leaving: list[int] = []  # robots whose process died: the world stops waiting for them
+        self.held_since: float | None = None  # --until-formed: since when Δ has held the target
+        self.killed: set[int] = set()
         from collabots_ros.node_params import load_params_file
         from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
         # the robots' parameters as robot 0 gets them: the measurement uses the same comm_range and ring
@@ -279,7 +286,7 @@ class Swarm:
         arena = self.scenario.arena
         # the robots are given the map's extent (their topological map), nothing else of the scenario
         args = ["--params-file", params, "-p", f"seed:={self.a.seed}", "-p", f"arena_width:={arena.width}",
-                "-p", f"arena_height:={arena.height}"]
+                "-p", f"arena_height:={arena.height}", "-p", f"lockstep:={'false' if self.a.free_running else 'true'}"]
         for p in self.a.robot_param:
             args += ["-p", p]
         return args
@@ -323,7 +330,9 @@ class Swarm:
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
             "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
             "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
-            "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}"]
+            "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
+            "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
+            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}"]
         self.world = self.procs.start("world", world_cmd, env=env)
         if not a.no_markers:
             self.procs.start("markers", executable("markers") + self._markers_args(), env=env)
@@ -399,12 +408,14 @@ class Swarm:
                                      float(self.robot_values["map_spacing"])).n_places
         limits = Limits(max_robot_id=int(self.robot_values["max_robot_id"]),
                         position_limit=float(self.robot_values["position_limit"]))
+        self.killed, self.topo, self.target = killed, topo, target
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
                            pheromone=dataclass_from(PheromoneParams, self.robot_values), n_places=places,
-                           limits=limits, context=ctx)
+                           limits=limits, lockstep=not a.free_running and not a.robots_only,
+                           on_sample=self._on_sample, context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        m = node.m
+        m = self.m = node.m
         part = ("world only, " if a.world_only else
                 f"robots {_ids_text(self.ids)} here, " if a.robots_only else "")
         self.say(f"swarm: scenario {self.scenario.name}, {self.n} robots ({part}"
@@ -417,7 +428,6 @@ class Swarm:
         try:
             self.start(env)
             next_progress = 0.0
-            held_since = None
             clock_seen = None  # (sim time, wall time) the world's clock was last seen to move
             while not self._signalled and not self.stop_reason:
                 ex.spin_once(timeout_sec=0.1)
@@ -428,6 +438,8 @@ class Swarm:
                         self.stop_reason = "the world ended its run"
                         continue
                     died.append(f"{c.name} (exit {c.proc.returncode})")
+                    # lockstep: the world must not wait for robots that are gone
+                    self.leaving.extend(i for i, rc in self.robot_children.items() if rc is c)
                     self.say(f"swarm: {c.name} exited unexpectedly with code {c.proc.returncode}; "
                              f"the others go on. Last lines:\n{c.log_tail(5)}")
                     if c is self.world:
@@ -436,13 +448,11 @@ class Swarm:
                         self.stop_reason = "the discovery server exited (is its port free?)"
                 if self.stop_reason:
                     break
-                for rid, t_kill in a.kills:
-                    if rid not in killed and m.sim_time >= t_kill:
-                        killed.add(rid)
-                        self.kill_times.append((rid, m.sim_time))
-                        child = self.robot_children[rid]
-                        self.say(f"swarm: killing robot {rid} ({child.name}) at sim {m.sim_time:.1f} s")
-                        self.procs.stop(child, sigint_wait=0.0, sigterm_wait=0.0)
+                while self.kill_queue:  # decided on a sample (_on_sample); in lockstep the world has let them go
+                    rid, t_kill = self.kill_queue.pop(0)
+                    child = self.robot_children[rid]
+                    self.say(f"swarm: killing robot {rid} ({child.name}) at sim {t_kill:.1f} s")
+                    self.procs.stop(child, sigint_wait=0.0, sigterm_wait=0.0)
                 self._watch_wedged(m, killed)
                 s = m.last
                 if s is not None and s.t >= next_progress:
@@ -454,27 +464,6 @@ class Swarm:
                              f"| Δ {s.delta:4.2f} | |V| {s.v_mag:.3f} m/s ({s.v_norm:.2f} of v_max) "
                              f"| speed {s.speed:.3f} | {lc}"
                              + (f" | wedged {sorted(self.wedged)}" if self.wedged else ""))
-                # a fault run stops at a perimeter of the survivors only: not before its last kill
-                if s is not None and a.until_formed and len(killed) == len(a.kills):
-                    if s.delta >= a.target_ordering:
-                        held_since = s.t if held_since is None else held_since
-                        if s.t - held_since >= a.hold:
-                            self.stop_reason = f"perimeter formed (Δ >= {a.target_ordering:g})"
-                    else:
-                        held_since = None
-                reach = ring + topo.tolerance_r
-                for rid, xy in m.final_positions.items():
-                    if rid not in self.reached and math.dist(xy, target.center) <= reach:
-                        self.reached[rid] = m.sim_time
-                if a.until_reached and len(self.reached) >= a.until_reached:
-                    # a robot carried there in a chain has not arrived until the chain let it go
-                    linked = {r for pair in m.link_pairs for r in pair}
-                    if len(set(self.reached) - linked) >= a.until_reached:
-                        self.stop_reason = f"{len(self.reached)} robots reached the target area"
-                if s is not None and s.t >= a.duration:
-                    self.stop_reason = f"duration {a.duration:g} sim s reached"
-                if self.stop_when is not None and not self.stop_reason:
-                    self.stop_reason = self.stop_when(m) or ""
                 if a.robots_only and m.sim_time > 0:
                     now = time.monotonic()
                     if clock_seen is None or m.sim_time > clock_seen[0]:
@@ -505,6 +494,48 @@ class Swarm:
                 died.append(f"left running: {[c.name for c in left]}")
         wall = time.monotonic() - wall0
         return self.finish(m, wall, died)
+
+    def _on_sample(self, s) -> tuple[list[int], bool]:
+        """The loop functions, on every ground-truth sample (in sample order: in lockstep the world waits for
+        the answer, so the run stops and robots leave at the same sim time whatever the machine does): kills
+        due, the stop rules. Returns the robots that leave the run now, and whether it ends."""
+        a, m = self.a, self.m
+        leave, self.leaving = list(self.leaving), []
+        for rid, t_kill in a.kills:
+            if rid not in self.killed and s.t >= t_kill:
+                self.killed.add(rid)
+                self.kill_times.append((rid, s.t))
+                self.kill_queue.append((rid, s.t))
+                child = self.robot_children.get(rid)
+                leave += [i for i, c in self.robot_children.items() if c is child] if child is not None else [rid]
+        if not self.stop_reason:
+            self.stop_reason = self._stop_rule(s, m)
+        return leave, bool(self.stop_reason)
+
+    def _stop_rule(self, s, m) -> str:
+        a = self.a
+        # a fault run stops at a perimeter of the survivors only: not before its last kill
+        if a.until_formed and len(self.killed) >= len(a.kills):
+            if s.delta >= a.target_ordering:
+                self.held_since = s.t if self.held_since is None else self.held_since
+                if s.t - self.held_since >= a.hold:
+                    return f"perimeter formed (Δ >= {a.target_ordering:g})"
+            else:
+                self.held_since = None
+        reach = self.ring + self.topo.tolerance_r
+        for rid, xy in m.final_positions.items():
+            if rid not in self.reached and math.dist(xy, self.target.center) <= reach:
+                self.reached[rid] = s.t
+        if a.until_reached and len(self.reached) >= a.until_reached:
+            # a robot carried there in a chain has not arrived until the chain let it go (its RobotState's links)
+            linked = {r for rid, links in m.pose_links.items() if links for r in (rid, *links)}
+            if len(set(self.reached) - linked) >= a.until_reached:
+                return f"{len(self.reached)} robots reached the target area"
+        if s.t >= a.duration:
+            return f"duration {a.duration:g} sim s reached"
+        if self.stop_when is not None:
+            return self.stop_when(m) or ""
+        return ""
 
     def _watch_wedged(self, m, killed: set[int]) -> None:
         """A robot process alive but silent (no RobotState for wedged_after sim s): report it by id, and

@@ -14,6 +14,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RobotStatus.msg"
   "msg/WorldStatus.msg"
   "msg/SwarmGroundTruth.msg"
+  "msg/Step.msg"
+  "msg/StepCommand.msg"
+  "msg/SensorFrame.msg"
   "srv/Link.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs
 )

@@ -18,6 +18,7 @@ from collabots_msgs.msg import (
     PheromoneDeposit,
     RobotState,
     RobotStatus,
+    SensorFrame,
     SwarmGroundTruth,
     WorldStatus,
 )
@@ -326,6 +327,39 @@ def cliff_range(rid: int, stamp: Time, drop: float, max_range: float) -> Range:
     c.min_range, c.max_range = 0.0, float(max_range)
     c.range = float(drop)
     return c
+
+
+def sensor_frame(rid: int, period: int, stamp: Time, fresh: int, odom, ranges: np.ndarray | None, angles: np.ndarray,
+                 range_min: float, range_max: float, light: float, ground: bool, cliff: float, cliff_max: float,
+                 links: list[tuple[int, bool, bool, str]]) -> SensorFrame:
+    """Lockstep: one robot's readings of one period (odom = x, y, yaw, vx, vy, wz; links = the answers to its
+    link requests: other, attach, ok, message)."""
+    f = SensorFrame(period=period, robot_id=rid, fresh=fresh, light=float(light), ground=bool(ground),
+                    cliff=float(cliff), cliff_max=float(cliff_max), range_min=float(range_min),
+                    range_max=float(range_max))
+    f.header.stamp, f.header.frame_id = stamp, "world"
+    f.x, f.y, f.yaw, f.vx, f.vy, f.omega = (float(v) for v in odom)
+    if ranges is not None:
+        f.ranges = ranges.astype(np.float32)
+        f.angle_min = float(angles[0])
+        f.angle_increment = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
+    if links:
+        f.link_other = [int(o) for o, _, _, _ in links]
+        f.link_attach = [bool(a) for _, a, _, _ in links]
+        f.link_ok = [bool(ok) for _, _, ok, _ in links]
+        f.link_message = next((msg for _, _, ok, msg in links if not ok), "")[:64]
+    return f
+
+
+def frame_scan(f: SensorFrame) -> LaserScan:
+    """The proximity reading of a lockstep SensorFrame, as the LaserScan the free-running world sends."""
+    s = LaserScan()
+    s.header.stamp, s.header.frame_id = f.header.stamp, f"robot_{f.robot_id}/base_link"
+    s.angle_min, s.angle_increment = f.angle_min, f.angle_increment
+    s.angle_max = f.angle_min + f.angle_increment * max(len(f.ranges) - 1, 0)
+    s.range_min, s.range_max = f.range_min, f.range_max
+    s.ranges = f.ranges
+    return s
 
 
 def ground_truth(stamp: Time, ids: list[int], gt: np.ndarray) -> SwarmGroundTruth:

@@ -46,29 +46,13 @@ from rclpy.subscription_content_filter_options import ContentFilterOptions
 
 from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
+from collabots_ros.wire import MAX_FRAME_ID, sender
 
 # above the largest bounded swarm message (PheromoneDeposit, about 20.6 KB: docs/messages.md)
 MAX_SAMPLE_BYTES = 32 * 1024
-MAX_FRAME_ID = 65  # Header.frame_id is string<=64, plus its NUL
 DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, beyond the one it was called for
 POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples queue until it; a late tick more)
 POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
-
-
-def sender(data: bytes) -> tuple[int, float, float] | None:
-    """(id, x, y) of a serialized swarm message (Header, uint32 id, float64 x, float64 y, ...), or None when
-    the bytes are not plain CDR (XCDR1) of that shape: the full deserialisation then decides."""
-    if len(data) < 24 or data[0] != 0 or data[1] not in (0, 1):
-        return None
-    order = "<" if data[1] == 1 else ">"
-    n = struct.unpack_from(order + "I", data, 12)[0]  # frame_id length, after the stamp (payload offset 8)
-    if n > MAX_FRAME_ID:
-        return None
-    q = (12 + n + 3) & ~3  # payload offset of the uint32 id (4-aligned), after the frame_id's chars
-    p = (q + 4 + 7) & ~7  # x: float64, 8-aligned in XCDR1
-    if len(data) < 4 + p + 16:
-        return None
-    return (struct.unpack_from(order + "I", data, 4 + q)[0], *struct.unpack_from(order + "dd", data, 4 + p))
 
 
 def sender_position(data: bytes) -> tuple[float, float] | None:
@@ -189,6 +173,8 @@ class FanOut:
         self.subscriptions: list = []
         self.taken = 0  # samples taken, whatever their fate
         self.group: Polled | None = None  # polled: the subscriptions' callback group
+        self.inbox = None  # lockstep (collabots_ros.lockstep.Inbox): samples are held until their period
+        self.depth: int | None = None  # lockstep: the history depth of every subscription (none may be lost)
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
              on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
@@ -213,6 +199,8 @@ class FanOut:
         factor = len(self.members) * (POLL_DEPTH_FACTOR if self.group is not None else 1)
         for i, t in enumerate(self.topics):
             qos = deeper(t.qos, factor)
+            if self.depth is not None:
+                qos.depth = self.depth
             if self.group is not None:
                 sub = polled_subscription(self.node, self.group, t.msg_type, t.name, qos, self.event_callbacks)
             else:
@@ -223,10 +211,39 @@ class FanOut:
     def poll(self) -> int:
         """Polled: take every queued sample and hand it to the members; returns how many were taken. Any
         member may call it (at its tick): what has queued since the last call goes to all of them."""
+        if self.inbox is not None:
+            return self.collect()
         members = [m for m in self.members if m.started]
         n = sum(drain(sub, t, members) for t, sub in zip(self.topics, self.subscriptions))
         self.taken += n
         return n
+
+    def collect(self) -> int:
+        """Lockstep: take every queued sample into the inbox (counted, held until its period)."""
+        n = 0
+        for k, (t, sub) in enumerate(zip(self.topics, self.subscriptions)):
+            for _ in range(POLL_MAX):
+                data = take_raw(sub, t.msg_type)
+                if data is None:
+                    break
+                n += 1
+                if len(data) > MAX_SAMPLE_BYTES:
+                    for m in self.members:
+                        m.on_reject("oversized sample")
+                elif not self.inbox.add(k, data):
+                    for m in self.members:
+                        m.on_reject("stamped outside the lockstep periods")
+        self.taken += n
+        return n
+
+    def deliver(self, t_ns: int) -> int:
+        """Lockstep: hand every held sample stamped before t_ns to the members, in the inbox's fixed order."""
+        members = [m for m in self.members if m.started]
+        due = self.inbox.due(t_ns)
+        for h in due:
+            t = self.topics[h.topic]
+            screen(h.data, t.msg_type, t.name, members)
+        return len(due)
 
     def _taker(self, topic: Topic, index: int) -> Callable[[bytes], None]:
         """The callback of self.subscriptions[index], the subscription to `topic`."""

@@ -6,17 +6,22 @@ on /swarm/pose, and keeps a time series. Nothing it computes is ever sent to a r
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from collabots_msgs.msg import (
     PheromoneDeposit,
     RobotState,
+    Step,
+    StepCommand,
     SwarmGroundTruth,
     WorldStatus,
 )
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
@@ -27,7 +32,11 @@ from collabots_ros.metrics.formation import (
 )
 from collabots_ros.neighbourhood import Limits
 from collabots_ros.nodes.convert import deposit_from_msg, deposit_reject_reason, state_reject_reason
+from collabots_ros.lockstep import OBSERVER, Inbox
 from collabots_ros.nodes.guard import CallbackGuard
+from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC, SWARM_DEPTH
+from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
+from collabots_ros.wire import NS, stamp_ns
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
 VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
@@ -81,6 +90,7 @@ class Measurement:
     # for the run's arena picture (collabots_ros.viz.arena): (t, x, y, layer) per robot, links
     trajectories: dict[int, list[tuple[float, float, float, int]]] = field(default_factory=dict)
     link_pairs: list[tuple[int, int]] = field(default_factory=list)
+    pose_links: dict[int, tuple[int, ...]] = field(default_factory=dict)  # robot -> links its RobotState names
     ever_linked: set[tuple[int, int]] = field(default_factory=set)
     last_heard: dict[int, float] = field(default_factory=dict)  # robot -> sim time of its last RobotState
     # every deposit heard, merged once and evaporated on sim time: the union of the robots' tables (pheromone.png)
@@ -158,9 +168,14 @@ class Measurement:
 class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
                  comm_range: float = 1.5, pheromone: PheromoneParams | None = None, n_places: int = 0,
-                 limits: Limits | None = None, **node_kwargs):
+                 limits: Limits | None = None, lockstep: bool = False,
+                 on_sample: Callable[[Sample], tuple[list[int], bool]] | None = None, **node_kwargs):
         """n_places: the robots' topological map's size (deposits naming other places are rejected; 0: any);
-        limits: what a plausible RobotState or deposit is, as the robots check it."""
+        limits: what a plausible RobotState or deposit is, as the robots check it. on_sample: called with every
+        ground-truth sample once it is taken (the launcher's loop functions); returns the robots that leave the
+        run now and whether it ends. lockstep: this node is the world's observer (docs/lockstep.md): it takes
+        each period's ground truth, and the RobotStates and deposits published before it, in their fixed order,
+        then answers the world with on_sample's verdict."""
         super().__init__("measure", **node_kwargs)
         self.comm_range = comm_range
         self.n_places = n_places if n_places > 0 else 2**32
@@ -172,15 +187,78 @@ class MeasureNode(Node):
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)
         self.bodies: set[int] = set()  # robot ids the world has bodies for: anything else is not a robot
-        self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), 10)
+        self.on_sample = on_sample
+        self.lockstep = lockstep
         self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
-        self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose),
-                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit),
-                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        if lockstep:
+            group = Polled()
+            deep = QoSProfile(depth=SWARM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+            self.truth_sub = polled_subscription(self, group, SwarmGroundTruth, "/world/ground_truth",
+                                                 QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+            self.swarm_subs = [polled_subscription(self, group, RobotState, "/swarm/pose", deep),
+                               polled_subscription(self, group, PheromoneDeposit, "/swarm/pheromone", deep)]
+            self.inbox: Inbox | None = None
+            self.truth: list[bytes] = []
+            self.answer = self.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+            self.create_subscription(Step, STEP_TOPIC, g(self._on_step, "step"), STEP_QOS)
+            self.next_period = 0
+            self.gaps = 0
+        else:
+            self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), 10)
+            self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose),
+                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit),
+                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
         self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
         self.v_pub = self.create_publisher(Float64, VELOCITY_TOPIC, 10)
+
+    # --- lockstep: the world's observer ------------------------------------------------------------
+    def _on_step(self, m: Step) -> None:
+        if m.announce:
+            if (self.truth_sub.get_publisher_count() >= 1
+                    and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
+                self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.READY))
+            return
+        if m.stop or not m.observe or m.period < self.next_period:
+            return
+        k, t_ns = int(m.period), m.header.stamp.sec * NS + m.header.stamp.nanosec
+        self.next_period = k + 1
+        if self.inbox is None:
+            self.inbox = Inbox(max(t_ns // max(k, 1), 1))
+        deadline = time.monotonic() + 10.0
+        truth = None
+        totals = [(s, 0, d) for s, d in zip(m.states_sent, m.deposits_sent)]
+        while time.monotonic() < deadline:
+            truth = truth or self._take_truth(t_ns)
+            for topic, sub, msg_type in ((0, self.swarm_subs[0], RobotState), (2, self.swarm_subs[1], PheromoneDeposit)):
+                while (data := take_raw(sub, msg_type)) is not None:
+                    self.inbox.add(topic, data)
+            if truth is not None and not self.inbox.missing(list(m.robot_ids), totals):
+                break
+            time.sleep(0.0002)
+        else:
+            self.gaps += 1
+            self.get_logger().warning(f"lockstep period {k}: went on without all of its inputs")
+        for h in self.inbox.due(t_ns):
+            msg_type = RobotState if h.topic == 0 else PheromoneDeposit
+            try:
+                msg = deserialize_message(h.data, msg_type)
+            except Exception:  # noqa: BLE001 - a malformed sample
+                self._reject("malformed sample")
+                continue
+            (self._on_pose if h.topic == 0 else self._on_deposit)(msg)
+        remove, stop = [], False
+        if truth is not None:
+            remove, stop = self._on_truth(truth) or ([], False)
+        self.answer.publish(StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,
+                                        remove_ids=[int(r) for r in remove], stop=bool(stop)))
+
+    def _take_truth(self, t_ns: int) -> SwarmGroundTruth | None:
+        while (data := take_raw(self.truth_sub, SwarmGroundTruth)) is not None:
+            if stamp_ns(data) == t_ns:
+                return deserialize_message(data, SwarmGroundTruth)
+        return None
 
     def _reject(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
@@ -204,19 +282,23 @@ class MeasureNode(Node):
         if s is not None:
             self.delta_pub.publish(Float64(data=float(s.delta)))
             self.v_pub.publish(Float64(data=float(s.v_norm)))
+            if self.on_sample is not None:
+                return self.on_sample(s)
+        return None
 
     def _on_deposit(self, msg: PheromoneDeposit) -> None:
         if reason := deposit_reject_reason(msg, self.n_places, self.limits):
             self._reject(reason)
             return
-        self.m.evaporate_to(self.m.sim_time)
+        self.m.evaporate_to(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)  # the deposit's own time
         self.m.pheromone.merge(deposit_from_msg(msg))  # once per deposit_id; invalid ones are counted, not used
 
     def _on_status(self, msg: WorldStatus) -> None:
         if not (math.isfinite(msg.sim_time) and 0.0 <= msg.sim_time < 1e9 and len(msg.links_a) == len(msg.links_b)):
             self._reject("implausible world status")
             return
-        self.m.evaporate_to(msg.sim_time)
+        if not self.lockstep:  # lockstep: deposits evaporate on their own stamps only (a fixed order)
+            self.m.evaporate_to(msg.sim_time)
         self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
         self.m.link_pairs = sorted((min(a, b), max(a, b)) for a, b in zip(msg.links_a, msg.links_b))
@@ -230,10 +312,11 @@ class MeasureNode(Node):
             return
         self.m.heard_from(msg.robot_id, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         self.m.layers[msg.robot_id] = msg.layer
+        self.m.pose_links[msg.robot_id] = tuple(int(i) for i in msg.links)
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)
-            if self.m.first_on_target is None:
-                self.m.first_on_target = self.m.sim_time
+            if self.m.first_on_target is None:  # dated by the state's stamp, not by when it arrived
+                self.m.first_on_target = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if msg.target_known:
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             # by itself: its own ground sensor found the area (now or earlier, e.g. a finder whose

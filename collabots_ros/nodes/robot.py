@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import rclpy
 import rclpy.executors
-from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus, SensorFrame, StepCommand
 from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -63,6 +63,7 @@ from collabots_ros.node_params import (
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 from collabots_ros.nodes.guard import CallbackGuard
+from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
@@ -75,6 +76,9 @@ POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+# lockstep: every RobotState counts (a receiver waits for all of them), so the pose stream is reliable too
+LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 # what `ros2 param set` changes on a running robot (validated in _on_set_parameters); the rest is read-only
 RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
@@ -93,6 +97,12 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("qos_event_warnings", False, None, None,
               "rclpy's default QoS-event handlers (warnings on incompatible QoS or type) on this robot's topics; "
               "false: none, as each is an entity every executor pass visits (docs/scaling.md)"),
+    ParamSpec("lockstep", True, None, None,
+              "tick on the world's /world/step (lockstep: the same seed gives the same run whatever the load; "
+              "docs/lockstep.md); false: free-running on sim-time timers (the world's lockstep must say the same)"),
+    ParamSpec("lockstep_wait", 10.0, 0.1, 3600.0,
+              "wall s a lockstep period waits for its sensor frame and its neighbours' messages before it goes "
+              "on without them (counted and logged: the run is then no longer exact)"),
     ParamSpec("assembly", True, None, None,
               "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
@@ -130,13 +140,21 @@ _BEHAVIOUR_NAMES = {s.name for s in _BEHAVIOUR}
 
 
 class RobotNode(Node):
-    def __init__(self, fanout: FanOut | None = None, **node_kwargs) -> None:
+    def __init__(self, fanout: FanOut | None = None, driver: LockstepDriver | None = None, **node_kwargs) -> None:
         """fanout: the swarm subscriptions shared by the robot nodes of this process (collabots_ros.nodes.
-        filtered; None: this node's own). Content-filtered subscriptions (content_filter true) are per node."""
+        filtered; None: this node's own). Content-filtered subscriptions (content_filter true) are per node.
+        driver: lockstep, the process's LockstepDriver (None: this node's own)."""
         super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)], **node_kwargs)
         p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
         self.values = p
         self.robot_id = int(p["robot_id"])
+        self.lockstep = bool(p["lockstep"])
+        if self.lockstep and (bool(p["content_filter"]) or not bool(p["poll_inputs"])):
+            raise ParameterError("lockstep needs content_filter false and poll_inputs true (docs/lockstep.md)")
+        self.lock_t: float | None = None  # lockstep: sim time of the period being computed
+        self.sent = [0, 0, 0]  # RobotStates, Chirps, PheromoneDeposits published (lockstep's running totals)
+        if self.lockstep:  # no /clock: the period's time comes with the world's Step
+            self.set_parameters([Parameter("use_sim_time", value=False)])
         self.behaviour = dataclass_from(BehaviourParams, p)
         self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
         self.use_filter = bool(p["content_filter"])
@@ -189,9 +207,13 @@ class RobotNode(Node):
         poll = bool(p["poll_inputs"])
         self.polled = Polled() if poll else None  # None: every sample wakes the executor
         self.sensors: list[Latest] = []
-        for msg_type, topic, cb in ((Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
-                                    (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
-                                    (Bool, "ground", self._on_ground)):
+        # lockstep: one SensorFrame per period instead of the five sensor topics
+        self.frames = (FrameReader(polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, sub_events))
+                       if self.lockstep else None)
+        for msg_type, topic, cb in (() if self.lockstep else (
+                (Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
+                (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
+                (Bool, "ground", self._on_ground))):
             if self.polled is not None:
                 sub = polled_subscription(self, self.polled, msg_type, topic, qos_profile_sensor_data, sub_events)
                 self.sensors.append(Latest(sub, msg_type, g(cb), self.hood.reject))
@@ -202,12 +224,12 @@ class RobotNode(Node):
             return self.create_publisher(msg_type, topic, qos, event_callbacks=pub_events)
         self.cmd_pub = publisher(Twist, "cmd_vel", 10)
         self.status_pub = publisher(RobotStatus, "status", 10)
-        self.pose_pub = publisher(RobotState, SWARM_POSE, POSE_QOS)
+        self.pose_pub = publisher(RobotState, SWARM_POSE, LOCKSTEP_POSE_QOS if self.lockstep else POSE_QOS)
         self.chirp_pub = publisher(Chirp, SWARM_CHIRP, EVENT_QOS)
         self.deposit_pub = publisher(PheromoneDeposit, SWARM_PHEROMONE, EVENT_QOS)
         # the neighbour filter (collabots_ros.nodes.filtered): nothing is heard before the first odometry
         # gives the box its centre
-        topics = [Topic(RobotState, SWARM_POSE, g(self._on_state), POSE_QOS),
+        topics = [Topic(RobotState, SWARM_POSE, g(self._on_state), LOCKSTEP_POSE_QOS if self.lockstep else POSE_QOS),
                   Topic(Chirp, SWARM_CHIRP, g(self._on_chirp), EVENT_QOS),
                   Topic(PheromoneDeposit, SWARM_PHEROMONE, g(self._on_deposit), EVENT_QOS)]
         if self.use_filter:
@@ -235,9 +257,15 @@ class RobotNode(Node):
         self.last_tick = math.nan  # sim time of the last control tick
         self.timers_made_at = math.nan  # sim time the timers were last made at
         self.stalled = 0  # wall ticks in a row that saw sim time run on without a control tick
-        self._make_timers()
-        # a wall-clock (steady) tick: the timer watchdog, and the sensors' reading while sim time stands at 0
-        self.wall_timer = self.create_timer(WALL_PERIOD, g(self._wall_tick), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.lockstep:  # the world's Step is the only timer: the driver ticks this node
+            self.due = {"status": 0.0, "evaporate": float(p["evaporation_period"])}
+            self.driver = driver or LockstepDriver(self.control_period, float(p["lockstep_wait"]))
+            self.driver.join(self, self.swarm.fanout)
+        else:
+            self._make_timers()
+            # a wall-clock (steady) tick: the timer watchdog, and the sensors' reading while sim time stands at 0
+            self.wall_timer = self.create_timer(WALL_PERIOD, g(self._wall_tick),
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(
             g(self._on_set_parameters, default=SetParametersResult(successful=False, reason="internal error")))
         self.get_logger().info(f"robot {self.robot_id} up: comm_range {self.box.comm_range} m, "
@@ -324,7 +352,17 @@ class RobotNode(Node):
 
     # --- neighbours ----------------------------------------------------------------------------
     def _now(self) -> float:
+        if self.lock_t is not None:
+            return self.lock_t
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self):
+        return convert.to_time(self.lock_t) if self.lock_t is not None else self.get_clock().now().to_msg()
+
+    def _send(self, kind: int, msg) -> None:
+        """Sign and publish a swarm message (0 RobotState, 1 Chirp, 2 PheromoneDeposit), counted for lockstep."""
+        (self.pose_pub, self.chirp_pub, self.deposit_pub)[kind].publish(convert.sign(self.swarm_key, msg))
+        self.sent[kind] += 1
 
     def _heard(self, sender: int, reason: str | None, x: float, y: float, now: float, state: bool = False) -> bool:
         """Counts the message: rejected (why), out of range, or delivered (True). Only a RobotState makes
@@ -364,8 +402,8 @@ class RobotNode(Node):
                 relay = self.stigmergy.heard(dep, list(m.path), int(m.relay_hops))
                 if relay is not None:  # passed on with the hop count, to the own neighbours only
                     out = convert.deposit_msg(self.robot_id, *convert.odom_xy(self.odom), relay, list(m.path),
-                                              self.get_clock().now().to_msg(), relay_hops=int(m.relay_hops) + 1)
-                    self.deposit_pub.publish(convert.sign(self.swarm_key, out))
+                                              self._stamp(), relay_hops=int(m.relay_hops) + 1)
+                    self._send(2, out)
 
     # --- control -------------------------------------------------------------------------------
     def _take_sensors(self) -> None:
@@ -380,11 +418,67 @@ class RobotNode(Node):
                 self.swarm.poll()
 
     def _control(self) -> None:
+        """Free-running: the sim-time control timer."""
         self._take_inputs()
-        now = self._now()
+        action = self._decide(self._now())
+        if action is None:
+            return
+        self.cmd_pub.publish(convert.twist(action.v, action.omega))
+        if self.assembly is not None:
+            for other, attach in self.assembly.link_requests:
+                self._request_link(int(other), bool(attach))
+
+    # --- lockstep (collabots_ros/nodes/lockstep.py drives these) --------------------------------
+    def lockstep_frame(self, f: SensorFrame | None, t: float) -> None:
+        """The period's sensors (None: the frame did not come; the last readings stand)."""
+        self.lock_t = t
+        if f is None:
+            return
+        stamp = convert.to_time(t)
+        self.odom = convert.odometry(self.robot_id, stamp, f.x, f.y, f.yaw, f.vx, f.vy, f.omega)
+        if f.fresh & SensorFrame.PROXIMITY:
+            self.scan = convert.frame_scan(f)
+        if f.fresh & SensorFrame.LIGHT:
+            self.light = f.light if math.isfinite(f.light) else 0.0
+        if f.fresh & SensorFrame.GROUND:
+            self.on_target = bool(f.ground)
+            self.cliff = float(f.cliff) if math.isfinite(f.cliff) and f.cliff >= 0.0 else math.nan
+        x, y = f.x, f.y
+        if math.isfinite(x) and math.isfinite(y):
+            self.swarm.update(x, y)
+        if self.assembly is not None:
+            for other, attach, ok in zip(f.link_other, f.link_attach, f.link_ok):
+                self.assembly.link_result(int(other), bool(attach), bool(ok))
+                self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
+                                       f"{'ok' if ok else f.link_message or 'refused'}")
+
+    def lockstep_tick(self, k: int, t: float) -> StepCommand:
+        """Period k: decide, say what neighbours must hear, and answer the world."""
+        self.lock_t = t
+        action = self._decide(t)
+        cmd = StepCommand(robot_id=self.robot_id, period=k, phase=StepCommand.COMMAND)
+        if action is not None:
+            cmd.v, cmd.omega = float(action.v), float(action.omega)
+            if self.assembly is not None:
+                reqs = [(int(o), bool(a)) for o, a in self.assembly.link_requests][:16]
+                cmd.link_other = [o for o, _ in reqs]
+                cmd.link_attach = [a for _, a in reqs]
+                cmd.link_hinge = [bool(self.assembly.hinged)] * len(reqs)
+        if t + 1e-9 >= self.due["evaporate"]:
+            self.due["evaporate"] += self.periods[self.pheromone.evaporate]
+            self.pheromone.evaporate()
+        if t + 1e-9 >= self.due["status"]:
+            self.due["status"] += self.periods[self._publish_status]
+            self._publish_status()
+        cmd.states_sent, cmd.chirps_sent, cmd.deposits_sent = self.sent
+        return cmd
+
+    def _decide(self, now: float):
+        """One control period at sim time `now`, inputs taken: the controller's Action (None before the
+        first odometry), with the deposits, chirps and RobotState it makes published."""
         self.last_tick = now
         if self.odom is None:
-            return
+            return None
         drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)
         chirps, self.chirps = self.chirps, []
         action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
@@ -399,22 +493,19 @@ class RobotNode(Node):
         if self.assembly is not None:
             if line := self.phase_log.assembly(self.assembly, x, y, now):
                 log.info(line)
-            for other, attach in self.assembly.link_requests:
-                self._request_link(int(other), bool(attach))
         # a robot on the ring has reached the target area as much as one on the disc: both lay the trail
         laid = self.trail.visit(x, y, action.state.on_target or self.controller.memory.on_ring)
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._stamp()
         if laid is not None:
-            self.deposit_pub.publish(convert.sign(self.swarm_key, convert.deposit_msg(self.robot_id, x, y, laid.deposit,
-                                                                                      laid.path, stamp)))
+            self._send(2, convert.deposit_msg(self.robot_id, x, y, laid.deposit, laid.path, stamp))
             log.info(f"deposited pheromone on a {len(laid.path) - 1}-hop trail to the target")
-        self.cmd_pub.publish(convert.twist(action.v, action.omega))
         for c in action.chirps:
-            self.chirp_pub.publish(convert.sign(self.swarm_key, convert.chirp_msg(self.robot_id, x, y, c, stamp)))
-        if self.state_in_tick and now + 1e-9 >= self.state_due:
+            self._send(1, convert.chirp_msg(self.robot_id, x, y, c, stamp))
+        if (self.state_in_tick or self.lockstep) and now + 1e-9 >= self.state_due:
             # the next due time advances by whole periods from the last (no drift, no burst after a stall)
             self.state_due = max(self.state_due + self.state_period, now + self.state_period - self.control_period / 2)
             self._publish_state()
+        return action
 
     def _request_link(self, other: int, attach: bool) -> None:
         """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
@@ -437,12 +528,11 @@ class RobotNode(Node):
 
     def _publish_state(self) -> None:
         if self.odom is not None:
-            self.pose_pub.publish(convert.sign(self.swarm_key, convert.robot_state(
-                self.robot_id, self.odom, self.light, self.last_action, self.on_target)))
+            self._send(0, convert.robot_state(self.robot_id, self.odom, self.light, self.last_action, self.on_target))
 
     def _publish_status(self) -> None:
         self.status_pub.publish(convert.robot_status(self.robot_id, self.hood, self.box.updates, self._now(),
-                                                     self.get_clock().now().to_msg()))
+                                                     self._stamp()))
 
     def summary(self) -> str:
         h = self.hood
@@ -450,8 +540,9 @@ class RobotNode(Node):
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
                 f"callback errors {self.guard.total}, "
                 f"rejected {h.rejected} ({reasons}), chirps held back unbacked {self.controller.relay.unbacked}, "
-                f"filter updates {self.box.updates}, timers made anew {self.timers_made - 1}, "
-                f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
+                f"filter updates {self.box.updates}, timers made anew {max(self.timers_made - 1, 0)}, "
+                + (f"lockstep periods short of inputs {self.driver.gaps}, " if self.lockstep else "")
+                + f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
                 f"{self.pheromone.merged}, duplicates {self.pheromone.duplicates}, rejected {self.pheromone.rejected}")
 
 
@@ -490,9 +581,11 @@ def _run(args: list[str] | None) -> int:
         else:
             own = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
             fanout = FanOut()  # one set of swarm subscriptions for the whole group
+            driver = None  # lockstep: one driver for the group, made by the first node
             for i in ids:
                 cli = ["--ros-args", *own, "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}"]
-                nodes.append(RobotNode(fanout=fanout, cli_args=cli, use_global_arguments=False))
+                nodes.append(RobotNode(fanout=fanout, driver=driver, cli_args=cli, use_global_arguments=False))
+                driver = nodes[-1].driver if nodes[-1].lockstep else None
         for n in nodes:
             executor.add_node(n)
         executor.spin()

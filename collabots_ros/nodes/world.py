@@ -17,7 +17,7 @@ import time
 import numpy as np
 import rclpy
 import rclpy.executors
-from collabots_msgs.msg import SwarmGroundTruth, WorldStatus
+from collabots_msgs.msg import SensorFrame, Step, StepCommand, SwarmGroundTruth, WorldStatus
 from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -30,6 +30,7 @@ from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.config_paths import find_scenario
+from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
 from collabots_ros.node_params import (
     ParameterError,
     ParamSpec,
@@ -40,6 +41,7 @@ from collabots_ros.node_params import (
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.nodes.guard import CallbackGuard
+from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
 from collabots_ros.nodes.shutdown import quiet_main, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
@@ -63,7 +65,17 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("ground_truth_rate", 5.0, 0.1, 200.0, "Hz (sim); /world/ground_truth for the measurement"),
     ParamSpec("status_rate", 1.0, 0.1, 50.0, "Hz (sim); /world/status"),
     ParamSpec("wait_for_robots", 0.0, 0.0, 600.0,
-              "wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
+              "free-running: wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
+    ParamSpec("lockstep", True, None, None,
+              "advance one control period only when every live robot has answered it (docs/lockstep.md): the same "
+              "seed gives the same run whatever the load; false: free-running (robots on sim-time timers)"),
+    ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz (sim); lockstep: periods per sim second (the robots' control_rate)"),
+    ParamSpec("observers", 0, 0, 8,
+              "lockstep: observers (the launcher's measurement) that answer every period with ground truth too"),
+    ParamSpec("lockstep_timeout", 60.0, 1.0, 3600.0,
+              "lockstep: wall s without an answer from a live robot after which the run ends with an error naming it"),
+    ParamSpec("start_timeout", 120.0, 1.0, 3600.0,
+              "lockstep: wall s for every robot to be ready before the first period (else: an error naming them)"),
 ]
 WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_PARAMS)
 # the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
@@ -71,6 +83,10 @@ PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="b
 
 SENSOR_QOS = qos_profile_sensor_data
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+class LockstepError(Exception):
+    """A robot that stopped answering (or never got ready): the run cannot go on exactly."""
 
 
 class Every:
@@ -115,18 +131,31 @@ class WorldNode(Node):
         # a command or link request that makes a callback fail is dropped and counted; the world goes on
         self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
         g = self.guard.wrap
+        self.lockstep = bool(p["lockstep"])
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.status_pub = self.create_publisher(WorldStatus, "/world/status", 10)
         self.truth_pub = self.create_publisher(SwarmGroundTruth, "/world/ground_truth", 10)
         self.pubs: dict[int, tuple] = {}
+        self.frame_pubs: dict[int, object] = {}  # lockstep: one SensorFrame per robot and period
         for rid in self.ids:
             ns = f"/robot_{rid}"
+            if self.lockstep:
+                self.frame_pubs[rid] = self.create_publisher(SensorFrame, f"{ns}/sensors", FRAME_QOS)
+                continue
             self.pubs[rid] = (self.create_publisher(Odometry, f"{ns}/odom", SENSOR_QOS),
                               self.create_publisher(LaserScan, f"{ns}/proximity", SENSOR_QOS),
                               self.create_publisher(Illuminance, f"{ns}/light", SENSOR_QOS),
                               self.create_publisher(Bool, f"{ns}/ground", SENSOR_QOS),
                               self.create_publisher(Range, f"{ns}/cliff", SENSOR_QOS))
             self.create_subscription(Twist, f"{ns}/cmd_vel", g(self._cmd_cb(rid), "cmd_vel"), 10)
+        if self.lockstep:
+            self.cond = threading.Condition(self.lock)
+            self.step_pub = self.create_publisher(Step, STEP_TOPIC, STEP_QOS)
+            self.create_subscription(StepCommand, COMMAND_TOPIC, g(self._on_step_command, "step_command"), COMMAND_QOS)
+            self.hello: dict[int, int] = {}  # robot -> process id
+            self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
+            self.barrier: Barrier | None = None
+            self.last_answer = time.monotonic()
         self.create_service(Link, "/world/link", g(self._on_link, default=Link.Response(success=False,
                                                                                     message="request failed")))
         self.sched = {k: Every(p[f"{k}_rate"]) for k in ("odom", "proximity", "light", "ground",
@@ -148,6 +177,26 @@ class WorldNode(Node):
                 self.rtf_target = float(q.value)  # run() re-anchors its pacing on the change
                 self.get_logger().info(f"real_time_factor set to {self.rtf_target}")
         return SetParametersResult(successful=True)
+
+    def _on_step_command(self, m: StepCommand) -> None:
+        with self.cond:
+            if m.phase == StepCommand.HELLO and m.robot_id in self.world.robot_ids:
+                self.hello[int(m.robot_id)] = int(m.process_id)
+            elif m.phase == StepCommand.READY and (m.robot_id in self.hello or m.robot_id == OBSERVER):
+                self.ready.add(int(m.robot_id))
+            elif m.phase == StepCommand.COMMAND and self.barrier is not None:
+                v, w = float(m.v), float(m.omega)
+                if not (math.isfinite(v) and math.isfinite(w)):
+                    self.rejected_cmds += 1
+                    v = w = 0.0
+                links = [(int(o), bool(a), bool(h)) for o, a, h in zip(m.link_other, m.link_attach, m.link_hinge)]
+                cmd = Command(int(m.robot_id), v, w, (int(m.states_sent), int(m.chirps_sent), int(m.deposits_sent)),
+                              links)
+                if self.barrier.offer(int(m.period), int(m.robot_id), cmd, list(m.remove_ids), bool(m.stop)):
+                    self.last_answer = time.monotonic()
+                    self.cond.notify_all()
+            else:
+                return
 
     def _cmd_cb(self, rid: int):
         def cb(msg: Twist) -> None:
@@ -226,8 +275,148 @@ class WorldNode(Node):
             time.sleep(0.1)
         self.get_logger().info(f"starting the clock with {len(heard)}/{len(self.ids)} robots up")
 
+    # --- lockstep (docs/lockstep.md) -------------------------------------------------------------
+    def publish_frames(self, t: float, k: int, ids: list[int], links: dict[int, list]) -> bool:
+        """Every sensor due at t, one SensorFrame per live robot; ground truth if due. True when the status is."""
+        w, stamp = self.world, to_time(t)
+        due = {kind: s(t) for kind, s in self.sched.items()}
+        if ids:
+            if due["odom"] or not hasattr(self, "_odom"):
+                self._odom = {rid: row for rid, row in zip(ids, w.odometry_many(ids, self.rng))}
+            scans = w.proximity_many(ids, self.rng) if due["proximity"] else None
+            lights = w.light_many(ids, self.rng) if due["light"] else None
+            grounds = w.ground_many(ids) if due["ground"] else None
+            drops = w.cliff_many(ids) if due["ground"] else None
+        fresh = ((SensorFrame.ODOM if due["odom"] else 0) | (SensorFrame.PROXIMITY if due["proximity"] else 0)
+                 | (SensorFrame.LIGHT if due["light"] else 0) | (SensorFrame.GROUND if due["ground"] else 0))
+        r, pr = w.params.robot_radius, w.params
+        for j, rid in enumerate(ids):
+            odom = self._odom.get(rid)
+            if odom is None:  # joined after the last odometry reading
+                odom = self._odom[rid] = w.odometry_many([rid], self.rng)[0]
+            self.frame_pubs[rid].publish(convert.sensor_frame(
+                rid, k, stamp, fresh, odom, scans[j] + r + RAY_OFFSET if scans is not None else None, w.ray_angles,
+                r, r + RAY_OFFSET + pr.proximity_range, lights[j] if lights is not None else 0.0,
+                bool(grounds[j]) if grounds is not None else False, drops[j] if drops is not None else pr.cliff_range,
+                pr.cliff_range, links.pop(rid, [])))
+        if due["ground_truth"]:
+            self.truth_pub.publish(convert.ground_truth(stamp, w.robot_ids, w.ground_truth_all()))
+        self._truth_due = due["ground_truth"]
+        return due["status"]
+
+    def _step_msg(self, k: int, t: float, **kw) -> Step:
+        m = Step(period=k, **kw)
+        m.header.stamp, m.header.frame_id = to_time(t), "world"
+        return m
+
+    def lockstep_start(self, timeout: float, observers: int) -> None:
+        """Announce until every robot (and observer) is ready; LockstepError naming the others at the timeout."""
+        end = time.monotonic() + timeout
+        next_log = time.monotonic() + 5.0
+        ids = list(self.ids)
+        while rclpy.ok():
+            with self.lock:
+                procs = len(set(self.hello.values())) if len(self.hello) >= len(ids) else 0
+                ready = set(self.ready)
+            if all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1):
+                break
+            # the frames of the announce make each robot's frame reader match; nothing in them is used
+            self.publish_frames(0.0, ANNOUNCE, ids, {})
+            self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids))
+            now = time.monotonic()
+            if now >= end:
+                raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "
+                                    f"({len(self.hello)}/{len(ids)} said hello)")
+            if now >= next_log:
+                next_log += 5.0
+                self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
+                                       f"{len(ready & set(ids))} ready")
+            time.sleep(0.1)
+        time.sleep(0.3)  # the last matches (each side of a writer-reader pair learns of the other on its own)
+        self.get_logger().info(f"lockstep: {len(ids)} robots in {len(set(self.hello.values()))} processes ready")
+
+    def run_lockstep(self) -> None:
+        w, p = self.world, self.p
+        steps = max(1, round(1.0 / float(p["control_rate"]) / w.params.time_step))
+        period = steps * w.params.time_step
+        observers = int(p["observers"])
+        self.lockstep_start(float(p["start_timeout"]), observers)
+        self.rng = np.random.default_rng(int(p["seed"]))  # the announce drew noise: start from the seed again
+        for sched in self.sched.values():
+            sched.due = 0.0
+        timeout, duration = float(p["lockstep_timeout"]), float(p["duration"])
+        with self.lock:
+            self.barrier = b = Barrier(list(self.ids), observers=observers)
+        links: dict[int, list] = {}
+        wall0 = last_wall = time.monotonic()
+        last_sim = 0.0
+        rtf_target, anchor_wall, anchor_sim = self.rtf_target, wall0, 0.0
+        k = 0
+        while rclpy.ok():
+            t = k * period
+            with self.lock:
+                status_due = self.publish_frames(t, k, list(b.live), links)
+                self.clock_pub.publish(Clock(clock=to_time(t)))
+                end = b.stop or (duration and t >= duration - 1e-9)
+                b.observer_due = bool(observers and self._truth_due and not end)
+                step = self._step_msg(k, t, stop=bool(end), observe=b.observer_due, robot_ids=list(b.live))
+                totals = b.totals()
+                step.states_sent = [c[0] for c in totals]
+                step.chirps_sent = [c[1] for c in totals]
+                step.deposits_sent = [c[2] for c in totals]
+                self.last_answer = time.monotonic()
+            self.step_pub.publish(step)
+            if status_due:
+                now = time.monotonic()
+                rtf = (t - last_sim) / max(now - last_wall, 1e-9)
+                last_wall, last_sim = now, t
+                self.publish_status(t, now - wall0, rtf, len(b.live))
+                self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots live {len(b.live)}")
+            if end:
+                self.get_logger().info(f"lockstep: the run ends at period {k} (sim {t:.1f} s)"
+                                       + (" at the observer's request" if b.stop else ""))
+                time.sleep(0.2)
+                return
+            with self.cond:
+                while not b.complete() and rclpy.ok():
+                    self.cond.wait(0.05)
+                    if time.monotonic() - self.last_answer > timeout:
+                        raise LockstepError(f"robots {b.waiting_for()} did not answer period {k} (sim {t:.1f} s) "
+                                            f"within {timeout:g} wall s")
+                commands = b.close()
+                for c in commands:  # in robot id order
+                    w.set_command(c.robot_id, c.v, c.omega)
+                for c in commands:
+                    for other, attach, hinge in c.links:
+                        links.setdefault(c.robot_id, []).append((other, attach, *self._link(c.robot_id, other,
+                                                                                           attach, hinge)))
+                w.step(steps)
+                t = w.sim_time
+                for gate in w.gates:
+                    if gate.update(t):
+                        self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
+            k += 1
+            if self.rtf_target != rtf_target:
+                rtf_target, anchor_wall, anchor_sim = self.rtf_target, time.monotonic(), t
+            if rtf_target > 0:
+                lag = (anchor_wall + (t - anchor_sim) / rtf_target) - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+
+    def _link(self, a: int, b: int, attach: bool, hinge: bool) -> tuple[bool, str]:
+        if attach:
+            ok, msg = self.world.attach(a, b, hinge=hinge)
+        else:
+            ok = self.world.detach(a, b)
+            msg = f"robots {a} and {b} released" if ok else f"robots {a} and {b} were not linked"
+        self.get_logger().info(f"link request {a}-{b} attach={attach} hinge={hinge}: {msg}")
+        return ok, msg
+
     # --- the loop --------------------------------------------------------------------------------
     def run(self) -> None:
+        if self.lockstep:
+            self.run_lockstep()
+            return
         w = self.world
         self.wait_for_robots(float(self.p["wait_for_robots"]))
         tick = 1.0 / float(self.p["tick_rate"])
@@ -298,6 +487,9 @@ def _run(args: list[str] | None) -> int:
     except ParameterError as e:
         print(f"world: {e}", file=sys.stderr)
         return 2
+    except LockstepError as e:
+        print(f"world: lockstep: {e}", file=sys.stderr, flush=True)
+        return 3
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

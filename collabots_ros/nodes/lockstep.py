@@ -1,0 +1,162 @@
+"""A robot process's side of lockstep (docs/lockstep.md): it ticks its robot nodes on the world's Step.
+
+One per process, whatever the number of robot nodes in it: one subscription to /world/step, one publisher of
+/world/step_command, and the process's shared swarm subscriptions (FanOut) holding every sample in an Inbox
+until its period. On Step k the driver
+1. takes each of its nodes' SensorFrame for period k (the world published them before the Step),
+2. waits until the inbox holds every swarm message the Step says was published before k (a wall-clock
+   bound, `lockstep_wait`: past it the period goes on without them, counted and logged, never a hang),
+3. applies the frames, hands the held samples stamped before k to the nodes in their fixed order, ticks the
+   nodes in robot-id order and publishes their answers.
+Before the first period the world announces itself; the nodes say HELLO (with their process), then READY
+once every subscription a period needs has matched its publishers.
+"""
+from __future__ import annotations
+
+import os
+import socket
+import time
+import zlib
+
+from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from collabots_ros.lockstep import ANNOUNCE, Inbox
+from collabots_ros.nodes.polled import take_raw
+from collabots_ros.wire import NS
+
+STEP_TOPIC, COMMAND_TOPIC = "/world/step", "/world/step_command"
+STEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST)
+COMMAND_QOS = QoSProfile(depth=4096, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+FRAME_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+SWARM_DEPTH = 8192  # lockstep: a swarm subscription's history; a period's samples from every robot must fit
+POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
+
+
+def process_id() -> int:
+    """Which process this is, across hosts (the nodes of one process share its swarm readers)."""
+    return zlib.crc32(socket.gethostname().encode()) << 32 | os.getpid()
+
+
+class FrameReader:
+    """A robot node's SensorFrame subscription (polled): the frame of a given period."""
+
+    def __init__(self, sub) -> None:
+        self.sub = sub
+        self.latest: SensorFrame | None = None
+        self.seen_any = False
+
+    def take(self, period: int | None) -> SensorFrame | None:
+        """The frame of `period` if it has arrived (older ones are dropped); period None: any (announce)."""
+        while True:
+            data = take_raw(self.sub, SensorFrame)
+            if data is None:
+                break
+            try:
+                f = deserialize_message(data, SensorFrame)
+            except Exception:  # noqa: BLE001 - not a frame the world sent
+                continue
+            self.seen_any = True
+            if f.period != ANNOUNCE and (period is None or f.period >= period):
+                self.latest = f
+        f = self.latest
+        return f if f is not None and (period is None or f.period == period) else None
+
+
+class LockstepDriver:
+    """Ticks the robot nodes of this process on /world/step; see the module docstring."""
+
+    def __init__(self, period: float, wait: float) -> None:
+        self.period, self.wait = period, wait
+        self.members: list = []  # RobotNodes, ascending robot id
+        self.node = None
+        self.fanout = None
+        self.next_period = 0
+        self.started = False  # the first period has come
+        self.stopped = False
+        self.gaps = 0  # periods that went on without every input (past `wait`)
+        self.pid = process_id()
+
+    def join(self, node, fanout) -> None:
+        """A robot node of this process (the first one holds the driver's subscription and publisher)."""
+        if self.node is None:
+            self.node, self.fanout = node, fanout
+            fanout.inbox = Inbox(round(self.period * NS))
+            fanout.depth = SWARM_DEPTH
+            self.pub = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+            node.create_subscription(Step, STEP_TOPIC, node.guard.wrap(self._on_step, "step"), STEP_QOS)
+        self.members.append(node)
+        self.members.sort(key=lambda n: n.robot_id)
+
+    # --- before the first period ---------------------------------------------------------------
+    def _announce(self, m: Step) -> None:
+        self.fanout.subscribe()
+        ids = set(m.robot_ids)
+        for n in self.members:
+            if n.robot_id not in ids:
+                continue
+            self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
+            if m.robot_processes and self.ready(n, len(ids), int(m.robot_processes)):
+                self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY,
+                                             process_id=self.pid))
+
+    def ready(self, n, robots: int, processes: int) -> bool:
+        """Node n can take part: its frames arrive, the process's swarm readers have matched every robot's
+        writers and its own writers every robot process's readers."""
+        n.frames.take(None)
+        if not n.frames.seen_any:
+            return False
+        if any(sub.get_publisher_count() < robots for sub in self.fanout.subscriptions):
+            return False
+        return all(p.get_subscription_count() >= processes for p in (n.pose_pub, n.chirp_pub, n.deposit_pub))
+
+    # --- a period -------------------------------------------------------------------------------
+    def _on_step(self, m: Step) -> None:
+        if m.announce:
+            if not self.started:
+                self._announce(m)
+            return
+        if m.stop:
+            if not self.stopped:
+                self.stopped = True
+                for n in self.members:
+                    n.get_logger().info(f"lockstep: the world ended the run at period {m.period}")
+            return
+        k = int(m.period)
+        if k < self.next_period:
+            return  # a repeat
+        self.started = True
+        self.next_period = k + 1
+        live = set(m.robot_ids)
+        mine = [n for n in self.members if n.robot_id in live]
+        if not mine:
+            return  # this process's robots have left the run
+        t = k * self.period
+        deadline = time.monotonic() + self.wait
+        frames = {}
+        for n in mine:
+            while (f := n.frames.take(k)) is None and time.monotonic() < deadline:
+                time.sleep(POLL_SLEEP)
+            frames[n.robot_id] = f
+        ids = list(m.robot_ids)
+        totals = list(zip(m.states_sent, m.chirps_sent, m.deposits_sent))
+        while True:
+            self.fanout.collect()
+            missing = self.fanout.inbox.missing(ids, totals)
+            if not missing or time.monotonic() >= deadline:
+                break
+            time.sleep(POLL_SLEEP)
+        lost_frames = [rid for rid, f in frames.items() if f is None]
+        if missing or lost_frames:
+            self.gaps += 1
+            mine[0].get_logger().warning(
+                f"lockstep period {k}: went on after {self.wait:g} wall s without "
+                + (f"{sum(missing.values())} swarm messages of robots {sorted(missing)}" if missing else "")
+                + (f"{'; ' if missing else ''}the sensor frames of robots {lost_frames}" if lost_frames else ""))
+        for n in mine:
+            n.lockstep_frame(frames[n.robot_id], t)  # positions first: the screen reads them
+        self.fanout.deliver(round(t * NS))
+        for n in mine:
+            self.pub.publish(n.lockstep_tick(k, t))
