@@ -7,6 +7,8 @@
     content_filter: false
     poll_inputs: true
     qos_event_warnings: false
+    lockstep: true
+    lockstep_wait: 10.0
     assembly: true
     control_rate: 10.0
     state_rate: 5.0

@@ -4,7 +4,7 @@
     scenario: 'default'
     robot_count: 0
     gui: false
-    real_time_factor: 1.0
+    real_time_factor: 0.0
     duration: 0.0
     seed: 0
     tick_rate: 50.0
@@ -16,6 +16,11 @@
     ground_truth_rate: 5.0
     status_rate: 1.0
     wait_for_robots: 0.0
+    lockstep: true
+    control_rate: 10.0
+    observers: 0
+    lockstep_timeout: 60.0
+    start_timeout: 120.0
     time_step: 0.008333333333333333
     robot_radius: 0.08
     robot_height: 0.06

@@ -124,7 +124,7 @@ def test_a_callback_that_raises_is_counted_and_the_robot_spins_on(ros_env):
     """Any exception in a callback: caught, counted by reason, logged once with its traceback; spin() goes on."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    with robot_node(ros_env) as node:
+    with robot_node(ros_env, "lockstep:=false") as node:  # free-running: its wall-clock tick is a timer
         def boom():
             raise RuntimeError("a bug in a sensor callback")
         node._take_sensors = boom  # the wall-clock tick reads the sensors while sim time stands at 0
@@ -137,6 +137,25 @@ def test_a_callback_that_raises_is_counted_and_the_robot_spins_on(ros_env):
         assert node.guard.errors.get("wall_tick raised RuntimeError", 0) >= 2  # every 0.5 s, and still spinning
         assert node.hood.reject_reasons["wall_tick raised RuntimeError"] == node.guard.errors["wall_tick raised RuntimeError"]
         assert "callback errors" in node.summary()
+
+
+def test_a_lockstep_period_that_raises_is_counted_and_the_next_one_runs(ros_env):
+    """Lockstep: the Step callback is guarded like every other; a period whose tick raises is dropped and
+    counted, and the next Step is taken."""
+    from collabots_msgs.msg import Step
+    with robot_node(ros_env, "robot_id:=0", "lockstep_wait:=0.1") as node:
+        calls = []
+
+        def boom(k, t):
+            calls.append(k)
+            raise ValueError("a bug in the controller")
+        node.lockstep_tick = boom
+        step = node.guard.wrap(node.driver._on_step, "step")  # as the driver subscribed it
+        for k in (0, 1):
+            m = Step(period=k, robot_ids=[0], states_sent=[0], chirps_sent=[0], deposits_sent=[0])
+            m.header.stamp.nanosec = k * 100_000_000
+            step(m)
+        assert calls == [0, 1] and node.guard.errors == {"step raised ValueError": 2}, (calls, node.guard.errors)
 
 
 def test_every_swarm_and_world_message_through_the_measurement_raises_nothing(ros_env):

@@ -97,7 +97,7 @@ def test_latest_hands_on_the_newest_reading_and_counts_a_malformed_one(ros_env):
 
 
 def _waited_subscriptions(ros_env, *params: str) -> int:
-    with robot_node(ros_env, *params) as node:
+    with robot_node(ros_env, "lockstep:=false", *params) as node:  # the five sensor topics are free-running's
         executor = SingleThreadedExecutor(context=node.context)
         try:
             return sum(1 for s in node.subscriptions if executor.can_execute(s))
@@ -112,7 +112,7 @@ def test_a_polling_robot_node_leaves_its_five_sensors_out_of_the_wait_set(ros_en
 
 
 def test_the_wall_tick_makes_the_timers_anew_when_sim_time_runs_on_without_a_control_tick(ros_env):
-    with robot_node(ros_env) as node:
+    with robot_node(ros_env, "lockstep:=false") as node:  # sim-time timers are free-running's
         assert node.timers_made == 1 and node.state_in_tick  # state_rate 5 Hz <= control_rate 10 Hz
         sim = [0.0]
         node._now = lambda: sim[0]

@@ -3,7 +3,7 @@ from ros_probe import robot_node
 
 
 def _waitables(ros_env, *params: str) -> int:
-    with robot_node(ros_env, *params) as node:
+    with robot_node(ros_env, "lockstep:=false", *params) as node:
         return len(list(node.waitables))
 
 

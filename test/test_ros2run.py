@@ -35,8 +35,8 @@ def test_found_robot_runs_with_name_namespace_and_parameter(ros_env, procs, monk
         assert seen, node.get_node_names_and_namespaces()
         client = node.create_client(GetParameters, "/robot_7/robot/get_parameters")
         assert node.spin_until(client.service_is_ready, 15)
-        fut = client.call_async(GetParameters.Request(names=["robot_id", "use_sim_time"]))
+        fut = client.call_async(GetParameters.Request(names=["robot_id", "lockstep"]))
         assert node.spin_until(fut.done, 10)
         values = fut.result().values
         assert values[0].integer_value == 7
-        assert values[1].bool_value is True
+        assert values[1].bool_value is True  # the default: it ticks on the world's /world/step

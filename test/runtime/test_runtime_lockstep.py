@@ -1,0 +1,65 @@
+"""Lockstep (docs/lockstep.md): the same seed and scenario give the same run over real processes, whatever the
+load, the packing or the pace. Four runs of the 8-robot perimeter scenario for 15 sim s: one robot per
+process as fast as the machine allows; the same with a busy loop on every core; three robot nodes per
+process; and paced to 1.5x real time. Compared field by field: result.json (every field but wall-clock ones
+and paths), the ordering-factor series, and the /world/ground_truth and /swarm/pose messages of the bags,
+byte for byte.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+SCENARIO = Path(__file__).resolve().parents[1] / "data" / "perimeter8.yaml"
+DURATION = 15.0
+WALL_FIELDS = {"wall_time", "series_csv", "plot_png", "arena_png", "pheromone_png", "bag"}
+COMPARED_TOPICS = ("/world/ground_truth", "/swarm/pose")
+pytestmark = pytest.mark.timeout(600)
+
+
+def run(out: Path, ros_env: dict, *extra: str) -> tuple[dict, str, dict[str, list[bytes]]]:
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "5",
+           "--duration", str(DURATION), "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"],
+           "--no-markers", "--record", str(out / "run.mcap"), "--record-exclude", "/robot_*/sensors", *extra]
+    r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    res = json.loads((out / "result.json").read_text())
+    msgs: dict[str, list[bytes]] = {t: [] for t in COMPARED_TOPICS}
+    with open(out / "run.mcap", "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=list(COMPARED_TOPICS)):
+            msgs[channel.topic].append(bytes(message.data))
+    # the bag's order is the order of arrival at the recorder; the content is what must repeat
+    return ({k: v for k, v in res.items() if k not in WALL_FIELDS}, (out / "series.csv").read_text(),
+            {t: sorted(v) for t, v in msgs.items()})
+
+
+def hog(n: int) -> list[subprocess.Popen]:
+    """A busy loop per core: the machine at full load while the run goes on."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def test_the_same_seed_gives_the_same_run_loaded_packed_and_paced(tmp_path, ros_env):
+    base = run(tmp_path / "base", ros_env, "--nodes-per-process", "1")
+    res, series, bag = base
+    assert res["sim_time"] >= DURATION - 0.3 and not res["died"] and res["first_on_target"] is not None, res
+    assert len(bag["/world/ground_truth"]) >= 5 * DURATION - 2 and len(bag["/swarm/pose"]) >= 8 * 5 * DURATION - 16
+    hogs = hog(os.cpu_count() or 2)
+    try:
+        loaded = run(tmp_path / "loaded", ros_env, "--nodes-per-process", "1")
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    packed = run(tmp_path / "packed", ros_env, "--nodes-per-process", "3")
+    paced = run(tmp_path / "paced", ros_env, "--nodes-per-process", "1", "--real-time-factor", "1.5")
+    for name, other in (("loaded", loaded), ("packed", packed), ("paced", paced)):
+        r, s, b = other
+        diff = {k: (res[k], r.get(k)) for k in res if res[k] != r.get(k)}
+        assert not diff, f"{name}: result.json differs: {str(diff)[:2000]}"
+        assert s == series, f"{name}: the ordering-factor series differs"
+        for topic in COMPARED_TOPICS:
+            assert b[topic] == bag[topic], f"{name}: {topic} differs ({len(b[topic])} against {len(bag[topic])})"
