@@ -99,6 +99,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--demo", action="store_true", help="the default demo (see README)")
     ap.add_argument("--wedged-after", type=float, default=5.0,
                     help="sim s without a RobotState after which a live robot process counts as wedged [5]")
+    ap.add_argument("--lockstep-timeout", type=float, default=30.0,
+                    help="lockstep: wall s the world waits for a live robot's answer before the run ends with that "
+                    "robot reported wedged [30]")
     ap.add_argument("--restart-wedged", action="store_true",
                     help="restart a wedged robot process (it is still reported, and the run exits 1)")
     ap.add_argument("--quiet", action="store_true")
@@ -129,6 +132,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         raise UsageError(f"--nodes-per-process must be >= 0 (got {a.nodes_per_process})")
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         raise UsageError(f"--domain-id must be in 0..232 (got {a.domain_id})")
+    if not a.lockstep_timeout >= 1.0:
+        raise UsageError(f"--lockstep-timeout must be >= 1 wall s (got {a.lockstep_timeout})")
     if a.until_reached < 0:
         raise UsageError(f"--until-reached must be >= 0 (got {a.until_reached})")
     if not 0 < a.target_ordering <= 1:
@@ -332,7 +337,8 @@ class Swarm:
             "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
             "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
-            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}"]
+            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}",
+            "-p", f"lockstep_timeout:={a.lockstep_timeout}"]
         self.world = self.procs.start("world", world_cmd, env=env)
         if not a.no_markers:
             self.procs.start("markers", executable("markers") + self._markers_args(), env=env)
@@ -437,9 +443,15 @@ class Swarm:
                         # it ran its duration (duration + 5 sim s) before our samples got there: a loaded machine
                         self.stop_reason = "the world ended its run"
                         continue
+                    if c is self.world and c.proc.returncode == 3 and (ids := _unanswered(c.log_tail(5))):
+                        # lockstep: a live robot stopped answering; the world ended the run and named it
+                        self.wedged.update(ids)
+                        self.stop_reason = f"robots {sorted(ids)} stopped answering the world (lockstep)"
+                        self.say("swarm: " + next(ln for ln in c.log_tail(5).splitlines() if "did not answer" in ln))
+                        continue
                     died.append(f"{c.name} (exit {c.proc.returncode})")
                     # lockstep: the world must not wait for robots that are gone
-                    self.leaving.extend(i for i, rc in self.robot_children.items() if rc is c)
+                    node.leave([i for i, rc in self.robot_children.items() if rc is c and i not in killed])
                     self.say(f"swarm: {c.name} exited unexpectedly with code {c.proc.returncode}; "
                              f"the others go on. Last lines:\n{c.log_tail(5)}")
                     if c is self.world:
@@ -612,6 +624,13 @@ class Swarm:
     def say(self, text: str) -> None:
         if not self.a.quiet:
             print(text, flush=True)
+
+
+def _unanswered(log: str) -> set[int]:
+    """The robots a lockstep world named when it ended the run ("robots [3, 7] did not answer period ...")."""
+    import re
+    m = re.search(r"robots \[([\d, ]*)\] did not answer", log)
+    return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
 
 
 def _ids_text(ids: list[int]) -> str:

@@ -254,6 +254,13 @@ class MeasureNode(Node):
         self.answer.publish(StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,
                                         remove_ids=[int(r) for r in remove], stop=bool(stop)))
 
+    def leave(self, ids: list[int]) -> None:
+        """Lockstep: robots that are gone (a process that died) leave the run now; the world waits for them no
+        longer. Without lockstep nothing waits for them anyway."""
+        if self.lockstep and ids:
+            self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.LEAVE,
+                                            remove_ids=[int(i) for i in ids]))
+
     def _take_truth(self, t_ns: int) -> SwarmGroundTruth | None:
         while (data := take_raw(self.truth_sub, SwarmGroundTruth)) is not None:
             if stamp_ns(data) == t_ns:

@@ -608,6 +608,11 @@ def _close(nodes: list[RobotNode]) -> None:
     stopping()
     for node in nodes:
         try:
+            if node.lockstep:  # a robot that stops leaves the run: the world waits for it no longer
+                node.driver.pub.publish(StepCommand(robot_id=node.robot_id, phase=StepCommand.LEAVE))
+        except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
+            pass
+        try:
             print(node.summary(), file=sys.stderr, flush=True)
             node.cmd_pub.publish(Twist())  # leave the body stopped
         except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown

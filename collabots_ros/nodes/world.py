@@ -184,6 +184,11 @@ class WorldNode(Node):
                 self.hello[int(m.robot_id)] = int(m.process_id)
             elif m.phase == StepCommand.READY and (m.robot_id in self.hello or m.robot_id == OBSERVER):
                 self.ready.add(int(m.robot_id))
+            elif m.phase == StepCommand.LEAVE and self.barrier is not None:
+                gone = [int(r) for r in m.remove_ids] if m.robot_id == OBSERVER else [int(m.robot_id)]
+                self.barrier.remove(gone)
+                self.get_logger().info(f"lockstep: robots {gone} leave the run at period {self.barrier.period}")
+                self.cond.notify_all()
             elif m.phase == StepCommand.COMMAND and self.barrier is not None:
                 v, w = float(m.v), float(m.omega)
                 if not (math.isfinite(v) and math.isfinite(w)):

@@ -6,10 +6,11 @@ uint32 OBSERVER=4294967295
 
 uint32 robot_id
 uint32 period                     # the Step answered
-uint8 phase                       # HELLO, READY (before the first period) or COMMAND
+uint8 phase                       # HELLO, READY (before the first period), COMMAND, or LEAVE
 uint8 HELLO=0
 uint8 READY=1
 uint8 COMMAND=2
+uint8 LEAVE=3                     # remove_ids (or robot_id) leave the run now: nobody waits for them
 uint64 process_id                 # HELLO: which process the node lives in (nodes of one process share a reader)
 float64 v                         # m/s, forward
 float64 omega                     # rad/s

@@ -86,9 +86,11 @@ def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
     payloads = attack_payloads()
     assert len(payloads["pheromone"][0]) > 3_000_000 and len(payloads["pose"][0]) > 400_000
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
-                          "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"], env=ros_env)
+                          "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0", "-p", "lockstep:=false"],
+                env=ros_env)
     robots = [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
                                          "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
+                                         "-p", "lockstep:=false",
                                          "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
                                          "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
               for i in range(2)]

@@ -25,14 +25,17 @@ def fake(sender, kind, x, y, tx, ty, seq, r=0.3):
     return m
 
 
-def start_world_and_two_robots(procs, ros_env, *robot_args: str) -> list:
-    """The world of SCENARIO and robots 0 and 1, slowed to a crawl so that they stay within comm_range."""
+def start_world_and_two_robots(procs, ros_env, *robot_args: str, lockstep: bool = False) -> list:
+    """The world of SCENARIO and robots 0 and 1, slowed to a crawl so that they stay within comm_range.
+    Free-running by default: the attacks here stamp their messages with the wall clock and send best-effort
+    poses, which lockstep refuses before the checks (docs/lockstep.md); the checks are the same in both."""
+    ls = f"lockstep:={'true' if lockstep else 'false'}"
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p",
-                          f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0"],
-                env=ros_env)
+                          f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0", "-p", "wait_for_robots:=60.0",
+                          "-p", ls], env=ros_env)
     return [procs.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
                                        "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0",
-                                       "-p", "arena_width:=10.0", "-p", "arena_height:=10.0", *robot_args,
+                                       "-p", "arena_width:=10.0", "-p", "arena_height:=10.0", "-p", ls, *robot_args,
                                        "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
                                        "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
             for i in range(2)]
@@ -268,13 +271,13 @@ def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) 
 @pytest.mark.timeout(150)
 def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_counted(ros_env, procs):
     """The fuzz that once killed every robot of a swarm (a deposit whose counters sat at their types' maximum,
-    relayed): 8 s at 200 messages/s of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
+    relayed), against robots in lockstep (the default): 8 s at 200 messages/s of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
     deposit. Both robots live on, keep publishing their RobotState, count every reliable fake they must refuse,
     and name no callback error in their summaries."""
     from msg_fuzz import random_message
 
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
-    robots = start_world_and_two_robots(procs, ros_env)
+    from collabots_ros.nodes.robot import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
+    robots = start_world_and_two_robots(procs, ros_env, lockstep=True)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     states: dict[int, float] = {}  # robot -> wall time of its last RobotState
     rng = np.random.default_rng(30)
@@ -283,7 +286,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
             node.create_subscription(RobotStatus, f"/robot_{i}/status", status[i].append, 10)
         node.create_subscription(RobotState, "/swarm/pose", lambda m: states.__setitem__(m.robot_id, time.monotonic()),
                                  POSE_QOS)
-        pubs = {RobotState: node.create_publisher(RobotState, "/swarm/pose", POSE_QOS),
+        pubs = {RobotState: node.create_publisher(RobotState, "/swarm/pose", LOCKSTEP_POSE_QOS),
                 Chirp: node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS),
                 PheromoneDeposit: node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)}
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \

@@ -30,9 +30,10 @@ def swarm6(tmp_path_factory):
         try:
             group.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args",
                                   "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0",
-                                  "-p", "wait_for_robots:=60.0"], env=env)
+                                  "-p", "wait_for_robots:=60.0", "-p", "lockstep:=false"], env=env)
             robots = {}
-            slow = ["-p", f"comm_range:={COMM_RANGE}", "-p", "filter_margin:=0.3", "-p", "max_speed:=0.005",
+            # free-running: robots are killed and restarted by hand, and some use DDS content filters
+            slow = ["-p", "lockstep:=false", "-p", f"comm_range:={COMM_RANGE}", "-p", "filter_margin:=0.3", "-p", "max_speed:=0.005",
                     "-p", "wander_speed:=0.005", "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"]
             for i in range(N):
                 if i in SHARED[1:]:

@@ -24,7 +24,7 @@ pytestmark = pytest.mark.timeout(300)
 
 def robot_cmd(i: int) -> list[str]:
     return [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", f"robot_id:={i}",
-            "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0"]
+            "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0", "-p", "lockstep:=false"]
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def swarm6(tmp_path_factory):
         try:
             world = group.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args",
                                           "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=1.0",
-                                          "-p", "wait_for_robots:=60.0"], env=env)
+                                          "-p", "wait_for_robots:=60.0", "-p", "lockstep:=false"], env=env)
             robots = {i: group.start(f"robot_{i}", robot_cmd(i), env=env) for i in range(N)}
             yield env, group, world, robots
         finally:
