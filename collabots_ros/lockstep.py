@@ -21,6 +21,7 @@ from collabots_ros.wire import NS, sender, stamp_ns
 
 N_TOPICS = 3  # the swarm topics in count order: RobotState, Chirp, PheromoneDeposit
 OBSERVER = 0xFFFFFFFF  # StepCommand.OBSERVER: the measurement's answers
+AHEAD_NS = 5 * NS  # a sample stamped up to this far ahead is held until its period (a tool injecting on /clock)
 ANNOUNCE = 0xFFFFFFFF  # SensorFrame.period of the frames sent while the world waits for its robots
 
 
@@ -55,7 +56,7 @@ class Inbox:
             self.received[topic][who[0]] += 1
         if stamp is None or who is None:
             stamp = self.handed_to + 1  # unreadable: handed out with the next period, to be refused there
-        elif stamp < self.handed_to or stamp > max(self.handed_to, 0) + 2 * self.period:
+        elif stamp < self.handed_to or stamp > max(self.handed_to, 0) + max(2 * self.period, AHEAD_NS):
             self.refused += 1
             return False
         self.arrivals += 1

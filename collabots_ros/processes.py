@@ -209,6 +209,10 @@ class ProcessGroup:
     def stop_all(self, sigint_wait: float = 4.0, sigterm_wait: float = 2.0) -> None:
         self._stop(list(self.children), sigint_wait, sigterm_wait)
 
+    def stop_all_but(self, keep: Child, sigint_wait: float = 4.0, sigterm_wait: float = 2.0) -> None:
+        """Every child but `keep` (the recorder, stopped after the others)."""
+        self._stop([c for c in self.children if c is not keep], sigint_wait, sigterm_wait)
+
     def _stop(self, children: list[Child], sigint_wait: float, sigterm_wait: float) -> None:
         for c in children:
             c.expected_exit = True

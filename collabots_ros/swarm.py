@@ -53,6 +53,7 @@ def executable(name: str) -> list[str]:
 
 # wall s a restarted robot process gets to import, match its peers and publish before it is watched again
 RESTART_GRACE = 20.0
+RECORD_GRACE = 0.5  # wall s the recorder gets for the last messages in flight before their senders stop
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -491,6 +492,12 @@ class Swarm:
             self.stop_reason = "interrupted (Ctrl-C)"
         finally:
             self.say(f"swarm: stopping ({self.stop_reason}) ...")
+            rec = getattr(self, "recorder", None)
+            if rec is not None:
+                # the last period's messages are reliable but still on their way to the recorder: give them
+                # time before their senders stop, then stop the recorder last (nothing recorded is lost)
+                time.sleep(RECORD_GRACE)
+                self.procs.stop_all_but(rec)
             self.procs.stop_all()
             left = self.procs.alive()
             # rclpy/Fast DDS teardown can deadlock under load (seen with 40 robots): never let it hold

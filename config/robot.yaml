@@ -1,4 +1,4 @@
-# Defaults of every robot node parameter (README, 'Parameters'); written by tools/sync_params.py from the declarations.
+# Defaults of every robot node parameter (docs/parameters.md); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
     seed: 0

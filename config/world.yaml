@@ -1,4 +1,4 @@
-# Defaults of every world node parameter (README, 'Parameters'); written by tools/sync_params.py from the declarations.
+# Defaults of every world node parameter (docs/parameters.md); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
     scenario: 'default'

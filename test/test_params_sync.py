@@ -1,4 +1,4 @@
-"""config/*.yaml and the README's parameter table say exactly what the nodes declare."""
+"""config/*.yaml and the parameter table in docs/parameters.md say exactly what the nodes declare."""
 import sys
 from pathlib import Path
 
@@ -8,7 +8,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 import sync_params
 
 
-def test_config_and_readme_match_declarations():
+def test_config_and_the_parameter_table_match_declarations():
     for path, text in sync_params.expected().items():
         assert path.read_text() == text, f"{path.name} is stale: run .venv/bin/python tools/sync_params.py"
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Write the parameter declarations' defaults into config/robot.yaml and config/world.yaml and their
-table into README.md (between the params markers). test/test_params_sync.py checks both are current.
+table into docs/parameters.md (between the params markers). test/test_params_sync.py checks both are current.
 
     .venv/bin/python tools/sync_params.py
 """
@@ -23,21 +23,21 @@ PER_ROBOT = {"robot_id"}  # given per robot on the command line, not in the shar
 
 def config_text(node: str, specs) -> str:
     body = defaults_yaml(node, [s for s in specs if s.name not in PER_ROBOT]).split("\n", 1)[1]
-    return (f"# Defaults of every {node} node parameter (README, 'Parameters'); written by "
+    return (f"# Defaults of every {node} node parameter (docs/parameters.md); written by "
             f"tools/sync_params.py from the declarations.\n/**:\n{body}")
 
 
-def readme_text(readme: str) -> str:
+def params_doc_text(doc: str) -> str:
     table = (params_markdown("robot", ROBOT_PARAMS + BEHAVIOUR_PARAMS) + "\n\n"
              + params_markdown("world", WORLD_NODE_PARAMS + PHYSICS_PARAMS))
     return re.sub(r"(<!-- params:begin -->\n).*?(<!-- params:end -->)", lambda m: m.group(1) + table + "\n" + m.group(2),
-                  readme, flags=re.S)
+                  doc, flags=re.S)
 
 
 def expected() -> dict[Path, str]:
     return {ROOT / "config" / "robot.yaml": config_text("robot", ROBOT_PARAMS + BEHAVIOUR_PARAMS),
             ROOT / "config" / "world.yaml": config_text("world", WORLD_NODE_PARAMS + PHYSICS_PARAMS),
-            ROOT / "README.md": readme_text((ROOT / "README.md").read_text())}
+            ROOT / "docs" / "parameters.md": params_doc_text((ROOT / "docs" / "parameters.md").read_text())}
 
 
 if __name__ == "__main__":

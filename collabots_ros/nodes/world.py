@@ -281,7 +281,7 @@ class WorldNode(Node):
         self.get_logger().info(f"starting the clock with {len(heard)}/{len(self.ids)} robots up")
 
     # --- lockstep (docs/lockstep.md) -------------------------------------------------------------
-    def publish_frames(self, t: float, k: int, ids: list[int], links: dict[int, list]) -> bool:
+    def publish_frames(self, t: float, k: int, ids: list[int], links: dict[int, list], truth: bool = True) -> bool:
         """Every sensor due at t, one SensorFrame per live robot; ground truth if due. True when the status is."""
         w, stamp = self.world, to_time(t)
         due = {kind: s(t) for kind, s in self.sched.items()}
@@ -304,9 +304,9 @@ class WorldNode(Node):
                 r, r + RAY_OFFSET + pr.proximity_range, lights[j] if lights is not None else 0.0,
                 bool(grounds[j]) if grounds is not None else False, drops[j] if drops is not None else pr.cliff_range,
                 pr.cliff_range, links.pop(rid, [])))
-        if due["ground_truth"]:
+        if due["ground_truth"] and truth:
             self.truth_pub.publish(convert.ground_truth(stamp, w.robot_ids, w.ground_truth_all()))
-        self._truth_due = due["ground_truth"]
+        self._truth_due = due["ground_truth"] and truth
         return due["status"]
 
     def _step_msg(self, k: int, t: float, **kw) -> Step:
@@ -326,7 +326,7 @@ class WorldNode(Node):
             if all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1):
                 break
             # the frames of the announce make each robot's frame reader match; nothing in them is used
-            self.publish_frames(0.0, ANNOUNCE, ids, {})
+            self.publish_frames(0.0, ANNOUNCE, ids, {}, truth=False)  # ground truth starts with the first period
             self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids))
             now = time.monotonic()
             if now >= end:
@@ -353,12 +353,14 @@ class WorldNode(Node):
         with self.lock:
             self.barrier = b = Barrier(list(self.ids), observers=observers)
         links: dict[int, list] = {}
+        self.period_walls: list[tuple[float, float]] = []  # wall s per period: (waiting for answers, the rest)
         wall0 = last_wall = time.monotonic()
         last_sim = 0.0
         rtf_target, anchor_wall, anchor_sim = self.rtf_target, wall0, 0.0
         k = 0
         while rclpy.ok():
             t = k * period
+            w0 = time.perf_counter()
             with self.lock:
                 status_due = self.publish_frames(t, k, list(b.live), links)
                 self.clock_pub.publish(Clock(clock=to_time(t)))
@@ -382,12 +384,14 @@ class WorldNode(Node):
                                        + (" at the observer's request" if b.stop else ""))
                 time.sleep(0.2)
                 return
+            w1 = time.perf_counter()
             with self.cond:
                 while not b.complete() and rclpy.ok():
                     self.cond.wait(0.05)
                     if time.monotonic() - self.last_answer > timeout:
                         raise LockstepError(f"robots {b.waiting_for()} did not answer period {k} (sim {t:.1f} s) "
                                             f"within {timeout:g} wall s")
+                w2 = time.perf_counter()
                 commands = b.close()
                 for c in commands:  # in robot id order
                     w.set_command(c.robot_id, c.v, c.omega)
@@ -400,6 +404,7 @@ class WorldNode(Node):
                 for gate in w.gates:
                     if gate.update(t):
                         self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
+            self.period_walls.append((w2 - w1, (w1 - w0) + (time.perf_counter() - w2)))
             k += 1
             if self.rtf_target != rtf_target:
                 rtf_target, anchor_wall, anchor_sim = self.rtf_target, time.monotonic(), t
@@ -513,6 +518,12 @@ def _close(node, executor, spinner) -> None:
         if node is not None:
             node.world.close()
             print(f"world: stopped at sim time {node.world.sim_time:.1f} s", file=sys.stderr, flush=True)
+            if getattr(node, "period_walls", None):
+                waits = sorted(x for x, _ in node.period_walls)
+                rest = sorted(y for _, y in node.period_walls)
+                print(f"world: lockstep {len(waits)} periods, wall ms per period: waiting for answers median "
+                      f"{1e3 * waits[len(waits) // 2]:.2f}, stepping and publishing median {1e3 * rest[len(rest) // 2]:.2f}",
+                      file=sys.stderr, flush=True)
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
             spinner.join(timeout=2.0)  # a spinner still inside rcl at exit aborts the process ("terminate called")

@@ -2,8 +2,8 @@
 a robot's comm_range widens what it hears, a read-only robot_id and an invalid behaviour set are refused
 with their reasons; the world's real_time_factor changes its pace (slowed to 0.2), its read-only tick_rate is refused.
 
-One world (test/data/neighbours.yaml) and one robot process (robot 0 at (1, 1)); the test node speaks as
-a neighbour 40 standing 1.0 m from robot 0, outside its initial comm_range of 0.4 m.
+One world (test/data/neighbours.yaml) and one robot process (robot 0 at (1, 1)), free-running; the test node
+speaks as a neighbour 40 standing 1.0 m from robot 0, outside its initial comm_range of 0.4 m.
 """
 import sys
 import time
@@ -31,9 +31,10 @@ def _set(node, client, name, value):
 def test_set_parameters_apply_or_are_refused_with_a_reason(ros_env, procs):
     from collabots_ros.nodes.robot import POSE_QOS
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
-                          "-p", "real_time_factor:=1.0"], env=ros_env)
+                          "-p", "real_time_factor:=1.0", "-p", "lockstep:=false"], env=ros_env)
     robot = procs.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0",
                                     "-r", "__ns:=/robot_0", "-p", "comm_range:=0.4", "-p", "filter_margin:=0.2",
+                                    "-p", "lockstep:=false",
                                     "-p", "max_speed:=0.005", "-p", "wander_speed:=0.005",
                                     "-p", "congregate_speed:=0.005", "-p", "pso_v_max:=0.005"], env=ros_env)
     status: list[RobotStatus] = []

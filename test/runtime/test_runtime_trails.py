@@ -33,6 +33,7 @@ def off_trail(x: float, y: float) -> float:
 @pytest.mark.timeout(280)  # about 30 wall s with nothing else running; sim time bounds the assertion
 def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
     from collabots_ros.core.topomap import TopologicalMap
+    from collabots_ros.nodes.convert import to_time
     from collabots_ros.nodes.robot import EVENT_QOS
     from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
     topomap = TopologicalMap.grid(0.0, 0.0, 4.0, 3.0, 0.5)  # the robot's own map (arena 4 x 3, spacing 0.5)
@@ -42,7 +43,7 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
         group = ProcessGroup(log_dir=tmp_path)
         try:
             group.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args",
-                                  "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=2.0",
+                                  "-p", f"scenario:={SCENARIO}",
                                   "-p", "wait_for_robots:=60.0", "-p", "duration:=80.0"], env=env)
             robot = group.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
                                             "-p", "robot_id:=0", "-r", "__ns:=/robot_0", "-p", "arena_width:=4.0",
@@ -67,6 +68,8 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
                     # re-sent every second until the end: the robot merges deposit 42:1 once and counts the
                     # rest as duplicates
                     if time.monotonic() - sent[0] >= 1.0:
+                        # stamped 1 sim s ahead of the world's last ground truth: lockstep holds it until then
+                        dep.header.stamp = to_time(track[-1][0] + 1.0)
                         pub.publish(dep)
                         sent[0] = time.monotonic()
                     return bool(track) and (math.dist(track[-1][1:], TARGET) <= REACH or track[-1][0] >= 75.0)
