@@ -12,10 +12,12 @@ setup:
 demo: setup
 	@$(PY) -m collabots_ros.swarm --demo $(DEMO_ARGS)
 
-# pytest exits 5 when it collects nothing: that is reported, not treated as a crash
+# three workers: the integration tests isolate themselves (a ROS domain each, 127.0.0.1 only) and the
+# multi-process ones run in lockstep, so load changes their speed and not their outcome (docs/lockstep.md).
+# pytest's exit 5 (nothing collected) fails the run like any other.
+TEST_WORKERS ?= 3
 test: setup
-	@$(PY) -m pytest test -q -p no:cacheprovider --durations=20; rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "no tests collected"; rc=0; fi; exit $$rc
+	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --durations=20
 
 bench: setup
 	@$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \

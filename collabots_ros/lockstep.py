@@ -103,15 +103,20 @@ class Barrier:
     observed: int = 0  # observer answers to this period
     observer_due: bool = False  # this period waits for the observers too (the measurement's samples)
     stop: bool = False
-    leaving: set[int] = field(default_factory=set)
+    leaving: set[int] = field(default_factory=set)  # gone now (a process that died): nobody waits for them
+    leaving_after: set[int] = field(default_factory=set)  # leave once this period is done (--kill): they answer it
 
     def __post_init__(self) -> None:
         self.live = sorted(self.live)
         for rid in self.live:
             self.sent.setdefault(rid, (0, 0, 0))
 
+    def counted(self) -> list[int]:
+        """Every robot that has taken part: what each sent stays part of the record after it left."""
+        return sorted(self.sent)
+
     def totals(self) -> list[tuple[int, int, int]]:
-        return [self.sent[rid] for rid in self.live]
+        return [self.sent[rid] for rid in self.counted()]
 
     def offer(self, period: int, robot_id: int, command: Command | None = None,
               remove: list[int] | None = None, stop: bool = False) -> bool:
@@ -120,7 +125,7 @@ class Barrier:
             return False
         if robot_id == OBSERVER:
             self.observed += 1
-            self.leaving.update(int(r) for r in (remove or []) if int(r) in self.sent)
+            self.leaving_after.update(int(r) for r in (remove or []) if int(r) in self.sent)
             self.stop = self.stop or stop
             return True
         if robot_id not in self.live or robot_id in self.commands or command is None:
@@ -139,11 +144,13 @@ class Barrier:
         return not self.waiting_for()
 
     def close(self) -> list[Command]:
-        """End the period: the commands in robot id order; the leavers gone from the next period on."""
+        """End the period: the commands in robot id order; the leavers gone from the next period on (a robot
+        told to leave after this period has answered it: its command is applied and what it sent counted)."""
         out = [self.commands[r] for r in self.live if r in self.commands and r not in self.leaving]
         for c in out:
             self.sent[c.robot_id] = c.sent
-        self.live = [r for r in self.live if r not in self.leaving]
+        self.live = [r for r in self.live if r not in self.leaving and r not in self.leaving_after]
+        self.leaving_after = set()
         self.commands, self.observed, self.period = {}, 0, self.period + 1
         return out
 

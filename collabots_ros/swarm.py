@@ -121,8 +121,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     hosts.add_argument("--world-timeout", type=float, default=20.0,
                        help="--robots-only: wall s without the world's clock, once heard, that end the run [20]")
     a = ap.parse_args(argv)
-    if a.robots < 0 or a.robots > 500:
-        raise UsageError(f"--robots must be in 0..500 (got {a.robots})")
+    if a.robots < 0 or a.robots > 1024:
+        raise UsageError(f"--robots must be in 0..1024 (got {a.robots})")
     if a.duration is None:
         a.duration = 120.0 if a.demo else 150.0
     if not a.duration > 0:
@@ -250,8 +250,9 @@ class Swarm:
         self.a = a
         from collabots_ros.sim.scenario import load_scenario
         self.scenario_path = find_scenario(a.scenario)
-        self.scenario = load_scenario(self.scenario_path)
-        self.n = a.robots or self.scenario.robots.count
+        # the robot count against the scenario, before any process starts (ScenarioError: one line, exit 2)
+        self.scenario = load_scenario(self.scenario_path).with_robots(a.robots)
+        self.n = self.scenario.robots.count
         if a.ids is not None and a.ids[-1] >= self.n:
             raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")
         self.ids = [] if a.world_only else (a.ids if a.ids is not None else list(range(self.n)))
@@ -277,7 +278,8 @@ class Swarm:
         self._signalled = 0
         self.ring = 0.0  # the desired ring's radius, set in run()
         self.kill_times: list[tuple[int, float]] = []
-        self.kill_queue: list[tuple[int, float]] = []  # kills decided on a sample, for the loop to carry out
+        # kills decided on a sample, for the loop to carry out: (robot, sim s, the lockstep period it answers last)
+        self.kill_queue: list[tuple[int, float, int]] = []
         self.leaving: list[int] = []  # robots whose process died: the world stops waiting for them
         self.held_since: float | None = None  # --until-formed: since when Δ has held the target
         self.killed: set[int] = set()
@@ -416,6 +418,7 @@ class Swarm:
         limits = Limits(max_robot_id=int(self.robot_values["max_robot_id"]),
                         position_limit=float(self.robot_values["position_limit"]))
         self.killed, self.topo, self.target = killed, topo, target
+        self.m_node = None
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
                            pheromone=dataclass_from(PheromoneParams, self.robot_values), n_places=places,
                            limits=limits, lockstep=not a.free_running and not a.robots_only,
@@ -423,6 +426,7 @@ class Swarm:
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = self.m = node.m
+        self.m_node = node
         part = ("world only, " if a.world_only else
                 f"robots {_ids_text(self.ids)} here, " if a.robots_only else "")
         self.say(f"swarm: scenario {self.scenario.name}, {self.n} robots ({part}"
@@ -461,8 +465,10 @@ class Swarm:
                         self.stop_reason = "the discovery server exited (is its port free?)"
                 if self.stop_reason:
                     break
-                while self.kill_queue:  # decided on a sample (_on_sample); in lockstep the world has let them go
-                    rid, t_kill = self.kill_queue.pop(0)
+                # decided on a sample (_on_sample); in lockstep the robot answers that period first, so the
+                # process is stopped once the world has moved past it
+                while self.kill_queue and (a.free_running or a.robots_only or node.step_period > self.kill_queue[0][2]):
+                    rid, t_kill, _ = self.kill_queue.pop(0)
                     child = self.robot_children[rid]
                     self.say(f"swarm: killing robot {rid} ({child.name}) at sim {t_kill:.1f} s")
                     self.procs.stop(child, sigint_wait=0.0, sigterm_wait=0.0)
@@ -524,7 +530,7 @@ class Swarm:
             if rid not in self.killed and s.t >= t_kill:
                 self.killed.add(rid)
                 self.kill_times.append((rid, s.t))
-                self.kill_queue.append((rid, s.t))
+                self.kill_queue.append((rid, s.t, getattr(self.m_node, "period", -1)))
                 child = self.robot_children.get(rid)
                 leave += [i for i, c in self.robot_children.items() if c is child] if child is not None else [rid]
         if not self.stop_reason:

@@ -140,7 +140,7 @@ class LockstepDriver:
             while (f := n.frames.take(k)) is None and time.monotonic() < deadline:
                 time.sleep(POLL_SLEEP)
             frames[n.robot_id] = f
-        ids = list(m.robot_ids)
+        ids = list(m.counted_ids)
         totals = list(zip(m.states_sent, m.chirps_sent, m.deposits_sent))
         while True:
             self.fanout.collect()

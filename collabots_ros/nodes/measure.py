@@ -189,6 +189,7 @@ class MeasureNode(Node):
         self.bodies: set[int] = set()  # robot ids the world has bodies for: anything else is not a robot
         self.on_sample = on_sample
         self.lockstep = lockstep
+        self.step_period = -1  # the last period the world announced (lockstep)
         self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
         if lockstep:
             group = Polled()
@@ -220,6 +221,7 @@ class MeasureNode(Node):
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
                 self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.READY))
             return
+        self.step_period = max(self.step_period, int(m.period))  # the launcher kills a leaver once it is past
         if m.stop or not m.observe or m.period < self.next_period:
             return
         k, t_ns = int(m.period), m.header.stamp.sec * NS + m.header.stamp.nanosec
@@ -234,7 +236,7 @@ class MeasureNode(Node):
             for topic, sub, msg_type in ((0, self.swarm_subs[0], RobotState), (2, self.swarm_subs[1], PheromoneDeposit)):
                 while (data := take_raw(sub, msg_type)) is not None:
                     self.inbox.add(topic, data)
-            if truth is not None and not self.inbox.missing(list(m.robot_ids), totals):
+            if truth is not None and not self.inbox.missing(list(m.counted_ids), totals):
                 break
             time.sleep(0.0002)
         else:
@@ -249,6 +251,7 @@ class MeasureNode(Node):
                 continue
             (self._on_pose if h.topic == 0 else self._on_deposit)(msg)
         remove, stop = [], False
+        self.period = k  # the period the verdict below answers
         if truth is not None:
             remove, stop = self._on_truth(truth) or ([], False)
         self.answer.publish(StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,

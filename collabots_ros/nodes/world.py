@@ -50,7 +50,7 @@ from collabots_ros.sim.sensors import RAY_OFFSET
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
-    ParamSpec("robot_count", 0, 0, 500, "robots to spawn; 0 = the scenario's count"),
+    ParamSpec("robot_count", 0, 0, 1024, "robots to spawn; 0 = the scenario's count"),
     ParamSpec("gui", False, None, None, "open the pybullet GUI (needs a display)"),
     ParamSpec("real_time_factor", 0.0, 0.0, 1000.0, "sim seconds per wall second at most; 0 = as fast as possible"),
     ParamSpec("duration", 0.0, 0.0, 1e7, "sim seconds to run, then exit; 0 = until stopped"),
@@ -110,13 +110,7 @@ class WorldNode(Node):
         self.p = p
         try:
             scenario = load_scenario(find_scenario(p["scenario"]))
-            n = int(p["robot_count"])
-            if n and n != scenario.robots.count:
-                if scenario.robots.start is None:
-                    raise ValueError(f"robot_count {n}: scenario {scenario.name} places exactly "
-                                     f"{scenario.robots.count} robots (robots.positions, no robots.start)")
-                scenario = dataclasses.replace(scenario, robots=dataclasses.replace(
-                    scenario.robots, count=n, positions=None))
+            scenario = scenario.with_robots(int(p["robot_count"]))
             wp = WorldParams(**{f.name: p[f.name] for f in dataclasses.fields(WorldParams)})
             self.world = World(scenario, wp, gui=bool(p["gui"]))
         except (ScenarioError, FileNotFoundError, ValueError) as e:
@@ -368,6 +362,7 @@ class WorldNode(Node):
                 b.observer_due = bool(observers and self._truth_due and not end)
                 step = self._step_msg(k, t, stop=bool(end), observe=b.observer_due, robot_ids=list(b.live))
                 totals = b.totals()
+                step.counted_ids = b.counted()
                 step.states_sent = [c[0] for c in totals]
                 step.chirps_sent = [c[1] for c in totals]
                 step.deposits_sent = [c[2] for c in totals]

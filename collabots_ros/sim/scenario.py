@@ -6,6 +6,7 @@ robot start); it says nothing about how robots decide. Every error names the key
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -163,6 +164,18 @@ class Scenario:
     @classmethod
     def from_dict(cls, d: Any, source: str = "<dict>") -> Scenario:
         return _Parser(source).scenario(d)
+
+    def with_robots(self, n: int) -> Scenario:
+        """This scenario with n robots (0: as it is), placed in its start disc; ScenarioError when it lists
+        fixed positions or its disc cannot hold them (checked here, before anything is started)."""
+        if not n or n == self.robots.count:
+            return self
+        if self.robots.start is None:
+            raise ScenarioError(f"robot count {n}: scenario {self.name} places exactly {self.robots.count} robots "
+                                f"(robots.positions, no robots.start)")
+        sc = dataclasses.replace(self, robots=dataclasses.replace(self.robots, count=n, positions=None))
+        sc.start_positions()
+        return sc
 
     def start_positions(self) -> np.ndarray:
         """(count, 2) start positions: the explicit list, else seeded rejection sampling in the start disc."""

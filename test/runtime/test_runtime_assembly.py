@@ -7,9 +7,10 @@ more seeds are in docs/assembly.md.
 
 - gap.yaml, 6 robots: a trench wider than one body between the start (x < 1.8 m) and the light (x = 5 m);
   at least 3 robots past it, rigid links (cliff sensor at the lip, ASSEMBLE).
-- slope_group.yaml, 10 robots: a 20 deg ramp (x 2.5-3.5 m) steeper than one robot's motors climb, the light
-  on the plateau; at least half of them past the crest, hinged links only (a stall at the foot with nothing
-  in front, ASSEMBLE_HINGED, docking at the tail, the chain's push, letting go on the plateau).
+The hinged chain on a ramp over real processes (slope_group.yaml, 10 robots, seed 1 in lockstep: 9 on the
+plateau by 133.0 sim s) is a benchmark run, `bench/bench_assembly.py --processes --scenario slope_group`
+(a minute and a half of both cores); in the suite it is test/sim/test_sim_assembly.py's, in the pybullet
+harness, as the rest of layer 5's ramp rules.
 """
 import json
 import re
@@ -22,8 +23,6 @@ import pytest
 GAP_BOUND = 150.0  # sim s
 SLACK = 3.0  # sim s around the time each seed's run stops at
 TRENCH_FAR_EDGE = 3.1  # m: gap.yaml's trench is 0.20 m wide, centred on x = 3.0
-RAMP_BOUND = 200.0  # sim s
-CREST = 3.5  # m: slope_group's ramp is 1.0 m long, centred on x = 3.0
 LET_GO = "robots reached the target area"  # the launcher's stop line for --until-reached
 pytestmark = pytest.mark.timeout(600)
 
@@ -54,19 +53,3 @@ def test_swarm_crosses_the_gap_by_linking_up(tmp_path, ros_env):
     assert attached and res["let_go"], (attached, res["sim_time"])
     assert across == ["0", "1", "2", "3", "5"], across
     assert abs(res["sim_time"] - 63.0) <= SLACK, res["sim_time"]
-
-
-def test_swarm_climbs_the_ramp_as_a_hinged_chain(tmp_path, ros_env):
-    res = run_swarm(tmp_path / "ramp", "slope_group", 10, 1, RAMP_BOUND, ros_env)
-    world = res["world_log"]
-    hinged = re.findall(r"attach=True hinge=True: robots \d+ and \d+ hinged", world)
-    rigid = re.findall(r"attach=True hinge=False: robots \d+ and \d+ linked", world)
-    released = re.findall(r"attach=False hinge=True: robots \d+ and \d+ released", world)
-    up = sorted(rid for rid, (x, _) in res["final_positions"].items() if x > CREST)
-    print(f"ramp seed 1: {len(hinged)} hinged links, {len(released)} released, on the plateau {up}, "
-          f"stopped at {res['sim_time']:.1f} s")
-    # a ramp's links are hinged, and nobody gets up the ramp without a chain having been made
-    assert not rigid, f"rigid links on a ramp: {rigid}"
-    assert hinged and released and res["let_go"], (len(hinged), len(released))
-    assert len(up) >= 9, up
-    assert abs(res["sim_time"] - 133.0) <= SLACK, res["sim_time"]

@@ -57,5 +57,5 @@ def test_killing_2_of_8_still_ends_in_a_perimeter_of_the_rest(tmp_path, ros_env)
     assert r["robots"] == 8
     # the ordering factor counts the 6 robots still running (the measurement excludes the killed ones)
     assert r["formed"] and r["final_delta"] >= 0.8, r["stdout"][-3000:]
-    assert abs(r["formed_at"] - 53.8) <= SLACK, r["formed_at"]
+    assert abs(r["formed_at"] - 51.6) <= SLACK, r["formed_at"]
     assert set(r["final_positions"]) == {"0", "1", "3", "4", "6", "7"}
