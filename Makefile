@@ -12,10 +12,10 @@ setup:
 demo: setup
 	@$(PY) -m collabots_ros.swarm --demo $(DEMO_ARGS)
 
-# three workers: the integration tests isolate themselves (a ROS domain each, 127.0.0.1 only) and the
+# four workers: the integration tests isolate themselves (a ROS domain each, 127.0.0.1 only) and the
 # multi-process ones run in lockstep, so load changes their speed and not their outcome (docs/lockstep.md).
 # pytest's exit 5 (nothing collected) fails the run like any other.
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 4
 test: setup
 	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --durations=20
 
