@@ -341,7 +341,9 @@ class Swarm:
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
             "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
             "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}",
-            "-p", f"lockstep_timeout:={a.lockstep_timeout}"]
+            "-p", f"lockstep_timeout:={a.lockstep_timeout}",
+            # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
+            "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
         self.world = self.procs.start("world", world_cmd, env=env)
         if not a.no_markers:
             self.procs.start("markers", executable("markers") + self._markers_args(), env=env)

@@ -19,6 +19,7 @@
     lockstep: true
     control_rate: 10.0
     observers: 0
+    listeners: 0
     lockstep_timeout: 60.0
     start_timeout: 120.0
     time_step: 0.008333333333333333

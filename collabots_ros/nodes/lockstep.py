@@ -98,13 +98,13 @@ class LockstepDriver:
             if n.robot_id not in ids:
                 continue
             self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
-            if m.robot_processes and self.ready(n, len(ids), int(m.robot_processes)):
+            if m.robot_processes and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners)):
                 self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY,
                                              process_id=self.pid))
 
     def ready(self, n, robots: int, processes: int) -> bool:
         """Node n can take part: its frames arrive, the process's swarm readers have matched every robot's
-        writers and its own writers every robot process's readers."""
+        writers and its own writers the readers of every robot process and listener (`processes` in all)."""
         n.frames.take(None)
         if not n.frames.seen_any:
             return False

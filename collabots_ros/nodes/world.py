@@ -72,6 +72,9 @@ _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz (sim); lockstep: periods per sim second (the robots' control_rate)"),
     ParamSpec("observers", 0, 0, 8,
               "lockstep: observers (the launcher's measurement) that answer every period with ground truth too"),
+    ParamSpec("listeners", 0, 0, 64,
+              "lockstep: processes besides the robots that subscribe to every swarm topic (a recorder, the markers "
+              "node): the first period waits until every robot's writers have matched them too"),
     ParamSpec("lockstep_timeout", 60.0, 1.0, 3600.0,
               "lockstep: wall s without an answer from a live robot after which the run ends with an error naming it"),
     ParamSpec("start_timeout", 120.0, 1.0, 3600.0,
@@ -321,7 +324,8 @@ class WorldNode(Node):
                 break
             # the frames of the announce make each robot's frame reader match; nothing in them is used
             self.publish_frames(0.0, ANNOUNCE, ids, {}, truth=False)  # ground truth starts with the first period
-            self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids))
+            self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
+                                                 listeners=int(self.p["listeners"])))
             now = time.monotonic()
             if now >= end:
                 raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "

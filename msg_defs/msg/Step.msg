@@ -9,6 +9,7 @@ bool announce                     # true while the world waits for its robots: n
 bool stop                         # the run ends here: no StepCommand is expected
 bool observe                      # the observers (the measurement) answer this period too: ground truth was published
 uint32 robot_processes            # announce: distinct robot processes heard (their publishers' matches)
+uint32 listeners                  # announce: other processes every robot's swarm writers must match (a recorder)
 uint32[<=4096] robot_ids          # the live robots of this period, ascending
 uint32[<=4096] counted_ids        # every robot that has taken part (the live ones and those that left)
 uint32[<=4096] states_sent        # per counted_ids[k]: RobotStates published in periods before this one
