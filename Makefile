@@ -20,7 +20,8 @@ test: setup
 	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --durations=20
 
 bench: setup
-	@$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
+	@$(PY) bench/bench_lockstep.py --write docs/_bench_lockstep.md && $(PY) bench/bench_modes.py --write docs/_bench_modes.md && \
+	$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
 	$(PY) bench/bench_swarm.py && $(PY) bench/bench_neighbours.py && $(PY) bench/cft_stress.py --write docs/_bench_cft.md && \
 	$(PY) bench/bench_assembly.py && $(PY) bench/bench_assembly.py --slope --append && \
 	$(PY) bench/bench_assembly.py --scenario slope_group --layer5 on --counts 8 10 12 --seeds 5 --until 250 --jobs 2 --append && \

@@ -27,7 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, load_average, machine
+from common import ROOT, commit, load_average, machine, wait_for_idle
 from mcap.reader import make_reader
 
 WALL = {"wall_time", "series_csv", "plot_png", "arena_png", "pheromone_png", "bag"}
@@ -45,6 +45,9 @@ def run(out: Path, seed: int, duration: float, *extra: str) -> dict:
         for _, ch, msg in make_reader(f).iter_messages(topics=list(TOPICS)):
             bag[ch.topic].append(bytes(msg.data))
     world = (out / "logs" / "world.log").read_text(errors="replace")
+    if res["died"] or r.returncode:
+        print(f"  run failed (exit {r.returncode}, died {res['died']}): {r.stdout[-800:]}\n  world: {world[-800:]}",
+              flush=True)
     walls = re.search(r"waiting for answers median ([\d.]+), stepping and publishing median ([\d.]+)", world)
     rtfs = [float(x) for x in re.findall(r"real-time factor\s+([\d.]+)", world)][2:]  # past the start
     return {"res": {k: v for k, v in res.items() if k not in WALL}, "series": (out / "series.csv").read_text(),
@@ -69,7 +72,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--write", default=None, help="write the table (markdown) to this file")
     a = ap.parse_args()
-    load0 = load_average()
+    load0 = wait_for_idle()
     cases = [("lockstep, repeat 1", []), ("lockstep, repeat 2", []), ("lockstep, repeat 3", []),
              ("lockstep, a busy loop on every core", ["HOG"]), ("lockstep, 4 nodes per process", ["--nodes-per-process", "4"]),
              ("lockstep, paced to 1.0x", ["--real-time-factor", "1.0"]),

@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, load_average, machine
+from common import ROOT, commit, load_average, machine, wait_for_idle
 
 SCENARIO = ROOT / "test" / "data" / "perimeter8.yaml"
 
@@ -44,7 +44,7 @@ def main() -> int:
     ap.add_argument("--free-rtf", type=float, default=1.5)
     ap.add_argument("--write", default=None)
     a = ap.parse_args()
-    loads = [load_average()]
+    loads = [wait_for_idle()]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(1, a.seeds + 1):

@@ -38,11 +38,14 @@ TICK = os.sysconf("SC_CLK_TCK")
 # the configurations compared: robot parameters and world parameter overrides
 CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
            "after": ([], {}),
+           # the defaults, free-running (robots on sim-time timers; lockstep is the default)
+           "free": ([], {}),
            # the same, but every swarm message and sensor reading wakes the executor (as before poll_inputs)
            "events": (["poll_inputs:=false"], {}),
            # no neighbour limit: comm_range beyond the arena, so every robot takes every swarm message
            "broadcast": (["comm_range:=100.0"], {})}
 PACKED_K = 20  # robot nodes per process in the packed runs (--packed N)
+FREE_RUNNING = {"before", "events", "free"}  # the configurations run free-running; the others in lockstep
 
 
 def scenario_for(n: int, path: Path) -> Path:
@@ -101,6 +104,8 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, wal
            "--world-params-file", str(world_params(world_over, tmp / f"world_{config}.yaml"))]
     for p in robot_params:
         cmd += ["--robot-param", p]
+    if config in FREE_RUNNING:  # content filters and a callback per sample are free-running's (docs/lockstep.md)
+        cmd.append("--free-running")
     cpu: dict[str, float] = {}
     base: dict[str, float] = {}  # CPU when the world started its clock: start-up (imports, discovery) excluded
     done = threading.Event()

@@ -43,3 +43,12 @@ def load_average() -> float:
 def median(xs) -> float:
     xs = list(xs)
     return statistics.median(xs) if xs else float("nan")
+
+
+def wait_for_idle(limit: float = 2.5, timeout: float = 600.0) -> float:
+    """Wait (up to timeout wall s) until the 1-minute load average is below limit; returns it."""
+    import time
+    end = time.monotonic() + timeout
+    while load_average() >= limit and time.monotonic() < end:
+        time.sleep(5.0)
+    return load_average()

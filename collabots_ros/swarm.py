@@ -131,8 +131,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         raise UsageError(f"--real-time-factor must be >= 0 (got {a.real_time_factor})")
     if a.nodes_per_process < 0:
         raise UsageError(f"--nodes-per-process must be >= 0 (got {a.nodes_per_process})")
-    if a.domain_id is not None and not 0 <= a.domain_id <= 232:
-        raise UsageError(f"--domain-id must be in 0..232 (got {a.domain_id})")
+    from collabots_ros.processes import DOMAIN_MAX, DOMAIN_MIN
+    if a.domain_id is not None and not DOMAIN_MIN <= a.domain_id <= DOMAIN_MAX + 100:
+        raise UsageError(f"--domain-id must be in {DOMAIN_MIN}..{DOMAIN_MAX + 100} (got {a.domain_id})")
+    if not (a.stagger >= 0 and math.isfinite(a.stagger)):
+        raise UsageError(f"--stagger must be a finite number >= 0 (got {a.stagger})")
+    if not (math.isfinite(a.duration) and math.isfinite(a.real_time_factor)):
+        raise UsageError("--duration and --real-time-factor must be finite")
+    out = Path(a.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {a.out}: exists and is not a directory")
     if not a.lockstep_timeout >= 1.0:
         raise UsageError(f"--lockstep-timeout must be >= 1 wall s (got {a.lockstep_timeout})")
     if a.until_reached < 0:
@@ -705,6 +713,12 @@ def main(argv: list[str] | None = None) -> int:
         swarm = Swarm(a)
     except (UsageError, ScenarioError, ParameterError, FileNotFoundError) as e:
         print(f"swarm: {e}", file=sys.stderr)
+        return 2
+    except UnicodeDecodeError as e:
+        print(f"swarm: a scenario or params file is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr)
+        return 2
+    except OSError as e:  # --out not writable, a file that cannot be read
+        print(f"swarm: {e.filename or ''}: {e.strerror}" if e.strerror else f"swarm: {e}", file=sys.stderr)
         return 2
     res = swarm.run()
     print(report(res, swarm.samples), flush=True)

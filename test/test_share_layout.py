@@ -85,15 +85,21 @@ def bootstrap_module(monkeypatch, venv: Path):
     return mod
 
 
-def test_setup_links_share_trees_idempotently_replacing_a_copy(monkeypatch, tmp_path, capsys):
+def test_setup_links_share_files_idempotently_replacing_a_copy_and_an_old_directory_link(monkeypatch, tmp_path,
+                                                                                        capsys):
     boot = bootstrap_module(monkeypatch, tmp_path / "venv")
     share = tmp_path / "venv" / "share" / "collabots_ros"
     (share / "config").mkdir(parents=True)
-    (share / "config" / "stale.yaml").write_text("old copy\n")
+    (share / "config" / "stale.yaml").write_text("old copy\n")  # a file no longer in the source tree
+    (share / "config" / "robot.yaml").write_text("old copy\n")  # a copy where a link belongs
+    (share / "launch").symlink_to(ROOT / "launch", target_is_directory=True)  # the older layout
     boot.ensure_share()
-    assert "linked share/collabots_ros/config" in capsys.readouterr().out
+    assert "linked" in capsys.readouterr().out
     for top in TREES:
-        assert (share / top).is_symlink() and (share / top).resolve() == (ROOT / top).resolve()
+        assert (share / top).is_dir() and not (share / top).is_symlink()
+        for rel in source_files(top):
+            assert (share / rel).is_symlink() and (share / rel).resolve() == (ROOT / rel).resolve(), rel
+    assert not (share / "config" / "stale.yaml").exists()
     boot.ensure_share()  # nothing to do the second time, and nothing said
     assert capsys.readouterr().out == ""
 
@@ -106,3 +112,17 @@ def test_setup_pip_is_quiet_unless_it_fails(monkeypatch, capfd):
     with pytest.raises(boot.SetupError, match="pip no-such-command failed"):
         boot.pip(["no-such-command"], "pip no-such-command")
     assert "unknown command" in capfd.readouterr().err
+
+
+def test_share_walked_as_ros2launch_walks_it_finds_every_launch_and_config_file():
+    """ros2launch looks for `ros2 launch collabots_ros swarm.launch.py` by os.walk over share/collabots_ros,
+    which does not follow links to directories: the set-up lays share/ out as colcon's --symlink-install does
+    (real directories, a link per file), so that the walk reaches every file."""
+    import os
+    share = Path(sys.prefix) / "share" / "collabots_ros"
+    walked = {str(Path(d, f).relative_to(share)) for d, _, files in os.walk(share) for f in files}
+    for top in TREES:
+        assert not (share / top).is_symlink(), f"share/collabots_ros/{top} is a directory link: os.walk skips it"
+        missing = source_files(top) - walked
+        assert not missing, f"os.walk of share/ does not find {sorted(missing)}"
+    assert "launch/swarm.launch.py" in walked

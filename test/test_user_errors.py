@@ -60,3 +60,29 @@ def test_launch_file_compiles():
     import py_compile
     from pathlib import Path
     py_compile.compile(str(Path(__file__).resolve().parent.parent / "launch" / "swarm.launch.py"), doraise=True)
+
+
+def test_swarm_option_values_that_once_gave_tracebacks(tmp_path):
+    """Each of these printed a Python traceback (issue 30): now one line naming the value, exit 2."""
+    afile = tmp_path / "a_file"
+    afile.write_text("x")
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    one_line_error(run(["collabots_ros.swarm", "--domain-id", "0"]), 2, "--domain-id")
+    one_line_error(run(["collabots_ros.swarm", "--stagger", "-1"]), 2, "--stagger")
+    one_line_error(run(["collabots_ros.swarm", "--out", str(afile)]), 2, "--out", "not a directory")
+    one_line_error(run(["collabots_ros.swarm", "--scenario", str(binary)]), 2, "not UTF-8")
+    one_line_error(run(["collabots_ros.swarm", "--params-file", str(binary), "--out", str(tmp_path / "o")]), 2,
+                   "not UTF-8")
+    one_line_error(run(["collabots_ros.swarm", "--robots", "200"]), 2, "cannot place 200 robots")
+
+
+@pytest.mark.parametrize("node", ["robot", "world"])
+def test_a_params_file_that_is_not_yaml_is_one_line_and_exit_2(ros_env, tmp_path, node):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    r = run([f"collabots_ros.nodes.{node}", "--ros-args", "--params-file", str(binary)], env=ros_env)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    # rcl logs its own line first; ours names the file
+    ours = [ln for ln in r.stderr.splitlines() if ln.startswith(f"{node}: ")]
+    assert len(ours) == 1 and "Couldn't parse params file" in ours[0], r.stderr

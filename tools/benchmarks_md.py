@@ -3,7 +3,7 @@
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-ORDER = ["_bench_world.md", "_bench_swarm.md", "_bench_packed.md", "_bench_neighbours.md", "_bench_cft.md", "_bench_core.md", "_bench_aco_maps.md", "_bench_bag.md",
+ORDER = ["_bench_lockstep.md", "_bench_modes.md", "_bench_world.md", "_bench_swarm.md", "_bench_packed.md", "_bench_neighbours.md", "_bench_cft.md", "_bench_core.md", "_bench_aco_maps.md", "_bench_bag.md",
          "_bench_assembly.md", "_bench_transport.md", "_bench_discovery.md", "_bench_netfault.md", "_bench_convert.md",
          "_bench_auth.md", "_bench_faults.md", "_bench_soak.md", "_bench_relay.md"]
 
@@ -16,12 +16,24 @@ machine shared with other jobs, real-time factors are lower bounds.
 """
 
 
+# the heading of a snippet its benchmark writes without one
+TITLES = {"_bench_lockstep.md": "## Lockstep: the same run whatever the load, the packing or the pace (bench/bench_lockstep.py)\n\n"
+                                "Each run compared with the first of its mode: result.json but for wall-clock fields and "
+                                "paths, series.csv, and the /world/ground_truth and /swarm/pose messages of the bag byte "
+                                "for byte. The world's wall time per period is split into waiting for the robots' answers "
+                                "(their computing and the DDS round trip: the barrier) and its own stepping and publishing.",
+          "_bench_modes.md": "## Lockstep and free-running on the same seeds (bench/bench_modes.py)"}
+
+
 def main() -> None:
     parts = [HEAD]
     for name in ORDER:
         f = DOCS / name
         if f.is_file():
-            parts.append(f.read_text().strip() + "\n")
+            text = f.read_text().strip()
+            if not text.startswith("#") and name in TITLES:
+                text = TITLES[name] + "\n\n" + text
+            parts.append(text + "\n")
         else:
             parts.append(f"(`{name}` has not been produced yet: run its benchmark.)\n")
     (DOCS / "benchmarks.md").write_text("\n".join(parts))

@@ -210,21 +210,41 @@ SHARE_TREES = ("config", "launch")
 
 
 def ensure_share() -> None:
-    """share/collabots_ros/{config,launch} as links to the source tree, as colcon's --symlink-install makes
-    them: ros2 launch and get_package_share_directory() find every file, and a file added or changed in
-    config/ is there at once. Checked on every run (a stat or two); a copied tree is replaced by the link."""
+    """share/collabots_ros/{config,launch} laid out as colcon's --symlink-install lays them: real directories
+    and a link per file to the source tree. ros2launch finds a launch file by walking share/<pkg> with
+    os.walk, which does not follow links to directories, so a directory link hides every file under it.
+    A changed file is there at once (a link); a new or removed file on the next set-up (a walk of two small
+    trees on every run); a directory link or a copied file left by an older set-up is replaced."""
     share = VENV / "share" / PACKAGE
     share.mkdir(parents=True, exist_ok=True)
+    changed = 0
     for name in SHARE_TREES:
-        src, dest = ROOT / name, share / name
-        if dest.is_symlink() and dest.resolve() == src.resolve():
-            continue
-        if dest.is_symlink() or dest.is_file():
-            dest.unlink()
-        elif dest.is_dir():
-            shutil.rmtree(dest)
-        dest.symlink_to(src, target_is_directory=True)
-        say(f"linked {dest.relative_to(VENV)} -> {src}")
+        src_top, dest_top = ROOT / name, share / name
+        if dest_top.is_symlink() or dest_top.is_file():
+            dest_top.unlink()  # the older layout: the whole tree as one link
+        want = {p.relative_to(src_top) for p in src_top.rglob("*")
+                if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+        for rel in sorted(want):
+            src, dest = src_top / rel, dest_top / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            if dest.is_symlink() and dest.resolve() == src.resolve():
+                continue
+            if dest.is_symlink() or dest.is_file():
+                dest.unlink()
+            elif dest.is_dir():
+                shutil.rmtree(dest)
+            dest.symlink_to(src)
+            changed += 1
+        if dest_top.is_dir():  # links to files that are gone from the source tree
+            for p in sorted(dest_top.rglob("*"), reverse=True):
+                rel = p.relative_to(dest_top)
+                if (p.is_symlink() or p.is_file()) and rel not in want:
+                    p.unlink()
+                    changed += 1
+                elif p.is_dir() and not p.is_symlink() and not any(p.iterdir()):
+                    p.rmdir()
+    if changed:
+        say(f"linked {changed} files of {', '.join(SHARE_TREES)} into {share.relative_to(VENV)}")
 
 
 def install_ament_layout() -> None:

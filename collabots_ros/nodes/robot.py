@@ -65,7 +65,7 @@ from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
-from collabots_ros.nodes.shutdown import quiet_main, stopping
+from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
@@ -574,7 +574,9 @@ def _run(args: list[str] | None) -> int:
     nodes: list[RobotNode] = []
     try:
         ids, argv = split_group_args(argv)
-        rclpy.init(args=argv)
+        if (err := ros_init("robot", args=argv)) is not None:
+            print(err, file=sys.stderr)
+            return 2
         executor = rclpy.executors.SingleThreadedExecutor()
         if ids is None:
             nodes.append(RobotNode())

@@ -9,6 +9,18 @@ import signal
 from typing import Callable
 
 
+def ros_init(prog: str, **kwargs) -> str | None:
+    """rclpy.init(**kwargs); the reason in one line when rcl refuses the arguments (a params file that is not
+    YAML, a malformed --ros-args), else None."""
+    import rclpy
+    try:
+        rclpy.init(**kwargs)
+    except Exception as e:  # noqa: BLE001 - rclpy's RCLError and friends: the user's arguments
+        text = str(e).split(", at /")[0]  # rcl appends its source locations
+        return f"{prog}: invalid ROS arguments: {text}"
+    return None
+
+
 def quiet_main(run: Callable[[list[str] | None], int], args: list[str] | None) -> int:
     """run(args), where a KeyboardInterrupt that lands between the spin's end and the clean-up is a stop."""
     try:

@@ -42,7 +42,7 @@ from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
-from collabots_ros.nodes.shutdown import quiet_main, stopping
+from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
@@ -483,7 +483,9 @@ def main(args: list[str] | None = None) -> int:
 
 
 def _run(args: list[str] | None) -> int:
-    rclpy.init(args=args)
+    if (err := ros_init("world", args=args)) is not None:
+        print(err, file=sys.stderr)
+        return 2
     node = None
     executor = SingleThreadedExecutor()
     spinner = None
