@@ -27,7 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, load_average, machine, wait_for_idle
+from common import ROOT, commit, emit, load_average, machine, wait_for_idle
 from mcap.reader import make_reader
 
 WALL = {"wall_time", "series_csv", "plot_png", "arena_png", "pheromone_png", "bag"}
@@ -111,10 +111,7 @@ def main() -> int:
     for name, how, formed, delta, wall, rtf, wait, step in rows:
         lines.append(f"| {name} | {how} | {formed if formed is not None else '—'} | {delta:.2f} | {wall:.1f} | {rtf:.2f} | "
                      f"{wait:.2f} | {step:.2f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if a.write:
-        Path(a.write).write_text(text)
+    emit(lines, a.write)
     return 0
 
 

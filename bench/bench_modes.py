@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, load_average, machine, wait_for_idle
+from common import ROOT, commit, emit, load_average, machine, wait_for_idle
 
 SCENARIO = ROOT / "test" / "data" / "perimeter8.yaml"
 
@@ -63,10 +63,7 @@ def main() -> int:
              f"| free-running | {summary([r[2] for r in rows])} | {statistics.median(r[4] for r in rows):.0f} |", "",
              "| seed | lockstep formed at (sim s) | free-running formed at (sim s) |", "|---|---|---|"]
     lines += [f"| {s} | {lf if lf is not None else '—'} | {ff if ff is not None else '—'} |" for s, lf, ff, _, _ in rows]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if a.write:
-        Path(a.write).write_text(text)
+    emit(lines, a.write)
     return 0
 
 

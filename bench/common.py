@@ -52,3 +52,11 @@ def wait_for_idle(limit: float = 2.5, timeout: float = 600.0) -> float:
     while load_average() >= limit and time.monotonic() < end:
         time.sleep(5.0)
     return load_average()
+
+
+def emit(lines: list[str], path: str | None) -> None:
+    """Print a benchmark's table, and write it to path (a docs/_bench_*.md snippet) when given."""
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if path:
+        Path(path).write_text(text)
