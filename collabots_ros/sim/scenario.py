@@ -418,12 +418,15 @@ def _start_positions(sc: Scenario, parser: _Parser) -> np.ndarray:
     rng = np.random.default_rng(sc.seed)
     cx, cy = r.start.center
     pts_l: list[np.ndarray] = []
-    tries = 0
+    tries = misses = 0
     while len(pts_l) < r.count:
         tries += 1
-        if tries > 2000 * r.count:
+        # give up once the disc is full: 2000 draws in a row place nobody (not after 2000 x count draws, which
+        # at a few hundred robots takes minutes of distance checks)
+        if tries > 2000 * r.count or misses > 2000:
             raise parser.fail("robots.start", f"cannot place {r.count} robots {r.min_spacing:g} m apart in a "
                                               f"disc of radius {r.start.radius:g} (placed {len(pts_l)})")
+        misses += 1
         # uniform in the disc: radius ~ R*sqrt(u)
         rad = r.start.radius * math.sqrt(rng.random())
         ang = 2 * math.pi * rng.random()
@@ -434,9 +437,10 @@ def _start_positions(sc: Scenario, parser: _Parser) -> np.ndarray:
             continue
         if any(_in_extent(z.extent(), p, margin) for z in sc.terrain.difficult_zones):
             continue
-        if any(float(np.hypot(*(p - q))) < r.min_spacing for q in pts_l):
+        if pts_l and float(np.min(np.hypot(*(np.asarray(pts_l) - p).T))) < r.min_spacing:
             continue
         pts_l.append(p)
+        misses = 0
     return np.array(pts_l)
 
 
