@@ -320,7 +320,10 @@ class WorldNode(Node):
             with self.lock:
                 procs = len(set(self.hello.values())) if len(self.hello) >= len(ids) else 0
                 ready = set(self.ready)
-            if all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1):
+            # the observer, the recorder and the markers node take ground truth from the first period on
+            watchers = min(observers, 1) + int(self.p["listeners"])
+            if (all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1)
+                    and self.truth_pub.get_subscription_count() >= watchers):
                 break
             # the frames of the announce make each robot's frame reader match; nothing in them is used
             self.publish_frames(0.0, ANNOUNCE, ids, {}, truth=False)  # ground truth starts with the first period
