@@ -288,9 +288,9 @@ class Swarm:
         self.kill_times: list[tuple[int, float]] = []
         # kills decided on a sample, for the loop to carry out: (robot, sim s, the lockstep period it answers last)
         self.kill_queue: list[tuple[int, float, int]] = []
-        self.leaving: list[int] = []  # robots whose process died: the world stops waiting for them
         self.held_since: float | None = None  # --until-formed: since when Δ has held the target
-        self.killed: set[int] = set()
+        self.killed: set[int] = set()  # robots killed on purpose (--kill): the measurement leaves them out
+        self.m_node = None  # the MeasureNode, once run() has made it
         from collabots_ros.node_params import load_params_file
         from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
         # the robots' parameters as robot 0 gets them: the measurement uses the same comm_range and ring
@@ -414,7 +414,7 @@ class Swarm:
         topo = Topology(target.center[0], target.center[1], ring, tolerance_r=0.1,
                         tolerance_angle_frac=0.5, v_max=bp.max_speed)
         died: list[str] = []
-        killed: set[int] = set()
+        killed = self.killed  # the measurement excludes them as _on_sample adds them
         wall0 = time.monotonic()
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=rclpy.SignalHandlerOptions.NO)
@@ -427,8 +427,7 @@ class Swarm:
                                      float(self.robot_values["map_spacing"])).n_places
         limits = Limits(max_robot_id=int(self.robot_values["max_robot_id"]),
                         position_limit=float(self.robot_values["position_limit"]))
-        self.killed, self.topo, self.target = killed, topo, target
-        self.m_node = None
+        self.topo, self.target = topo, target
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
                            pheromone=dataclass_from(PheromoneParams, self.robot_values), n_places=places,
                            limits=limits, lockstep=not a.free_running and not a.robots_only,
@@ -535,12 +534,12 @@ class Swarm:
         the answer, so the run stops and robots leave at the same sim time whatever the machine does): kills
         due, the stop rules. Returns the robots that leave the run now, and whether it ends."""
         a, m = self.a, self.m
-        leave, self.leaving = list(self.leaving), []
+        leave: list[int] = []
         for rid, t_kill in a.kills:
             if rid not in self.killed and s.t >= t_kill:
                 self.killed.add(rid)
                 self.kill_times.append((rid, s.t))
-                self.kill_queue.append((rid, s.t, getattr(self.m_node, "period", -1)))
+                self.kill_queue.append((rid, s.t, self.m_node.period))
                 child = self.robot_children.get(rid)
                 leave += [i for i, c in self.robot_children.items() if c is child] if child is not None else [rid]
         if not self.stop_reason:

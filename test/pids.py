@@ -3,6 +3,8 @@ of a launcher's children once its run is under way."""
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -16,6 +18,16 @@ def alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
     except OSError:
         return False
+
+
+def start_swarm(out: Path, env: dict[str, str], robots: int, *extra: str) -> subprocess.Popen:
+    """`swarm` on the small scenario for up to 300 sim s at 1.0x in the test's domain, in a session of its own
+    (a test signals its group), its output (stdout and stderr) read line by line."""
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", str(robots),
+           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", env["ROS_DOMAIN_ID"],
+           "--out", str(out), *extra]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
 
 
 def launcher_pids(proc, out: Path, lines: list[str], after_sim: float, timeout: float) -> dict[str, int]:

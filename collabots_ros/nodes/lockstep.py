@@ -35,6 +35,16 @@ SWARM_DEPTH = 8192  # lockstep: a swarm subscription's history; a period's sampl
 POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
 
 
+def poll_until(ready, deadline: float) -> bool:
+    """Call ready() every POLL_SLEEP wall s until it is true (True) or the monotonic deadline passes (False):
+    a period's inputs are on their way through DDS's own threads, into histories nothing needs to spin for."""
+    while not ready():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(POLL_SLEEP)
+    return True
+
+
 def process_id() -> int:
     """Which process this is, across hosts (the nodes of one process share its swarm readers)."""
     return zlib.crc32(socket.gethostname().encode()) << 32 | os.getpid()
@@ -137,17 +147,16 @@ class LockstepDriver:
         deadline = time.monotonic() + self.wait
         frames = {}
         for n in mine:
-            while (f := n.frames.take(k)) is None and time.monotonic() < deadline:
-                time.sleep(POLL_SLEEP)
-            frames[n.robot_id] = f
+            poll_until(lambda n=n: n.frames.take(k) is not None, deadline)
+            frames[n.robot_id] = n.frames.take(k)  # the frame it holds, if it came
         ids = list(m.counted_ids)
         totals = list(zip(m.states_sent, m.chirps_sent, m.deposits_sent))
-        while True:
+
+        def complete() -> bool:
             self.fanout.collect()
-            missing = self.fanout.inbox.missing(ids, totals)
-            if not missing or time.monotonic() >= deadline:
-                break
-            time.sleep(POLL_SLEEP)
+            return not self.fanout.inbox.missing(ids, totals)
+        poll_until(complete, deadline)
+        missing = self.fanout.inbox.missing(ids, totals)
         lost_frames = [rid for rid, f in frames.items() if f is None]
         if missing or lost_frames:
             self.gaps += 1

@@ -31,10 +31,10 @@ from collabots_ros.metrics.formation import (
     ordering_factor,
 )
 from collabots_ros.neighbourhood import Limits
-from collabots_ros.nodes.convert import deposit_from_msg, deposit_reject_reason, state_reject_reason
 from collabots_ros.lockstep import OBSERVER, Inbox
+from collabots_ros.nodes.convert import deposit_from_msg, deposit_reject_reason, stamp_seconds, state_reject_reason
 from collabots_ros.nodes.guard import CallbackGuard
-from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC, SWARM_DEPTH
+from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC, SWARM_DEPTH, poll_until
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
 from collabots_ros.wire import NS, stamp_ns
 
@@ -190,6 +190,7 @@ class MeasureNode(Node):
         self.on_sample = on_sample
         self.lockstep = lockstep
         self.step_period = -1  # the last period the world announced (lockstep)
+        self.period = -1  # the last period this observer answered (lockstep)
         self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
         if lockstep:
             group = Polled()
@@ -199,7 +200,6 @@ class MeasureNode(Node):
             self.swarm_subs = [polled_subscription(self, group, RobotState, "/swarm/pose", deep),
                                polled_subscription(self, group, PheromoneDeposit, "/swarm/pheromone", deep)]
             self.inbox: Inbox | None = None
-            self.truth: list[bytes] = []
             self.answer = self.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
             self.create_subscription(Step, STEP_TOPIC, g(self._on_step, "step"), STEP_QOS)
             self.next_period = 0
@@ -228,18 +228,17 @@ class MeasureNode(Node):
         self.next_period = k + 1
         if self.inbox is None:
             self.inbox = Inbox(max(t_ns // max(k, 1), 1))
-        deadline = time.monotonic() + 10.0
-        truth = None
-        totals = [(s, 0, d) for s, d in zip(m.states_sent, m.deposits_sent)]
-        while time.monotonic() < deadline:
-            truth = truth or self._take_truth(t_ns)
+        truth: list[SwarmGroundTruth] = []
+        totals = [(s, 0, d) for s, d in zip(m.states_sent, m.deposits_sent)]  # it takes no chirps
+
+        def complete() -> bool:
+            if not truth and (got := self._take_truth(t_ns)) is not None:
+                truth.append(got)
             for topic, sub, msg_type in ((0, self.swarm_subs[0], RobotState), (2, self.swarm_subs[1], PheromoneDeposit)):
                 while (data := take_raw(sub, msg_type)) is not None:
                     self.inbox.add(topic, data)
-            if truth is not None and not self.inbox.missing(list(m.counted_ids), totals):
-                break
-            time.sleep(0.0002)
-        else:
+            return bool(truth) and not self.inbox.missing(list(m.counted_ids), totals)
+        if not poll_until(complete, time.monotonic() + 10.0):
             self.gaps += 1
             self.get_logger().warning(f"lockstep period {k}: went on without all of its inputs")
         for h in self.inbox.due(t_ns):
@@ -252,8 +251,8 @@ class MeasureNode(Node):
             (self._on_pose if h.topic == 0 else self._on_deposit)(msg)
         remove, stop = [], False
         self.period = k  # the period the verdict below answers
-        if truth is not None:
-            remove, stop = self._on_truth(truth) or ([], False)
+        if truth:
+            remove, stop = self._on_truth(truth[0]) or ([], False)
         self.answer.publish(StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,
                                         remove_ids=[int(r) for r in remove], stop=bool(stop)))
 
@@ -300,7 +299,7 @@ class MeasureNode(Node):
         if reason := deposit_reject_reason(msg, self.n_places, self.limits):
             self._reject(reason)
             return
-        self.m.evaporate_to(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)  # the deposit's own time
+        self.m.evaporate_to(stamp_seconds(msg))  # the deposit's own time
         self.m.pheromone.merge(deposit_from_msg(msg))  # once per deposit_id; invalid ones are counted, not used
 
     def _on_status(self, msg: WorldStatus) -> None:
@@ -326,7 +325,7 @@ class MeasureNode(Node):
         if msg.on_target:
             self.m.ever_on_target.add(msg.robot_id)
             if self.m.first_on_target is None:  # dated by the state's stamp, not by when it arrived
-                self.m.first_on_target = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                self.m.first_on_target = stamp_seconds(msg)
         if msg.target_known:
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             # by itself: its own ground sensor found the area (now or earlier, e.g. a finder whose

@@ -92,6 +92,31 @@ class LockstepError(Exception):
     """A robot that stopped answering (or never got ready): the run cannot go on exactly."""
 
 
+class Pace:
+    """The world's wall clock: pacing to real_time_factor (settable at run time: it paces from that moment on)
+    and the real-time factor achieved between two reports."""
+
+    def __init__(self, target: float) -> None:
+        self.wall0 = self.last_wall = self.anchor_wall = time.monotonic()
+        self.target, self.last_sim, self.anchor_sim = target, 0.0, 0.0
+
+    def achieved(self, t: float) -> tuple[float, float]:
+        """(real-time factor since the last call, wall s since the start)."""
+        now = time.monotonic()
+        rtf = (t - self.last_sim) / max(now - self.last_wall, 1e-9)
+        self.last_wall, self.last_sim = now, t
+        return rtf, now - self.wall0
+
+    def wait(self, t: float, target: float) -> None:
+        """Sleep until sim time t is due at `target` sim s per wall s (0: not at all)."""
+        if target != self.target:
+            self.target, self.anchor_wall, self.anchor_sim = target, time.monotonic(), t
+        if target > 0:
+            lag = (self.anchor_wall + (t - self.anchor_sim) / target) - time.monotonic()
+            if lag > 0:
+                time.sleep(lag)
+
+
 class Every:
     """Fires once per period of sim time (no drift: the next due time advances by whole periods)."""
 
@@ -332,7 +357,8 @@ class WorldNode(Node):
             now = time.monotonic()
             if now >= end:
                 raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "
-                                    f"({len(self.hello)}/{len(ids)} said hello)")
+                                    f"({len(self.hello)}/{len(ids)} said hello; no hello from "
+                                    f"{[r for r in ids if r not in self.hello]})")
             if now >= next_log:
                 next_log += 5.0
                 self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
@@ -355,9 +381,7 @@ class WorldNode(Node):
             self.barrier = b = Barrier(list(self.ids), observers=observers)
         links: dict[int, list] = {}
         self.period_walls: list[tuple[float, float]] = []  # wall s per period: (waiting for answers, the rest)
-        wall0 = last_wall = time.monotonic()
-        last_sim = 0.0
-        rtf_target, anchor_wall, anchor_sim = self.rtf_target, wall0, 0.0
+        pace = Pace(self.rtf_target)
         k = 0
         while rclpy.ok():
             t = k * period
@@ -376,10 +400,8 @@ class WorldNode(Node):
                 self.last_answer = time.monotonic()
             self.step_pub.publish(step)
             if status_due:
-                now = time.monotonic()
-                rtf = (t - last_sim) / max(now - last_wall, 1e-9)
-                last_wall, last_sim = now, t
-                self.publish_status(t, now - wall0, rtf, len(b.live))
+                rtf, wall = pace.achieved(t)
+                self.publish_status(t, wall, rtf, len(b.live))
                 self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots live {len(b.live)}")
             if end:
                 self.get_logger().info(f"lockstep: the run ends at period {k} (sim {t:.1f} s)"
@@ -403,17 +425,15 @@ class WorldNode(Node):
                                                                                            attach, hinge)))
                 w.step(steps)
                 t = w.sim_time
-                for gate in w.gates:
-                    if gate.update(t):
-                        self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
+                self._update_gates(t)
             self.period_walls.append((w2 - w1, (w1 - w0) + (time.perf_counter() - w2)))
             k += 1
-            if self.rtf_target != rtf_target:
-                rtf_target, anchor_wall, anchor_sim = self.rtf_target, time.monotonic(), t
-            if rtf_target > 0:
-                lag = (anchor_wall + (t - anchor_sim) / rtf_target) - time.monotonic()
-                if lag > 0:
-                    time.sleep(lag)
+            pace.wait(t, self.rtf_target)
+
+    def _update_gates(self, t: float) -> None:
+        for gate in self.world.gates:  # the scenario's mid-run closings (sim/terrain.py, Gate)
+            if gate.update(t):
+                self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
 
     def _link(self, a: int, b: int, attach: bool, hinge: bool) -> tuple[bool, str]:
         if attach:
@@ -435,9 +455,7 @@ class WorldNode(Node):
         steps_per_tick = max(1, round(tick / w.params.time_step))
         tick = steps_per_tick * w.params.time_step
         duration = float(self.p["duration"])
-        wall0 = time.monotonic()
-        last_wall, last_sim = wall0, 0.0
-        rtf_target, anchor_wall, anchor_sim = self.rtf_target, wall0, 0.0  # pacing: sim t due at wall time
+        pace = Pace(self.rtf_target)
         while rclpy.ok():
             t = w.sim_time
             if duration and t >= duration:
@@ -449,26 +467,17 @@ class WorldNode(Node):
                 self.commands.clear()
                 w.step(steps_per_tick)
                 t = w.sim_time
-                for gate in w.gates:  # the scenario's mid-run closings (sim/terrain.py, Gate)
-                    if gate.update(t):
-                        self.get_logger().info(f"sim {t:.1f} s: a passage closes (scenario event at {gate.at:g} s)")
+                self._update_gates(t)
                 if self.clock_due(t):
                     self.clock_pub.publish(Clock(clock=to_time(t)))
                 status_due = self.publish_sensors(t)
             if status_due:
-                now = time.monotonic()
-                rtf = (t - last_sim) / max(now - last_wall, 1e-9)
-                last_wall, last_sim = now, t
+                rtf, wall = pace.achieved(t)
                 active = len(w.commanded_ids())
-                self.publish_status(t, now - wall0, rtf, active)
+                self.publish_status(t, wall, rtf, active)
                 self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots active "
                                        f"{active}/{len(w.robot_ids)}")
-            if self.rtf_target != rtf_target:  # set at run time: pace from here on
-                rtf_target, anchor_wall, anchor_sim = self.rtf_target, time.monotonic(), t
-            if rtf_target > 0:
-                lag = (anchor_wall + (t - anchor_sim) / rtf_target) - time.monotonic()
-                if lag > 0:
-                    time.sleep(lag)
+            pace.wait(t, self.rtf_target)
 
 
 def _spin_quietly(executor) -> None:

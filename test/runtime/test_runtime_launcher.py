@@ -7,19 +7,14 @@ import sys
 import time
 from pathlib import Path
 
-from pids import alive, launcher_pids, reap
+from pids import alive, launcher_pids, reap, start_swarm
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
     out = tmp_path / "run"
-    env = dict(ros_env)
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4",
-           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", env["ROS_DOMAIN_ID"],
-           "--out", str(out), "--progress", "2"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = start_swarm(out, dict(ros_env), 4, "--progress", "2")
     pids, lines = {}, []
     try:
         pids = launcher_pids(proc, out, lines, after_sim=3.0, timeout=90)

@@ -10,18 +10,14 @@ import time
 from pathlib import Path
 
 import pytest
-from pids import launcher_pids, reap
+from pids import launcher_pids, reap, start_swarm
 
 
 def test_lockstep_ends_the_run_naming_a_robot_that_stops_answering(tmp_path, ros_env):
     """Lockstep: the world waits for every live robot, so a stopped one stops the clock; after
     --lockstep-timeout wall s the world ends the run naming it, and the launcher reports it wedged, exit 1."""
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "3",
-           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", ros_env["ROS_DOMAIN_ID"],
-           "--out", str(out), "--progress", "1", "--lockstep-timeout", "4"]
-    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = start_swarm(out, ros_env, 3, "--progress", "1", "--lockstep-timeout", "4")
     pids, lines = {}, []
     try:
         pids = launcher_pids(proc, out, lines, after_sim=2.0, timeout=60)
@@ -45,12 +41,7 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
     """Free-running: nothing waits for a stopped robot; the launcher's watch names it once its RobotStates
     stop (--wedged-after sim s)."""
     out = tmp_path / "run"
-    env = dict(ros_env)
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "3", "--free-running",
-           "--duration", "300", "--real-time-factor", "1.0", "--domain-id", env["ROS_DOMAIN_ID"],
-           "--out", str(out), "--progress", "1", "--wedged-after", "3"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = start_swarm(out, dict(ros_env), 3, "--free-running", "--progress", "1", "--wedged-after", "3")
     pids, lines = {}, []
     try:
         pids = launcher_pids(proc, out, lines, after_sim=2.0, timeout=60)
