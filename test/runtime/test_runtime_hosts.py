@@ -2,9 +2,11 @@
 
 The world host runs `swarm --world-only` with a discovery server it starts; robots 0-3 and 4-7 run on two
 other hosts (`swarm --robots-only --ids ...`); a recorder on a fourth host records the run. All over UDP
-between the namespaces, one ROS_DOMAIN_ID. The perimeter forms (perimeter8), every robot's heard set
-agrees with the ground-truth neighbours, the robot hosts stop cleanly when the world does, and the bag
-opens in `collabots bag info` and in rosbags. Skipped where namespaces cannot be made.
+between the namespaces, one ROS_DOMAIN_ID, in lockstep at 1.5x. The perimeter forms (perimeter8), every
+robot's heard set agrees with the ground-truth neighbours, the robot hosts stop cleanly when the world does,
+and the bag opens in `collabots bag info` and in rosbags. Then the same seed on one host, as fast as the
+machine allows: the same run (result.json field by field, the bag's ground truth and poses message for
+message). Skipped where namespaces cannot be made.
 """
 import json
 import math
@@ -13,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from runs import COMPARED_TOPICS, bag_content, comparable, differences
 
 HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "perimeter8.yaml"
@@ -36,10 +39,10 @@ def net():
         assert not left and not leftovers(n.prefix), f"namespaces left behind: {left}"
 
 
-def swarm_cmd(out: Path, domain: str, *part: str) -> list[str]:
+def swarm_cmd(out: Path, domain: str, *part: str, rtf: str = "1.5") -> list[str]:
     return [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "1",
-            "--duration", str(BOUND), "--real-time-factor", "1.5", "--out", str(out), "--domain-id", domain,
-            "--progress", "10", "--network", *part]
+            "--duration", str(BOUND), "--real-time-factor", rtf, "--out", str(out), "--domain-id", domain,
+            "--progress", "10", *part]
 
 
 def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
@@ -52,10 +55,10 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
         sys.executable, "-m", "collabots_ros.nodes.recorder", "-o", str(bag),
         "--exclude", "/robot_*/proximity", "/robot_*/light", "/robot_*/ground", "/robot_*/odom"]), env=rec_env)
     world = procs.start("world_host", net.cmd("world", swarm_cmd(
-        tmp_path / "world", domain, "--world-only", "--until-formed", "--discovery-server", f"start={server}")),
+        tmp_path / "world", domain, "--network", "--world-only", "--until-formed", "--discovery-server", f"start={server}")),
         env=ros_env)
     hosts = [procs.start(f"{h}_host", net.cmd(h, swarm_cmd(
-        tmp_path / h, domain, "--robots-only", "--ids", ids, "--discovery-server", server, "--world-timeout", "6")),
+        tmp_path / h, domain, "--network", "--robots-only", "--ids", ids, "--discovery-server", server, "--world-timeout", "6")),
         env=ros_env) for h, ids in (("robots_a", "0-3"), ("robots_b", "4-7"))]
     assert world.proc.wait(timeout=480) == 0, world.log_tail(30)
     for h in hosts:  # they notice the world's clock has stopped and stop their robots
@@ -76,6 +79,18 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
     heard, truth = read_with_rosbags(bag)
     assert len(truth) > 50 and sorted(heard) == list(range(8)), (len(truth), sorted(heard))
     check_heard_sets(heard, truth)
+
+    # the same seed on one host, unpaced: the same run
+    one = tmp_path / "one_host"
+    r = subprocess.run(swarm_cmd(one, domain, "--until-formed", "--no-markers", "--record", str(one / "run.mcap"),
+                                 "--record-exclude", "/robot_*/sensors", rtf="0"),
+                       env=ros_env, capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    diff = differences(comparable(tmp_path / "world" / "result.json"), comparable(one / "result.json"))
+    assert not diff, f"four hosts against one: result.json differs: {str(diff)[:2000]}"
+    hosts_bag, one_bag = bag_content(bag), bag_content(one / "run.mcap")
+    for topic in COMPARED_TOPICS:
+        assert hosts_bag[topic] == one_bag[topic], (topic, len(hosts_bag[topic]), len(one_bag[topic]))
 
 
 def read_with_rosbags(bag: Path) -> tuple[dict[int, set[int]], list[tuple[int, dict[int, tuple[float, float]]]]]:

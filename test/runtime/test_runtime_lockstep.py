@@ -5,19 +5,16 @@ paced and the free-running cases: bench/bench_lockstep.py, docs/benchmarks.md). 
 and paths), the ordering-factor series, and the /world/ground_truth and /swarm/pose messages of the bags,
 byte for byte.
 """
-import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
+from runs import COMPARED_TOPICS, bag_content, comparable, differences
 
 SCENARIO = Path(__file__).resolve().parents[1] / "data" / "perimeter8.yaml"
 DURATION = 10.0
-WALL_FIELDS = {"wall_time", "series_csv", "plot_png", "arena_png", "pheromone_png", "bag"}
-COMPARED_TOPICS = ("/world/ground_truth", "/swarm/pose")
 pytestmark = pytest.mark.timeout(600)
 
 
@@ -27,14 +24,7 @@ def run(out: Path, ros_env: dict, *extra: str) -> tuple[dict, str, dict[str, lis
            "--no-markers", "--record", str(out / "run.mcap"), "--record-exclude", "/robot_*/sensors", *extra]
     r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
-    res = json.loads((out / "result.json").read_text())
-    msgs: dict[str, list[bytes]] = {t: [] for t in COMPARED_TOPICS}
-    with open(out / "run.mcap", "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=list(COMPARED_TOPICS)):
-            msgs[channel.topic].append(bytes(message.data))
-    # the bag's order is the order of arrival at the recorder; the content is what must repeat
-    return ({k: v for k, v in res.items() if k not in WALL_FIELDS}, (out / "series.csv").read_text(),
-            {t: sorted(v) for t, v in msgs.items()})
+    return comparable(out / "result.json"), (out / "series.csv").read_text(), bag_content(out / "run.mcap")
 
 
 def hog(n: int) -> list[subprocess.Popen]:
@@ -57,7 +47,7 @@ def test_the_same_seed_gives_the_same_run_loaded_and_packed(tmp_path, ros_env):
     packed = run(tmp_path / "packed", ros_env, "--nodes-per-process", "3")
     for name, other in (("loaded", loaded), ("packed", packed)):
         r, s, b = other
-        diff = {k: (res[k], r.get(k)) for k in res if res[k] != r.get(k)}
+        diff = differences(res, r)
         assert not diff, f"{name}: result.json differs: {str(diff)[:2000]}"
         assert s == series, f"{name}: the ordering-factor series differs"
         for topic in COMPARED_TOPICS:
