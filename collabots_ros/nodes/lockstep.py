@@ -19,6 +19,7 @@ import time
 import zlib
 
 from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
@@ -32,6 +33,7 @@ STEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabil
 COMMAND_QOS = QoSProfile(depth=4096, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 FRAME_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 SWARM_DEPTH = 8192  # lockstep: a swarm subscription's history; a period's samples from every robot must fit
+START_LOG = 10.0  # wall s between a process's start-up reports while it waits for the first period
 POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
 
 
@@ -88,6 +90,8 @@ class LockstepDriver:
         self.stopped = False
         self.gaps = 0  # periods that went on without every input (past `wait`)
         self.pid = process_id()
+        self.announces = 0  # announce Steps heard before the first period
+        self.hellos = 0
 
     def join(self, node, fanout) -> None:
         """A robot node of this process (the first one holds the driver's subscription and publisher)."""
@@ -96,18 +100,33 @@ class LockstepDriver:
             fanout.inbox = Inbox(round(self.period * NS))
             fanout.depth = SWARM_DEPTH
             self.pub = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
-            node.create_subscription(Step, STEP_TOPIC, node.guard.wrap(self._on_step, "step"), STEP_QOS)
+            self.step_sub = node.create_subscription(Step, STEP_TOPIC, node.guard.wrap(self._on_step, "step"),
+                                                     STEP_QOS)
+            # until the first period: what this process sees of the world, every START_LOG wall s
+            self.start_timer = node.create_timer(START_LOG, node.guard.wrap(self._log_start, "start log"),
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.members.append(node)
         self.members.sort(key=lambda n: n.robot_id)
 
     # --- before the first period ---------------------------------------------------------------
+    def _log_start(self) -> None:
+        if self.started or self.stopped:
+            self.node.destroy_timer(self.start_timer)
+            return
+        self.node.get_logger().info(
+            f"lockstep: waiting for the first period: {self.announces} announces heard, {self.hellos} hellos sent; "
+            f"world Step writers matched {self.step_sub.get_publisher_count()}, StepCommand readers matched "
+            f"{self.pub.get_subscription_count()}")
+
     def _announce(self, m: Step) -> None:
+        self.announces += 1
         self.fanout.subscribe()
         ids = set(m.robot_ids)
         for n in self.members:
             if n.robot_id not in ids:
                 continue
             self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
+            self.hellos += 1
             if m.robot_processes and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners)):
                 self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY,
                                              process_id=self.pid))

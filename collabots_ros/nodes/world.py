@@ -173,7 +173,8 @@ class WorldNode(Node):
         if self.lockstep:
             self.cond = threading.Condition(self.lock)
             self.step_pub = self.create_publisher(Step, STEP_TOPIC, STEP_QOS)
-            self.create_subscription(StepCommand, COMMAND_TOPIC, g(self._on_step_command, "step_command"), COMMAND_QOS)
+            self.command_sub = self.create_subscription(StepCommand, COMMAND_TOPIC,
+                                                        g(self._on_step_command, "step_command"), COMMAND_QOS)
             self.hello: dict[int, int] = {}  # robot -> process id
             self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
             self.barrier: Barrier | None = None
@@ -358,7 +359,9 @@ class WorldNode(Node):
             if now >= end:
                 raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "
                                     f"({len(self.hello)}/{len(ids)} said hello; no hello from "
-                                    f"{[r for r in ids if r not in self.hello]})")
+                                    f"{[r for r in ids if r not in self.hello]}; Step readers matched "
+                                    f"{self.step_pub.get_subscription_count()}, StepCommand writers matched "
+                                    f"{self.command_sub.get_publisher_count()})")
             if now >= next_log:
                 next_log += 5.0
                 self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
