@@ -53,10 +53,15 @@ def parse(argv: list[str]):
                                 "area, per scenario and condition, over seeds 1..N (docs/trails.md).")
     ap.add_argument("--plan", default=DEFAULT_PLAN,
                     help=f"SCENARIO:COND,...;... with conditions {', '.join(CONDITIONS)} [{DEFAULT_PLAN}]")
-    ap.add_argument("--seeds", type=int, default=5, help="seeds 1..N [5]")
+    ap.add_argument("--seeds", default="5", help="seeds 1..N, or A-B (e.g. to split one experiment over several "
+                                                 "machines, each with its own --out) [5]")
     ap.add_argument("--duration", type=float, default=120.0, help="sim s per run at most [120]")
     ap.add_argument("--robots", type=int, default=0, help="robots per run (0 = the scenario's)")
-    ap.add_argument("--real-time-factor", type=float, default=1.0)
+    ap.add_argument("--real-time-factor", type=float, default=0.0,
+                    help="world speed; 0 = as fast as the machine allows (lockstep: the same runs at any speed) [0]")
+    ap.add_argument("--nodes-per-process", type=int, default=0,
+                    help="robot nodes per process (lockstep: the same runs whatever the packing); 0 = the "
+                         "launcher's choice [0]")
     ap.add_argument("--out", default="out/trails", help="runs, results.json, trails.png [out/trails]")
     ap.add_argument("--doc", default=None, help="also write the table (markdown) to this file")
     ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs in --out")
@@ -66,8 +71,15 @@ def parse(argv: list[str]):
         a.plan = parse_plan(a.plan)
     except ValueError as e:
         ap.error(str(e))
-    if a.seeds < 1:
-        ap.error(f"--seeds must be >= 1 (got {a.seeds})")
+    if a.nodes_per_process < 0:
+        ap.error(f"--nodes-per-process must be >= 0 (got {a.nodes_per_process})")
+    first, sep, last = a.seeds.partition("-")
+    try:
+        a.seed_range = range(int(first) if sep else 1, int(last if sep else first) + 1)
+    except ValueError:
+        ap.error(f"--seeds must be N or A-B (got {a.seeds!r})")
+    if not a.seed_range or a.seed_range.start < 1:
+        ap.error(f"--seeds must name seeds >= 1 (got {a.seeds!r})")
     if not (a.duration > 0 and math.isfinite(a.duration)):
         ap.error(f"--duration must be > 0 (got {a.duration})")
     return ap, a
@@ -87,7 +99,8 @@ def run_one(scenario: str, condition: str, seed: int, a) -> dict:
     from collabots_ros.swarm import Swarm, parse_args
     out = Path(a.out) / scenario / condition / f"seed{seed}"
     args = ["--scenario", scenario, "--seed", str(seed), "--duration", str(a.duration), "--robots", str(a.robots),
-            "--real-time-factor", str(a.real_time_factor), "--out", str(out), "--quiet"]
+            "--real-time-factor", str(a.real_time_factor), "--nodes-per-process", str(a.nodes_per_process),
+            "--out", str(out), "--quiet", "--no-markers"]
     for p in CONDITIONS[condition]:
         args += ["--robot-param", p]
     sw = Swarm(parse_args(args))
@@ -130,7 +143,7 @@ def main(argv: list[str]) -> int:
     runs = [] if a.fresh or not path.exists() else json.loads(path.read_text()).get("runs", [])
     done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
     # seed by seed, so that an interrupted experiment has every condition at the same number of seeds
-    todo = [] if a.report_only else [(s, c, k) for k in range(1, a.seeds + 1) for s, c in a.plan
+    todo = [] if a.report_only else [(s, c, k) for k in a.seed_range for s, c in a.plan
                                      if (s, c, k) not in done]
     print(f"trails experiment: {len(todo)} runs to do ({len(done)} done in {path}), up to {a.duration:g} sim s each; "
           f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
@@ -153,7 +166,7 @@ def main(argv: list[str]) -> int:
               flush=True)
     from collabots_ros.metrics.trails_report import plot_trails, trails_table
     wanted = {(s, c) for s, c in a.plan}
-    mine = [r for r in runs if (r["scenario"], r["condition"]) in wanted and r["seed"] <= a.seeds]
+    mine = [r for r in runs if (r["scenario"], r["condition"]) in wanted and r["seed"] in a.seed_range]
     table = trails_table(mine, a.duration)
     print("\n" + table)
     png = plot_trails(mine, a.duration, Path(a.out) / "trails.png")
