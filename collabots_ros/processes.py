@@ -182,9 +182,14 @@ class ProcessGroup:
             self.log_dir.mkdir(parents=True, exist_ok=True)
 
     def start(self, name: str, cmd: list[str], env: dict[str, str] | None = None,
-              capture: bool = True) -> Child:
+              capture: bool = True, keep_log: str | None = None) -> Child:
+        """Start `name` with its output in log_dir/name.log. keep_log (a restart): the log is not started anew
+        but appended to, after a marker line "----- <keep_log> -----", so the replaced process's lines stay."""
         log_path = (self.log_dir / f"{name}.log") if (self.log_dir and capture) else None
-        out = open(log_path, "w") if log_path else (subprocess.DEVNULL if capture else None)  # noqa: SIM115 (closed below, once Popen has it)
+        out = open(log_path, "a" if keep_log is not None else "w") if log_path else (subprocess.DEVNULL if capture else None)  # noqa: SIM115 (closed below, once Popen has it)
+        if log_path and keep_log is not None:
+            out.write(f"----- {keep_log} -----\n")
+            out.flush()
         try:
             proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=out,
                                     stderr=subprocess.STDOUT if capture else None,

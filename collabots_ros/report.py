@@ -11,9 +11,9 @@ SERIES_FIELDS = ("t", "delta", "v_mag", "v_norm", "speed", "speed_norm", "n")
 
 
 def write_series(samples: Sequence, path: Path) -> Path:
+    from collabots_ros.atomic import atomic_open
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(SERIES_FIELDS)
         for s in samples:
@@ -52,13 +52,17 @@ def plot_series(samples: Sequence, path: Path, title: str = "") -> Path | None:
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Write a matplotlib figure as PNG (its folder made) and close it."""
+    """Write a matplotlib figure as PNG (its folder made, atomically) and close it."""
     import matplotlib.pyplot as plt
+
+    from collabots_ros.atomic import atomic_path
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -22,6 +22,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from collabots_ros import atomic
 from collabots_ros.behaviour.perception import Layer
 from collabots_ros.config_paths import find_config, find_scenario
 from collabots_ros.processes import (
@@ -166,6 +167,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a.ds_listen, a.ds_address = parse_discovery_server(a.discovery_server)
     if a.world_only and a.kills:
         raise UsageError("--world-only runs no robots to --kill")
+    if a.restart_wedged and not a.free_running:
+        raise UsageError("--restart-wedged needs --free-running: in lockstep a silent robot stops the world's clock "
+                         "and the run ends after --lockstep-timeout wall s (docs/lockstep.md)")
     if a.demo:
         a.until_formed = True
     return a
@@ -326,7 +330,7 @@ class Swarm:
         if not a.robots_only:
             self.start_world(env)
         self.start_robots(env)
-        (self.out / "pids.json").write_text(json.dumps({c.name: c.pid for c in self.procs.children}))
+        self._write_pids()
 
     def start_discovery_server(self) -> str | None:
         """Start this run's discovery server if asked; the address participants use (or None)."""
@@ -572,29 +576,42 @@ class Swarm:
         return ""
 
     def _watch_wedged(self, m, killed: set[int]) -> None:
-        """A robot process alive but silent (no RobotState for wedged_after sim s): report it by id, and
-        restart its process with --restart-wedged."""
+        """A robot process alive but silent (no RobotState for wedged_after sim s): report each robot once, by
+        id, and with --restart-wedged restart its process once per wedge (a process of several silent robots
+        too), its log kept: the new process's lines follow a marker line in the same file."""
         a = self.a
         if m.sim_time <= a.wedged_after:
             return
         now = time.monotonic()
         live = [i for i in self.ids if i not in killed and self.robot_children[i].alive()
                 and now - self.restarted.get(i, -math.inf) > RESTART_GRACE]
-        for rid in m.silent(live, a.wedged_after):
-            child = self.robot_children[rid]
+        silent = m.silent(live, a.wedged_after)
+        for rid in silent:
             if rid not in self.wedged:
+                child = self.robot_children[rid]
                 self.wedged.add(rid)
                 self.say(f"swarm: robot {rid} ({child.name}, pid {child.pid}) is alive but silent since sim "
                          f"{m.last_heard.get(rid, 0.0):.1f} s: wedged")
-            if a.restart_wedged:
-                self.say(f"swarm: restarting {child.name}")
-                self.procs.stop(child, sigint_wait=0.5, sigterm_wait=0.5)
-                cmd, env = self.robot_cmds[child.name]
-                fresh = self.procs.start(child.name, cmd, env=env)
-                for i, c in list(self.robot_children.items()):
-                    if c is child:
-                        self.robot_children[i] = fresh
-                        self.restarted[i] = now
+        if not a.restart_wedged:
+            return
+        for child in {id(self.robot_children[r]): self.robot_children[r] for r in silent}.values():
+            group = sorted(i for i, c in self.robot_children.items() if c is child)
+            self.say(f"swarm: restarting {child.name} (pid {child.pid}, robots {_ids_text(group)}); its log "
+                     f"goes on in {child.log_path} after a restart line")
+            self.procs.stop(child, sigint_wait=0.5, sigterm_wait=0.5)
+            cmd, env = self.robot_cmds[child.name]
+            fresh = self.procs.start(child.name, cmd, env=env, keep_log=(
+                f"restarted by the launcher at sim {m.sim_time:.1f} s: pid {child.pid} (robots {_ids_text(group)}) "
+                f"was alive but silent; exit {child.proc.returncode}; the new process follows"))
+            for i in group:
+                self.robot_children[i] = fresh
+                self.restarted[i] = now
+            self._write_pids()
+
+    def _write_pids(self) -> None:
+        """out/pids.json: each child's name and pid (a restarted robot process: the new one)."""
+        # in start order: a restarted process's entry is the new one's
+        atomic.write_text(self.out / "pids.json", json.dumps({c.name: c.pid for c in self.procs.children}))
 
     def finish(self, m, wall: float, died: list[str]) -> RunResult:
         from collabots_ros.report import plot_series, write_series
@@ -617,7 +634,7 @@ class Swarm:
                         arena_png=self._arena_png(m), wedged=sorted(self.wedged),
                         pheromone_png=self._pheromone_png(m),
                         reached={str(k): round(v, 2) for k, v in sorted(self.reached.items())})
-        (self.out / "result.json").write_text(json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
+        atomic.write_text(self.out / "result.json", json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
 
     def _arena_png(self, m) -> str | None:

@@ -18,6 +18,7 @@ import mcap
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from collabots_ros import atomic
 from collabots_ros.bag import BagError
 from collabots_ros.bag import qos as bag_qos
 from collabots_ros.bag import schema as bag_schema
@@ -151,7 +152,7 @@ class BagWriter:
         if not self.single_file:
             text = yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, sort_keys=False,
                                   default_flow_style=False)
-            (self.path / "metadata.yaml").write_text(text)
+            atomic.write_text(self.path / "metadata.yaml", text)
 
     def __enter__(self) -> "BagWriter":
         return self

@@ -9,6 +9,7 @@ imageio-ffmpeg's ffmpeg.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -174,9 +175,28 @@ def extent_of(run: BagRun) -> tuple[float, float]:
     return max(max(xs), 1.0) + 0.2, max(max(ys), 1.0) + 0.2
 
 
+def check_output(out: Path) -> None:
+    """RenderError unless `out` can be written: not a directory, under a directory this user can write to."""
+    if out.is_dir():
+        raise RenderError(f"-o {out}: is a directory (give a file name ending in .gif or .mp4)")
+    near = out.parent
+    while not near.exists() and near != near.parent:
+        near = near.parent
+    if not near.is_dir():
+        raise RenderError(f"-o {out}: {near} is not a directory")
+    if not os.access(near, os.W_OK | os.X_OK):
+        raise RenderError(f"-o {out}: {near} is not writable")
+
+
 def write_animation(frames, out: Path, fps: float, n: int, progress: bool = True) -> None:
+    """The frames as out (.gif or .mp4), written whole or not at all (collabots_ros/atomic.py)."""
+    from collabots_ros.atomic import atomic_path
+    with atomic_path(out) as tmp:
+        _write_animation(frames, out, tmp, fps, n, progress)
+
+
+def _write_animation(frames, out: Path, tmp: Path, fps: float, n: int, progress: bool) -> None:
     from tqdm import tqdm
-    out.parent.mkdir(parents=True, exist_ok=True)
     bar = tqdm(frames, total=n, unit="frame", desc=f"render {out.name}", disable=not progress, file=sys.stderr)
     if out.suffix.lower() == ".mp4":
         import imageio_ffmpeg
@@ -184,7 +204,7 @@ def write_animation(frames, out: Path, fps: float, n: int, progress: bool = True
         for img in bar:
             if writer is None:
                 h, w = img.shape[:2]
-                writer = imageio_ffmpeg.write_frames(str(out), (w - w % 2, h - h % 2), fps=fps,
+                writer = imageio_ffmpeg.write_frames(str(tmp), (w - w % 2, h - h % 2), fps=fps,
                                                      macro_block_size=2, quality=6)
                 writer.send(None)
             writer.send(img[: img.shape[0] - img.shape[0] % 2, : img.shape[1] - img.shape[1] % 2].tobytes())
@@ -201,7 +221,7 @@ def write_animation(frames, out: Path, fps: float, n: int, progress: bool = True
             # the frames may use later (layers, chirps, pheromone) at the alphas they are drawn with
             palette_img = _with_swatch(im).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
         images.append(im.quantize(palette=palette_img, dither=Image.Dither.NONE))
-    images[0].save(out, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0,
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0,
                    optimize=False, disposal=1)
 
 
@@ -259,11 +279,15 @@ def main(argv: list[str] | None = None) -> int:
             raise RenderError(f"-o {out}: the output must end in .gif or .mp4")
         if not Path(a.bag).exists():
             raise RenderError(f"{a.bag}: no such file or directory")
+        check_output(out)  # before the bag is read: a bad -o is told at once
         run = read_run(a.bag, a.start, a.end, a.step)
         if not run.scene and a.scenario:
             run.scene = _scenario_scene(a.scenario)
         anim = Animator(run, extent_of(run), a.width, Path(a.bag).name)
-        write_animation((anim.draw(f) for f in run.frames), out, a.fps, len(run.frames), progress=not a.quiet)
+        try:
+            write_animation((anim.draw(f) for f in run.frames), out, a.fps, len(run.frames), progress=not a.quiet)
+        except OSError as e:
+            raise RenderError(f"-o {out}: cannot write it ({e.strerror or e})") from None
     except RenderError as e:
         print(f"collabots bag render: {e}", file=sys.stderr)
         return 2

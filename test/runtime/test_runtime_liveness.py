@@ -1,5 +1,5 @@
 """Liveness and shutdown: a robot process alive but silent (SIGSTOP) is reported wedged by id and the
-launcher exits non-zero; a robot or the world stopped by quick SIGINTs and a SIGTERM prints its summary and no
+launcher exits non-zero (--restart-wedged: restarted once, its log kept); a robot or the world stopped by quick SIGINTs and a SIGTERM prints its summary and no
 traceback."""
 import json
 import os
@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from pids import launcher_pids, reap, start_swarm
+from pids import alive, launcher_pids, reap, start_swarm
 
 
 def test_lockstep_ends_the_run_naming_a_robot_that_stops_answering(tmp_path, ros_env):
@@ -60,6 +60,79 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
         assert json.loads((out / "result.json").read_text())["wedged"] == [1]
     finally:
         reap(proc, pids)
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("robots,per_process,stopped", [(3, 1, "robot_1"), (4, 2, "robots_2-3")],
+                         ids=["unpacked", "packed"])
+def test_restart_wedged_restarts_the_process_once_and_keeps_its_log(tmp_path, ros_env, robots, per_process, stopped):
+    """Free-running with --restart-wedged: a robot process stopped (SIGSTOP) is reported wedged once per robot,
+    restarted once (a packed process of two silent robots too), and its log keeps the stopped process's lines,
+    a restart line, then the new process's, which runs on and hears its neighbours until the end."""
+    out = tmp_path / "run"
+    proc = start_swarm(out, dict(ros_env), robots, "--free-running", "--progress", "1", "--wedged-after", "3",
+                       "--restart-wedged", "--nodes-per-process", str(per_process))
+    group = [1] if per_process == 1 else [2, 3]
+    pids, lines = {}, []
+    try:
+        pids = launcher_pids(proc, out, lines, after_sim=2.0, timeout=90)
+        assert pids, "".join(lines)
+        old = pids[stopped]
+        os.kill(old, signal.SIGSTOP)
+        log = out / "logs" / f"{stopped}.log"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any(f"restarting {stopped}" in ln for ln in lines):
+            lines.append(proc.stdout.readline())
+        assert any(f"restarting {stopped} (pid {old}" in ln for ln in lines), "".join(lines)
+        deadline, fresh = time.monotonic() + 20, old  # the line comes before the stop and the new start
+        while time.monotonic() < deadline and fresh == old:
+            time.sleep(0.2)
+            fresh = json.loads((out / "pids.json").read_text()).get(stopped, old)
+        assert fresh != old and alive(fresh), (old, fresh)
+        # the new process comes up and runs a while (the old one's pass and the next ones restart nothing more)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and log.read_text().split("----- restarted")[-1].count(" up: ") < len(group):
+            lines.append(proc.stdout.readline())
+        for _ in range(8):  # progress lines, a sim s apart
+            lines.append(proc.stdout.readline())
+        assert alive(fresh)
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=60)
+        text = "".join(lines) + rest
+        assert proc.returncode == 1, text
+        assert text.count(f"restarting {stopped}") == 1, text
+        assert "swarm: restarting" not in text.replace(f"swarm: restarting {stopped}", ""), text
+        for rid in group:
+            assert text.count(f"robot {rid} ({stopped}, pid {old}) is alive but silent") == 1, text
+        assert text.count("is alive but silent") == len(group), text
+        assert json.loads((out / "result.json").read_text())["wedged"] == group
+        kept = log.read_text()
+        before, marker, after = kept.partition("----- restarted by the launcher")
+        assert marker and kept.count("----- restarted") == 1, kept
+        assert f"pid {old} (robots {','.join(map(str, group)) if per_process == 1 else f'{group[0]}-{group[-1]}'})" \
+            in after.splitlines()[0], kept
+        for rid in group:  # the stopped process's lines are still there; the new one's follow, to its summary
+            assert f"robot {rid} up: " in before and f"robot {rid}: delivered" not in before, kept
+            summary = next(ln for ln in after.splitlines() if f"robot {rid}: delivered" in ln)
+            assert int(summary.split("delivered ")[1].split(",")[0]) > 0, summary
+    finally:
+        for p in pids.values():
+            if alive(p):
+                os.kill(p, signal.SIGCONT)
+        reap(proc, pids)
+        if (out / "pids.json").exists():
+            reap(proc, json.loads((out / "pids.json").read_text()))
+
+
+def test_restart_wedged_is_refused_in_lockstep(tmp_path):
+    """In lockstep a silent robot stops the clock and the world ends the run: nothing to restart into. One
+    line, exit 2, before anything starts."""
+    r = subprocess.run([sys.executable, "-m", "collabots_ros.swarm", "--restart-wedged", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == ("swarm: --restart-wedged needs --free-running: in lockstep a silent robot stops the "
+                                "world's clock and the run ends after --lockstep-timeout wall s (docs/lockstep.md)"), r.stderr
+    assert not (tmp_path / "o").exists()
 
 
 SCENARIO = Path(__file__).resolve().parents[2] / "test" / "data" / "flood.yaml"

@@ -3,6 +3,7 @@ decode with rosbags (an independent reader); the arena picture of a run."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -142,16 +143,31 @@ def test_render_without_markers_draws_the_scenario_given(tmp_path):
     (["{bag}", "--fps", "0"], "--fps must be in"),
     (["{missing}"], "no such file"),
     (["{junk}"], "junk.mcap"),
+    # -o into a place that cannot take it: a directory, under a file, a directory nobody may write to
+    (["{bag}", "-o", "{tmp}/adir.gif"], "is a directory"),
+    (["{bag}", "-o", "{tmp}/afile/x.gif"], "afile is not a directory"),
+    (["{bag}", "-o", "{tmp}/afile/deeper/x.gif"], "afile is not a directory"),
+    (["{bag}", "-o", "/proc/x.gif"], "-o /proc/x.gif: cannot write it"),
+    (["{bag}", "-o", "{tmp}/ro/x.gif"], "ro"),
 ])
 def test_user_errors_are_one_line_and_exit_2(small_bag, tmp_path, capsys, args, needle):
+    if "{tmp}/ro/x.gif" in args and os.geteuid() == 0:
+        pytest.skip("root writes into a mode 555 directory (the /proc case covers it)")
     nogt = write_bag(tmp_path / "nogt.mcap", with_truth=False, with_markers=False)
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not a bag at all")
-    names = {"bag": small_bag, "nogt": nogt, "missing": tmp_path / "missing.mcap", "junk": junk}
+    (tmp_path / "adir.gif").mkdir()
+    (tmp_path / "afile").write_text("a file")
+    (tmp_path / "ro").mkdir(mode=0o555)
+    names = {"bag": small_bag, "nogt": nogt, "missing": tmp_path / "missing.mcap", "junk": junk, "tmp": tmp_path}
     argv = [a.format(**names) for a in args]
-    assert render_main(argv + ["-o", str(tmp_path / "o.gif")] if "-o" not in argv else argv) == 2
+    try:
+        assert render_main(argv + ["-o", str(tmp_path / "o.gif")] if "-o" not in argv else argv) == 2
+    finally:
+        (tmp_path / "ro").chmod(0o755)
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert sorted(p.name for p in (tmp_path / "ro").iterdir()) == []  # nothing written, not even half
 
 
 def test_markers_decode_with_rosbags(small_bag):

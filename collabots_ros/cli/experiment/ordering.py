@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from collabots_ros import atomic
 from collabots_ros.cli import VerbParser
 
 HELP = "Δ against |V| over several seeds beside Table 1, and a desired Δ as stopping target; PNG plot"
@@ -140,7 +141,7 @@ def main(argv: list[str]) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     png = plot_experiment(runs, study, out / "ordering_experiment.png")
-    (out / "table1.md").write_text(table1_markdown(rows) + "\n")
+    atomic.write_text(out / "table1.md", table1_markdown(rows) + "\n")
     summary = {"scenario": a.scenario, "robots": a.robots, "seeds": seeds(a), "duration": a.duration,
                "nodes_per_process": a.nodes_per_process, "samples": [len(r) for r in runs],
                "machine": {"platform": platform.platform(), "processor": cpu_model(), "cores": os.cpu_count()},
@@ -149,7 +150,7 @@ def main(argv: list[str]) -> int:
                          "speed_norm": r.speed_norm, "paper": r.paper} for r in rows],
                "error": {reading: reading_error(rows, reading) for reading in ("v_norm", "speed_norm")},
                "trouble": trouble}
-    (out / "table1.json").write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    atomic.write_text(out / "table1.json", json.dumps(summary, indent=2, allow_nan=True) + "\n")
     print(f"\nload average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end ({os.cpu_count()} cores)")
     print(f"plot: {png}\ntable: {out / 'table1.md'}, {out / 'table1.json'}")
     for line in trouble:

@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from collabots_ros import atomic
 from collabots_ros.cli import VerbParser
 
 HELP = "trails on/off and each pheromone control off: time until N/2 and all robots reach the target"
@@ -140,7 +141,7 @@ def main(argv: list[str]) -> int:
             ap.error(str(e))
     path = Path(a.out) / "results.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    runs = [] if a.fresh or not path.exists() else json.loads(path.read_text()).get("runs", [])
+    runs = [] if a.fresh or not path.exists() else read_runs(ap, path)
     done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
     # seed by seed, so that an interrupted experiment has every condition at the same number of seeds
     todo = [] if a.report_only else [(s, c, k) for k in a.seed_range for s, c in a.plan
@@ -159,7 +160,7 @@ def main(argv: list[str]) -> int:
                   f"kept in {path} (run the same command again to go on)", file=sys.stderr, flush=True)
             return 128 + sig.signum
         runs.append(r)
-        path.write_text(json.dumps(_meta(a) | {"runs": runs}, indent=1))
+        atomic.write_text(path, json.dumps(_meta(a) | {"runs": runs}, indent=1))
         fmt = lambda t: "-" if t is None else f"{t:.1f}"
         print(f"      N/2 at {fmt(r['half'])} s, all at {fmt(r['all'])} s ({r['sim_time']:.0f} sim s in "
               f"{r['wall_time']:.0f} wall s, load {r['load_end']:.1f})" + (f", died {r['died']}" if r["died"] else ""),
@@ -172,9 +173,25 @@ def main(argv: list[str]) -> int:
     png = plot_trails(mine, a.duration, Path(a.out) / "trails.png")
     print(f"\nresults: {path}\nplot: {png}")
     if a.doc:
-        Path(a.doc).write_text(table + "\n")
+        atomic.write_text(a.doc, table + "\n")
         print(f"table: {a.doc}")
     return 0
+
+
+def read_runs(ap, path: Path) -> list[dict]:
+    """The runs of an earlier <out>/results.json, to resume; one line and exit 2 if it is not one."""
+    try:
+        runs = json.loads(path.read_text(encoding="utf-8"))["runs"]
+        if not isinstance(runs, list):
+            raise TypeError("'runs' is not a list")
+        for r in runs:
+            _ = (r["scenario"], r["condition"], int(r["seed"]))
+        return runs
+    except OSError as e:
+        ap.error(f"cannot read {path} to resume: {e.strerror}")
+    except (ValueError, TypeError, KeyError, IndexError) as e:  # JSONDecodeError, UnicodeDecodeError are ValueErrors
+        why = e.msg if isinstance(e, json.JSONDecodeError) else f"no {e}" if isinstance(e, KeyError) else str(e)
+        ap.error(f"{path} is not a results file to resume ({why}); move it away or start over with --fresh")
 
 
 def _meta(a) -> dict:
