@@ -9,7 +9,8 @@ until its period. On Step k the driver
 3. applies the frames, hands the held samples stamped before k to the nodes in their fixed order, ticks the
    nodes in robot-id order and publishes their answers.
 Before the first period the world announces itself; the nodes say HELLO (with their process), then READY
-once every subscription a period needs has matched its publishers.
+once every subscription a period needs has matched its publishers, each until the announce lists them as
+heard.
 """
 from __future__ import annotations
 
@@ -121,13 +122,16 @@ class LockstepDriver:
     def _announce(self, m: Step) -> None:
         self.announces += 1
         self.fanout.subscribe()
-        ids = set(m.robot_ids)
+        ids, heard, ready = set(m.robot_ids), set(m.hello_ids), set(m.ready_ids)
         for n in self.members:
             if n.robot_id not in ids:
                 continue
-            self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
-            self.hellos += 1
-            if m.robot_processes and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners)):
+            if n.robot_id not in heard:
+                self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO,
+                                             process_id=self.pid))
+                self.hellos += 1
+            if (m.robot_processes and n.robot_id not in ready
+                    and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners))):
                 self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY,
                                              process_id=self.pid))
 

@@ -217,7 +217,7 @@ class MeasureNode(Node):
     # --- lockstep: the world's observer ------------------------------------------------------------
     def _on_step(self, m: Step) -> None:
         if m.announce:
-            if (self.truth_sub.get_publisher_count() >= 1
+            if (OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
                 self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.READY))
             return

@@ -351,10 +351,15 @@ class WorldNode(Node):
             if (all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1)
                     and self.truth_pub.get_subscription_count() >= watchers):
                 break
-            # the frames of the announce make each robot's frame reader match; nothing in them is used
-            self.publish_frames(0.0, ANNOUNCE, ids, {}, truth=False)  # ground truth starts with the first period
+            # the frames of the announce make each robot's frame reader match; nothing in them is used. A robot
+            # says HELLO and READY until the announce lists it as heard (start-up traffic O(robots), not O(robots)
+            # per announce: at 200 robots the repeats buried the world's reader for tens of seconds)
+            with self.lock:
+                hello = sorted(self.hello)
+            self.publish_frames(0.0, ANNOUNCE, [r for r in ids if r not in ready], {}, truth=False)
             self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
-                                                 listeners=int(self.p["listeners"])))
+                                                 listeners=int(self.p["listeners"]), hello_ids=hello,
+                                                 ready_ids=sorted(ready)))
             now = time.monotonic()
             if now >= end:
                 raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "

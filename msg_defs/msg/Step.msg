@@ -15,3 +15,5 @@ uint32[<=4096] counted_ids        # every robot that has taken part (the live on
 uint32[<=4096] states_sent        # per counted_ids[k]: RobotStates published in periods before this one
 uint32[<=4096] chirps_sent        # Chirps, the same way
 uint32[<=4096] deposits_sent      # PheromoneDeposits, the same way
+uint32[<=4096] hello_ids          # announce: the robots whose HELLO the world holds (they say it no more)
+uint32[<=4096] ready_ids          # announce: the robots (and observer) whose READY the world holds
