@@ -35,16 +35,25 @@ from rclpy.qos import (
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
-from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
+from collabots_ros.behaviour.assembly import AssemblyParams
 from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.narration import PhaseLog
+from collabots_ros.behaviour.paper import ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
-from collabots_ros.behaviour.stigmergy import Stigmergy
+from collabots_ros.behaviour.plugin import (
+    DEFAULT,
+    Guarded,
+    Pheromone,
+    PluginError,
+    Robot,
+    load_plugin,
+    params_from,
+    plugin_name,
+    specs_of,
+)
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.core.trail import Trail
 from collabots_ros.neighbourhood import (
     FilterBox,
     Limits,
@@ -84,6 +93,9 @@ LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
 RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
 _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),
+    ParamSpec("controller", DEFAULT, None, None,
+              "the controller plug-in: a name (paper, dispersion, aggregation, flocking, random_walk, majority, "
+              "or an entry point of collabots_ros.controllers), module:Class or file.py:Class (docs/behaviours.md)"),
     ParamSpec("seed", 0, 0, 2**31 - 1, "seed of this robot's randomness (combined with robot_id)"),
     ParamSpec("comm_range", 1.5, 0.05, 100.0, "m; the robot hears only senders within this distance"),
     ParamSpec("filter_margin", 0.5, 0.01, 100.0,
@@ -128,10 +140,8 @@ ROBOT_PARAMS: list[ParamSpec] = (read_only(_NODE_PARAMS, {s.name for s in _NODE_
 # layers 0-4: every BehaviourParams field, same name; runtime-settable but for what the controller copies
 # at start-up. The body's radius and steering (robot_radius, max_omega, k_heading) feed layer 5 too
 # (one body, one steering law): read-only, as layer 5 reads its parameters at start-up.
-SHARED_WITH_ASSEMBLY = ("robot_radius", "max_omega", "k_heading")
 _BEHAVIOUR: list[ParamSpec] = dataclass_specs(BehaviourParams, note="behaviour (docs/behaviour.md)")
 # layer 5: AssemblyParams' own fields as assembly_<field> (travel_speed alone would read as any speed)
-ASSEMBLY_PREFIX = "assembly_"
 ASSEMBLY_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
     AssemblyParams, note="self-assembly (docs/assembly.md)", prefix=ASSEMBLY_PREFIX, skip=SHARED_WITH_ASSEMBLY))
 BEHAVIOUR_PARAMS: list[ParamSpec] = (read_only(_BEHAVIOUR, set(Controller.FIXED_AT_START) | set(SHARED_WITH_ASSEMBLY))
@@ -146,6 +156,12 @@ class RobotNode(Node):
         driver: lockstep, the process's LockstepDriver (None: this node's own)."""
         super().__init__("robot", parameter_overrides=[Parameter("use_sim_time", value=True)], **node_kwargs)
         p = declare_all(self, ROBOT_PARAMS + BEHAVIOUR_PARAMS)
+        try:  # the controller plug-in, and its own parameters from its spec
+            self.plugin_cls = load_plugin(p["controller"])
+            p.update(declare_all(self, specs_of(self.plugin_cls)))
+            plugin_params = params_from(self.plugin_cls, p)
+        except PluginError as e:
+            raise ParameterError(str(e)) from None
         self.values = p
         self.robot_id = int(p["robot_id"])
         self.lockstep = bool(p["lockstep"])
@@ -173,19 +189,24 @@ class RobotNode(Node):
         self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
                                            float(p["map_spacing"]))
         self.pheromone = PheromoneTable(dataclass_from(PheromoneParams, p), owner=str(self.robot_id))
-        self.trail = Trail(self.topomap, self.pheromone, max_len=self.limits.max_path_len)
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
-        # layer 5: its link requests go to the world's /world/link service, answers come back to it
         # the arena this robot knows (its map's extent): meeting points outside it are rejected, its own
         # are kept inside it
         arena = Arena(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
-        self.assembly = (SelfAssembly(self.robot_id, dataclass_from(AssemblyParams, p, ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY),
-                                      arena) if bool(p["assembly"]) else None)
-        # stigmergic navigation reads the same table the trail deposits on (behaviour/stigmergy.py)
-        self.stigmergy = Stigmergy(self.behaviour, self.topomap, self.pheromone, rng, float(p["map_spacing"]))
-        self.controller = Controller(self.robot_id, self.behaviour, rng, assembly=self.assembly, arena=arena,
-                                     stigmergy=self.stigmergy)
-        self.phase_log = PhaseLog()
+        # the plug-in sees its Robot only (behaviour/plugin.py): link requests go to the world's /world/link
+        # service, answers come back through robot.links; deposits it lays are sent from here
+        self.robot = Robot(self.robot_id, plugin_params, self.behaviour, rng, Pheromone(self.pheromone, self.topomap),
+                           arena=arena, config=dict(p), log=self.get_logger().info)
+        try:
+            self.plugin = self.plugin_cls(self.robot)
+        except Exception as e:  # noqa: BLE001 - the user's constructor
+            raise ParameterError(f"controller {plugin_name(self.plugin_cls)} on robot {self.robot_id}: construction "
+                                 f"failed: {type(e).__name__}: {e}") from None
+        self.guarded = Guarded(self.plugin, plugin_name(self.plugin_cls), self.robot_id, self.behaviour)
+        # the paper's controller's parts, for its counters (None for another plug-in)
+        self.controller: Controller | None = getattr(self.plugin, "controller", None)
+        self.assembly = getattr(self.plugin, "assembly", None)
+        self.stigmergy = getattr(self.plugin, "stigmergy", None)
         self.link_client = self.create_client(Link, "/world/link")
         self._link_pending: set[tuple[int, bool]] = set()
         expected_ns = f"/robot_{self.robot_id}"
@@ -284,10 +305,12 @@ class RobotNode(Node):
             FilterBox(float(v["comm_range"]), float(v["filter_margin"]))  # validates
             limits = Limits(max_robot_id=int(v["max_robot_id"]), position_limit=float(v["position_limit"]))
             behaviour = dataclass_from(BehaviourParams, v) if _BEHAVIOUR_NAMES & set(new) else None
+            own = {s.name for s in specs_of(self.plugin_cls)}
+            plugin_params = params_from(self.plugin_cls, v) if own & set(new) else None
         except ValueError as e:
             return SetParametersResult(successful=False, reason=str(e))
-        if behaviour is not None:
-            self.controller.retune(behaviour)
+        if behaviour is not None or plugin_params is not None:
+            self.plugin.retune(behaviour, plugin_params)
         if {"comm_range", "filter_margin"} & set(new):
             self.box.resize(float(v["comm_range"]), float(v["filter_margin"]))  # re-subscribes on the next odom
             self.hood.comm_range = float(v["comm_range"])
@@ -399,7 +422,7 @@ class RobotNode(Node):
         if self._heard(m.sender_id, reason, m.x, m.y, now):
             dep = convert.deposit_from_msg(m)
             if self.pheromone.merge(dep) and self.odom is not None:  # exactly once per deposit_id; counted
-                relay = self.stigmergy.heard(dep, list(m.path), int(m.relay_hops))
+                relay = self.plugin.heard_deposit(dep, list(m.path), int(m.relay_hops))
                 if relay is not None:  # passed on with the hop count, to the own neighbours only
                     out = convert.deposit_msg(self.robot_id, *convert.odom_xy(self.odom), relay, list(m.path),
                                               self._stamp(), relay_hops=int(m.relay_hops) + 1)
@@ -424,9 +447,8 @@ class RobotNode(Node):
         if action is None:
             return
         self.cmd_pub.publish(convert.twist(action.v, action.omega))
-        if self.assembly is not None:
-            for other, attach in self.assembly.link_requests:
-                self._request_link(int(other), bool(attach))
+        for other, attach, hinge in self.robot.links.take():
+            self._request_link(other, attach, hinge)
 
     # --- lockstep (collabots_ros/nodes/lockstep.py drives these) --------------------------------
     def lockstep_frame(self, f: SensorFrame | None, t: float) -> None:
@@ -446,9 +468,8 @@ class RobotNode(Node):
         x, y = f.x, f.y
         if math.isfinite(x) and math.isfinite(y):
             self.swarm.update(x, y)
-        if self.assembly is not None:
-            for other, attach, ok in zip(f.link_other, f.link_attach, f.link_ok):
-                self.assembly.link_result(int(other), bool(attach), bool(ok))
+        for other, attach, ok in zip(f.link_other, f.link_attach, f.link_ok):
+            self.robot.links.result(int(other), bool(attach), bool(ok))
                 self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
                                        f"{'ok' if ok else f.link_message or 'refused'}")
 
@@ -459,11 +480,11 @@ class RobotNode(Node):
         cmd = StepCommand(robot_id=self.robot_id, period=k, phase=StepCommand.COMMAND)
         if action is not None:
             cmd.v, cmd.omega = float(action.v), float(action.omega)
-            if self.assembly is not None:
-                reqs = [(int(o), bool(a)) for o, a in self.assembly.link_requests][:16]
-                cmd.link_other = [o for o, _ in reqs]
-                cmd.link_attach = [a for _, a in reqs]
-                cmd.link_hinge = [bool(self.assembly.hinged)] * len(reqs)
+            reqs = self.robot.links.take()[:16]
+            if reqs:
+                cmd.link_other = [o for o, _, _ in reqs]
+                cmd.link_attach = [a for _, a, _ in reqs]
+                cmd.link_hinge = [h for _, _, h in reqs]
         if t + 1e-9 >= self.due["evaporate"]:
             self.due["evaporate"] += self.periods[self.pheromone.evaporate]
             self.pheromone.evaporate()
@@ -481,24 +502,22 @@ class RobotNode(Node):
             return None
         drop_stale(self.neighbours, now, 4 * self.behaviour.neighbour_ttl)
         chirps, self.chirps = self.chirps, []
-        action = self.controller.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
-                                                         self.cliff, dict(self.neighbours), chirps))
-        self.last_action = action
-        for reason in self.controller.relay.fresh_rejections:
-            self.hood.reject(reason)  # implausible chirps count with the node's own rejections
-        x, y = convert.odom_xy(self.odom)
+        action, failed = self.guarded.step(convert.perception(now, self.odom, self.scan, self.light, self.on_target,
+                                                              self.cliff, dict(self.neighbours), chirps))
         log = self.get_logger()
-        if line := self.phase_log.probe(self.controller.memory, x, y, now):
-            log.info(line)
-        if self.assembly is not None:
-            if line := self.phase_log.assembly(self.assembly, x, y, now):
-                log.info(line)
-        # a robot on the ring has reached the target area as much as one on the disc: both lay the trail
-        laid = self.trail.visit(x, y, action.state.on_target or self.controller.memory.on_ring)
+        if failed:  # one line; the robot stands still from now on, the launcher reports it (swarm.py)
+            log.error(failed)
+            self.robot.links.take()
+        self.last_action = action
+        for reason in self.robot.rejected:
+            self.hood.reject(reason)  # inputs the plug-in refused (implausible chirps) count with the node's own
+        self.robot.rejected.clear()
+        x, y = convert.odom_xy(self.odom)
         stamp = self._stamp()
-        if laid is not None:
-            self._send(2, convert.deposit_msg(self.robot_id, x, y, laid.deposit, laid.path, stamp))
-            log.info(f"deposited pheromone on a {len(laid.path) - 1}-hop trail to the target")
+        for path, deposit in self.robot.pheromone.take():
+            self._send(2, convert.deposit_msg(self.robot_id, x, y, deposit, path, stamp))
+            log.info(f"deposited pheromone on a {len(path) - 1}-hop trail"
+                     + (" to the target" if self.controller is not None else ""))
         for c in action.chirps:
             self._send(1, convert.chirp_msg(self.robot_id, x, y, c, stamp))
         if (self.state_in_tick or self.lockstep) and now + 1e-9 >= self.state_due:
@@ -507,7 +526,7 @@ class RobotNode(Node):
             self._publish_state()
         return action
 
-    def _request_link(self, other: int, attach: bool) -> None:
+    def _request_link(self, other: int, attach: bool, hinge: bool) -> None:
         """Ask the world for a physical link (or its release); the answer goes back to layer 5."""
         key = (other, attach)
         if key in self._link_pending or not self.link_client.service_is_ready():
@@ -518,13 +537,13 @@ class RobotNode(Node):
             self._link_pending.discard(key)
             res = fut.result() if fut.exception() is None else None
             ok = bool(res is not None and res.success)
-            self.assembly.link_result(other, attach, ok)
+            self.robot.links.result(other, attach, ok)
             self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
         # a ramp call's chain is hinged (it bends over the foot and the crest), a gap's is rigid (a beam)
         self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
-                                                 hinge=self.assembly.hinged)).add_done_callback(self.guard.wrap(done))
+                                                 hinge=hinge)).add_done_callback(self.guard.wrap(done))
 
     def _publish_state(self) -> None:
         if self.odom is not None:
@@ -539,8 +558,10 @@ class RobotNode(Node):
         reasons = ", ".join(f"{k}: {v}" for k, v in sorted(h.reject_reasons.items())) or "none"
         return (f"robot {self.robot_id}: delivered {h.delivered}, out of range {h.out_of_range}, "
                 f"callback errors {self.guard.total}, "
-                f"rejected {h.rejected} ({reasons}), chirps held back unbacked {self.controller.relay.unbacked}, "
-                f"filter updates {self.box.updates}, timers made anew {max(self.timers_made - 1, 0)}, "
+                f"rejected {h.rejected} ({reasons}), "
+                + (f"chirps held back unbacked {self.controller.relay.unbacked}, " if self.controller else "")
+                + (f"controller failed ({self.guarded.error}), " if self.guarded.error else "")
+                + f"filter updates {self.box.updates}, timers made anew {max(self.timers_made - 1, 0)}, "
                 + (f"lockstep periods short of inputs {self.driver.gaps}, " if self.lockstep else "")
                 + f"heard {sorted(h.heard)}; pheromone: {len(self.pheromone.as_dict())} edges, merged "
                 f"{self.pheromone.merged}, duplicates {self.pheromone.duplicates}, rejected {self.pheromone.rejected}")

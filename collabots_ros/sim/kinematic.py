@@ -30,6 +30,7 @@ class Disc:
     x: float
     y: float
     r: float
+    light: float = 1.0  # a target's light intensity
 
 
 @dataclass
@@ -70,9 +71,13 @@ class KinematicWorld:
     """The bodies, their sensors and actuators: a Physics backend of sim.loop.SimLoop."""
 
     def __init__(self, starts: np.ndarray, target: Disc, world: WorldParams, obstacles: list[Disc],
-                 robot_radius: float, max_speed: float, max_omega: float, rng: np.random.Generator) -> None:
+                 robot_radius: float, max_speed: float, max_omega: float, rng: np.random.Generator,
+                 more_targets: list[Disc] = ()) -> None:
+        """more_targets: further target discs; the light read is the strongest one's (as the pybullet world's),
+        the ground sensor reads any of them."""
         self.world = world.validate()
         self.target, self.obstacles, self.rng = target, obstacles, rng
+        self.more_targets = list(more_targets)
         self.radius, self.max_speed, self.max_omega = robot_radius, max_speed, max_omega
         n = len(starts)
         self.pose = np.array(starts, dtype=float).reshape(n, 3)
@@ -118,13 +123,18 @@ class KinematicWorld:
         for i in ids:
             x, y, yaw = self.pose[i]
             d = math.hypot(x - self.target.x, y - self.target.y)
-            light = 1.0 / (1.0 + (d / w.light_scale) ** 2) + w.light_noise * self.rng.standard_normal()
+            lit = self.target.light / (1.0 + (d / w.light_scale) ** 2)
+            on = d < self.target.r
+            for t in self.more_targets:
+                dt = math.hypot(x - t.x, y - t.y)
+                lit, on = max(lit, t.light / (1.0 + (dt / w.light_scale) ** 2)), on or dt < t.r
+            light = lit + w.light_noise * self.rng.standard_normal()
             noise = self.rng.standard_normal(3)
             out.append(Perception(
                 t=self.t, x=x + w.odom_noise * noise[0], y=y + w.odom_noise * noise[1],
                 yaw=yaw + w.yaw_noise * noise[2], vx=self.vel[i, 0], vy=self.vel[i, 1],
                 omega=0.0, ranges=ranges[i], ray_angles=self.ray_angles, range_max=w.range_max,
-                light=light, on_target=d < self.target.r))
+                light=light, on_target=on))
         return out
 
     def where(self, ids: list[int]) -> dict[int, tuple[float, float]]:

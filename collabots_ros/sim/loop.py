@@ -113,7 +113,8 @@ class Medium:
 
 
 class SimLoop:
-    """Steps a backend's robots, each with its own Controller, through the medium."""
+    """Steps a backend's robots, each with its own Controller (or a plug-in, sim/plugins.PluginRobot), through
+    the medium."""
 
     def __init__(self, physics: Physics, controllers: dict[int, Controller], comm_range: float) -> None:
         self.physics = physics
@@ -143,6 +144,11 @@ class SimLoop:
 
     def _links(self, c: Controller) -> None:
         """Layer 5's link requests are an actuator: the backend answers each, the answer goes back."""
+        links = getattr(c, "links", None)
+        if links is not None:  # a plug-in's (behaviour/plugin.py Links; sim/plugins.py)
+            for other, attach, hinge in links.take():
+                links.result(other, attach, self.physics.link(c.robot_id, other, attach, hinge))
+            return
         top = c.layers[int(Layer.ASSEMBLY)]
         for other, attach in getattr(top, "link_requests", ()):
             hinge = bool(getattr(top, "hinged", False))
