@@ -470,8 +470,8 @@ class RobotNode(Node):
             self.swarm.update(x, y)
         for other, attach, ok in zip(f.link_other, f.link_attach, f.link_ok):
             self.robot.links.result(int(other), bool(attach), bool(ok))
-                self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
-                                       f"{'ok' if ok else f.link_message or 'refused'}")
+            self.get_logger().info(f"link {'attach' if attach else 'detach'} {self.robot_id}-{other}: "
+                                   f"{'ok' if ok else f.link_message or 'refused'}")
 
     def lockstep_tick(self, k: int, t: float) -> StepCommand:
         """Period k: decide, say what neighbours must hear, and answer the world."""
