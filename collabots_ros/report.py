@@ -109,3 +109,28 @@ def plot_experiment(runs: Sequence[Sequence], study: Sequence[dict], path: Path)
     ax3.set_ylabel("|V| / v_max", color="tab:red")
     ax2.set_title("stopping at a desired ordering factor")
     return save_figure(fig, path)
+
+
+def plot_pattern(samples: Sequence, series: Sequence[tuple[float, float]], path: Path, label: str,
+                 threshold: float | None = None, title: str = "") -> Path | None:
+    """A plug-in's metric over time (metrics/patterns.py; decision: the fraction favouring the best area)
+    beside the ordering factor Δ over time."""
+    if not series:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax1.plot([t for t, _ in series], [v for _, v in series], label=label)
+    if threshold is not None:
+        ax1.axhline(threshold, color="grey", linestyle="--", linewidth=1, label=f"threshold {threshold:g}")
+    ax1.set_xlabel("sim time [s]")
+    ax1.legend(loc="best", fontsize=8)
+    ax1.set_title(title or label)
+    ax2.plot([s.t for s in samples], [s.delta for s in samples], label="ordering factor Δ", color="C1")
+    ax2.set_xlabel("sim time [s]")
+    ax2.set_ylim(-0.02, 1.05)
+    ax2.legend(loc="best", fontsize=8)
+    ax2.set_title("ordering factor (the paper's ring)")
+    return save_figure(fig, path)

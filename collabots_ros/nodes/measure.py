@@ -96,6 +96,10 @@ class Measurement:
     # every deposit heard, merged once and evaporated on sim time: the union of the robots' tables (pheromone.png)
     pheromone: PheromoneTable = field(default_factory=lambda: PheromoneTable(owner="measure"))
     _evaporated_at: float = 0.0
+    # a plug-in's metric (metrics/patterns.PatternMeter; None: the paper's only), and what each robot's
+    # RobotState last advertised as its target (a decision's opinion)
+    pattern: object | None = None
+    opinions: dict[int, tuple[float, float]] = field(default_factory=dict)
 
     def evaporate_to(self, t: float) -> None:
         if t > self._evaporated_at:
@@ -288,6 +292,12 @@ class MeasureNode(Node):
         self.m.final_positions = pos
         self.m.trace(t, pos)
         s = self.m.add(t, xy[ok], vxy[ok], self.formed_delta)
+        if s is not None and self.m.pattern is not None:
+            yaw = np.asarray(msg.yaw)[keep][ok] if keep else np.zeros(0)
+            ids = [int(msg.robot_ids[k]) for k, good in zip(keep, ok) if good]
+            meter = self.m.pattern
+            self.m.pattern.add(t, xy[ok], yaw, {r: meter.opinion(*self.m.opinions[r]) for r in ids
+                                                if r in self.m.opinions}, ids)
         if s is not None:
             self.delta_pub.publish(Float64(data=float(s.delta)))
             self.v_pub.publish(Float64(data=float(s.v_norm)))
@@ -327,6 +337,7 @@ class MeasureNode(Node):
             if self.m.first_on_target is None:  # dated by the state's stamp, not by when it arrived
                 self.m.first_on_target = stamp_seconds(msg)
         if msg.target_known:
+            self.m.opinions[msg.robot_id] = (msg.target_x, msg.target_y)
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             # by itself: its own ground sensor found the area (now or earlier, e.g. a finder whose
             # probe ends just off the disc)
