@@ -73,6 +73,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     "[config/robot.yaml]")
     ap.add_argument("--world-params-file", default=None, help="ROS 2 params file for the world "
                     "[config/world.yaml]")
+    ap.add_argument("--controller", default=None, metavar="SPEC",
+                    help="the robots' controller plug-in: a name (paper, dispersion, aggregation, flocking, "
+                    "random_walk, majority, or an installed entry point), module:Class or file.py:Class; its "
+                    "metric is measured and plotted (docs/behaviours.md) [paper]")
     ap.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="one robot parameter for all robots (repeatable)")
     ap.add_argument("--domain-id", type=int, default=None,
@@ -255,6 +259,10 @@ class RunResult:
     wedged: list[int] = field(default_factory=list)  # robots whose process was alive but silent
     pheromone_png: str | None = None  # the union of every deposit heard, at the end (viz/pheromone_map.py)
     reached: dict = field(default_factory=dict)  # robot id -> sim s it first reached the target area
+    controller: str = "paper"  # the controller plug-in (docs/behaviours.md)
+    pattern: dict | None = None  # its metric (metrics/patterns.py): value, threshold, reached, ...
+    pattern_png: str | None = None  # that metric beside the ordering factor, over time
+    controller_errors: list[str] = field(default_factory=list)  # plug-in failures, one line each (robot stopped)
 
 
 class Swarm:
@@ -295,11 +303,25 @@ class Swarm:
         self.held_since: float | None = None  # --until-formed: since when Δ has held the target
         self.killed: set[int] = set()  # robots killed on purpose (--kill): the measurement leaves them out
         self.m_node = None  # the MeasureNode, once run() has made it
+        self.pattern = None  # the plug-in's metric (metrics/patterns.PatternMeter), set in run()
         from collabots_ros.node_params import load_params_file
+        from collabots_ros.behaviour.plugin import DEFAULT, PluginError, load_plugin, specs_of
         from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+        # the controller plug-in, found before anything starts (not found: one line, exit 2)
+        spec = a.controller or next((q.split(":=", 1)[1].strip() for q in reversed(a.robot_param)
+                                     if q.split(":=", 1)[0].strip() == "controller"), DEFAULT)
+        where, _, cls_name = spec.rpartition(":")
+        if where.endswith(".py"):  # the robot processes find the file whatever their directory
+            spec = f"{Path(where).expanduser().resolve()}:{cls_name}"
+        try:
+            self.plugin_cls = load_plugin(spec)
+        except PluginError as e:
+            raise UsageError(str(e)) from None
+        self.controller = spec
         # the robots' parameters as robot 0 gets them: the measurement uses the same comm_range and ring
         self.robot_values = load_params_file(a.params_file or find_config("robot.yaml"), "/robot_0/robot",
-                                             ROBOT_PARAMS + BEHAVIOUR_PARAMS, a.robot_param)
+                                             ROBOT_PARAMS + BEHAVIOUR_PARAMS + specs_of(self.plugin_cls),
+                                             a.robot_param)
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -307,6 +329,8 @@ class Swarm:
         # the robots are given the map's extent (their topological map), nothing else of the scenario
         args = ["--params-file", params, "-p", f"seed:={self.a.seed}", "-p", f"arena_width:={arena.width}",
                 "-p", f"arena_height:={arena.height}", "-p", f"lockstep:={'false' if self.a.free_running else 'true'}"]
+        if self.a.controller:
+            args += ["-p", f"controller:={self.controller}"]
         for p in self.a.robot_param:
             args += ["-p", p]
         return args
@@ -415,6 +439,12 @@ class Swarm:
         bp = BehaviourParams.from_values(self.robot_values)
         ring = ring_radius(TargetEstimate(target.center[0], target.center[1], target.radius, 0.0), bp)
         self.ring = ring
+        metric = getattr(self.plugin_cls, "metric", None)
+        if metric and metric != "ordering":
+            from collabots_ros.metrics.patterns import PatternMeter
+            self.pattern = PatternMeter(metric, arena=(self.scenario.arena.width, self.scenario.arena.height),
+                                        targets=[(t.center[0], t.center[1], t.light.intensity)
+                                                 for t in self.scenario.targets])
         topo = Topology(target.center[0], target.center[1], ring, tolerance_r=0.1,
                         tolerance_angle_frac=0.5, v_max=bp.max_speed)
         died: list[str] = []
@@ -439,6 +469,7 @@ class Swarm:
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = self.m = node.m
+        m.pattern = self.pattern
         self.m_node = node
         part = ("world only, " if a.world_only else
                 f"robots {_ids_text(self.ids)} here, " if a.robots_only else "")
@@ -633,9 +664,29 @@ class Swarm:
                         series_csv=str(csv), plot_png=str(png) if png else None, bag=self.a.record,
                         arena_png=self._arena_png(m), wedged=sorted(self.wedged),
                         pheromone_png=self._pheromone_png(m),
-                        reached={str(k): round(v, 2) for k, v in sorted(self.reached.items())})
+                        reached={str(k): round(v, 2) for k, v in sorted(self.reached.items())},
+                        controller=self.controller, controller_errors=self._controller_errors())
+        if self.pattern is not None:
+            from collabots_ros.report import plot_pattern
+            res.pattern = dict(self.pattern.summary(), line=self.pattern.line())
+            what = res.pattern["what"] + (f" [{res.pattern['unit']}]" if res.pattern["unit"] else "")
+            if self.pattern.metric == "decision":
+                what = "fraction favouring the best target area"
+            png = plot_pattern(m.samples, self.pattern.series, self.out / "pattern.png", what,
+                               None if self.pattern.metric == "decision" else res.pattern["threshold"],
+                               title=f"{self.scenario.name}, {self.n} robots, seed {self.a.seed}: {self.pattern.metric}")
+            res.pattern_png = str(png) if png else None
         atomic.write_text(self.out / "result.json", json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
         return res
+
+    def _controller_errors(self) -> list[str]:
+        """The plug-in failures the robot processes logged (behaviour/plugin.Guarded), one line each."""
+        out = []
+        for log in sorted((self.out / "logs").glob("robot*.log")):
+            for line in log.read_text(errors="replace").splitlines():
+                if "controller " in line and " failed on robot " in line:
+                    out.append(line[line.index("controller "):])
+        return out
 
     def _arena_png(self, m) -> str | None:
         from collabots_ros.viz.arena import RunTrace, arena_picture
@@ -714,6 +765,12 @@ def report(res: RunResult, samples) -> str:
         lines.append(f"bag:    {res.bag}")
     if res.died:
         lines.append("died unexpectedly: " + ", ".join(res.died))
+    if res.pattern:
+        lines.append(f"{res.controller}: {res.pattern['line']}")
+    if res.pattern_png:
+        lines.append(f"pattern: {res.pattern_png}")
+    for e in res.controller_errors:
+        lines.append(f"failed: {e}")
     if res.wedged:
         lines.append("wedged (process alive, no RobotState): robots " + ", ".join(map(str, res.wedged)))
     return "\n".join(lines)
