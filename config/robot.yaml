@@ -1,6 +1,7 @@
 # Defaults of every robot node parameter (docs/parameters.md); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
+    controller: 'paper'
     seed: 0
     comm_range: 1.5
     filter_margin: 0.5

@@ -279,6 +279,9 @@ def bad_action(a: object, body: BehaviourParams) -> str | None:
         return f"Action.layer is {a.layer!r} (an int 0..255)"
     if not isinstance(a.state, Advertised):
         return f"Action.state is {type(a.state).__name__}, not an Advertised"
+    best = [math.isnan(float(v)) for v in (a.state.fitness, a.state.best_x, a.state.best_y)]
+    if any(best) and not all(best):  # receivers refuse such a RobotState
+        return "Action.state: fitness, best_x and best_y must be all NaN or all numbers"
     if not isinstance(a.chirps, list) or not all(isinstance(c, ChirpOut) for c in a.chirps):
         return "Action.chirps must be a list of ChirpOut"
     return None

@@ -53,5 +53,7 @@ class Majority(Plugin):
         d = math.hypot(gx, gy) or 1.0
         wx, wy = walls(p, 0.3)
         s = min(prm.speed, body.max_speed, d)
-        tell = Advertised(target_x=site[self.opinion][0], target_y=site[self.opinion][1], fitness=self.quality)
+        x, y = site[self.opinion]  # the opinion; the quality as a 'best' sampled there (all three or none)
+        tell = Advertised(target_x=x, target_y=y, **({} if math.isnan(self.quality) else
+                                                       dict(fitness=self.quality, best_x=x, best_y=y)))
         return drive(s * gx / d + s * wx, s * gy / d + s * wy, p, body, layer=self.state, state=tell)

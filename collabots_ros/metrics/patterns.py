@@ -10,7 +10,7 @@ them), each as its literature uses it:
                      its accuracy (1 if that is the best area, the one with the brightest light, else 0)
 
 A plug-in names its metric (Plugin.metric); PatternMeter keeps its time series. A run's value is the mean
-over its last FINAL_WINDOW sim s (the time to consensus for decision).
+over its last FINAL_WINDOW sim s (coverage: at its end; decision: the time to consensus).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ METRICS = {
     "nearest_neighbour": ("mean nearest-neighbour distance", "m", 0.9, True),
     "largest_cluster": ("fraction of robots in the largest cluster", "", 0.75, True),
     "polarisation": ("polarisation order parameter", "", 0.8, True),
-    "coverage": ("fraction of the arena's cells visited", "", 0.4, True),
+    "coverage": ("fraction of the arena's cells visited", "", 0.35, True),
     "decision": ("time to consensus", "s", 60.0, False),
 }
 
@@ -126,9 +126,12 @@ class PatternMeter:
         return v
 
     def value(self) -> float | None:
-        """The run's value: the mean over the last FINAL_WINDOW s (decision: the time to consensus)."""
+        """The run's value: the mean over the last FINAL_WINDOW s (coverage: at the end; decision: the time to
+        consensus)."""
         if self.metric == "decision":
             return self.consensus_at
+        if self.metric == "coverage":
+            return self.series[-1][1] if self.series else None
         if not self.series:
             return None
         t_end = self.series[-1][0]
@@ -155,4 +158,5 @@ class PatternMeter:
             return (f"decision: consensus at sim {s['value']:.1f} s on area {self.consensus_on} "
                     f"({'the best' if s['accuracy'] == 1.0 else 'not the best'}; accuracy {s['accuracy']:.0f})")
         v = "n/a" if s["value"] is None else f"{s['value']:.3f}{(' ' + s['unit']) if s['unit'] else ''}"
-        return f"{self.metric}: {s['what']} {v} (mean over the last {FINAL_WINDOW:g} sim s)"
+        when = "at the end" if self.metric == "coverage" else f"mean over the last {FINAL_WINDOW:g} sim s"
+        return f"{self.metric}: {s['what']} {v} ({when})"

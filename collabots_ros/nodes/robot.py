@@ -202,7 +202,7 @@ class RobotNode(Node):
         except Exception as e:  # noqa: BLE001 - the user's constructor
             raise ParameterError(f"controller {plugin_name(self.plugin_cls)} on robot {self.robot_id}: construction "
                                  f"failed: {type(e).__name__}: {e}") from None
-        self.guarded = Guarded(self.plugin, plugin_name(self.plugin_cls), self.robot_id, self.behaviour)
+        self.guarded = Guarded(self.plugin, str(p["controller"]), self.robot_id, self.behaviour)
         # the paper's controller's parts, for its counters (None for another plug-in)
         self.controller: Controller | None = getattr(self.plugin, "controller", None)
         self.assembly = getattr(self.plugin, "assembly", None)

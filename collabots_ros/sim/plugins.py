@@ -33,11 +33,11 @@ class PluginRobot:
     a Controller. offset: added to the backend's positions (the kinematic arena is centred on 0, the
     scenario's frame starts at 0)."""
 
-    def __init__(self, cls: type, robot: Robot, offset: tuple[float, float] = (0.0, 0.0)) -> None:
+    def __init__(self, cls: type, robot: Robot, offset: tuple[float, float] = (0.0, 0.0), name: str = "") -> None:
         self.robot_id, self.robot = robot.robot_id, robot
         self.links = robot.links
         self.plugin = cls(robot)
-        self.guarded = Guarded(self.plugin, plugin_name(cls), robot.robot_id, robot.body)
+        self.guarded = Guarded(self.plugin, name or plugin_name(cls), robot.robot_id, robot.body)
         self.offset = offset
 
     @property
@@ -104,7 +104,7 @@ class PluginRun:
             robot = Robot(rid, params if params is None else type(params)(**vars(params)), BehaviourParams.from_values(self.values),
                           np.random.default_rng([self.seed, rid]), Pheromone(table, topomap),
                           arena=Arena(0.0, 0.0, w, h), config=config, log=lambda line: None)
-            self.robots[rid] = PluginRobot(self.cls, robot, offset)
+            self.robots[rid] = PluginRobot(self.cls, robot, offset, self.spec)
         self.offset = offset
         self.loop = SimLoop(self.bodies, dict(self.robots), self.comm_range)
         self.meter = PatternMeter(getattr(self.cls, "metric", None) or "nearest_neighbour", arena=(w, h),
