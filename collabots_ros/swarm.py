@@ -58,7 +58,8 @@ RECORD_GRACE = 0.5  # wall s the recorder gets for the last messages in flight b
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
+    from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
+    ap = VerbParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
     ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
     ap.add_argument("--robots", type=int, default=0, help="robot count; 0 = the scenario's [0]")
     ap.add_argument("--duration", type=float, default=None,
@@ -776,23 +777,38 @@ def report(res: RunResult, samples) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def prepare(argv: list[str] | None = None) -> Swarm | int:
+    """The arguments and every input file checked, nothing started: the Swarm to run, or 2 after one line on
+    stderr (or argparse's 0 for --help)."""
     from collabots_ros.node_params import ParameterError
     from collabots_ros.sim.scenario import ScenarioError
     try:
         a = parse_args(argv)
         if a.demo and a.record is None:
             a.record = str(Path(a.out) / "demo.mcap")
-        swarm = Swarm(a)
+        return Swarm(a)
+    except SystemExit as e:  # argparse: --help (0), a bad argument (2, its usage and message printed)
+        return e.code if isinstance(e.code, int) else 2
     except (UsageError, ScenarioError, ParameterError, FileNotFoundError) as e:
-        print(f"swarm: {e}", file=sys.stderr)
+        say_error(f"swarm: {e}")
         return 2
     except UnicodeDecodeError as e:
-        print(f"swarm: a scenario or params file is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr)
+        say_error(f"swarm: a scenario or params file is not UTF-8 text ({e.reason} at byte {e.start})")
         return 2
     except OSError as e:  # --out not writable, a file that cannot be read
-        print(f"swarm: {e.filename or ''}: {e.strerror}" if e.strerror else f"swarm: {e}", file=sys.stderr)
+        say_error(f"swarm: {e.filename or ''}: {e.strerror}" if e.strerror else f"swarm: {e}")
         return 2
+
+
+def say_error(text: str) -> None:
+    from collabots_ros.cli import one_line
+    print(one_line(text), file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    swarm = prepare(argv)
+    if isinstance(swarm, int):
+        return swarm
     res = swarm.run()
     print(report(res, swarm.samples), flush=True)
     if res.died or res.wedged:

@@ -23,11 +23,16 @@ from types import ModuleType
 PROG = "collabots"
 
 
+def one_line(text: str) -> str:
+    """A message as one line: a line break inside a value the user gave is shown escaped."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
 class VerbParser(argparse.ArgumentParser):
     """argparse with the verbs' convention: a bad argument is one line and exit 2 (no usage block)."""
 
     def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
 
 
 @contextlib.contextmanager

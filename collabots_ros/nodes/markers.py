@@ -94,7 +94,10 @@ class MarkersNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+    from collabots_ros.nodes.shutdown import ros_init
+    if (err := ros_init("markers", args=args)) is not None:
+        print(err, file=sys.stderr)
+        return 2
     node = None
     try:
         node = MarkersNode()

@@ -145,7 +145,8 @@ class Recorder(Node):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="record", description="Record the swarm's topics to MCAP "
+    from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
+    parser = VerbParser(prog="record", description="Record the swarm's topics to MCAP "
                                      "(rosbag2 conventions). Ctrl-C finalizes the file.")
     parser.add_argument("-o", "--output", default=None,
                         help="a .mcap file, or a bag directory (default: rosbag2_YYYY_MM_DD-HH_MM_SS)")
@@ -185,8 +186,12 @@ def main(argv: list[str] | None = None) -> int:
                            split_size=int(args.split_size * 1e6), split_duration=args.split_duration)
     except (ValueError, OSError) as exc:
         print(f"record: {exc}", file=sys.stderr)
-        return 1
-    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
+        return 2
+    from collabots_ros.nodes.shutdown import ros_init
+    if (err := ros_init("record", args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)) is not None:
+        writer.close()
+        print(err, file=sys.stderr)
+        return 2
     node = Recorder(writer, selection, depth=args.depth, discovery_period=args.discovery_period,
                     chunk_interval=args.chunk_interval)
     executor = SingleThreadedExecutor()

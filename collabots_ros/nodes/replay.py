@@ -133,7 +133,8 @@ class Player(Node):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="replay", description="Play an MCAP bag (rosbag2 conventions) "
+    from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
+    parser = VerbParser(prog="replay", description="Play an MCAP bag (rosbag2 conventions) "
                                      "with its original timing.")
     parser.add_argument("bag", nargs="+", help="a .mcap file, a rosbag2 bag directory, or several .mcap files")
     parser.add_argument("-r", "--rate", type=float, default=1.0, help="rate factor (2 = twice as fast)")
@@ -173,11 +174,14 @@ def main(argv: list[str] | None = None) -> int:
         classes = check_types(topics)
     except (BagError, ValueError, OSError) as exc:
         print(f"replay: {exc}", file=sys.stderr)
-        return 1
+        return 2
     except Exception as exc:  # noqa: BLE001 - a user gets one line, never a traceback
         print(f"replay: {args.bag[0]}: unreadable ({type(exc).__name__}: {exc})", file=sys.stderr)
-        return 1
-    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
+        return 2
+    from collabots_ros.nodes.shutdown import ros_init
+    if (err := ros_init("replay", args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)) is not None:
+        print(err, file=sys.stderr)
+        return 2
     node = Player(reader, topics, classes, remap, clock_hz=args.clock)
     stats = PlayStats()
     start_ns = reader.start_time + int(args.start_offset * 1e9)

@@ -43,6 +43,9 @@ def parse(argv: list[str]):
     ap.add_argument("--report-only", action="store_true",
                     help="run nothing: the table and plot from the seed<N>/series.csv already under --out")
     a = ap.parse_args(argv)
+    for opt, where in (("--out", a.out), ("--doc", getattr(a, "doc", None))):
+        if where is not None and Path(where).exists() and (Path(where).is_dir()) == (opt == "--doc"):
+            ap.error(f"{opt} {where!r}: " + ("is a directory" if opt == "--doc" else "exists and is not a directory"))
     try:
         a.targets = [float(t) for t in a.targets.split(",")]
     except ValueError:
@@ -139,7 +142,10 @@ def main(argv: list[str]) -> int:
     rows = table1(runs)
     print("\n" + ordering_report(runs, study))
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        ap.error(f"--out {a.out!r}: {e.strerror}")
     png = plot_experiment(runs, study, out / "ordering_experiment.png")
     atomic.write_text(out / "table1.md", table1_markdown(rows) + "\n")
     summary = {"scenario": a.scenario, "robots": a.robots, "seeds": seeds(a), "duration": a.duration,

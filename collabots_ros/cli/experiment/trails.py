@@ -68,6 +68,9 @@ def parse(argv: list[str]):
     ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs in --out")
     ap.add_argument("--report-only", action="store_true", help="no runs: the table and plot of <out>/results.json")
     a = ap.parse_args(argv)
+    for opt, where in (("--out", a.out), ("--doc", getattr(a, "doc", None))):
+        if where is not None and Path(where).exists() and (Path(where).is_dir()) == (opt == "--doc"):
+            ap.error(f"{opt} {where!r}: " + ("is a directory" if opt == "--doc" else "exists and is not a directory"))
     try:
         a.plan = parse_plan(a.plan)
     except ValueError as e:
@@ -140,7 +143,10 @@ def main(argv: list[str]) -> int:
         except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
             ap.error(str(e))
     path = Path(a.out) / "results.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        ap.error(f"--out {a.out!r}: {e.strerror}")
     runs = [] if a.fresh or not path.exists() else read_runs(ap, path)
     done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
     # seed by seed, so that an interrupted experiment has every condition at the same number of seeds
@@ -173,7 +179,10 @@ def main(argv: list[str]) -> int:
     png = plot_trails(mine, a.duration, Path(a.out) / "trails.png")
     print(f"\nresults: {path}\nplot: {png}")
     if a.doc:
-        atomic.write_text(a.doc, table + "\n")
+        try:
+            atomic.write_text(a.doc, table + "\n")
+        except OSError as e:
+            ap.error(f"--doc {a.doc!r}: {e.strerror}")
         print(f"table: {a.doc}")
     return 0
 
