@@ -682,11 +682,13 @@ class Swarm:
 
     def _controller_errors(self) -> list[str]:
         """The plug-in failures the robot processes logged (behaviour/plugin.Guarded), one line each."""
-        out = []
+        import re
+        out: list[str] = []
         for log in sorted((self.out / "logs").glob("robot*.log")):
-            for line in log.read_text(errors="replace").splitlines():
-                if "controller " in line and " failed on robot " in line:
-                    out.append(line[line.index("controller "):])
+            for m in re.finditer(r"controller \S+ failed on robot \d+ at sim [^\n]*?; robot stopped",
+                                 log.read_text(errors="replace")):
+                if m.group(0) not in out:  # the error line, and again in the robot's summary
+                    out.append(m.group(0))
         return out
 
     def _arena_png(self, m) -> str | None:

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.timeout(300)
 
 # name, scenario, sim s, the value seed 1 gives
 EXAMPLES = [("dispersion", "open", 30, 1.129), ("aggregation", "scatter", 40, 1.0), ("flocking", "open", 30, 0.902),
-            ("random_walk", "open", 30, None), ("majority", "two_targets", 40, None)]
+            ("random_walk", "open", 30, None), ("majority", "two_targets", 40, 17.8)]
 SLACK = {"nearest_neighbour": 0.03, "largest_cluster": 0.09, "polarisation": 0.03, "coverage": 0.02, "decision": 1.0}
 
 
@@ -71,7 +71,7 @@ def test_a_failing_plugin_stops_its_robot_and_the_run_reports_it(tmp_path, ros_e
 def test_a_plugin_not_found_is_one_line_and_exit_2_before_anything_starts(tmp_path, ros_env):
     r, res = swarm(tmp_path, ros_env, "--controller", "mypkg.flocking:Flocking", timeout=60)
     assert r.returncode == 2 and r.stderr.strip() == "swarm: controller 'mypkg.flocking:Flocking': module 'mypkg' not found"
-    assert not (tmp_path / "logs").exists() and not res
+    assert not list(tmp_path.glob("logs/*.log")) and not (tmp_path / "pids.json").exists() and not res
     robot = [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", "controller:=nope"]
     r = subprocess.run(robot, env=ros_env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stderr.strip().startswith("robot: invalid parameter: controller 'nope': no such plug-in")
