@@ -261,7 +261,7 @@ MODULES = {"robot": "collabots_ros.nodes.robot", "world": "collabots_ros.nodes.w
 
 def test_ros_nodes(pool, tmp_path, ros_env):
     cases = node_cases(pool)
-    bounded = {"record": ["--duration", "0.5"], "world": ["-p", "duration:=0.5", "-p", "wait_for_robots:=0.1"]}
+    bounded = {"record": ["--duration", "0.5"], "world": ["-p", "duration:=0.5", "-p", "wait_for_robots:=0.1", "-p", "lockstep:=false"]}
     running: list = []
     results = []
     for name, argv in cases:

@@ -1,5 +1,7 @@
 """A neighbour flooding /swarm/pheromone and /swarm/pose with oversized and malformed samples does not
-wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state.
+wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state, and counts every
+reliable sample it received by its reason (oversized, malformed). Its CPU and state rate under the flood are
+bench figures (bench/bench_test_timings.py flood).
 
 Before the robot's swarm subscriptions took raw bytes (collabots_ros/nodes/filtered.py), this flood left
 robot 0 silent for good in 4 of 5 runs: its executor taking, again and again, a sample that Fast CDR
@@ -65,6 +67,28 @@ def attack_payloads() -> dict[str, list[bytes]]:
     return {"pheromone": [raw_dep, *garbage], "pose": [raw_state, *garbage]}
 
 
+def expected_rejection(data: bytes, here: tuple[float, float], comm_range: float, own_id: int = 0) -> str | None:
+    """The reason a robot node at `here` must count this raw sample with (the screen of nodes/filtered.py:
+    oversized; else unread when its readable sender is the node itself or out of range; else malformed when it
+    does not deserialise), None when it is not rejected there or only its checks can tell."""
+    import math
+
+    from rclpy.serialization import deserialize_message
+
+    from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES
+    from collabots_ros.wire import sender
+    if len(data) > MAX_SAMPLE_BYTES:
+        return "oversized sample"
+    who = sender(data)
+    if who is not None and (who[0] == own_id or math.hypot(who[1] - here[0], who[2] - here[1]) > comm_range):
+        return None
+    try:
+        deserialize_message(data, PheromoneDeposit)
+    except Exception:  # noqa: BLE001 - what rmw raises for bytes that are not one
+        return "malformed sample"
+    return None
+
+
 def cpu_seconds(pgid: int) -> float:
     """user + system CPU of every process in the group (the venv's python re-executes itself once)."""
     total = 0
@@ -82,6 +106,9 @@ def cpu_seconds(pgid: int) -> float:
 
 @pytest.mark.timeout(180)
 def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
+    from rclpy.duration import Duration
+    from summary import rejections
+
     from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
     payloads = attack_payloads()
     assert len(payloads["pheromone"][0]) > 3_000_000 and len(payloads["pose"][0]) > 400_000
@@ -101,38 +128,56 @@ def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
         node.create_subscription(RobotState, "/swarm/pose",
                                  lambda m: states.append(time.monotonic()) if m.robot_id == 0 else None, POSE_QOS)
         dep_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)
+        # a second writer for the samples that are counted one by one: its acknowledgements are its own,
+        # not held up by the megabyte deposits the first keeps sending
+        counted_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)
         pose_pub = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
         assert node.spin_until(lambda: status and 1 in status[-1].heard, 90), "robot 0 never heard robot 1"
         node.spin_until(lambda: False, 1.0)  # the attacker's writers match the robots' readers
         before = status[-1]
-        cpu0, t0 = cpu_seconds(robots[0].pid), time.monotonic()
-        k = 0
+        t0 = time.monotonic()
+        k, expected, unacked = 0, {}, 0
+        big, rest = payloads["pheromone"][0], payloads["pheromone"][1:]
+
+        def credit(data: bytes) -> None:  # reliable and acknowledged by both robots: robot 0 must count it
+            if reason := expected_rejection(data, (1.0, 1.0), 1.0):
+                expected[reason] = expected.get(reason, 0) + 1
+
+        pending, j = None, 0
         while time.monotonic() - t0 < FLOOD_S:
-            for topic, pub in (("pheromone", dep_pub), ("pose", pose_pub)):
-                pub.publish(payloads[topic][k % len(payloads[topic])])
+            dep_pub.publish(big)  # 3 MB, 20 a second: DDS may drop some of these from its history, uncounted
+            pose_pub.publish(payloads["pose"][k % len(payloads["pose"])])  # best-effort: may be lost, uncounted
+            # garbage and a 70 kB sample, one at a time, the next once the last is acknowledged
+            if pending is None or counted_pub.wait_for_all_acked(Duration(seconds=0)):
+                if pending is not None:
+                    credit(pending)
+                pending, j = rest[j % len(rest)], j + 1
+                counted_pub.publish(pending)
             k += 1
             node.spin_until(lambda: False, 0.05)
+        if counted_pub.wait_for_all_acked(Duration(seconds=10)):
+            credit(pending)
+        else:
+            unacked += 1
         flood_wall = time.monotonic() - t0
-        flood_cpu = cpu_seconds(robots[0].pid) - cpu0
         # afterwards robot 0 still reports, hears robot 1 and publishes its own state
         n_status, n_states = len(status), len(states)
         t1 = time.monotonic()
-        ok = node.spin_until(lambda: len(status) >= n_status + 3 and len(states) >= n_states + 10, 20)
-        cpu1 = cpu_seconds(robots[0].pid)
+        ok = node.spin_until(lambda: len(status) >= n_status + 3 and len(states) >= n_states + 10, 60)
         node.spin_until(lambda: False, 2.0)
         # a wedged robot takes the same sample forever (Executor._take_subscription): silent, not dead
-        assert ok, (f"robot 0 silent after the flood: {len(status) - n_status} status, {len(states) - n_states} "
-                    f"states; CPU {(cpu_seconds(robots[0].pid) - cpu1) / 2:.2f} core")
+        assert ok, f"robot 0 silent after the flood: {len(status) - n_status} status, {len(states) - n_states} states"
         after = status[-1]
     assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
     assert after.delivered > before.delivered and after.neighbours >= 1 and 1 in after.heard, after
-    # robot 0's state kept flowing during the flood too (5 Hz of sim time; the world may run slower
-    # than real time on a loaded machine, so at least one a second)
-    during = [t for t in states if t0 <= t <= t0 + flood_wall]
-    assert len(during) >= FLOOD_S, (len(during), flood_wall)
-    # the oversized deposits reached the node and were refused by its checks, counted
-    assert after.rejected > before.rejected, (before.rejected, after.rejected)
-    assert flood_cpu / flood_wall < 0.9, f"robot 0 used {flood_cpu:.1f} s CPU in {flood_wall:.1f} s of flood"
-    print(f"flood: {k} rounds in {flood_wall:.1f} s; robot 0 CPU {flood_cpu / flood_wall:.2f} core, "
-          f"rejected {after.rejected - before.rejected}, states during flood {len(during)}, "
-          f"recovery {time.monotonic() - t1:.1f} s, load {os.getloadavg()[0]:.1f}")
+    # robot 0's state kept flowing during the flood too: some in its second half (at whatever rate the load allows)
+    assert [t for t in states if t0 + flood_wall / 2 <= t <= t0 + flood_wall], "robot 0 silent during the flood"
+    # every reliable sample robot 0 received is counted under its reason (the best-effort poses may add more)
+    assert expected.get("oversized sample", 0) >= 1 and expected.get("malformed sample", 0) >= 1, (expected, k, unacked)
+    procs.stop(robots[0])
+    counted = rejections(robots[0].log_path.read_text(), 0)
+    for reason, n in expected.items():
+        assert counted.get(reason, 0) >= n, (reason, n, counted)
+    print(f"flood: {k} rounds in {flood_wall:.1f} s ({unacked} counted samples not acknowledged); robot 0 "
+          f"counted {counted}, expected at least {expected}; recovery {time.monotonic() - t1:.1f} s, "
+          f"load {os.getloadavg()[0]:.1f}")

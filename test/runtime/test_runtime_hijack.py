@@ -1,6 +1,7 @@
 """An attacker on the swarm's domain chirps a fake target and an absurd meeting point over real DDS: from
 an id no robot hears (900, the hijack of issue 13) and under a real robot's id. Neither robot adopts the
-fake target (their own RobotStates say so) and every fake chirp is counted in RobotStatus.rejected."""
+fake target (their own RobotStates say so) and every fake chirp is counted, under the reason its kind is
+refused for (the robots' summaries, by reason)."""
 import math
 import os
 import sys
@@ -43,6 +44,9 @@ def start_world_and_two_robots(procs, ros_env, *robot_args: str, lockstep: bool 
 
 @pytest.mark.timeout(120)
 def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
+    from rclpy.duration import Duration
+    from summary import rejections
+
     from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
     robots = start_world_and_two_robots(procs, ros_env)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
@@ -62,7 +66,7 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots never heard each other"
         before = {i: s[-1].rejected for i, s in status.items()}
-        t0, seq = time.monotonic(), 0
+        t0, seq, acked = time.monotonic(), 0, 0
         while time.monotonic() - t0 < ATTACK_S:
             seq += 1
             x1, y1 = pos[1]
@@ -72,6 +76,8 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
                       fake(1, Chirp.ASSEMBLE, x1, y1, -406.0, 1.0, seq, r=0.0)):  # robot 1's id and place
                 m.header.stamp = node.get_clock().now().to_msg()
                 pub.publish(m)
+            # reliable: acknowledged by both robots' readers, so each robot has every fake of the round
+            acked += pub.wait_for_all_acked(Duration(seconds=5))
             node.spin_until(lambda: False, 0.1)
         n0 = len(status[0])
         node.spin_until(lambda: len(status[0]) >= n0 + 2, 10)
@@ -79,14 +85,20 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
     assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
     fakes = [t for t in targets if math.hypot(t[1] - FAKE[0], t[2] - FAKE[1]) < 1.0]
     assert not fakes, f"adopted the fake target: {fakes[:5]}"
-    # robot 0: 900's two kinds and robot 1's two forgeries; robot 1 drops its own id's (an echo) and hears 900
-    assert after[0] - before[0] >= 4 * seq * 0.5, (before, after, seq)
-    assert after[1] - before[1] >= 2 * seq * 0.5, (before, after, seq)
-    procs.stop(robots[0])  # its summary names the reasons
-    summary = robots[0].log_tail(5)
-    for reason in ("chirp sender not heard on /swarm/pose", "chirp sender not where its RobotState says",
-                   "meeting point outside the arena"):
-        assert reason in summary, summary
+    assert acked == seq, f"only {acked} of {seq} rounds acknowledged"
+    for r in robots:
+        procs.stop(r)  # the summaries count by reason
+    counted = {i: rejections(r.log_path.read_text(), i) for i, r in enumerate(robots)}
+    # each robot counts every fake under its kind's reason: robot 0 900's two kinds (nobody hears 900) and robot
+    # 1's two forgeries (a place robot 1's RobotState contradicts; a meeting point off the arena); robot 1 drops
+    # its own id's unread (an echo) and counts 900's
+    want = {0: {"chirp sender not heard on /swarm/pose": 2 * seq, "chirp sender not where its RobotState says": seq,
+                "meeting point outside the arena": seq},
+            1: {"chirp sender not heard on /swarm/pose": 2 * seq}}
+    for i in (0, 1):
+        for reason, n in want[i].items():
+            assert counted[i].get(reason, 0) >= n, (i, reason, n, counted[i])
+        assert after[i] - before[i] >= sum(want[i].values()), (i, before, after, want[i])
 
 
 # --- with a swarm key: the consistent spoofer, forgeries, replays and a seeded fuzz, all refused ----------
@@ -253,48 +265,65 @@ FUZZ_S = 8.0
 FUZZ_RATE = 200  # messages per second, over the three swarm topics
 
 
-def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) -> bool:
-    """Whether robot (id, position) must count m as rejected: not its own echo, within range or unreadable
-    there, and refused by the checks every robot makes (convert.*_reject_reason)."""
+def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) -> str | None:
+    """The reason robot (id, position) must count m as rejected for, or None: not its own echo, within range
+    or unreadable there, and refused by the checks every robot makes (convert.*_reject_reason)."""
     from collabots_ros.neighbourhood import Limits
     from collabots_ros.nodes import convert
     rid, (x, y) = robot
     sender = m.robot_id if isinstance(m, RobotState) else m.sender_id
     if sender == rid or math.hypot(m.x - x, m.y - y) > comm_range:
-        return False
+        return None
     lim = Limits()
     if isinstance(m, Chirp):
-        return convert.chirp_reject_reason(m, lim) is not None
-    return convert.deposit_reject_reason(m, 20 * 20, lim) is not None
+        return convert.chirp_reject_reason(m, lim)
+    if isinstance(m, RobotState):
+        return convert.state_reject_reason(m, lim)
+    return convert.deposit_reject_reason(m, 20 * 20, lim)
 
 
 @pytest.mark.timeout(150)
 def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_counted(ros_env, procs):
     """The fuzz that once killed every robot of a swarm (a deposit whose counters sat at their types' maximum,
     relayed), against robots in lockstep (the default): 8 s at 200 messages/s of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
-    deposit. Both robots live on, keep publishing their RobotState, count every reliable fake they must refuse,
-    and name no callback error in their summaries."""
+    deposit, each stamped a sim second ahead (held for that period, then checked). Both robots live on, keep
+    publishing their RobotState, count every reliable fake they must refuse under the reason the checks give
+    it, and name no callback error in their summaries."""
     from msg_fuzz import random_message
+    from rclpy.duration import Duration
+    from summary import rejections
 
+    from collabots_ros.nodes import convert
     from collabots_ros.nodes.robot import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
     robots = start_world_and_two_robots(procs, ros_env, lockstep=True)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     states: dict[int, float] = {}  # robot -> wall time of its last RobotState
+    sim = {"t": 0.0, 0: (1.0, 1.0)}  # the latest stamp of the robots' own states; where robot 0 is
+
+    def on_state(m: RobotState) -> None:
+        # the robots' own: frame "world" (the fuzz's RobotStates, under ids 0 and 1 too, never use that frame)
+        if m.robot_id in (0, 1) and m.header.frame_id == "world":
+            states[m.robot_id] = time.monotonic()
+            sim["t"] = max(sim["t"], convert.stamp_seconds(m))
+            if m.robot_id == 0:
+                sim[0] = (m.x, m.y)
+
     rng = np.random.default_rng(30)
     with probe_node(ros_env, "fuzzer") as node:
         for i in (0, 1):
             node.create_subscription(RobotStatus, f"/robot_{i}/status", status[i].append, 10)
-        node.create_subscription(RobotState, "/swarm/pose", lambda m: states.__setitem__(m.robot_id, time.monotonic()),
-                                 POSE_QOS)
+        node.create_subscription(RobotState, "/swarm/pose", on_state, POSE_QOS)
         pubs = {RobotState: node.create_publisher(RobotState, "/swarm/pose", LOCKSTEP_POSE_QOS),
                 Chirp: node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS),
                 PheromoneDeposit: node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)}
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots never heard each other"
         before = {i: s[-1].rejected for i, s in status.items()}
-        must_reject, sent = 0, 0
+        expected: dict[str, int] = {}  # reason -> reliable fakes robot 0 must count under it
+        sent, unacked = 0, 0
         t0 = time.monotonic()
         while time.monotonic() - t0 < FUZZ_S:
+            batch: dict[str, int] = {}
             for _ in range(FUZZ_RATE // 10):
                 t = (RobotState, Chirp, PheromoneDeposit)[int(rng.integers(3))]
                 m = random_message(t, rng, near=(1.1, 1.0))
@@ -302,22 +331,34 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
                     m = PheromoneDeposit(sender_id=1 + int(rng.integers(5)), x=1.2, y=1.0, deposit_id=f"7:{2**32 - 1}",
                                          seq=2**32 - 1, path=[0, 1], edge_from=[0], edge_to=[1], amounts=[0.5],
                                          hops=65535, relay_hops=0)
+                # a sim second ahead of the robots: held for that period, then checked (a random stamp is
+                # refused before the checks, "stamped outside the lockstep periods")
+                m.header.stamp = convert.to_time(sim["t"] + 1.0)
                 pubs[t].publish(m)
                 sent += 1
-                if t is not RobotState and _would_reject(m, (0, (1.0, 1.0)), 1.0):
-                    must_reject += 1
+                if reason := _would_reject(m, (0, sim[0]), 1.0):
+                    batch[reason] = batch.get(reason, 0) + 1
+            # all reliable: acknowledged by both robots' readers, robot 0 holds every fake of the batch
+            if all(p.wait_for_all_acked(Duration(seconds=5)) for p in pubs.values()):
+                for reason, n in batch.items():
+                    expected[reason] = expected.get(reason, 0) + n
+            else:
+                unacked += 1
             node.spin_until(lambda: False, 0.1)
         n0 = len(status[0])
-        node.spin_until(lambda: len(status[0]) >= n0 + 2, 10)
-        after = {i: s[-1].rejected for i, s in status.items()}
+        node.spin_until(lambda: len(status[0]) >= n0 + 3, 20)  # past the periods the fakes were stamped for
         end = time.monotonic()
         node.spin_until(lambda: False, 1.5)
         fresh = {i: end - 1.0 <= states.get(i, -1.0) for i in (0, 1)}
     assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
     assert all(fresh.values()), f"a robot stopped publishing its RobotState: {fresh}"
-    assert must_reject > 0.2 * sent * 2 / 3, (must_reject, sent)
-    # every reliable fake robot 0 had to refuse is counted (chirps the plausibility rules refuse add more)
-    assert after[0] - before[0] >= must_reject, (before, after, must_reject, sent)
+    assert unacked == 0, f"{unacked} batches not acknowledged"
+    assert sum(expected.values()) > 0.2 * sent, (expected, sent)
     for r in robots:
         procs.stop(r)
         assert "callback errors 0," in r.log_tail(5), r.log_tail(5)
+    # every reliable fake robot 0 had to refuse is counted under the reason its checks give (chirps the
+    # plausibility rules refuse, and fakes under real ids that robot 0 then judges by, add more)
+    counted = rejections(robots[0].log_path.read_text(), 0)
+    short = {reason: (n, counted.get(reason, 0)) for reason, n in expected.items() if counted.get(reason, 0) < n}
+    assert not short, f"reasons counted short (expected, counted): {short}; all counted {counted}"
