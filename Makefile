@@ -30,6 +30,7 @@ bench: setup
 	$(PY) bench/bench_assembly.py --processes --scenario slope_group --counts 8 10 12 --seeds 5 --until 250 --append && \
 	$(PY) bench/bench_assembly.py --processes --scenario slope --counts 14 --seeds 5 --until 300 --real-time-factor 1.0 --append && \
 	$(PY) bench/bench_transport.py && $(PY) bench/bench_discovery.py && $(PY) bench/bench_convert.py && $(PY) bench/bench_auth.py && $(PY) bench/bench_soak.py && $(PY) bench/bench_relay.py && \
+	$(PY) bench/bench_test_timings.py --doc docs/_bench_test_timings.md && \
 	$(PY) tools/benchmarks_md.py
 
 # the recording kept in bags/ (default scenario, sensors left out to keep it small)

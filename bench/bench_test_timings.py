@@ -174,7 +174,12 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--repeats must be >= 1 (got {a.repeats})")
     from collabots_ros.processes import DomainLease
     load0 = wait_for_idle(a.idle)
-    lines = ["| section | figure | median | min | max | runs |", "|---|---|---|---|---|---|"]
+    lines = ["## The runtime tests' speed figures (bench/bench_test_timings.py)", "",
+             "What the tests asserted as thresholds before they asserted only behaviour: robot 0's CPU and RobotState "
+             "rate under test_runtime_flood.py's oversized flood; record, replay, record again (test_bag_dds.py): the "
+             "inter-message gap error; a looping replay's and a 4-robot launcher's stop on SIGINT; the world's pace "
+             "before and after real_time_factor 0.2 is set at run time (test_runtime_params.py).", "",
+             "| section | figure | median | min | max | runs |", "|---|---|---|---|---|---|"]
     with tempfile.TemporaryDirectory(prefix="bench_timings_") as tmp, DomainLease() as lease:
         env = env_for(lease)
         for name in a.sections:

@@ -5,7 +5,7 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 ORDER = ["_bench_lockstep.md", "_bench_modes.md", "_bench_world.md", "_bench_swarm.md", "_bench_packed.md", "_bench_neighbours.md", "_bench_cft.md", "_bench_core.md", "_bench_aco_maps.md", "_bench_bag.md",
          "_bench_assembly.md", "_bench_transport.md", "_bench_discovery.md", "_bench_netfault.md", "_bench_convert.md",
-         "_bench_auth.md", "_bench_faults.md", "_bench_soak.md", "_bench_relay.md"]
+         "_bench_auth.md", "_bench_faults.md", "_bench_soak.md", "_bench_relay.md", "_bench_test_timings.md"]
 
 HEAD = """# Benchmarks
 
