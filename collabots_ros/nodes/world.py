@@ -22,6 +22,7 @@ from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -159,17 +160,20 @@ class WorldNode(Node):
         self.truth_pub = self.create_publisher(SwarmGroundTruth, "/world/ground_truth", 10)
         self.pubs: dict[int, tuple] = {}
         self.frame_pubs: dict[int, object] = {}  # lockstep: one SensorFrame per robot and period
+        # the per-robot publishers without QoS event handlers: each handler is a waitable the executor visits on
+        # every wake, and at 200 robots their Python bookkeeping held the answers of a period for seconds
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
         for rid in self.ids:
             ns = f"/robot_{rid}"
             if self.lockstep:
-                self.frame_pubs[rid] = self.create_publisher(SensorFrame, f"{ns}/sensors", FRAME_QOS)
+                self.frame_pubs[rid] = self.create_publisher(SensorFrame, f"{ns}/sensors", FRAME_QOS,
+                                                             event_callbacks=quiet)
                 continue
-            self.pubs[rid] = (self.create_publisher(Odometry, f"{ns}/odom", SENSOR_QOS),
-                              self.create_publisher(LaserScan, f"{ns}/proximity", SENSOR_QOS),
-                              self.create_publisher(Illuminance, f"{ns}/light", SENSOR_QOS),
-                              self.create_publisher(Bool, f"{ns}/ground", SENSOR_QOS),
-                              self.create_publisher(Range, f"{ns}/cliff", SENSOR_QOS))
-            self.create_subscription(Twist, f"{ns}/cmd_vel", g(self._cmd_cb(rid), "cmd_vel"), 10)
+            self.pubs[rid] = tuple(self.create_publisher(t, f"{ns}/{name}", SENSOR_QOS, event_callbacks=quiet)
+                                   for t, name in ((Odometry, "odom"), (LaserScan, "proximity"),
+                                                   (Illuminance, "light"), (Bool, "ground"), (Range, "cliff")))
+            self.create_subscription(Twist, f"{ns}/cmd_vel", g(self._cmd_cb(rid), "cmd_vel"), 10,
+                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         if self.lockstep:
             self.cond = threading.Condition(self.lock)
             self.step_pub = self.create_publisher(Step, STEP_TOPIC, STEP_QOS)
