@@ -813,7 +813,7 @@ def main(argv: list[str] | None = None) -> int:
         return swarm
     res = swarm.run()
     print(report(res, swarm.samples), flush=True)
-    if res.died or res.wedged:
+    if res.died or res.wedged or res.controller_errors:  # a robot stopped by its plug-in's failure: not a clean run
         return 1
     if swarm.stop_reason.startswith("interrupted"):
         return 130

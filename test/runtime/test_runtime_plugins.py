@@ -59,7 +59,7 @@ def test_a_failing_plugin_stops_its_robot_and_the_run_reports_it(tmp_path, ros_e
     (tmp_path / "broken.py").write_text(BROKEN)
     spec = f"{tmp_path / 'broken.py'}:Broken"
     r, res = swarm(tmp_path / "run", ros_env, "--controller", spec, "--scenario", "open", "--duration", "12")
-    assert r.returncode == 0 and not res["died"] and not res["wedged"], r.stdout[-2000:]
+    assert r.returncode == 1 and not res["died"] and not res["wedged"], r.stdout[-2000:]  # reported, exit 1
     errors = res["controller_errors"]
     assert len(errors) == 2, errors
     assert errors[0].startswith(f"controller {spec} failed on robot 3 at sim 2.") and "RuntimeError: boom" in errors[0]
