@@ -171,7 +171,9 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     901 on the fake target, confirming each other's TARGET_FOUND), replays the robots' own signed states
     after the replay window, and floods seeded fuzz (malformed fields, random macs) and raw garbage and
     oversized samples. Both robots stay alive and active, still hear each other, never hear 900/901, never
-    adopt the fake target, and count every reliable attack message they received as rejected."""
+    adopt the fake target, and count every reliable attack message they received (acknowledged by both
+    robots' readers) as rejected, under its reason: "unsigned message" without a mac, "bad MAC" with one."""
+    from summary import Acked, rejections
     from test_runtime_flood import attack_payloads
 
     from collabots_ros.nodes import convert
@@ -205,6 +207,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         node.create_subscription(RobotState, "/swarm/pose", on_state, POSE_QOS)
         chirp_pub = node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS)
         dep_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)
+        raw_pub = node.create_publisher(PheromoneDeposit, "/swarm/pheromone", EVENT_QOS)  # its megabytes hold up no ack
         pose_pub = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots with the key never heard each other"
@@ -213,9 +216,11 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         states_before = dict(own_states)
         t0, seq = time.monotonic(), 0
         replayed = 0
+        acked = Acked([chirp_pub, dep_pub])
 
         def reliable(pub, m) -> None:
             pub.publish(m)
+            acked.sent(m)
             for i in sent:
                 sent[i] += m.sender_id != i  # a robot drops its own id's messages uncounted
 
@@ -231,12 +236,19 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
             reliable(dep_pub, fuzz.deposit(seq))
             pose_pub.publish(fuzz.state(stamp))
             if seq % 10 == 0:
-                for topic, pub in (("pheromone", dep_pub), ("pose", pose_pub)):
+                for topic, pub in (("pheromone", raw_pub), ("pose", pose_pub)):
                     pub.publish(raw[topic][(seq // 10) % len(raw[topic])])
             if time.monotonic() - t0 > 4.0 and genuine:  # older than the 2 s window by now
                 pose_pub.publish(genuine[replayed % len(genuine)])
                 replayed += 1
             node.spin_until(lambda: False, 0.1)
+        acked.settle()
+        expected: dict[int, dict[str, int]] = {0: {}, 1: {}}  # robot -> reason -> messages it must count so
+        for m in acked.credited:  # acknowledged by both robots' readers: each robot has every one to count
+            reason = "bad MAC" if len(m.mac) else "unsigned message"
+            for i in expected:
+                if m.sender_id != i:
+                    expected[i][reason] = expected[i].get(reason, 0) + 1
         n0 = len(status[0]), len(status[1])
         node.spin_until(lambda: len(status[0]) >= n0[0] + 3 and len(status[1]) >= n0[1] + 3, 15)
         after = {i: s[-1] for i, s in status.items()}
@@ -247,17 +259,19 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         assert states_after[i] - states_before[i] >= KEYED_ATTACK_S, f"robot {i} stopped publishing its state"
         assert (1 - i) in after[i].heard and after[i].delivered > before[i].delivered, after[i]
         assert not set(SPOOFERS) & set(after[i].heard), f"robot {i} heard a spoofer: {after[i].heard}"
-        got = after[i].rejected - before[i].rejected
-        assert got >= 0.95 * sent[i], f"robot {i} counted {got} rejections of {sent[i]} reliable attack messages"
     fakes = [t for t in targets if math.hypot(t[1] - FAKE[0], t[2] - FAKE[1]) < 1.0]
     assert not fakes, f"adopted the fake target: {fakes[:5]}"
-    procs.stop(robots[1])
-    summary = robots[1].log_tail(5)
-    for reason in ("unsigned message", "bad MAC", "stamp outside the replay window"):
-        assert reason in summary, summary
-    print(f"keyed attack: {seq} rounds, reliable attack messages {sent}, rejected "
-          f"{[after[i].rejected - before[i].rejected for i in (0, 1)]}, replayed {replayed}, "
-          f"load {os.getloadavg()[0]:.1f}")
+    assert acked.lost == 0, f"{acked.lost} reliable attack messages not acknowledged"
+    for r in robots:
+        procs.stop(r)
+    counted = {i: rejections(r.log_path.read_text(), i) for i, r in enumerate(robots)}
+    for i in (0, 1):
+        assert sum(expected[i].values()) == sent[i], (expected[i], sent[i])
+        for reason, n in expected[i].items():  # the raw garbage and the replays add other reasons
+            assert counted[i].get(reason, 0) >= n, (i, reason, n, counted[i])
+    assert "stamp outside the replay window" in counted[1], counted[1]
+    print(f"keyed attack: {seq} rounds, reliable attack messages {sent}, expected {expected}, counted {counted}, "
+          f"replayed {replayed}, load {os.getloadavg()[0]:.1f}")
 
 
 # --- without a key: a flood of well-typed messages with every field over its type's range -------------
@@ -285,13 +299,12 @@ def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) 
 @pytest.mark.timeout(150)
 def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_counted(ros_env, procs):
     """The fuzz that once killed every robot of a swarm (a deposit whose counters sat at their types' maximum,
-    relayed), against robots in lockstep (the default): 8 s at 200 messages/s of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
+    relayed), against robots in lockstep (the default): 8 s at up to 200 messages/s (at most 40 unacknowledged) of RobotState, Chirp and PheromoneDeposit from test/msg_fuzz.py, plus that
     deposit, each stamped a sim second ahead (held for that period, then checked). Both robots live on, keep
     publishing their RobotState, count every reliable fake they must refuse under the reason the checks give
     it, and name no callback error in their summaries."""
     from msg_fuzz import random_message
-    from rclpy.duration import Duration
-    from summary import rejections
+    from summary import Acked, rejections
 
     from collabots_ros.nodes import convert
     from collabots_ros.nodes.robot import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
@@ -319,11 +332,9 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots never heard each other"
         before = {i: s[-1].rejected for i, s in status.items()}
-        expected: dict[str, int] = {}  # reason -> reliable fakes robot 0 must count under it
-        sent, unacked = 0, 0
+        sent, acked = 0, Acked(list(pubs.values()))
         t0 = time.monotonic()
         while time.monotonic() - t0 < FUZZ_S:
-            batch: dict[str, int] = {}
             for _ in range(FUZZ_RATE // 10):
                 t = (RobotState, Chirp, PheromoneDeposit)[int(rng.integers(3))]
                 m = random_message(t, rng, near=(1.1, 1.0))
@@ -336,15 +347,12 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
                 m.header.stamp = convert.to_time(sim["t"] + 1.0)
                 pubs[t].publish(m)
                 sent += 1
-                if reason := _would_reject(m, (0, sim[0]), 1.0):
-                    batch[reason] = batch.get(reason, 0) + 1
-            # all reliable: acknowledged by both robots' readers, robot 0 holds every fake of the batch
-            if all(p.wait_for_all_acked(Duration(seconds=5)) for p in pubs.values()):
-                for reason, n in batch.items():
-                    expected[reason] = expected.get(reason, 0) + n
-            else:
-                unacked += 1
+                acked.sent(_would_reject(m, (0, sim[0]), 1.0))  # all reliable; credited once acknowledged
             node.spin_until(lambda: False, 0.1)
+        acked.settle()
+        expected: dict[str, int] = {}  # reason -> reliable fakes robot 0 holds and must count under it
+        for reason in filter(None, acked.credited):
+            expected[reason] = expected.get(reason, 0) + 1
         n0 = len(status[0])
         node.spin_until(lambda: len(status[0]) >= n0 + 3, 20)  # past the periods the fakes were stamped for
         end = time.monotonic()
@@ -352,7 +360,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
         fresh = {i: end - 1.0 <= states.get(i, -1.0) for i in (0, 1)}
     assert all(r.alive() for r in robots), [r.log_tail() for r in robots]
     assert all(fresh.values()), f"a robot stopped publishing its RobotState: {fresh}"
-    assert unacked == 0, f"{unacked} batches not acknowledged"
+    assert acked.lost == 0 and len(acked.credited) == sent, (acked.lost, len(acked.credited), sent)
     assert sum(expected.values()) > 0.2 * sent, (expected, sent)
     for r in robots:
         procs.stop(r)
