@@ -16,7 +16,6 @@ import inspect
 import io
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
