@@ -19,9 +19,9 @@ def one_line(capsys, code, argv, *words):
 def test_help_lists_every_verb_with_its_line(capsys):
     assert main(["--help"]) == 0
     out = capsys.readouterr().out
-    for name in ("bag", "experiment", "params"):
+    for name in ("bag", "experiment", "params", "sim"):
         assert f"  {name} " in out, out
-    assert set(verbs("collabots_ros.cli")) == {"bag", "experiment", "params"}
+    assert set(verbs("collabots_ros.cli")) == {"bag", "experiment", "params", "sim"}
     assert set(verbs("collabots_ros.cli.bag")) >= {"info", "recover"}
     assert main(["bag", "--help"]) == 0
     assert "info" in capsys.readouterr().out
@@ -40,7 +40,7 @@ def test_bad_arguments_are_one_line_and_exit_2_for_every_verb(capsys):
     one_line(capsys, 2, ["experiment", "ordering", "--bogus"], "unrecognized arguments: --bogus")
     one_line(capsys, 2, ["experiment", "trails", "--plan", "wall:fast"], "unknown condition 'fast'")
     one_line(capsys, 2, ["experiment", "trails", "--plan", "nowhere:on"], "scenario 'nowhere' not found")
-    one_line(capsys, 2, ["experiment", "trails", "--seeds", "0"], "--seeds must be >= 1")
+    one_line(capsys, 2, ["experiment", "trails", "--seeds", "0"], "--seeds must name seeds >= 1")
     # the bag package's own parsers follow the same convention when run as verbs
     one_line(capsys, 2, ["bag", "info"], "collabots bag info", "required")
     one_line(capsys, 2, ["bag", "recover", "only-one"], "collabots bag recover")
