@@ -264,6 +264,7 @@ class RunResult:
     pattern: dict | None = None  # its metric (metrics/patterns.py): value, threshold, reached, ...
     pattern_png: str | None = None  # that metric beside the ordering factor, over time
     controller_errors: list[str] = field(default_factory=list)  # plug-in failures, one line each (robot stopped)
+    measurement_rejected: dict = field(default_factory=dict)  # reason -> inputs the measurement refused
 
 
 class Swarm:
@@ -323,6 +324,13 @@ class Swarm:
         self.robot_values = load_params_file(a.params_file or find_config("robot.yaml"), "/robot_0/robot",
                                              ROBOT_PARAMS + BEHAVIOUR_PARAMS + specs_of(self.plugin_cls),
                                              a.robot_param)
+        # the robots' swarm key, if they have one: the measurement verifies what it takes as they do
+        from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+        try:
+            key_file = self.robot_values.get("swarm_key_file", "")
+            self.swarm_key = SwarmKey.from_file(key_file) if key_file else None
+        except SwarmKeyError as e:
+            raise UsageError(f"swarm_key_file: {e}") from None
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -466,7 +474,8 @@ class Swarm:
         node = MeasureNode(topo, a.target_ordering, exclude=killed, comm_range=self.robot_values["comm_range"],
                            pheromone=dataclass_from(PheromoneParams, self.robot_values), n_places=places,
                            limits=limits, lockstep=not a.free_running and not a.robots_only,
-                           on_sample=self._on_sample, context=ctx)
+                           on_sample=self._on_sample, swarm_key=self.swarm_key,
+                           key_window=float(self.robot_values["swarm_key_window"]), context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         m = self.m = node.m
@@ -666,7 +675,8 @@ class Swarm:
                         arena_png=self._arena_png(m), wedged=sorted(self.wedged),
                         pheromone_png=self._pheromone_png(m),
                         reached={str(k): round(v, 2) for k, v in sorted(self.reached.items())},
-                        controller=self.controller, controller_errors=self._controller_errors())
+                        controller=self.controller, controller_errors=self._controller_errors(),
+                        measurement_rejected=dict(sorted(self.m_node.rejected.items())) if self.m_node else {})
         if self.pattern is not None:
             from collabots_ros.report import plot_pattern
             res.pattern = dict(self.pattern.summary(), line=self.pattern.line())

@@ -32,10 +32,17 @@ from collabots_ros.metrics.formation import (
 )
 from collabots_ros.neighbourhood import Limits
 from collabots_ros.lockstep import OBSERVER, Inbox
-from collabots_ros.nodes.convert import deposit_from_msg, deposit_reject_reason, stamp_seconds, state_reject_reason
+from collabots_ros.nodes.convert import (
+    auth_reject_reason,
+    deposit_from_msg,
+    deposit_reject_reason,
+    stamp_seconds,
+    state_reject_reason,
+)
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC, SWARM_DEPTH, poll_until
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
+from collabots_ros.swarm_key import Freshness, SwarmKey
 from collabots_ros.wire import NS, stamp_ns
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ
@@ -173,18 +180,24 @@ class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
                  comm_range: float = 1.5, pheromone: PheromoneParams | None = None, n_places: int = 0,
                  limits: Limits | None = None, lockstep: bool = False,
-                 on_sample: Callable[[Sample], tuple[list[int], bool]] | None = None, **node_kwargs):
+                 on_sample: Callable[[Sample], tuple[list[int], bool]] | None = None,
+                 swarm_key: SwarmKey | None = None, key_window: float = 5.0, **node_kwargs):
         """n_places: the robots' topological map's size (deposits naming other places are rejected; 0: any);
         limits: what a plausible RobotState or deposit is, as the robots check it. on_sample: called with every
         ground-truth sample once it is taken (the launcher's loop functions); returns the robots that leave the
         run now and whether it ends. lockstep: this node is the world's observer (docs/lockstep.md): it takes
         each period's ground truth, and the RobotStates and deposits published before it, in their fixed order,
-        then answers the world with on_sample's verdict."""
+        then answers the world with on_sample's verdict. swarm_key: the robots' key (docs/security.md): a
+        RobotState or deposit that does not verify, or is stamped outside key_window sim s of this node's
+        clock, is refused and counted as the robots refuse it, so a forgery fools neither the liveness watch
+        nor the results."""
         super().__init__("measure", **node_kwargs)
         self.comm_range = comm_range
         self.n_places = n_places if n_places > 0 else 2**32
         self.limits = limits or Limits()
         self.rejected: dict[str, int] = {}  # reason -> inputs refused (as the robots check them, or a callback error)
+        self.swarm_key, self.freshness = swarm_key, Freshness(key_window)
+        self.now = 0.0  # sim s: the replay window's clock (the world's status, or the lockstep period)
         g = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None,
                           self._reject).wrap
         self.m = Measurement(topology, pheromone=PheromoneTable(pheromone, owner="measure"))
@@ -230,6 +243,7 @@ class MeasureNode(Node):
             return
         k, t_ns = int(m.period), m.header.stamp.sec * NS + m.header.stamp.nanosec
         self.next_period = k + 1
+        self.now = t_ns / NS
         if self.inbox is None:
             self.inbox = Inbox(max(t_ns // max(k, 1), 1))
         truth: list[SwarmGroundTruth] = []
@@ -240,7 +254,8 @@ class MeasureNode(Node):
                 truth.append(got)
             for topic, sub, msg_type in ((0, self.swarm_subs[0], RobotState), (2, self.swarm_subs[1], PheromoneDeposit)):
                 while (data := take_raw(sub, msg_type)) is not None:
-                    self.inbox.add(topic, data)
+                    if not self.inbox.add(topic, data):
+                        self._reject("stamped outside the lockstep periods")  # as the robots count it
             return bool(truth) and not self.inbox.missing(list(m.counted_ids), totals)
         if not poll_until(complete, time.monotonic() + 10.0):
             self.gaps += 1
@@ -305,7 +320,17 @@ class MeasureNode(Node):
                 return self.on_sample(s)
         return None
 
+    def _authentic(self, msg) -> bool:
+        """With the swarm key: the message verifies and is fresh (a refused one is counted; a RobotState no
+        newer than the last one taken from its sender is a duplicate, dropped uncounted)."""
+        reason = auth_reject_reason(self.swarm_key, self.freshness, msg, self.now)
+        if reason:
+            self._reject(reason)
+        return reason is None
+
     def _on_deposit(self, msg: PheromoneDeposit) -> None:
+        if not self._authentic(msg):
+            return
         if reason := deposit_reject_reason(msg, self.n_places, self.limits):
             self._reject(reason)
             return
@@ -318,6 +343,7 @@ class MeasureNode(Node):
             return
         if not self.lockstep:  # lockstep: deposits evaporate on their own stamps only (a fixed order)
             self.m.evaporate_to(msg.sim_time)
+            self.now = max(self.now, msg.sim_time)
         self.m.sim_time, self.m.rtf = msg.sim_time, msg.real_time_factor
         self.m.robots_active, self.m.links = msg.robots_active, len(msg.links_a)
         self.m.link_pairs = sorted((min(a, b), max(a, b)) for a, b in zip(msg.links_a, msg.links_b))
@@ -326,6 +352,8 @@ class MeasureNode(Node):
     def _on_pose(self, msg: RobotState) -> None:
         if msg.robot_id in self.exclude or msg.robot_id not in self.bodies:
             return  # a dead robot, or an id no robot has (a spoofed pose)
+        if not self._authentic(msg):
+            return
         if reason := state_reject_reason(msg, self.limits):
             self._reject(reason)
             return

@@ -1,0 +1,81 @@
+"""The swarm key covers the launcher's measurement too (docs/security.md): with the robots keyed, an attacker
+without the key publishes RobotStates under a real robot's id, on the target area, unsigned and with a
+wrong tag, all through a lockstep run. The measurement refuses and counts every one it takes under its
+reason, so the forged robot is never on the target in result.json (nobody reaches it in this short run)."""
+import json
+import math
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from builtin_interfaces.msg import Time
+from collabots_msgs.msg import RobotState
+from ros_probe import probe_node
+from rosgraph_msgs.msg import Clock
+
+pytestmark = pytest.mark.timeout(300)
+TARGET = (3.2, 3.2)  # the small scenario's target area
+FORGE_UNTIL = 9.0  # sim s; the run goes on to 12
+
+
+def forged(rid: int, t: float, mac: bytes) -> RobotState:
+    m = RobotState(robot_id=rid, x=TARGET[0], y=TARGET[1], layer=RobotState.LAYER_PERIMETER, fitness=0.9,
+                   best_x=TARGET[0], best_y=TARGET[1], best_fitness=0.9, on_target=True, target_known=True,
+                   target_x=TARGET[0], target_y=TARGET[1], target_radius=0.4, perimeter_angle=math.nan,
+                   heading_vote=math.nan)
+    m.header.stamp = Time(sec=int(t), nanosec=int((t % 1.0) * 1e9))
+    m.header.frame_id = "world"
+    m.pose.position.x, m.pose.position.y, m.pose.orientation.w = TARGET[0], TARGET[1], 1.0
+    m.mac = list(mac)
+    return m
+
+
+def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_path):
+    from rclpy.qos import qos_profile_sensor_data
+
+    from collabots_ros.nodes.robot import LOCKSTEP_POSE_QOS
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "12",
+           "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--no-markers", "--quiet",
+           "--robot-param", f"swarm_key_file:={key}"]
+    sent = {"unsigned": 0, "bad": 0}
+    with probe_node(ros_env, "forger") as node:
+        clock = [None]
+        node.create_subscription(Clock, "/clock", lambda m: clock.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
+                                 qos_profile_sensor_data)
+        pub = node.create_publisher(RobotState, "/swarm/pose", LOCKSTEP_POSE_QOS)
+        run = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        text: list[str] = []
+        reader = threading.Thread(target=lambda: text.extend(run.stdout), daemon=True)
+        reader.start()
+        try:
+            deadline = time.monotonic() + 240
+            while run.poll() is None and time.monotonic() < deadline:
+                node.spin_until(lambda: False, 0.05)
+                if clock[0] is None or not 0.5 <= clock[0] <= FORGE_UNTIL:
+                    continue  # none after FORGE_UNTIL: every forgery reaches the measurement while it takes them
+                t = clock[0] + 0.3  # a little ahead of the world: held by the observer, then checked
+                pub.publish(forged(0, t, b""))
+                sent["unsigned"] += 1
+                pub.publish(forged(0, t, bytes(32)))
+                sent["bad"] += 1
+            assert run.wait(timeout=60) == 0, "".join(text)[-3000:]
+        finally:
+            if run.poll() is None:
+                run.kill()
+                run.wait()
+        reader.join(timeout=10)
+    res = json.loads((out / "result.json").read_text())
+    rejected = res["measurement_rejected"]
+    assert sent["unsigned"] >= 20, sent
+    # every forgery was refused and counted, under its reason: a tag missing or wrong, or (the forger's clock
+    # lagging the run) stamped in a period already handed out; nothing else was refused
+    assert set(rejected) <= {"unsigned message", "bad MAC", "stamped outside the lockstep periods"}, rejected
+    assert sum(rejected.values()) == sum(sent.values()), (rejected, sent)
+    assert rejected.get("unsigned message", 0) > 0 and rejected.get("bad MAC", 0) > 0, rejected
+    assert res["first_on_target"] is None and "0" not in res["reached"], res
+    assert not res["died"] and res["sim_time"] >= 11.5, res
