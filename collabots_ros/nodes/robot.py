@@ -90,6 +90,8 @@ LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 # what `ros2 param set` changes on a running robot (validated in _on_set_parameters); the rest is read-only
+KEYED_PARAMS_REFUSED = ("swarm key on: run-time parameter changes are refused (the parameter services are open to "
+                        "anyone on the domain); set parameters in the params file before the start (docs/security.md)")
 RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
 _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),
@@ -299,6 +301,8 @@ class RobotNode(Node):
 
     # --- parameters set at run time (read-only ones never get here: rclpy refuses them) ------------
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        if self.swarm_key is not None:  # anyone on the domain can call the parameter services: not a key holder
+            return SetParametersResult(successful=False, reason=KEYED_PARAMS_REFUSED)
         new = {q.name: q.value for q in params if q.name in self.values}
         v = {**self.values, **new}
         try:
