@@ -351,7 +351,9 @@ class Swarm:
                 "-p", f"robot_radius:={self.robot_values['robot_radius']}",
                 "-p", f"comm_range:={self.robot_values['comm_range']}",
                 "-p", f"map_spacing:={self.robot_values['map_spacing']}",
-                "-p", f"evaporation_period:={self.robot_values['evaporation_period']}"]
+                "-p", f"evaporation_period:={self.robot_values['evaporation_period']}"] + (
+                    ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}",  # it draws what verifies
+                     "-p", f"swarm_key_window:={self.robot_values['swarm_key_window']}"] if self.swarm_key else [])
 
     def start(self, env: dict[str, str]) -> None:
         a = self.a

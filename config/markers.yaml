@@ -15,3 +15,5 @@
     map_spacing: 0.5
     evaporation_period: 1.0
     pheromone_threshold: 0.02
+    swarm_key_file: ''
+    swarm_key_window: 5.0

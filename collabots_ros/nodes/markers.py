@@ -18,9 +18,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.node_params import ParameterError, ParamSpec, declare_all
+from collabots_ros.nodes.convert import auth_reject_reason
+from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
 from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
 from collabots_ros.viz.swarm_view import SwarmView
 
@@ -40,6 +42,9 @@ MARKERS_PARAMS: list[ParamSpec] = [
     ParamSpec("map_spacing", 0.5, 0.05, 10.0, "m; the topological map's spacing (as the robots')"),
     ParamSpec("evaporation_period", 1.0, 0.05, 3600.0, "s (sim); one pheromone evaporation iteration"),
     ParamSpec("pheromone_threshold", 0.02, 0.0, 1.0, "tau / tau_max below which an edge is not drawn"),
+    ParamSpec("swarm_key_file", "", None, None,
+              "the robots' swarm key file (docs/security.md): draw only what verifies; empty: draw what is heard"),
+    ParamSpec("swarm_key_window", 5.0, 0.1, 3600.0, "s (sim); with the key, messages stamped further away are not drawn"),
 ]
 # best effort: compatible with the reliable and the best-effort publishers of every input
 INPUT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -65,6 +70,11 @@ class MarkersNode(Node):
         ring = ring_radius(scenario, p["robot_radius"], p["ring_margin"], p["perimeter_radius"])
         self.drawing = SwarmMarkers(scenario, ring, look, MarkerSchedule(p["rate"], p["static_period"],
                                                                          p["pheromone_period"]))
+        try:  # with the robots' key, a forged or replayed message is not drawn (counted)
+            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
+        except SwarmKeyError as e:
+            raise ParameterError(f"swarm_key_file: {e}") from None
+        self.freshness, self.now, self.unverified = Freshness(float(p["swarm_key_window"])), 0.0, 0
         self.pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
         # an input that makes drawing fail is dropped and counted, never the end of the node
         self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
@@ -75,7 +85,13 @@ class MarkersNode(Node):
         self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit), INPUT_QOS)
         self.published = 0
 
+    def _verified(self, m) -> bool:
+        reason = auth_reject_reason(self.swarm_key, self.freshness, m, self.now)
+        self.unverified += bool(reason)
+        return reason is None
+
     def _on_truth(self, m: SwarmGroundTruth) -> None:
+        self.now = max(self.now, _t(m.header))
         self.view.update_truth(_t(m.header), list(m.robot_ids), list(m.x), list(m.y), list(m.yaw))
         markers = self.drawing.frame(self.view)
         if markers:
@@ -83,12 +99,18 @@ class MarkersNode(Node):
             self.published += 1
 
     def _on_pose(self, m: RobotState) -> None:
+        if not self._verified(m):
+            return
         self.view.update_pose(m.robot_id, m.layer, list(m.links))
 
     def _on_chirp(self, m: Chirp) -> None:
+        if not self._verified(m):
+            return
         self.view.add_chirp(_t(m.header), m.x, m.y, m.origin_id, m.seq, m.hops, m.kind)
 
     def _on_deposit(self, m: PheromoneDeposit) -> None:
+        if not self._verified(m):
+            return
         self.view.add_deposit(m.deposit_id, m.sender_id, list(m.edge_from), list(m.edge_to), list(m.amounts),
                               m.hops)
 
@@ -110,7 +132,7 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             print(f"markers: {node.published} marker arrays published, {node.view.rejected} inputs rejected, "
-                  f"{node.guard.total} callback errors",
+                  f"{node.unverified} refused by the swarm key, {node.guard.total} callback errors",
                   file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -241,6 +241,9 @@ class WorldNode(Node):
         return cb
 
     def _on_link(self, req: Link.Request, res: Link.Response) -> Link.Response:
+        if self.lockstep:  # the robots' links come in their StepCommands, in a fixed order; anyone else's would not
+            res.success, res.message = False, "lockstep: links are requested in the robots' StepCommands"
+            return res
         with self.lock:
             if req.attach:
                 res.success, res.message = self.world.attach(int(req.robot_a), int(req.robot_b), hinge=bool(req.hinge))

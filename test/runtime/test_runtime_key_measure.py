@@ -1,9 +1,11 @@
 """The swarm key covers the launcher's measurement too (docs/security.md): with the robots keyed, an attacker
 without the key publishes RobotStates under a real robot's id, on the target area, unsigned and with a
 wrong tag, all through a lockstep run. The measurement refuses and counts every one it takes under its
-reason, so the forged robot is never on the target in result.json (nobody reaches it in this short run)."""
+reason, so the forged robot is never on the target in result.json (nobody reaches it in this short run);
+the markers node, keyed by the launcher too, draws none of them."""
 import json
 import math
+import re
 import subprocess
 import sys
 import threading
@@ -40,7 +42,7 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
     key.write_text("the swarm key of this test, 40 characters\n")
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "12",
-           "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--no-markers", "--quiet",
+           "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet",
            "--robot-param", f"swarm_key_file:={key}"]
     sent = {"unsigned": 0, "bad": 0}
     with probe_node(ros_env, "forger") as node:
@@ -79,3 +81,6 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
     assert rejected.get("unsigned message", 0) > 0 and rejected.get("bad MAC", 0) > 0, rejected
     assert res["first_on_target"] is None and "0" not in res["reached"], res
     assert not res["died"] and res["sim_time"] >= 11.5, res
+    # the markers node, given the key by the launcher, drew none of them (best effort: it counts those it got)
+    drawn = re.search(r"(\d+) refused by the swarm key", (out / "logs" / "markers.log").read_text())
+    assert drawn and int(drawn.group(1)) > 0, (out / "logs" / "markers.log").read_text()[-500:]
