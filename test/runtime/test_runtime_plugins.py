@@ -15,7 +15,7 @@ pytestmark = pytest.mark.timeout(300)
 
 # name, scenario, sim s, the value seed 1 gives
 EXAMPLES = [("dispersion", "open", 30, 1.129), ("aggregation", "scatter", 40, 1.0), ("flocking", "open", 30, 0.902),
-            ("random_walk", "open", 30, None), ("majority", "two_targets", 40, 17.8)]
+            ("random_walk", "open", 30, 0.438), ("majority", "two_targets", 40, 17.8)]
 SLACK = {"nearest_neighbour": 0.03, "largest_cluster": 0.09, "polarisation": 0.03, "coverage": 0.02, "decision": 1.0}
 
 
@@ -34,8 +34,7 @@ def test_an_example_reaches_its_threshold_over_processes(tmp_path, ros_env, name
     pat = res["pattern"]
     print(f"{name}: {pat['line']}, wall {res['wall_time']:.0f} s")
     assert pat["reached"], pat
-    if value is not None:
-        assert abs(pat["value"] - value) <= SLACK[pat["metric"]], pat
+    assert abs(pat["value"] - value) <= SLACK[pat["metric"]], pat
     assert res["controller"] == name and Path(res["pattern_png"]).stat().st_size > 10_000
     assert f"{name}: {pat['line']}" in r.stdout  # printed at the end
 
