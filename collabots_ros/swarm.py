@@ -391,6 +391,8 @@ class Swarm:
             "-p", f"lockstep_timeout:={a.lockstep_timeout}",
             # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
             "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
+        if self.swarm_key:  # a keyed swarm's world refuses run-time parameter changes too
+            world_cmd += ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}"]
         self.world = self.procs.start("world", world_cmd, env=env)
         if not a.no_markers:
             self.procs.start("markers", executable("markers") + self._markers_args(), env=env)

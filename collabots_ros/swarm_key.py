@@ -19,6 +19,9 @@ from pathlib import Path
 
 MAC_BYTES = 32  # SHA-256; the messages' `uint8[<=32] mac`
 MIN_KEY_BYTES = 16
+# what a keyed node answers `ros2 param set`: anyone on the domain can call the parameter services
+KEYED_PARAMS_REFUSED = ("swarm key on: run-time parameter changes are refused (the parameter services are open to "
+                        "anyone on the domain); set parameters in the params file before the start (docs/security.md)")
 
 # one byte per message kind, first in what is signed: a RobotState's tag cannot pass as a chirp's
 STATE, CHIRP, DEPOSIT = b"S", b"C", b"D"

@@ -22,6 +22,7 @@
     listeners: 0
     lockstep_timeout: 60.0
     start_timeout: 120.0
+    swarm_key_file: ''
     time_step: 0.008333333333333333
     robot_radius: 0.08
     robot_height: 0.06

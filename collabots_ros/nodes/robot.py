@@ -75,7 +75,7 @@ from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
-from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
+from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, Freshness, SwarmKey, SwarmKeyError
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 WALL_PERIOD = 0.5  # wall s between the steady-clock ticks (watchdog; sensors while sim time is 0)
@@ -90,8 +90,6 @@ LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 # what `ros2 param set` changes on a running robot (validated in _on_set_parameters); the rest is read-only
-KEYED_PARAMS_REFUSED = ("swarm key on: run-time parameter changes are refused (the parameter services are open to "
-                        "anyone on the domain); set parameters in the params file before the start (docs/security.md)")
 RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
 _NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),

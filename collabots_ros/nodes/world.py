@@ -47,6 +47,7 @@ from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
+from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, SwarmKey, SwarmKeyError
 
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 _NODE_PARAMS: list[ParamSpec] = [
@@ -80,6 +81,8 @@ _NODE_PARAMS: list[ParamSpec] = [
               "lockstep: wall s without an answer from a live robot after which the run ends with an error naming it"),
     ParamSpec("start_timeout", 120.0, 1.0, 3600.0,
               "lockstep: wall s for every robot to be ready before the first period (else: an error naming them)"),
+    ParamSpec("swarm_key_file", "", None, None,
+              "the robots' swarm key file (docs/security.md): with it, run-time parameter changes are refused"),
 ]
 WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_PARAMS)
 # the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
@@ -137,6 +140,10 @@ class WorldNode(Node):
         super().__init__("world")
         p = declare_all(self, WORLD_NODE_PARAMS + PHYSICS_PARAMS)
         self.p = p
+        try:  # a keyed swarm: the parameter services are open to anyone on the domain, so they change nothing
+            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
+        except SwarmKeyError as e:
+            raise ParameterError(f"swarm_key_file: {e}") from None
         try:
             scenario = load_scenario(find_scenario(p["scenario"]))
             scenario = scenario.with_robots(int(p["robot_count"]))
@@ -199,6 +206,8 @@ class WorldNode(Node):
     # --- inputs ----------------------------------------------------------------------------------
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         """Only real_time_factor gets here (the rest is read-only; rclpy checked its range)."""
+        if self.swarm_key is not None:
+            return SetParametersResult(successful=False, reason=KEYED_PARAMS_REFUSED)
         for q in params:
             if q.name == "real_time_factor":
                 self.rtf_target = float(q.value)  # run() re-anchors its pacing on the change

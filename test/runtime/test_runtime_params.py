@@ -91,18 +91,22 @@ def test_set_parameters_apply_or_are_refused_with_a_reason(ros_env, procs):
 def test_a_keyed_robot_refuses_every_run_time_parameter_change(ros_env, procs, tmp_path):
     """With the swarm key the parameter services are no way in: anyone on the domain can call them, so a
     keyed robot refuses every set (docs/security.md) and keeps the value its params file gave it."""
-    from collabots_ros.nodes.robot import KEYED_PARAMS_REFUSED
+    from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     robot = procs.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0",
                                     "-r", "__ns:=/robot_0", "-p", f"swarm_key_file:={key}"], env=ros_env)
+    world = procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
+                                  "-p", f"swarm_key_file:={key}"], env=ros_env)
     with probe_node(ros_env, "param_setter") as node:
         robot_params = node.create_client(SetParameters, "/robot_0/robot/set_parameters")
         for name, value in (("comm_range", 100.0), ("max_robot_id", 5), ("max_speed", 0.01), ("use_sim_time", True)):
             assert _set(node, robot_params, name, value) == (False, KEYED_PARAMS_REFUSED), name
+        world_params = node.create_client(SetParameters, "/world/set_parameters")
+        assert _set(node, world_params, "real_time_factor", 0.2) == (False, KEYED_PARAMS_REFUSED)
         get = node.create_client(GetParameters, "/robot_0/robot/get_parameters")
         assert get.wait_for_service(timeout_sec=20.0)
         fut = get.call_async(GetParameters.Request(names=["comm_range"]))
         assert node.spin_until(fut.done, 20.0)
         assert fut.result().values[0].double_value == 1.5  # config/robot.yaml's, unchanged
-    assert robot.alive()
+    assert robot.alive() and world.alive()
