@@ -243,3 +243,35 @@ def test_replays_of_signed_messages():
 def test_sign_without_a_key_leaves_the_message_unsigned():
     m = convert.sign(None, _swarm_samples()["Chirp"])
     assert len(m.mac) == 0
+
+
+def _lockstep_samples():
+    from collabots_msgs.msg import Step, StepCommand
+    step = Step(period=12, announce=False, stop=False, observe=True, robot_processes=3, listeners=1,
+                robot_ids=[0, 1, 2], counted_ids=[0, 1, 2, 3], states_sent=[4, 4, 4, 2], chirps_sent=[0, 1, 0, 0],
+                deposits_sent=[0, 0, 1, 0], hello_ids=[0, 1], ready_ids=[0])
+    step.header.stamp, step.header.frame_id = convert.to_time(1.2), "world"
+    cmd = StepCommand(robot_id=2, period=12, phase=StepCommand.COMMAND, process_id=77, v=0.1, omega=-0.3,
+                      states_sent=5, chirps_sent=1, deposits_sent=0, link_other=[3], link_attach=[True],
+                      link_hinge=[False], remove_ids=[4], stop=False)
+    return {"Step": step, "StepCommand": cmd}
+
+
+@pytest.mark.parametrize("name", ["Step", "StepCommand"])
+def test_lockstep_messages_signed_over_every_field(name):
+    m = convert.sign(KEY, _lockstep_samples()[name])
+    wire = serialize_message(m)
+    assert convert.lockstep_reject_reason(KEY, deserialize_message(wire, type(m))) is None
+    assert convert.lockstep_reject_reason(None, deserialize_message(wire, type(m))) is None
+    for field, kind in m.get_fields_and_field_types().items():
+        if field == "mac":
+            continue
+        forged = deserialize_message(wire, type(m))
+        if kind == "sequence<boolean, 16>":
+            setattr(forged, field, [*getattr(forged, field), True])
+        else:
+            _perturb(forged, field, kind)
+        assert convert.lockstep_reject_reason(KEY, forged) == "bad MAC", field
+    unsigned = deserialize_message(wire, type(m))
+    unsigned.mac = []
+    assert convert.lockstep_reject_reason(KEY, unsigned) == "unsigned message"

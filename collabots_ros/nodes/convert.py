@@ -19,6 +19,8 @@ from collabots_msgs.msg import (
     RobotState,
     RobotStatus,
     SensorFrame,
+    Step,
+    StepCommand,
     SwarmGroundTruth,
     WorldStatus,
 )
@@ -42,7 +44,7 @@ from collabots_ros.neighbourhood import (
     check_deposit,
     check_state,
 )
-from collabots_ros.swarm_key import CHIRP, DEPOSIT, STATE, Freshness, SwarmKey
+from collabots_ros.swarm_key import CHIRP, COMMAND, DEPOSIT, STATE, STEP, Freshness, SwarmKey
 
 MAX_LINKS = 16  # link ids read from one RobotState; a chain member has two
 
@@ -157,7 +159,27 @@ def deposit_signed(m: PheromoneDeposit) -> bytes:
             + _packed("d", m.amounts) + _text(m.header.frame_id))
 
 
-_SIGNED = {RobotState: (STATE, state_signed), Chirp: (CHIRP, chirp_signed), PheromoneDeposit: (DEPOSIT, deposit_signed)}
+_STEP_FIXED = struct.Struct("<iII???II")
+_COMMAND_FIXED = struct.Struct("<IIBQddIII?")
+
+
+def step_signed(m: Step) -> bytes:
+    return (_STEP_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.period, m.announce, m.stop, m.observe,
+                             m.robot_processes, m.listeners)
+            + b"".join(_packed("I", a) for a in (m.robot_ids, m.counted_ids, m.states_sent, m.chirps_sent,
+                                                 m.deposits_sent, m.hello_ids, m.ready_ids))
+            + _text(m.header.frame_id))
+
+
+def command_signed(m: StepCommand) -> bytes:
+    return (_COMMAND_FIXED.pack(m.robot_id, m.period, m.phase, m.process_id, m.v, m.omega, m.states_sent,
+                                m.chirps_sent, m.deposits_sent, m.stop)
+            + _packed("I", m.link_other) + _packed("B", [int(b) for b in m.link_attach])
+            + _packed("B", [int(b) for b in m.link_hinge]) + _packed("I", m.remove_ids))
+
+
+_SIGNED = {RobotState: (STATE, state_signed), Chirp: (CHIRP, chirp_signed), PheromoneDeposit: (DEPOSIT, deposit_signed),
+           Step: (STEP, step_signed), StepCommand: (COMMAND, command_signed)}
 
 
 def sign(key: SwarmKey | None, m):
@@ -166,6 +188,17 @@ def sign(key: SwarmKey | None, m):
         kind, signed = _SIGNED[type(m)]
         m.mac = key.tag(kind, signed(m))
     return m
+
+
+def lockstep_reject_reason(key: SwarmKey | None, m) -> str | None:
+    """Why a Step or StepCommand fails the swarm key, or None (without a key: None). No replay window: a
+    period already stepped is ignored by its receiver anyway, and a repeat of one in progress changes nothing."""
+    if key is None:
+        return None
+    if len(m.mac) == 0:
+        return "unsigned message"
+    kind, signed = _SIGNED[type(m)]
+    return None if key.verifies(kind, signed(m), bytes(m.mac)) else "bad MAC"
 
 
 def stamp_seconds(m) -> float:

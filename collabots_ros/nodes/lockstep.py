@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from collabots_ros.lockstep import ANNOUNCE, Inbox
+from collabots_ros.nodes import convert
 from collabots_ros.nodes.polled import take_raw
 from collabots_ros.wire import NS
 
@@ -98,6 +99,7 @@ class LockstepDriver:
         """A robot node of this process (the first one holds the driver's subscription and publisher)."""
         if self.node is None:
             self.node, self.fanout = node, fanout
+            self.key = node.swarm_key  # the process's nodes share one key file (the launcher gives them the same)
             fanout.inbox = Inbox(round(self.period * NS))
             fanout.depth = SWARM_DEPTH
             self.pub = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
@@ -127,13 +129,11 @@ class LockstepDriver:
             if n.robot_id not in ids:
                 continue
             if n.robot_id not in heard:
-                self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO,
-                                             process_id=self.pid))
+                self.send(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
                 self.hellos += 1
             if (m.robot_processes and n.robot_id not in ready
                     and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners))):
-                self.pub.publish(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY,
-                                             process_id=self.pid))
+                self.send(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY, process_id=self.pid))
 
     def ready(self, n, robots: int, processes: int) -> bool:
         """Node n can take part: its frames arrive, the process's swarm readers have matched every robot's
@@ -146,7 +146,13 @@ class LockstepDriver:
         return all(p.get_subscription_count() >= processes for p in (n.pose_pub, n.chirp_pub, n.deposit_pub))
 
     # --- a period -------------------------------------------------------------------------------
+    def send(self, m: StepCommand) -> None:
+        self.pub.publish(convert.sign(self.key, m))
+
     def _on_step(self, m: Step) -> None:
+        if reason := convert.lockstep_reject_reason(self.key, m):  # not the world's: no effect, counted
+            self.node.hood.reject(reason)
+            return
         if m.announce:
             if not self.started:
                 self._announce(m)
@@ -191,4 +197,4 @@ class LockstepDriver:
             n.lockstep_frame(frames[n.robot_id], t)  # positions first: the screen reads them
         self.fanout.deliver(round(t * NS))
         for n in mine:
-            self.pub.publish(n.lockstep_tick(k, t))
+            self.send(n.lockstep_tick(k, t))

@@ -36,6 +36,8 @@ from collabots_ros.nodes.convert import (
     auth_reject_reason,
     deposit_from_msg,
     deposit_reject_reason,
+    lockstep_reject_reason,
+    sign,
     stamp_seconds,
     state_reject_reason,
 )
@@ -233,10 +235,13 @@ class MeasureNode(Node):
 
     # --- lockstep: the world's observer ------------------------------------------------------------
     def _on_step(self, m: Step) -> None:
+        if reason := lockstep_reject_reason(self.swarm_key, m):  # not the world's
+            self._reject(reason)
+            return
         if m.announce:
             if (OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
-                self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.READY))
+                self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, phase=StepCommand.READY)))
             return
         self.step_period = max(self.step_period, int(m.period))  # the launcher kills a leaver once it is past
         if m.stop or not m.observe or m.period < self.next_period:
@@ -272,15 +277,15 @@ class MeasureNode(Node):
         self.period = k  # the period the verdict below answers
         if truth:
             remove, stop = self._on_truth(truth[0]) or ([], False)
-        self.answer.publish(StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,
-                                        remove_ids=[int(r) for r in remove], stop=bool(stop)))
+        self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, period=k, phase=StepCommand.COMMAND,
+                                                             remove_ids=[int(r) for r in remove], stop=bool(stop))))
 
     def leave(self, ids: list[int]) -> None:
         """Lockstep: robots that are gone (a process that died) leave the run now; the world waits for them no
         longer. Without lockstep nothing waits for them anyway."""
         if self.lockstep and ids:
-            self.answer.publish(StepCommand(robot_id=OBSERVER, phase=StepCommand.LEAVE,
-                                            remove_ids=[int(i) for i in ids]))
+            self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, phase=StepCommand.LEAVE,
+                                                                 remove_ids=[int(i) for i in ids])))
 
     def _take_truth(self, t_ns: int) -> SwarmGroundTruth | None:
         while (data := take_raw(self.truth_sub, SwarmGroundTruth)) is not None:

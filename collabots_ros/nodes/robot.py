@@ -634,7 +634,7 @@ def _close(nodes: list[RobotNode]) -> None:
     for node in nodes:
         try:
             if node.lockstep:  # a robot that stops leaves the run: the world waits for it no longer
-                node.driver.pub.publish(StepCommand(robot_id=node.robot_id, phase=StepCommand.LEAVE))
+                node.driver.send(StepCommand(robot_id=node.robot_id, phase=StepCommand.LEAVE))
         except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
             pass
         try:

@@ -144,6 +144,7 @@ class WorldNode(Node):
             self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
         except SwarmKeyError as e:
             raise ParameterError(f"swarm_key_file: {e}") from None
+        self.refused_by_key: dict[str, int] = {}  # StepCommands that failed the swarm key, by reason
         try:
             scenario = load_scenario(find_scenario(p["scenario"]))
             scenario = scenario.with_robots(int(p["robot_count"]))
@@ -215,6 +216,9 @@ class WorldNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_step_command(self, m: StepCommand) -> None:
+        if reason := convert.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
+            self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
+            return
         with self.cond:
             if m.phase == StepCommand.HELLO and m.robot_id in self.world.robot_ids:
                 self.hello[int(m.robot_id)] = int(m.process_id)
@@ -373,9 +377,9 @@ class WorldNode(Node):
             with self.lock:
                 hello = sorted(self.hello)
             self.publish_frames(0.0, ANNOUNCE, [r for r in ids if r not in ready], {}, truth=False)
-            self.step_pub.publish(self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
+            self.step_pub.publish(convert.sign(self.swarm_key, self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
                                                  listeners=int(self.p["listeners"]), hello_ids=hello,
-                                                 ready_ids=sorted(ready)))
+                                                 ready_ids=sorted(ready))))
             now = time.monotonic()
             if now >= end:
                 raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "
@@ -422,7 +426,7 @@ class WorldNode(Node):
                 step.chirps_sent = [c[1] for c in totals]
                 step.deposits_sent = [c[2] for c in totals]
                 self.last_answer = time.monotonic()
-            self.step_pub.publish(step)
+            self.step_pub.publish(convert.sign(self.swarm_key, step))
             if status_due:
                 rtf, wall = pace.achieved(t)
                 self.publish_status(t, wall, rtf, len(b.live))
@@ -561,6 +565,9 @@ def _close(node, executor, spinner) -> None:
                 print(f"world: lockstep {len(waits)} periods, wall ms per period: waiting for answers median "
                       f"{1e3 * waits[len(waits) // 2]:.2f}, stepping and publishing median {1e3 * rest[len(rest) // 2]:.2f}",
                       file=sys.stderr, flush=True)
+            if getattr(node, "refused_by_key", None):
+                print("world: step commands refused by the swarm key: "
+                      + ", ".join(f"{r} {n}" for r, n in sorted(node.refused_by_key.items())), file=sys.stderr, flush=True)
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
             spinner.join(timeout=2.0)  # a spinner still inside rcl at exit aborts the process ("terminate called")

@@ -17,3 +17,4 @@ uint32[<=4096] chirps_sent        # Chirps, the same way
 uint32[<=4096] deposits_sent      # PheromoneDeposits, the same way
 uint32[<=4096] hello_ids          # announce: the robots whose HELLO the world holds (they say it no more)
 uint32[<=4096] ready_ids          # announce: the robots (and observer) whose READY the world holds
+uint8[<=32] mac                   # with the swarm key: HMAC-SHA256 over the fields (docs/security.md); else empty

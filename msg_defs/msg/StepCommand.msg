@@ -24,3 +24,4 @@ bool[<=16] link_hinge
 # an observer's requests: robots that leave the run after this period, and the end of the run
 uint32[<=4096] remove_ids
 bool stop
+uint8[<=32] mac                   # with the swarm key: HMAC-SHA256 over the fields (docs/security.md); else empty

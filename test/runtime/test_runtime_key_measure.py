@@ -84,3 +84,67 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
     # the markers node, given the key by the launcher, drew none of them (best effort: it counts those it got)
     drawn = re.search(r"(\d+) refused by the swarm key", (out / "logs" / "markers.log").read_text())
     assert drawn and int(drawn.group(1)) > 0, (out / "logs" / "markers.log").read_text()[-500:]
+
+
+def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path):
+    """The lockstep channel under the key: an attacker without it sends the world StepCommands under every
+    robot's id and the observer's (full speed ahead, a stop, a LEAVE) and sends the robots and the observer
+    Steps (a stop, a period far ahead), unsigned and mis-tagged, through the whole run. None has any effect:
+    the run is the same as without the attacker (result.json field by field, but for what the measurement
+    counted as refused), and the world counts the StepCommands it refused."""
+    from collabots_msgs.msg import Step, StepCommand
+    from runs import comparable, differences
+
+    from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+
+    def run(out, attack: bool):
+        cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "8",
+               "--seed", "3", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-markers",
+               "--robot-param", f"swarm_key_file:={key}"]
+        sent = 0
+        with probe_node(ros_env, "forger") as node:
+            steps = node.create_publisher(Step, STEP_TOPIC, STEP_QOS)
+            commands = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+            proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            text: list[str] = []
+            reader = threading.Thread(target=lambda: text.extend(proc.stdout), daemon=True)
+            reader.start()
+            try:
+                k = 0
+                while attack and proc.poll() is None:
+                    k += 1
+                    for mac in (b"", bytes(32)):
+                        for rid in range(4):
+                            commands.publish(StepCommand(robot_id=rid, period=k % 120, phase=StepCommand.COMMAND,
+                                                         v=0.25, omega=2.0, mac=list(mac)))
+                        commands.publish(StepCommand(robot_id=StepCommand.OBSERVER, period=k % 120, stop=True,
+                                                     phase=StepCommand.COMMAND, mac=list(mac)))
+                        commands.publish(StepCommand(robot_id=StepCommand.OBSERVER, phase=StepCommand.LEAVE,
+                                                     remove_ids=[1], mac=list(mac)))
+                        steps.publish(Step(period=k % 120, stop=True, mac=list(mac)))
+                        steps.publish(Step(period=100000, robot_ids=[0], mac=list(mac)))
+                        sent += 8
+                    node.spin_until(lambda: False, 0.02)
+                assert proc.wait(timeout=240) == 0, "".join(text)[-3000:]
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+            reader.join(timeout=10)
+        robot_logs = "".join(f.read_text() for f in sorted((out / "logs").glob("robot*.log")))
+        return comparable(out / "result.json"), (out / "logs" / "world.log").read_text(), sent, robot_logs
+
+    clean, _, _, _ = run(tmp_path / "clean", attack=False)
+    attacked, world_log, sent, robot_logs = run(tmp_path / "attacked", attack=True)
+    assert sent > 200, sent
+    for res in (clean, attacked):
+        res.pop("measurement_rejected")
+    diff = differences(clean, attacked)
+    assert not diff, f"the attack changed the run: {str(diff)[:2000]}"
+    assert clean["sim_time"] >= 7.5 and not clean["died"], clean
+    refused = re.search(r"refused by the swarm key: bad MAC (\d+), unsigned message (\d+)", world_log)
+    assert refused and int(refused.group(1)) > 0 and int(refused.group(2)) > 0, world_log[-1500:]
+    # the robots took the forged Steps and refused them (their summaries count them by reason)
+    assert "unsigned message" in robot_logs and "bad MAC" in robot_logs, robot_logs[-1500:]
