@@ -74,9 +74,23 @@ class Freshness:
     limit: int = 4096  # senders remembered (every id is 32 bits: bounded so a spoofer cannot grow it)
     last_state: dict[int, float] = field(default_factory=dict)
 
+    sender_lag: float = 2.0  # s: how far a chirp or deposit may be stamped before its sender's newest RobotState
+
     def check(self, stamp: float, now: float) -> str | None:
         if abs(now - stamp) > self.window:
             return "stamp outside the replay window"
+        return None
+
+    def from_sender(self, sender: int, stamp: float, now: float) -> str | None:
+        """A chirp or deposit: inside the window, and not older than its sender's newest RobotState taken here
+        by more than sender_lag. So a replay must be fresh for its sender, whether or not this receiver took
+        the original (one that was out of range then has still heard the sender since, or it would not trust
+        the chirp); sender_lag covers the reordering between topics of a loaded machine."""
+        if reason := self.check(stamp, now):
+            return reason
+        last = self.last_state.get(sender)
+        if last is not None and stamp < last - self.sender_lag:
+            return "stale for its sender"
         return None
 
     def state(self, sender: int, stamp: float, now: float) -> str | None:

@@ -240,6 +240,26 @@ def test_replays_of_signed_messages():
     assert convert.auth_reject_reason(KEY, fresh, ch, convert.stamp_seconds(ch) + 2.5) == "stamp outside the replay window"
 
 
+def test_a_late_replay_is_refused_by_a_receiver_that_never_took_the_original():
+    """A chirp or deposit recorded at t and replayed later, inside the window, to a receiver that was out of
+    range at t: refused once the receiver has taken a RobotState of its sender newer than t + sender_lag."""
+    for name in ("Chirp", "PheromoneDeposit"):
+        fresh = Freshness(window=5.0, sender_lag=1.0)
+        old = convert.sign(KEY, _swarm_samples()[name])
+        t = convert.stamp_seconds(old)
+        assert convert.auth_reject_reason(KEY, fresh, old, t + 0.1) is None  # fresh, nothing known of its sender
+        st = _swarm_samples()["RobotState"]
+        st.robot_id = old.sender_id
+        st.header.stamp = convert.to_time(t + 1.5)
+        convert.sign(KEY, st)
+        assert convert.auth_reject_reason(KEY, fresh, st, t + 1.6) is None  # the sender heard since
+        assert convert.auth_reject_reason(KEY, fresh, old, t + 2.0) == "stale for its sender", name
+        recent = _swarm_samples()[name]
+        recent.header.stamp = convert.to_time(t + 1.2)  # within sender_lag of that state: a genuine late one
+        convert.sign(KEY, recent)
+        assert convert.auth_reject_reason(KEY, fresh, recent, t + 2.0) is None, name
+
+
 def test_sign_without_a_key_leaves_the_message_unsigned():
     m = convert.sign(None, _swarm_samples()["Chirp"])
     assert len(m.mac) == 0

@@ -217,7 +217,7 @@ def auth_reject_reason(key: SwarmKey | None, fresh: Freshness, m, now: float) ->
         return "bad MAC"
     if kind == STATE:
         return fresh.state(m.robot_id, stamp_seconds(m), now)
-    return fresh.check(stamp_seconds(m), now)
+    return fresh.from_sender(m.sender_id, stamp_seconds(m), now)
 
 
 # --- own sensors -------------------------------------------------------------------------------
