@@ -110,3 +110,20 @@ def test_a_keyed_robot_refuses_every_run_time_parameter_change(ros_env, procs, t
         assert node.spin_until(fut.done, 20.0)
         assert fut.result().values[0].double_value == 1.5  # config/robot.yaml's, unchanged
     assert robot.alive() and world.alive()
+
+
+def test_a_lockstep_world_refuses_link_requests_from_outside(ros_env, procs):
+    """In lockstep the robots' links come in their StepCommands, in the barrier's order; a /world/link call
+    from anyone (a tool, an attacker) is refused with the reason, and the world goes on."""
+    from collabots_msgs.srv import Link
+    world = procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}"],
+                        env=ros_env)
+    with probe_node(ros_env, "linker") as node:
+        link = node.create_client(Link, "/world/link")
+        assert link.wait_for_service(timeout_sec=30.0), "no /world/link"
+        for attach in (True, False):
+            fut = link.call_async(Link.Request(robot_a=0, robot_b=1, attach=attach, hinge=False))
+            assert node.spin_until(fut.done, 20.0), "no answer from /world/link"
+            res = fut.result()
+            assert not res.success and res.message == "lockstep: links are requested in the robots' StepCommands", res
+    assert world.alive()
