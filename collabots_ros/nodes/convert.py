@@ -44,7 +44,7 @@ from collabots_ros.neighbourhood import (
     check_deposit,
     check_state,
 )
-from collabots_ros.swarm_key import CHIRP, COMMAND, DEPOSIT, STATE, STEP, Freshness, SwarmKey
+from collabots_ros.swarm_key import CHIRP, COMMAND, DEPOSIT, LINK, STATE, STEP, Freshness, SwarmKey
 
 MAX_LINKS = 16  # link ids read from one RobotState; a chain member has two
 
@@ -188,6 +188,38 @@ def sign(key: SwarmKey | None, m):
         kind, signed = _SIGNED[type(m)]
         m.mac = key.tag(kind, signed(m))
     return m
+
+
+_LINK_FIXED = struct.Struct("<II??iI")
+
+
+def link_signed(req) -> bytes:
+    return _LINK_FIXED.pack(req.robot_a, req.robot_b, req.attach, req.hinge, req.stamp.sec, req.stamp.nanosec)
+
+
+def sign_link(key: SwarmKey | None, req):
+    """A /world/link request with its tag (unchanged without a key)."""
+    if key is not None:
+        req.mac = key.tag(LINK, link_signed(req))
+    return req
+
+
+def link_reject_reason(key: SwarmKey | None, req, last: dict[int, float], now: float, window: float) -> str | None:
+    """Why a /world/link request fails the swarm key, or None (without a key: None). `last`: the newest
+    accepted stamp per requesting robot (updated here): a replay is no newer than it."""
+    if key is None:
+        return None
+    if len(req.mac) == 0:
+        return "unsigned request"
+    if not key.verifies(LINK, link_signed(req), bytes(req.mac)):
+        return "bad MAC"
+    t = req.stamp.sec + req.stamp.nanosec * 1e-9
+    if abs(now - t) > window:
+        return "stamp outside the replay window"
+    if t <= last.get(int(req.robot_a), -math.inf):
+        return "replayed or reordered request"
+    last[int(req.robot_a)] = t
+    return None
 
 
 def lockstep_reject_reason(key: SwarmKey | None, m) -> str | None:

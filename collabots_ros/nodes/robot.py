@@ -544,8 +544,9 @@ class RobotNode(Node):
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
         # a ramp call's chain is hinged (it bends over the foot and the crest), a gap's is rigid (a beam)
-        self.link_client.call_async(Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
-                                                 hinge=hinge)).add_done_callback(self.guard.wrap(done))
+        req = convert.sign_link(self.swarm_key, Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
+                                                             hinge=hinge, stamp=self._stamp()))
+        self.link_client.call_async(req).add_done_callback(self.guard.wrap(done))
 
     def _publish_state(self) -> None:
         if self.odom is not None:

@@ -88,6 +88,7 @@ WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _N
 # the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
 PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
 
+LINK_WINDOW = 5.0  # sim s: with the swarm key, a link request stamped further from the world's clock is refused
 SENSOR_QOS = qos_profile_sensor_data
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
@@ -144,7 +145,8 @@ class WorldNode(Node):
             self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
         except SwarmKeyError as e:
             raise ParameterError(f"swarm_key_file: {e}") from None
-        self.refused_by_key: dict[str, int] = {}  # StepCommands that failed the swarm key, by reason
+        self.refused_by_key: dict[str, int] = {}  # StepCommands and link requests that failed the swarm key
+        self.link_stamps: dict[int, float] = {}  # with the key: the newest link request accepted per robot
         try:
             scenario = load_scenario(find_scenario(p["scenario"]))
             scenario = scenario.with_robots(int(p["robot_count"]))
@@ -256,6 +258,11 @@ class WorldNode(Node):
     def _on_link(self, req: Link.Request, res: Link.Response) -> Link.Response:
         if self.lockstep:  # the robots' links come in their StepCommands, in a fixed order; anyone else's would not
             res.success, res.message = False, "lockstep: links are requested in the robots' StepCommands"
+            return res
+        if reason := convert.link_reject_reason(self.swarm_key, req, self.link_stamps, self.world.sim_time,
+                                                LINK_WINDOW):
+            self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
+            res.success, res.message = False, f"swarm key: {reason}"
             return res
         with self.lock:
             if req.attach:
@@ -566,7 +573,7 @@ def _close(node, executor, spinner) -> None:
                       f"{1e3 * waits[len(waits) // 2]:.2f}, stepping and publishing median {1e3 * rest[len(rest) // 2]:.2f}",
                       file=sys.stderr, flush=True)
             if getattr(node, "refused_by_key", None):
-                print("world: step commands refused by the swarm key: "
+                print("world: step commands and link requests refused by the swarm key: "
                       + ", ".join(f"{r} {n}" for r, n in sorted(node.refused_by_key.items())), file=sys.stderr, flush=True)
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:

@@ -208,9 +208,11 @@ def test_the_kept_bag_plays_into_todays_types(ros_env, procs):
     kept = HERE.parent.parent / "bags" / "default_demo.mcap"
     got: list = []
     with probe_node(ros_env, "kept_listener") as node:
-        from collabots_ros.nodes.robot import POSE_QOS
-        node.create_subscription(RobotState, "/swarm/pose", got.append, POSE_QOS)
-        child = procs.start("kept", replay_cmd(kept, "--rate", "40", "--topics", "/swarm/pose",
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        # best effort, as the bag's publishers offered; deep, so that a loaded listener loses none to its queue
+        node.create_subscription(RobotState, "/swarm/pose", got.append,
+                                 QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT))
+        child = procs.start("kept", replay_cmd(kept, "--rate", "10", "--topics", "/swarm/pose",
                                                "--wait-for-subscribers", "10"), env=ros_env)
         assert node.spin_until(lambda: len(got) >= 200, 60), (len(got), child.log_tail(5))
     assert {m.robot_id for m in got} <= set(range(12)) and all(m.header.frame_id == "world" for m in got)

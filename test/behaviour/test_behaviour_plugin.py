@@ -3,7 +3,7 @@ installed package's entry point), its parameters, the checks on what it returns,
 reaching its metric's documented threshold in the kinematic loop without ROS (sim/plugins.py)."""
 import math
 import sys
-import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -127,26 +127,13 @@ def test_every_example_reaches_its_threshold_in_the_kinematic_loop(name, scenari
             assert s["accuracy"] == 1.0 and s["value"] <= threshold, s
 
 
-BROKEN = textwrap.dedent('''
-    import math
-    from collabots_ros.behaviour.perception import Action
-    from collabots_ros.examples.dispersion import Dispersion
-
-    class Broken(Dispersion):
-        def step(self, p):
-            if p.t > 2.0 and self.robot.robot_id == 3:
-                raise RuntimeError("boom")
-            if p.t > 2.0 and self.robot.robot_id == 5:
-                return Action(math.nan, 0.0, 1)
-            return super().step(p)
-''')
+BROKEN = Path(__file__).resolve().parents[1] / "data" / "broken_plugin.py"  # fails on purpose
 
 
 def test_a_failing_plugin_stops_its_robots_only_in_the_loop(tmp_path, capsys):
-    (tmp_path / "broken.py").write_text(BROKEN)
-    r = PluginRun(f"{tmp_path / 'broken.py'}:Broken", scenario_named("open"), seed=1)
+    r = PluginRun(f"{BROKEN}:Broken", scenario_named("open"), seed=1)
     s = r.run(20.0)
-    spec = f"{tmp_path / 'broken.py'}:Broken"
+    spec = f"{BROKEN}:Broken"
     assert len(s["errors"]) == 2 and s["errors"][0].startswith(f"controller {spec} failed on robot 3 at sim 2.")
     assert s["errors"][0].endswith(" s: raised RuntimeError: boom; robot stopped")
     assert "on robot 5" in s["errors"][1] and "Action.v is nan" in s["errors"][1]

@@ -3,13 +3,13 @@ without the key publishes RobotStates under a real robot's id, on the target are
 wrong tag, all through a lockstep run. The measurement refuses and counts every one it takes under its
 reason, so the forged robot is never on the target in result.json (nobody reaches it in this short run);
 the markers node, keyed by the launcher too, draws none of them."""
+import contextlib
 import json
 import math
 import re
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
 from builtin_interfaces.msg import Time
@@ -20,6 +20,23 @@ from rosgraph_msgs.msg import Clock
 pytestmark = pytest.mark.timeout(300)
 TARGET = (3.2, 3.2)  # the small scenario's target area
 FORGE_UNTIL = 9.0  # sim s; the run goes on to 12
+
+
+@contextlib.contextmanager
+def launched(cmd: list[str], env: dict, timeout: float = 240):
+    """The launcher, running while the body attacks it; leaving, it must have exited 0 (else its output)."""
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    text: list[str] = []
+    reader = threading.Thread(target=lambda: text.extend(proc.stdout), daemon=True)
+    reader.start()
+    try:
+        yield proc
+        assert proc.wait(timeout=timeout) == 0, "".join(text)[-3000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        reader.join(timeout=10)
 
 
 def forged(rid: int, t: float, mac: bytes) -> RobotState:
@@ -50,13 +67,8 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
         node.create_subscription(Clock, "/clock", lambda m: clock.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
                                  qos_profile_sensor_data)
         pub = node.create_publisher(RobotState, "/swarm/pose", LOCKSTEP_POSE_QOS)
-        run = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        text: list[str] = []
-        reader = threading.Thread(target=lambda: text.extend(run.stdout), daemon=True)
-        reader.start()
-        try:
-            deadline = time.monotonic() + 240
-            while run.poll() is None and time.monotonic() < deadline:
+        with launched(cmd, ros_env) as run:
+            while run.poll() is None:
                 node.spin_until(lambda: False, 0.05)
                 if clock[0] is None or not 0.5 <= clock[0] <= FORGE_UNTIL:
                     continue  # none after FORGE_UNTIL: every forgery reaches the measurement while it takes them
@@ -65,12 +77,6 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
                 sent["unsigned"] += 1
                 pub.publish(forged(0, t, bytes(32)))
                 sent["bad"] += 1
-            assert run.wait(timeout=60) == 0, "".join(text)[-3000:]
-        finally:
-            if run.poll() is None:
-                run.kill()
-                run.wait()
-        reader.join(timeout=10)
     res = json.loads((out / "result.json").read_text())
     rejected = res["measurement_rejected"]
     assert sent["unsigned"] >= 20, sent
@@ -107,11 +113,7 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
         with probe_node(ros_env, "forger") as node:
             steps = node.create_publisher(Step, STEP_TOPIC, STEP_QOS)
             commands = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
-            proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-            text: list[str] = []
-            reader = threading.Thread(target=lambda: text.extend(proc.stdout), daemon=True)
-            reader.start()
-            try:
+            with launched(cmd, ros_env) as proc:
                 k = 0
                 while attack and proc.poll() is None:
                     k += 1
@@ -127,12 +129,6 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
                         steps.publish(Step(period=100000, robot_ids=[0], mac=list(mac)))
                         sent += 8
                     node.spin_until(lambda: False, 0.02)
-                assert proc.wait(timeout=240) == 0, "".join(text)[-3000:]
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
-            reader.join(timeout=10)
         robot_logs = "".join(f.read_text() for f in sorted((out / "logs").glob("robot*.log")))
         return comparable(out / "result.json"), (out / "logs" / "world.log").read_text(), sent, robot_logs
 

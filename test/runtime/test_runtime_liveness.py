@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -136,26 +137,35 @@ def test_restart_wedged_is_refused_in_lockstep(tmp_path):
 
 
 SCENARIO = Path(__file__).resolve().parents[2] / "test" / "data" / "flood.yaml"
-NODES = {
+NODES = {  # args, the line that says it is up, its summary
     "robot": (["collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0", "-r", "__ns:=/robot_0"],
-              "robot 0: delivered"),
+              "robot 0 up:", "robot 0: delivered"),
     # no robot comes: the world publishes its clock and sensors at 0 while it waits, then runs
     "world": (["collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}", "-p", "wait_for_robots:=2.0",
-               "-p", "real_time_factor:=1.0"], "world: stopped at sim time"),
+               "-p", "real_time_factor:=1.0"], "world up:", "world: stopped at sim time"),
 }
 
 
 @pytest.mark.parametrize("name", sorted(NODES))
 def test_quick_signals_while_stopping_leave_no_traceback(ros_env, name):
-    args, summary = NODES[name]
+    args, up, summary = NODES[name]
     proc = subprocess.Popen([sys.executable, "-m", *args], env=dict(ros_env),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
     try:
-        time.sleep(5.0)  # up and publishing
+        deadline = time.monotonic() + 90.0  # a loaded machine takes a while to import and start a node
+        while not any(up in ln for ln in lines) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+        assert any(up in ln for ln in lines), "".join(lines)
+        time.sleep(1.0)  # up and publishing
         for sig in (signal.SIGINT, signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGINT):
             proc.send_signal(sig)  # more arrive while it stops and writes its summary
             time.sleep(0.01)
-        _, err = proc.communicate(timeout=20)
+        proc.wait(timeout=20)
+        reader.join(timeout=10)
+        err = "".join(lines)
         assert "Traceback" not in err, err
         assert summary in err, err  # the summary was written
     finally:

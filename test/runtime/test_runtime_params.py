@@ -127,3 +127,42 @@ def test_a_lockstep_world_refuses_link_requests_from_outside(ros_env, procs):
             res = fut.result()
             assert not res.success and res.message == "lockstep: links are requested in the robots' StepCommands", res
     assert world.alive()
+
+
+def test_a_keyed_free_running_world_takes_only_signed_fresh_link_requests(ros_env, procs, tmp_path):
+    """Free-running, layer 5's links go through /world/link; with the swarm key the world takes a request only
+    with a valid tag, stamped within 5 sim s of its clock and newer than the requester's last one."""
+    from builtin_interfaces.msg import Time
+    from collabots_msgs.srv import Link
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+
+    from collabots_ros.nodes import convert
+    from collabots_ros.swarm_key import SwarmKey
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+    world = procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
+                                  "-p", "lockstep:=false", "-p", "real_time_factor:=1.0", "-p", f"swarm_key_file:={key}"],
+                        env=ros_env)
+    with probe_node(ros_env, "linker") as node:
+        clock = []
+        node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), qos_profile_sensor_data)
+        link = node.create_client(Link, "/world/link")
+        assert link.wait_for_service(timeout_sec=30.0) and node.spin_until(lambda: len(clock) > 2, 30.0)
+
+        def call(req):
+            fut = link.call_async(req)
+            assert node.spin_until(fut.done, 20.0), "no answer from /world/link"
+            return fut.result()
+
+        now = clock[-1]
+        assert call(Link.Request(robot_a=0, robot_b=1, attach=True, stamp=now)).message == "swarm key: unsigned request"
+        assert call(Link.Request(robot_a=0, robot_b=1, attach=True, stamp=now, mac=[0] * 32)).message == "swarm key: bad MAC"
+        signed = convert.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=0, robot_b=1, attach=False, stamp=now))
+        first = call(signed)
+        assert not first.message.startswith("swarm key"), first  # the world's own answer (they were not linked)
+        assert call(signed).message == "swarm key: replayed or reordered request"
+        stale = convert.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=2, robot_b=1, attach=True,
+                                                                          stamp=Time(sec=now.sec + 60)))
+        assert call(stale).message == "swarm key: stamp outside the replay window"
+    assert world.alive()

@@ -6,7 +6,6 @@ that is not there is one line and exit 2 before anything starts."""
 import json
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -39,24 +38,11 @@ def test_an_example_reaches_its_threshold_over_processes(tmp_path, ros_env, name
     assert f"{name}: {pat['line']}" in r.stdout  # printed at the end
 
 
-BROKEN = textwrap.dedent('''
-    import math
-    from collabots_ros.behaviour.perception import Action
-    from collabots_ros.examples.dispersion import Dispersion
-
-    class Broken(Dispersion):
-        def step(self, p):
-            if p.t > 2.0 and self.robot.robot_id == 3:
-                raise RuntimeError("boom")
-            if p.t > 2.0 and self.robot.robot_id == 5:
-                return Action(math.nan, 0.0, 1)
-            return super().step(p)
-''')
+BROKEN = Path(__file__).resolve().parents[1] / "data" / "broken_plugin.py"  # fails on purpose
 
 
 def test_a_failing_plugin_stops_its_robot_and_the_run_reports_it(tmp_path, ros_env):
-    (tmp_path / "broken.py").write_text(BROKEN)
-    spec = f"{tmp_path / 'broken.py'}:Broken"
+    spec = f"{BROKEN}:Broken"
     r, res = swarm(tmp_path / "run", ros_env, "--controller", spec, "--scenario", "open", "--duration", "12")
     assert r.returncode == 1 and not res["died"] and not res["wedged"], r.stdout[-2000:]  # reported, exit 1
     errors = res["controller_errors"]
