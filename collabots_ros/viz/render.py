@@ -9,6 +9,7 @@ imageio-ffmpeg's ffmpeg.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -40,15 +41,23 @@ class BagRun:
     frames: list[Frame] = field(default_factory=list)
     scene: list = field(default_factory=list)  # static markers (first full set in the bag)
     history: dict[int, list[tuple[float, float, float, int]]] = field(default_factory=dict)  # id -> t, x, y, layer
+    unverified: int = 0  # RobotStates not drawn: they failed the swarm key
 
 
 def _stamp(h) -> float:
     return h.stamp.sec + h.stamp.nanosec * 1e-9
 
 
-def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: float = 0.0) -> BagRun:
-    """Frames of the bag's run between sim times start and end; RenderError if it cannot be drawn."""
+def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: float = 0.0,
+             swarm_key=None) -> BagRun:
+    """Frames of the bag's run between sim times start and end; RenderError if it cannot be drawn.
+    swarm_key (the robots' SwarmKey): RobotStates whose tag does not verify, or that do not follow their
+    sender's last one, are not drawn (counted in run.unverified)."""
     from rclpy.serialization import deserialize_message
+
+    from collabots_ros.nodes.convert import auth_reject_reason
+    from collabots_ros.swarm_key import Freshness
+    fresh = Freshness(window=math.inf)  # a bag is read after the fact: no clock to be fresh against
 
     from collabots_ros.bag.reader import BagError, BagReader
     from collabots_ros.bag.schema import MissingTypeError, import_message_type
@@ -77,6 +86,9 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
         for bm in reader.messages(wanted):
             msg = deserialize_message(bm.data, types[bm.topic])
             if bm.topic == POSE:
+                if (reason := auth_reject_reason(swarm_key, fresh, msg, 0.0)) is not None:
+                    run.unverified += bool(reason)  # "": the same state again, not a forgery
+                    continue
                 layers[msg.robot_id] = msg.layer
                 pose_links[msg.robot_id] = tuple(msg.links)
             elif bm.topic == STATUS:
@@ -258,6 +270,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--scenario", default=None,
                     help="draw this scenario's arena if the bag has no /swarm/markers (name or path)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--swarm-key-file", default=None, metavar="FILE",
+                    help="the robots' swarm key: draw only RobotStates that verify (docs/security.md)")
     return ap.parse_args(argv)
 
 
@@ -280,7 +294,14 @@ def main(argv: list[str] | None = None) -> int:
         if not Path(a.bag).exists():
             raise RenderError(f"{a.bag}: no such file or directory")
         check_output(out)  # before the bag is read: a bad -o is told at once
-        run = read_run(a.bag, a.start, a.end, a.step)
+        key = None
+        if a.swarm_key_file:
+            from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+            try:
+                key = SwarmKey.from_file(a.swarm_key_file)
+            except SwarmKeyError as e:
+                raise RenderError(str(e)) from None
+        run = read_run(a.bag, a.start, a.end, a.step, swarm_key=key)
         if not run.scene and a.scenario:
             run.scene = _scenario_scene(a.scenario)
         anim = Animator(run, extent_of(run), a.width, Path(a.bag).name)
@@ -296,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     f0, f1 = run.frames[0].t, run.frames[-1].t
     print(f"{out}: {len(run.frames)} frames, sim {f0:.1f}-{f1:.1f} s, {a.fps:g} fps, "
-          f"{out.stat().st_size / 1e6:.2f} MB")
+          f"{out.stat().st_size / 1e6:.2f} MB" + (f"; {run.unverified} RobotStates not drawn (they fail the swarm "
+                                                   f"key)" if key is not None else ""))
     return 0
 
 

@@ -198,3 +198,36 @@ def test_arena_picture_of_a_measured_run(tmp_path):
     im = Image.open(png)
     assert im.size[0] > 500
     assert arena_picture([], 6.0, 6.0, RunTrace(), tmp_path / "none.png") is None
+
+
+def test_render_with_the_swarm_key_draws_only_what_verifies(tmp_path):
+    """A bag holding the robots' signed states and, interleaved, unsigned forgeries of robot 2 (layer 6):
+    with the key file the forgeries are not drawn and are counted; without it they are drawn."""
+    from collabots_ros.nodes import convert
+    from collabots_ros.swarm_key import SwarmKey
+    key_file = tmp_path / "swarm.key"
+    key_file.write_text("the swarm key of this test, 40 characters\n")
+    key = SwarmKey.from_file(key_file)
+    bag = tmp_path / "keyed.mcap"
+    forged = 0
+    with BagWriter(bag) as w:
+        w.add_topic("/world/ground_truth", "collabots_msgs/msg/SwarmGroundTruth")
+        w.add_topic("/swarm/pose", "collabots_msgs/msg/RobotState")
+        for k in range(11):
+            t, ns = k / RATE, T0 + int(k / RATE * 1e9)
+            pos = positions(t)
+            for rid in range(N):
+                w.write("/swarm/pose", serialize_message(convert.sign(key, RobotState(
+                    header=Header(stamp=sim_stamp(t), frame_id="world"), robot_id=rid, x=pos[rid][0],
+                    y=pos[rid][1], layer=RobotState.LAYER_PERIMETER))), ns)
+            w.write("/swarm/pose", serialize_message(RobotState(  # no tag: not a key holder's
+                header=Header(stamp=sim_stamp(t + 0.01), frame_id="world"), robot_id=2, layer=6)), ns + 1)
+            forged += 1
+            w.write("/world/ground_truth", serialize_message(SwarmGroundTruth(
+                header=Header(stamp=sim_stamp(t), frame_id="world"), robot_ids=list(range(N)),
+                x=[p[0] for p in pos], y=[p[1] for p in pos], yaw=[p[2] for p in pos], vx=[0.0] * N,
+                vy=[0.0] * N)), ns + 2)
+    keyed = read_run(str(bag), swarm_key=key)
+    assert keyed.unverified == forged and all(f.layers.get(2) == RobotState.LAYER_PERIMETER for f in keyed.frames)
+    plain = read_run(str(bag))
+    assert plain.unverified == 0 and any(f.layers.get(2) == 6 for f in plain.frames)
