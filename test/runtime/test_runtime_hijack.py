@@ -370,3 +370,43 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
     counted = rejections(robots[0].log_path.read_text(), 0)
     short = {reason: (n, counted.get(reason, 0)) for reason, n in expected.items() if counted.get(reason, 0) < n}
     assert not short, f"reasons counted short (expected, counted): {short}; all counted {counted}"
+
+
+@pytest.mark.timeout(180)
+def test_keyed_robots_refuse_a_late_replay_whose_original_they_never_took(ros_env, procs, tmp_path):
+    """A chirp signed by robot 0 at sim t (recorded off the air, say) and replayed 3 s later, inside the
+    5 s replay window, to robot 1, which never took the original: robot 1 has heard robot 0's RobotStates
+    since, so the chirp is stale for its sender and refused; every such replay is counted under that reason."""
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+    from summary import Acked, rejections
+
+    from collabots_ros.nodes import convert
+    from collabots_ros.nodes.robot import EVENT_QOS
+    from collabots_ros.swarm_key import SwarmKey
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+    swarm_key = SwarmKey.from_file(key)
+    robots = start_world_and_two_robots(procs, ros_env, "-p", f"swarm_key_file:={key}")
+    status: list[RobotStatus] = []
+    clock: list = []
+    with probe_node(ros_env, "replayer") as node:
+        node.create_subscription(RobotStatus, "/robot_1/status", status.append, 10)
+        node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), qos_profile_sensor_data)
+        chirp_pub = node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS)
+        assert node.spin_until(lambda: bool(status) and 0 in status[-1].heard and clock, 90), "robot 1 never heard 0"
+        node.spin_until(lambda: False, 1.0)  # the replayer's writer matches the robots' readers
+        acked = Acked([chirp_pub])
+        for seq in range(1, 21):
+            now = clock[-1].sec + clock[-1].nanosec * 1e-9
+            c = fake(0, Chirp.TARGET_FOUND, 1.0, 1.0, *FAKE, seq)  # robot 0's own place and id
+            c.header.stamp = convert.to_time(now - 3.0)  # signed then, replayed now
+            chirp_pub.publish(convert.sign(swarm_key, c))
+            acked.sent(c)
+            node.spin_until(lambda: False, 0.1)
+        acked.settle()
+    for r in robots:
+        procs.stop(r)
+    assert len(acked.credited) >= 15, (len(acked.credited), acked.lost)
+    counted = rejections(robots[1].log_path.read_text(), 1)
+    assert counted.get("stale for its sender", 0) == len(acked.credited), counted
