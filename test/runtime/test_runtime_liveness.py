@@ -63,6 +63,54 @@ def test_launcher_reports_a_silent_robot_as_wedged(tmp_path, ros_env):
         reap(proc, pids)
 
 
+def test_forged_states_do_not_mask_a_wedged_robot_of_a_keyed_swarm(tmp_path, ros_env):
+    """With the swarm key: robot 1 stopped, and an attacker without the key publishing RobotStates under its id,
+    unsigned, mis-tagged and stamped ahead (the forgery that once masked a wedge for good). The launcher's
+    measurement refuses them and still names robot 1 wedged."""
+    from collabots_msgs.msg import RobotState
+    from rclpy.qos import qos_profile_sensor_data
+    from ros_probe import probe_node
+    from rosgraph_msgs.msg import Clock
+
+    from collabots_ros.nodes import convert
+    from collabots_ros.nodes.robot import POSE_QOS
+    key = tmp_path / "swarm.key"
+    key.write_text("the swarm key of this test, 40 characters\n")
+    out = tmp_path / "run"
+    proc = start_swarm(out, dict(ros_env), 3, "--free-running", "--progress", "1", "--wedged-after", "3",
+                       "--robot-param", f"swarm_key_file:={key}")
+    pids, lines = {}, []
+    try:
+        pids = launcher_pids(proc, out, lines, after_sim=2.0, timeout=60)
+        assert pids, "".join(lines)
+        with probe_node(ros_env, "forger") as node:
+            clock: list = []
+            node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock), qos_profile_sensor_data)
+            pub = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
+            assert node.spin_until(lambda: bool(clock), 20)
+            os.kill(pids["robot_1"], signal.SIGSTOP)
+            reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+            reader.start()
+            deadline = time.monotonic() + 40
+            while time.monotonic() < deadline and not any("wedged [1]" in ln for ln in lines):
+                t = clock[-1].sec + clock[-1].nanosec * 1e-9
+                for ahead, mac in ((1.0, b""), (1.0, bytes(32)), (60.0, b"")):
+                    m = RobotState(robot_id=1, x=1.0, y=1.0, mac=list(mac))
+                    m.header.stamp, m.header.frame_id = convert.to_time(t + ahead), "world"
+                    pub.publish(m)
+                node.spin_until(lambda: False, 0.05)
+        assert any("wedged [1]" in ln for ln in lines), "".join(lines)
+        os.kill(pids["robot_1"], signal.SIGCONT)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+        reader.join(timeout=10)
+        assert proc.returncode == 1, "".join(lines)[-2000:]
+        res = json.loads((out / "result.json").read_text())
+        assert res["wedged"] == [1] and res["measurement_rejected"].get("unsigned message", 0) > 0, res
+    finally:
+        reap(proc, pids)
+
+
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("robots,per_process,stopped", [(3, 1, "robot_1"), (4, 2, "robots_2-3")],
                          ids=["unpacked", "packed"])
