@@ -48,7 +48,8 @@ def executable(name: str) -> list[str]:
     if exe.is_file() and os.access(exe, os.X_OK):
         return [str(exe)]
     module = {"robot": "collabots_ros.nodes.robot", "world": "collabots_ros.nodes.world",
-              "record": "collabots_ros.nodes.recorder", "markers": "collabots_ros.nodes.markers"}[name]
+              "record": "collabots_ros.nodes.recorder", "markers": "collabots_ros.nodes.markers",
+              "swarm": "collabots_ros.swarm"}[name]
     return [sys.executable, "-m", module]
 
 
@@ -57,7 +58,8 @@ RESTART_GRACE = 20.0
 RECORD_GRACE = 0.5  # wall s the recorder gets for the last messages in flight before their senders stop
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
+def build_parser() -> argparse.ArgumentParser:
+    """swarm's options (the launch file's arguments are made from these: collabots_ros/launch_plan.py)."""
     from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
     ap = VerbParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
     ap.add_argument("--scenario", default="default", help="scenario name or YAML path [default]")
@@ -117,6 +119,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     part.add_argument("--world-only", action="store_true",
                       help="run the world (and the recorder, with --record) here, no robots")
     part.add_argument("--robots-only", action="store_true", help="run only the robots of --ids here, no world")
+    part.add_argument("--measure-only", action="store_true",
+                      help="run only the measurement here (in lockstep the world's observer), its stop rules and "
+                      "results; the world, robots and markers run elsewhere (launch/swarm.launch.py starts them)")
     hosts.add_argument("--ids", default=None, metavar="LIST",
                        help="robot ids for --robots-only, e.g. 0-9 or 0,2,5-7 [all]")
     hosts.add_argument("--network", action="store_true",
@@ -126,7 +131,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                        "'start' (one of this run's, on 127.0.0.1) or 'start=IP:PORT' (listening there)")
     hosts.add_argument("--world-timeout", type=float, default=20.0,
                        help="--robots-only: wall s without the world's clock, once heard, that end the run [20]")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    a = build_parser().parse_args(argv)
     if a.robots < 0 or a.robots > 1024:
         raise UsageError(f"--robots must be in 0..1024 (got {a.robots})")
     if a.duration is None:
@@ -167,8 +176,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a.ids = parse_ids(a.ids) if a.ids is not None else None
     if a.ids is not None and not a.robots_only:
         raise UsageError("--ids goes with --robots-only")
-    if (a.world_only or a.robots_only) and a.domain_id is None:
-        raise UsageError("--world-only/--robots-only need --domain-id (every host must join the same domain)")
+    if (a.world_only or a.robots_only or a.measure_only) and a.domain_id is None:
+        raise UsageError("--world-only/--robots-only/--measure-only need --domain-id (every part must join the "
+                         "same domain)")
+    if a.measure_only and (a.kills or a.restart_wedged or a.record):
+        raise UsageError("--measure-only starts no process: --kill, --restart-wedged and --record go with the "
+                         "processes' launcher")
     a.ds_listen, a.ds_address = parse_discovery_server(a.discovery_server)
     if a.world_only and a.kills:
         raise UsageError("--world-only runs no robots to --kill")
@@ -277,7 +290,7 @@ class Swarm:
         self.n = self.scenario.robots.count
         if a.ids is not None and a.ids[-1] >= self.n:
             raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")
-        self.ids = [] if a.world_only else (a.ids if a.ids is not None else list(range(self.n)))
+        self.ids = [] if a.world_only or a.measure_only else (a.ids if a.ids is not None else list(range(self.n)))
         if a.nodes_per_process == 0:
             a.nodes_per_process = default_nodes_per_process(len(self.ids))
         for rid, _ in a.kills:
@@ -298,7 +311,6 @@ class Swarm:
         self.reached: dict[int, float] = {}  # robot id -> sim s it first reached the target area
         self.stop_when = None  # an experiment's own end: callable(Measurement) -> reason, or None to go on
         self._signalled = 0
-        self.ring = 0.0  # the desired ring's radius, set in run()
         self.kill_times: list[tuple[int, float]] = []
         # kills decided on a sample, for the loop to carry out: (robot, sim s, the lockstep period it answers last)
         self.kill_queue: list[tuple[int, float, int]] = []
@@ -331,6 +343,13 @@ class Swarm:
             self.swarm_key = SwarmKey.from_file(key_file) if key_file else None
         except SwarmKeyError as e:
             raise UsageError(f"swarm_key_file: {e}") from None
+        # the desired ring, as the robots compute it (the markers node draws it, the measurement scores it)
+        from collabots_ros.behaviour.chirp import TargetEstimate
+        from collabots_ros.behaviour.layers import ring_radius
+        from collabots_ros.behaviour.params import BehaviourParams
+        t = self.scenario.targets[0]
+        self.ring = ring_radius(TargetEstimate(t.center[0], t.center[1], t.radius, 0.0),
+                                BehaviourParams.from_values(self.robot_values))
 
     def _robot_args(self) -> list[str]:
         params = self.a.params_file or str(find_config("robot.yaml"))
@@ -357,15 +376,57 @@ class Swarm:
 
     def start(self, env: dict[str, str]) -> None:
         a = self.a
+        if a.measure_only:
+            return  # the others were started elsewhere (ros2 launch, launch/swarm.launch.py)
         if a.record:  # first, so that it is listening before the clock starts
             Path(a.record).parent.mkdir(parents=True, exist_ok=True)
-            excl = [x for pat in a.record_exclude for x in ("--exclude", pat)]
             rec_env = dict(env, ROS_SUPER_CLIENT="TRUE") if env.get("ROS_DISCOVERY_SERVER") else env
-            self.recorder = self.procs.start("record", executable("record") + ["-o", a.record, *excl], env=rec_env)
+            self.recorder = self.procs.start("record", self.record_command(), env=rec_env)
         if not a.robots_only:
             self.start_world(env)
         self.start_robots(env)
         self._write_pids()
+
+    # --- the processes of a run, as commands (the launch file starts the same: collabots_ros/launch_plan.py) ---
+    def record_command(self) -> list[str]:
+        a = self.a
+        return executable("record") + ["-o", a.record, *(x for pat in a.record_exclude for x in ("--exclude", pat))]
+
+    def world_command(self) -> list[str]:
+        a = self.a
+        wparams = a.world_params_file or str(find_config("world.yaml"))
+        cmd = executable("world") + [
+            "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
+            "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
+            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
+            "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
+            "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
+            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}",
+            "-p", f"lockstep_timeout:={a.lockstep_timeout}",
+            # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
+            "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
+        if self.swarm_key:  # a keyed swarm's world refuses run-time parameter changes too
+            cmd += ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}"]
+        return cmd
+
+    def markers_command(self) -> list[str]:
+        return executable("markers") + self._markers_args()
+
+    def robot_commands(self) -> list[tuple[str, list[int], list[str]]]:
+        """(process name, its robot ids, its command) for every robot process of this host."""
+        k = self.a.nodes_per_process
+        out = []
+        for lo in range(0, len(self.ids), k):
+            group = self.ids[lo:lo + k]
+            if k == 1:
+                i = group[0]
+                # the params file first: a later -p wins over it
+                out.append((f"robot_{i}", group, executable("robot") + [
+                    "--ros-args", *self._robot_args(), "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}"]))
+            else:
+                out.append((f"robots_{group[0]}-{group[-1]}", group, executable("robot") + [
+                    "--ids", ",".join(map(str, group)), "--ros-args", *self._robot_args()]))
+        return out
 
     def start_discovery_server(self) -> str | None:
         """Start this run's discovery server if asked; the address participants use (or None)."""
@@ -379,47 +440,19 @@ class Swarm:
         return f"{host}:{port}"
 
     def start_world(self, env: dict[str, str]) -> None:
-        a = self.a
-        wparams = a.world_params_file or str(find_config("world.yaml"))
-        world_cmd = executable("world") + [
-            "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
-            "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
-            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
-            "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
-            "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
-            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}",
-            "-p", f"lockstep_timeout:={a.lockstep_timeout}",
-            # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
-            "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
-        if self.swarm_key:  # a keyed swarm's world refuses run-time parameter changes too
-            world_cmd += ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}"]
-        self.world = self.procs.start("world", world_cmd, env=env)
-        if not a.no_markers:
-            self.procs.start("markers", executable("markers") + self._markers_args(), env=env)
+        self.world = self.procs.start("world", self.world_command(), env=env)
+        if not self.a.no_markers:
+            self.procs.start("markers", self.markers_command(), env=env)
 
     def start_robots(self, env: dict[str, str]) -> None:
-        a = self.a
-        ids = self.ids
-        k = a.nodes_per_process
-        for lo in range(0, len(ids), k):
+        for name, group, cmd in self.robot_commands():
             if self._signalled:
                 break  # Ctrl-C while starting: start no more
-            group = ids[lo:lo + k]
-            if k == 1:
-                i = group[0]
-                # the params file first: a later -p wins over it
-                cmd = executable("robot") + ["--ros-args", *self._robot_args(), "-p", f"robot_id:={i}",
-                                             "-r", f"__ns:=/robot_{i}"]
-                name = f"robot_{i}"
-            else:
-                cmd = executable("robot") + ["--ids", ",".join(map(str, group)), "--ros-args",
-                                             *self._robot_args()]
-                name = f"robots_{group[0]}-{group[-1]}"
             child = self.procs.start(name, cmd, env=env)
             self.robot_cmds[name] = (cmd, env)
             for i in group:
                 self.robot_children[i] = child
-            time.sleep(a.stagger)
+            time.sleep(self.a.stagger)
 
     def _on_signal(self, signum, frame) -> None:
         # a flag, not an exception: a KeyboardInterrupt raised inside rclpy's wait can be swallowed
@@ -435,8 +468,6 @@ class Swarm:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from collabots_ros.behaviour.chirp import TargetEstimate
-        from collabots_ros.behaviour.layers import ring_radius
         from collabots_ros.behaviour.params import BehaviourParams
         from collabots_ros.nodes.measure import MeasureNode, Topology
 
@@ -450,8 +481,7 @@ class Swarm:
         signal.signal(signal.SIGINT, self._on_signal)
         target = self.scenario.targets[0]
         bp = BehaviourParams.from_values(self.robot_values)
-        ring = ring_radius(TargetEstimate(target.center[0], target.center[1], target.radius, 0.0), bp)
-        self.ring = ring
+        ring = self.ring
         metric = getattr(self.plugin_cls, "metric", None)
         if metric and metric != "ordering":
             from collabots_ros.metrics.patterns import PatternMeter
@@ -485,7 +515,7 @@ class Swarm:
         m = self.m = node.m
         m.pattern = self.pattern
         self.m_node = node
-        part = ("world only, " if a.world_only else
+        part = ("world only, " if a.world_only else "measurement only, " if a.measure_only else
                 f"robots {_ids_text(self.ids)} here, " if a.robots_only else "")
         self.say(f"swarm: scenario {self.scenario.name}, {self.n} robots ({part}"
                  f"{math.ceil(len(self.ids) / a.nodes_per_process)} robot processes), domain {domain}, "
@@ -541,7 +571,7 @@ class Swarm:
                              f"| Δ {s.delta:4.2f} | |V| {s.v_mag:.3f} m/s ({s.v_norm:.2f} of v_max) "
                              f"| speed {s.speed:.3f} | {lc}"
                              + (f" | wedged {sorted(self.wedged)}" if self.wedged else ""))
-                if a.robots_only and m.sim_time > 0:
+                if (a.robots_only or a.measure_only) and m.sim_time > 0:
                     now = time.monotonic()
                     if clock_seen is None or m.sim_time > clock_seen[0]:
                         clock_seen = (m.sim_time, now)

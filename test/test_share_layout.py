@@ -63,13 +63,19 @@ def test_setup_py_data_files_install_every_config_and_launch_file(monkeypatch):
             assert installed.get(f"share/collabots_ros/{rel}") == rel, rel
 
 
-def test_launch_file_names_only_config_files_that_are_installed(monkeypatch):
-    text = (ROOT / "launch" / "swarm.launch.py").read_text()
+def test_launch_file_names_only_config_files_that_are_installed(monkeypatch, tmp_path):
+    """The launch file's plan (collabots_ros/launch_plan.py) finds its params files and scenario through the
+    ament index: in an install, the share directory's."""
+    from collabots_ros.launch_plan import plan
     monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
     share = config_paths.share_dir()
-    for name in ("world.yaml", "robot.yaml"):
-        assert f'"{name}"' in text and (share / "config" / name).is_file()
-    assert (share / "config" / "scenarios" / "default.yaml").is_file()
+    files = {arg for p in plan({"out": str(tmp_path / "out")}, 77) for flag, arg in zip(p.cmd, p.cmd[1:])
+             if flag == "--params-file"}
+    files |= {arg.split(":=", 1)[1] for p in plan({"out": str(tmp_path / "out")}, 77) for arg in p.cmd
+              if arg.startswith("scenario:=")}
+    assert {Path(f).name for f in files} >= {"world.yaml", "robot.yaml", "markers.yaml", "default.yaml"}, files
+    for f in files:
+        assert Path(f).is_file() and Path(f).is_relative_to(share), (f, share)
 
 
 if __name__ == "__main__":
