@@ -41,3 +41,19 @@ def test_table_and_plot(tmp_path):
     png = plot_trails(runs, 75.0, tmp_path / "t.png")
     assert png.stat().st_size > 1000
     assert plot_trails([], 75.0, tmp_path / "none.png") is None
+
+
+def test_ablation_table_pairs_each_condition_with_on_by_seed():
+    from collabots_ros.metrics.trails_report import ablation_table
+
+    def run(cond, seed, arrived):
+        arrivals = {str(i): (10.0 + i if i < arrived else None) for i in range(6)}
+        return {"scenario": "closing", "condition": cond, "seed": seed, "robots": 6, "half": None, "all": None,
+                "arrivals": arrivals}
+    runs = [run("on", s, 3) for s in range(1, 5)] + [run("beta0", 1, 2), run("beta0", 2, 3), run("beta0", 3, 1),
+                                                      run("beta0", 4, 3)]
+    table = ablation_table(runs, 240.0).splitlines()
+    on = next(ln for ln in table if "| on |" in ln)
+    beta0 = next(ln for ln in table if "| beta0 |" in ln)
+    assert "3.00 [3.00, 3.00]" in on
+    assert "2.25 [" in beta0 and "-0.75 [" in beta0 and "2 of 4" in beta0 and "0 / 2 (0.50)" in beta0

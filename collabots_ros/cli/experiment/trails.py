@@ -67,6 +67,9 @@ def parse(argv: list[str]):
     ap.add_argument("--doc", default=None, help="also write the table (markdown) to this file")
     ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs in --out")
     ap.add_argument("--report-only", action="store_true", help="no runs: the table and plot of <out>/results.json")
+    ap.add_argument("--merge", nargs="+", default=[], metavar="DIR",
+                    help="first take the runs of these experiments' results.json into <out>'s (one experiment split "
+                         "with --seeds A-B over several --out directories or machines)")
     a = ap.parse_args(argv)
     for opt, where in (("--out", a.out), ("--doc", getattr(a, "doc", None))):
         if where is not None and Path(where).exists() and (Path(where).is_dir()) == (opt == "--doc"):
@@ -149,6 +152,13 @@ def main(argv: list[str]) -> int:
         ap.error(f"--out {a.out!r}: {e.strerror}")
     runs = [] if a.fresh or not path.exists() else read_runs(ap, path)
     done = {(r["scenario"], r["condition"], r["seed"]) for r in runs}
+    for other in a.merge:  # a run already here is kept; lockstep makes the same run the same anywhere
+        for r in read_runs(ap, Path(other) / "results.json"):
+            if (key := (r["scenario"], r["condition"], r["seed"])) not in done:
+                runs.append(r)
+                done.add(key)
+    if a.merge:
+        atomic.write_text(path, json.dumps(_meta(a) | {"runs": runs}, indent=1))
     # seed by seed, so that an interrupted experiment has every condition at the same number of seeds
     todo = [] if a.report_only else [(s, c, k) for k in a.seed_range for s, c in a.plan
                                      if (s, c, k) not in done]
@@ -171,10 +181,13 @@ def main(argv: list[str]) -> int:
         print(f"      N/2 at {fmt(r['half'])} s, all at {fmt(r['all'])} s ({r['sim_time']:.0f} sim s in "
               f"{r['wall_time']:.0f} wall s, load {r['load_end']:.1f})" + (f", died {r['died']}" if r["died"] else ""),
               flush=True)
-    from collabots_ros.metrics.trails_report import plot_trails, trails_table
+    from collabots_ros.metrics.trails_report import ablation_table, plot_trails, trails_table
     wanted = {(s, c) for s, c in a.plan}
     mine = [r for r in runs if (r["scenario"], r["condition"]) in wanted and r["seed"] in a.seed_range]
     table = trails_table(mine, a.duration)
+    if {c for _, c in wanted} - {"on", "off"} and "on" in {c for _, c in wanted}:  # controls switched off
+        table += ("\n\nEach control against all on, seed by seed (lockstep: a seed gives one run, so a pair "
+                  "differs by the condition only):\n\n" + ablation_table(mine, a.duration))
     print("\n" + table)
     png = plot_trails(mine, a.duration, Path(a.out) / "trails.png")
     print(f"\nresults: {path}\nplot: {png}")
