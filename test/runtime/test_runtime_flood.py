@@ -1,6 +1,6 @@
 """A neighbour flooding /swarm/pheromone and /swarm/pose with oversized and malformed samples does not
 wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state, and counts every
-reliable sample it received by its reason (oversized, malformed). Its CPU and state rate under the flood are
+sample it takes by its reason (oversized, malformed). Its CPU and state rate under the flood are
 bench figures (bench/bench_test_timings.py flood).
 
 Before the robot's swarm subscriptions took raw bytes (collabots_ros/nodes/filtered.py), this flood left
@@ -172,12 +172,14 @@ def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
     assert after.delivered > before.delivered and after.neighbours >= 1 and 1 in after.heard, after
     # robot 0's state kept flowing during the flood too: some in its second half (at whatever rate the load allows)
     assert [t for t in states if t0 + flood_wall / 2 <= t <= t0 + flood_wall], "robot 0 silent during the flood"
-    # every reliable sample robot 0 received is counted under its reason (the best-effort poses may add more)
     assert expected.get("oversized sample", 0) >= 1 and expected.get("malformed sample", 0) >= 1, (expected, k, unacked)
     procs.stop(robots[0])
     counted = rejections(robots[0].log_path.read_text(), 0)
-    for reason, n in expected.items():
-        assert counted.get(reason, 0) >= n, (reason, n, counted)
+    # robot 0 counts what it takes, under its reason. Not every acknowledged sample: the 3 MB flood on the same
+    # topic can push one out of the reader's history before the robot's tick takes it (a CI run: 96 oversized
+    # acknowledged, 0 taken); the exact count of every fake is the hijack tests' (no flood beside them)
+    assert counted.get("oversized sample", 0) + counted.get("malformed sample", 0) >= 1, (expected, counted)
+    assert set(counted) <= {"oversized sample", "malformed sample", "stamped outside the lockstep periods"}, counted
     print(f"flood: {k} rounds in {flood_wall:.1f} s ({unacked} counted samples not acknowledged); robot 0 "
           f"counted {counted}, expected at least {expected}; recovery {time.monotonic() - t1:.1f} s, "
           f"load {os.getloadavg()[0]:.1f}")

@@ -17,6 +17,7 @@ from ros_probe import probe_node
 HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "trail_wall.yaml"
 TARGET, REACH = (3.3, 0.8), 0.88  # the ring radius 0.78 plus its tolerance, as the trails experiment counts
+INJECT_AT = 4.0  # sim s: the trail is handed to the robot with this period (lockstep), whenever it was sent
 TRAIL_XY = [(1.5, 1.5), (1.5, 2.0), (1.5, 2.5), (2.0, 2.5), (2.5, 2.5), (3.0, 2.0), (3.0, 1.5), (3.5, 1.0)]
 
 
@@ -44,7 +45,8 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
         try:
             group.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args",
                                   "-p", f"scenario:={SCENARIO}",
-                                  "-p", "wait_for_robots:=60.0", "-p", "duration:=80.0"], env=env)
+                                  "-p", "wait_for_robots:=60.0", "-p", "duration:=80.0",
+                                  "-p", "real_time_factor:=2.0"], env=env)
             robot = group.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args",
                                             "-p", "robot_id:=0", "-r", "__ns:=/robot_0", "-p", "arena_width:=4.0",
                                             "-p", "arena_height:=3.0", "-p", "assembly:=false"], env=env)
@@ -68,8 +70,10 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
                     # re-sent every second until the end: the robot merges deposit 42:1 once and counts the
                     # rest as duplicates
                     if time.monotonic() - sent[0] >= 1.0:
-                        # stamped 1 sim s ahead of the world's last ground truth: lockstep holds it until then
-                        dep.header.stamp = to_time(track[-1][0] + 1.0)
+                        # stamped for sim 4 s, which the world (paced to 2x) reaches a few wall s after its start:
+                        # lockstep holds the deposit until that period, so the run is the same whenever it was sent
+                        # (a later first send, on a slow machine: 1 sim s ahead of the world's last ground truth)
+                        dep.header.stamp = to_time(max(INJECT_AT, track[-1][0] + 1.0))
                         pub.publish(dep)
                         sent[0] = time.monotonic()
                     return bool(track) and (math.dist(track[-1][1:], TARGET) <= REACH or track[-1][0] >= 75.0)
@@ -89,4 +93,5 @@ def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
     # it walked the trail: the light alone would have pressed it into the wall at y ~ 1
     near = sum(off_trail(px, py) < 0.45 for _, px, py in track) / len(track)
     assert near > 0.8, f"only {near:.0%} of its positions within 0.45 m of the trail"
+    print(f"trail walked: at the target at sim {t:.1f} s, {near:.0%} of positions near the trail")
     assert t < 70.0, f"took until sim {t:.1f} s"
