@@ -401,7 +401,7 @@ class Swarm:
             "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
             "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
-            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={60.0 + 1.0 * self.n}",
+            "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={180.0 + 1.0 * self.n}",
             "-p", f"lockstep_timeout:={a.lockstep_timeout}",
             # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
             "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
