@@ -220,3 +220,13 @@ def load_params_file(path, node_fqn: str, specs: list[ParamSpec], overrides: lis
         elif name not in STANDARD_PARAMS:
             raise ParameterError(f"{where}: unknown parameter '{name}' for {node_fqn}")
     return values
+
+
+def swarm_key_param(value: str):
+    """The swarm key named by a node's `swarm_key_file` parameter (None when empty); ParameterError, naming the
+    parameter and never the key, for a file that cannot be used."""
+    from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+    try:
+        return SwarmKey.from_file(value) if value else None
+    except SwarmKeyError as e:
+        raise ParameterError(f"swarm_key_file: {e}") from None

@@ -204,15 +204,20 @@ def sign_link(key: SwarmKey | None, req):
     return req
 
 
+def _tag_reason(key: SwarmKey, kind: bytes, body: bytes, mac, unsigned: str = "unsigned message") -> str | None:
+    """The first check of every signed message: a tag there and right (None), else why not."""
+    if len(mac) == 0:
+        return unsigned
+    return None if key.verifies(kind, body, bytes(mac)) else "bad MAC"
+
+
 def link_reject_reason(key: SwarmKey | None, req, last: dict[int, float], now: float, window: float) -> str | None:
     """Why a /world/link request fails the swarm key, or None (without a key: None). `last`: the newest
     accepted stamp per requesting robot (updated here): a replay is no newer than it."""
     if key is None:
         return None
-    if len(req.mac) == 0:
-        return "unsigned request"
-    if not key.verifies(LINK, link_signed(req), bytes(req.mac)):
-        return "bad MAC"
+    if reason := _tag_reason(key, LINK, link_signed(req), req.mac, "unsigned request"):
+        return reason
     t = req.stamp.sec + req.stamp.nanosec * 1e-9
     if abs(now - t) > window:
         return "stamp outside the replay window"
@@ -227,10 +232,8 @@ def lockstep_reject_reason(key: SwarmKey | None, m) -> str | None:
     period already stepped is ignored by its receiver anyway, and a repeat of one in progress changes nothing."""
     if key is None:
         return None
-    if len(m.mac) == 0:
-        return "unsigned message"
     kind, signed = _SIGNED[type(m)]
-    return None if key.verifies(kind, signed(m), bytes(m.mac)) else "bad MAC"
+    return _tag_reason(key, kind, signed(m), m.mac)
 
 
 def stamp_seconds(m) -> float:
@@ -242,11 +245,9 @@ def auth_reject_reason(key: SwarmKey | None, fresh: Freshness, m, now: float) ->
     Without a key everything passes (and macs are ignored)."""
     if key is None:
         return None
-    if len(m.mac) == 0:
-        return "unsigned message"
     kind, signed = _SIGNED[type(m)]
-    if not key.verifies(kind, signed(m), bytes(m.mac)):
-        return "bad MAC"
+    if reason := _tag_reason(key, kind, signed(m), m.mac):
+        return reason
     if kind == STATE:
         return fresh.state(m.robot_id, stamp_seconds(m), now)
     return fresh.from_sender(m.sender_id, stamp_seconds(m), now)

@@ -18,11 +18,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.node_params import ParameterError, ParamSpec, declare_all
+from collabots_ros.node_params import ParameterError, ParamSpec, declare_all, swarm_key_param
 from collabots_ros.nodes.convert import auth_reject_reason
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
-from collabots_ros.swarm_key import Freshness, SwarmKey, SwarmKeyError
+from collabots_ros.swarm_key import Freshness
 from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
 from collabots_ros.viz.swarm_view import SwarmView
 
@@ -70,10 +70,7 @@ class MarkersNode(Node):
         ring = ring_radius(scenario, p["robot_radius"], p["ring_margin"], p["perimeter_radius"])
         self.drawing = SwarmMarkers(scenario, ring, look, MarkerSchedule(p["rate"], p["static_period"],
                                                                          p["pheromone_period"]))
-        try:  # with the robots' key, a forged or replayed message is not drawn (counted)
-            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
-        except SwarmKeyError as e:
-            raise ParameterError(f"swarm_key_file: {e}") from None
+        self.swarm_key = swarm_key_param(p["swarm_key_file"])  # with it, a forged or replayed message is not drawn
         self.freshness, self.now, self.unverified = Freshness(float(p["swarm_key_window"])), 0.0, 0
         self.pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
         # an input that makes drawing fail is dropped and counted, never the end of the node

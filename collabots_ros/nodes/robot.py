@@ -68,6 +68,7 @@ from collabots_ros.node_params import (
     dataclass_specs,
     declare_all,
     read_only,
+    swarm_key_param,
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
@@ -75,7 +76,7 @@ from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
-from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, Freshness, SwarmKey, SwarmKeyError
+from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, Freshness
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 WALL_PERIOD = 0.5  # wall s between the steady-clock ticks (watchdog; sensors while sim time is 0)
@@ -175,10 +176,7 @@ class RobotNode(Node):
         self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
         self.use_filter = bool(p["content_filter"])
         # the swarm key (collabots_ros/swarm_key.py): read from its file, never logged nor a parameter value
-        try:
-            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
-        except SwarmKeyError as e:
-            raise ParameterError(f"swarm_key_file: {e}") from None
+        self.swarm_key = swarm_key_param(p["swarm_key_file"])
         self.freshness = Freshness(float(p["swarm_key_window"]))
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))

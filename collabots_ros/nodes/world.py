@@ -38,6 +38,7 @@ from collabots_ros.node_params import (
     dataclass_specs,
     declare_all,
     read_only,
+    swarm_key_param,
 )
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.convert import to_time
@@ -47,7 +48,7 @@ from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
-from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, SwarmKey, SwarmKeyError
+from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED
 
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 _NODE_PARAMS: list[ParamSpec] = [
@@ -141,10 +142,8 @@ class WorldNode(Node):
         super().__init__("world")
         p = declare_all(self, WORLD_NODE_PARAMS + PHYSICS_PARAMS)
         self.p = p
-        try:  # a keyed swarm: the parameter services are open to anyone on the domain, so they change nothing
-            self.swarm_key = SwarmKey.from_file(p["swarm_key_file"]) if p["swarm_key_file"] else None
-        except SwarmKeyError as e:
-            raise ParameterError(f"swarm_key_file: {e}") from None
+        # a keyed swarm: the parameter services are open to anyone on the domain, so they change nothing
+        self.swarm_key = swarm_key_param(p["swarm_key_file"])
         self.refused_by_key: dict[str, int] = {}  # StepCommands and link requests that failed the swarm key
         self.link_stamps: dict[int, float] = {}  # with the key: the newest link request accepted per robot
         try:
