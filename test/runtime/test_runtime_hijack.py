@@ -65,6 +65,8 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
         pub = node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS)
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots never heard each other"
+        # the attacker's own /swarm/pose reader may match robot 1 after the robots matched each other
+        assert node.spin_until(lambda: 1 in pos, 30), "the attacker never saw robot 1's pose"
         before = {i: s[-1].rejected for i, s in status.items()}
         t0, seq, acked = time.monotonic(), 0, 0
         while time.monotonic() - t0 < ATTACK_S:
