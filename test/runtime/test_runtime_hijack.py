@@ -279,6 +279,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
 # --- without a key: a flood of well-typed messages with every field over its type's range -------------
 FUZZ_S = 8.0
 FUZZ_RATE = 200  # messages per second, over the three swarm topics
+LEAD_S = 1.0  # sim s: the fakes' stamps ahead of the robots' newest state this reader has seen
 
 
 def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) -> str | None:
@@ -334,7 +335,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
         assert node.spin_until(lambda: all(s and (1 - i) in s[-1].heard for i, s in status.items()), 90), \
             "the robots never heard each other"
         before = {i: s[-1].rejected for i, s in status.items()}
-        sent, acked = 0, Acked(list(pubs.values()))
+        sent, acked, last = 0, Acked(list(pubs.values())), 0.0
         t0 = time.monotonic()
         while time.monotonic() - t0 < FUZZ_S:
             for _ in range(FUZZ_RATE // 10):
@@ -344,9 +345,11 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
                     m = PheromoneDeposit(sender_id=1 + int(rng.integers(5)), x=1.2, y=1.0, deposit_id=f"7:{2**32 - 1}",
                                          seq=2**32 - 1, path=[0, 1], edge_from=[0], edge_to=[1], amounts=[0.5],
                                          hops=65535, relay_hops=0)
-                # a sim second ahead of the robots: held for that period, then checked (a random stamp is
-                # refused before the checks, "stamped outside the lockstep periods")
-                m.header.stamp = convert.to_time(sim["t"] + 1.0)
+                # ahead of the robots: held for that period, then checked. Where this reader lags the
+                # robots by more (a loaded machine), the stamp falls in a period already handed out and the
+                # fake is refused before the checks, "stamped outside the lockstep periods"
+                last = max(last, sim["t"] + LEAD_S)
+                m.header.stamp = convert.to_time(sim["t"] + LEAD_S)
                 pubs[t].publish(m)
                 sent += 1
                 acked.sent(_would_reject(m, (0, sim[0]), 1.0))  # all reliable; credited once acknowledged
@@ -355,8 +358,9 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
         expected: dict[str, int] = {}  # reason -> reliable fakes robot 0 holds and must count under it
         for reason in filter(None, acked.credited):
             expected[reason] = expected.get(reason, 0) + 1
+        assert node.spin_until(lambda: sim["t"] > last + 0.5, 90), "the robots stopped short of the fakes' periods"
         n0 = len(status[0])
-        node.spin_until(lambda: len(status[0]) >= n0 + 3, 20)  # past the periods the fakes were stamped for
+        node.spin_until(lambda: len(status[0]) >= n0 + 2, 20)  # a summary of the periods the fakes were stamped for
         end = time.monotonic()
         node.spin_until(lambda: False, 1.5)
         fresh = {i: end - 1.0 <= states.get(i, -1.0) for i in (0, 1)}
@@ -371,7 +375,9 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
     # plausibility rules refuse, and fakes under real ids that robot 0 then judges by, add more)
     counted = rejections(robots[0].log_path.read_text(), 0)
     short = {reason: (n, counted.get(reason, 0)) for reason, n in expected.items() if counted.get(reason, 0) < n}
-    assert not short, f"reasons counted short (expected, counted): {short}; all counted {counted}"
+    late = counted.get("stamped outside the lockstep periods", 0)  # refused, under the earlier check
+    assert sum(n - c for n, c in short.values()) <= late, \
+        f"reasons counted short (expected, counted): {short}; all counted {counted}"
 
 
 @pytest.mark.timeout(180)

@@ -28,8 +28,9 @@ def run(out: Path, ros_env: dict, *extra: str) -> tuple[dict, str, dict[str, lis
 
 
 def hog(n: int) -> list[subprocess.Popen]:
-    """A busy loop per core: the machine at full load while the run goes on."""
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    """A busy loop per core: the machine at full load while the run goes on. At the lowest priority, so in the
+    suite (where other tests load the cores too) it takes only the cycles nothing else wants."""
+    return [subprocess.Popen([sys.executable, "-c", "import os; os.nice(19)\nwhile True: pass"]) for _ in range(n)]
 
 
 def test_the_same_seed_gives_the_same_run_loaded_and_packed(tmp_path, ros_env):

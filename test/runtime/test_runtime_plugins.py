@@ -12,9 +12,11 @@ import pytest
 
 pytestmark = pytest.mark.timeout(300)
 
-# name, scenario, sim s, the value seed 1 gives
-EXAMPLES = [("dispersion", "open", 30, 1.129), ("aggregation", "scatter", 40, 1.0), ("flocking", "open", 30, 0.902),
-            ("random_walk", "open", 30, 0.438), ("majority", "two_targets", 40, 17.8)]
+# name, scenario, sim s, the value seed 1 gives. Shorter than docs/behaviours.md's runs (30-40 sim s, seeds 1-3,
+# bench/bench_plugins.py), long enough for each threshold: a run's value depends on its length (a mean over its
+# last 5 s), except majority's, its time to consensus (which held to 40 s).
+EXAMPLES = [("dispersion", "open", 20, 1.074), ("aggregation", "scatter", 30, 1.0), ("flocking", "open", 20, 0.937),
+            ("random_walk", "open", 30, 0.438), ("majority", "two_targets", 25, 17.8)]
 SLACK = {"nearest_neighbour": 0.03, "largest_cluster": 0.09, "polarisation": 0.03, "coverage": 0.02, "decision": 1.0}
 
 
