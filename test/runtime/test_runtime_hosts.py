@@ -2,11 +2,13 @@
 
 The world host runs `swarm --world-only` with a discovery server it starts; robots 0-3 and 4-7 run on two
 other hosts (`swarm --robots-only --ids ...`); a recorder on a fourth host records the run. All over UDP
-between the namespaces, one ROS_DOMAIN_ID, in lockstep at 1.5x. The perimeter forms (perimeter8), every
-robot's heard set agrees with the ground-truth neighbours, the robot hosts stop cleanly when the world does,
-and the bag opens in `collabots bag info` and in rosbags. Then the same seed on one host, as fast as the
-machine allows: the same run (result.json field by field, the bag's ground truth and poses message for
-message). Skipped where namespaces cannot be made.
+between the namespaces, one ROS_DOMAIN_ID, in lockstep at 1.5x, for 32 sim s of perimeter8's seed 1: past the
+first robot on the target area (27.8 s) and its call. Every robot's heard set agrees with the ground-truth
+neighbours, the robot hosts stop cleanly when the world does, and the bag opens in `collabots bag info` and
+in rosbags. Then the same seed on one host, as fast as the machine allows: the same run (result.json field by
+field, the bag's ground truth and poses message for message). That seed's run goes on to a perimeter at
+56.4 s (test_runtime_perimeter.py, the same seed on one host; lockstep makes host and packing no part of a
+run). Skipped where namespaces cannot be made.
 """
 import json
 import math
@@ -19,7 +21,7 @@ from runs import COMPARED_TOPICS, bag_content, comparable, differences
 
 HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "perimeter8.yaml"
-BOUND = 120.0  # sim s, as test_runtime_perimeter.py
+BOUND = 32.0  # sim s: seed 1 has its first robot on the target area at 27.8 s (test_runtime_perimeter.py)
 COMM_RANGE = 1.5  # config/robot.yaml
 SLACK = 0.15  # m: poses are up to one state period old when the distance check runs
 pytestmark = pytest.mark.timeout(600)
@@ -39,9 +41,9 @@ def net():
         assert not left and not leftovers(n.prefix), f"namespaces left behind: {left}"
 
 
-def swarm_cmd(out: Path, domain: str, *part: str, rtf: str = "1.5") -> list[str]:
+def swarm_cmd(out: Path, domain: str, *part: str, rtf: str = "1.5", duration: float = BOUND) -> list[str]:
     return [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "1",
-            "--duration", str(BOUND), "--real-time-factor", rtf, "--out", str(out), "--domain-id", domain,
+            "--duration", str(duration), "--real-time-factor", rtf, "--out", str(out), "--domain-id", domain,
             "--progress", "10", *part]
 
 
@@ -55,10 +57,11 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
         sys.executable, "-m", "collabots_ros.nodes.recorder", "-o", str(bag),
         "--exclude", "/robot_*/proximity", "/robot_*/light", "/robot_*/ground", "/robot_*/odom"]), env=rec_env)
     world = procs.start("world_host", net.cmd("world", swarm_cmd(
-        tmp_path / "world", domain, "--network", "--world-only", "--until-formed", "--discovery-server", f"start={server}")),
+        tmp_path / "world", domain, "--network", "--world-only", "--discovery-server", f"start={server}")),
         env=ros_env)
     hosts = [procs.start(f"{h}_host", net.cmd(h, swarm_cmd(
-        tmp_path / h, domain, "--network", "--robots-only", "--ids", ids, "--discovery-server", server, "--world-timeout", "6")),
+        tmp_path / h, domain, "--network", "--robots-only", "--ids", ids, "--discovery-server", server,
+        "--world-timeout", "6", duration=2 * BOUND)),  # longer than the world's run: they stop as its clock does
         env=ros_env) for h, ids in (("robots_a", "0-3"), ("robots_b", "4-7"))]
     assert world.proc.wait(timeout=480) == 0, world.log_tail(30)
     for h in hosts:  # they notice the world's clock has stopped and stop their robots
@@ -67,10 +70,12 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
     procs.stop(recorder, sigint_wait=10.0)
 
     res = json.loads((tmp_path / "world" / "result.json").read_text())
-    assert res["formed"] and res["final_delta"] >= 0.8, world.log_tail(30)
+    assert res["sim_time"] >= BOUND - 0.3 and not res["died"], world.log_tail(30)
+    assert res["first_on_target"] is not None and abs(res["first_on_target"] - 27.8) <= 0.5, res["first_on_target"]
     assert sorted(res["final_positions"]) == [str(i) for i in range(8)]
     for h in ("robots_a", "robots_b"):  # the robot hosts measured the same run from where they were
-        assert (tmp_path / h / "logs").is_dir() and json.loads((tmp_path / h / "result.json").read_text())["max_delta"] > 0.5
+        theirs = json.loads((tmp_path / h / "result.json").read_text())
+        assert (tmp_path / h / "logs").is_dir() and BOUND - 1.0 <= theirs["sim_time"] <= BOUND + 1.0, theirs["sim_time"]
 
     info = subprocess.run([sys.executable, "-m", "collabots_ros.cli", "bag", "info", str(bag)],
                           check=False, capture_output=True, text=True, timeout=60)
@@ -82,7 +87,7 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
 
     # the same seed on one host, unpaced: the same run
     one = tmp_path / "one_host"
-    r = subprocess.run(swarm_cmd(one, domain, "--until-formed", "--no-markers", "--record", str(one / "run.mcap"),
+    r = subprocess.run(swarm_cmd(one, domain, "--no-markers", "--record", str(one / "run.mcap"),
                                  "--record-exclude", "/robot_*/sensors", rtf="0"),
                        env=ros_env, capture_output=True, text=True, timeout=400)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
