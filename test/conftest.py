@@ -70,10 +70,18 @@ def pytest_runtest_protocol(item, nextitem):
 def pytest_collection_modifyitems(session, config, items):
     """Longest tests first (test/durations.txt): with the workers pulling tests off one queue, the long
     multi-process runs overlap each other and the short tests fill the gaps, instead of one long run
-    starting last and running alone. A test not listed keeps its place after the listed ones."""
+    starting last and running alone. A test not listed keeps its place after the listed ones. Tests that
+    share a module-scoped fixture (a swarm started once for its module) form one xdist group, so the
+    fixture starts once (`--dist loadgroup`: a group is one unit of the queue, at its longest test's place)."""
     hints: dict[str, float] = {}
     for line in (ROOT / "test" / "durations.txt").read_text(encoding="utf-8").splitlines():
         if line.strip() and not line.startswith("#"):
             seconds, nodeid = line.split(maxsplit=1)
             hints[nodeid] = float(seconds)
     items.sort(key=lambda item: -hints.get(item.nodeid, 0.0))  # stable: the rest keep collection order
+    for item in items:  # the tests sharing one of their module's module-scoped fixtures go to one worker
+        module = item.nodeid.split("::")[0]
+        defs = getattr(item, "_fixtureinfo", None)
+        if defs is not None and any(d[-1].scope == "module" and d[-1].baseid == module
+                                    for d in defs.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(module))
