@@ -16,13 +16,23 @@ length (a walk that can no longer come close to the best ends), local search on 
 """
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from collabots_ros.core.ant_walk import (
+    ARRIVED,
+    BOUND,
+    DEAD_END,
+    LENGTH_CAP,
+    Walk,
+    branching_read_out,
+    greedy_read_out,
+    walk_ants,
+)
+from collabots_ros.core.path_search import hop_weights, shortcut_path, tube_path
 from collabots_ros.core.pheromone import PheromoneTable, normalised_hops
 from collabots_ros.core.topomap import TopologicalMap
 
@@ -161,101 +171,15 @@ def choice_probabilities(
     return candidates, w / w.sum()
 
 
-def choose_next(
-    table: PheromoneTable,
-    topomap: TopologicalMap,
-    current: int,
-    visited: set[int] | frozenset[int],
-    alpha: float,
-    beta: float,
-    rng: np.random.Generator,
-    eta_extra: EtaExtra = None,
-    h: Remaining = None,
-    unit: float | None = None,
-) -> int | None:
-    """Sample the next place by the pheromone-heuristic rule; None at a dead end."""
+def choose_next(table: PheromoneTable, topomap: TopologicalMap, current: int, visited: set[int] | frozenset[int],
+                alpha: float, beta: float, rng: np.random.Generator, eta_extra: EtaExtra = None,
+                h: Remaining = None, unit: float | None = None) -> int | None:
+    """Sample the next place by the pheromone-heuristic rule (choice_probabilities); None at a dead end."""
     candidates, p = choice_probabilities(table, topomap, current, visited, alpha, beta, eta_extra, h, unit)
     if not candidates:
         return None
     k = int(np.searchsorted(np.cumsum(p), rng.random(), side="right"))
     return candidates[min(k, len(candidates) - 1)]
-
-
-def shortcut_path(topomap: TopologicalMap, path: list[int]) -> list[int]:
-    """Local search on one path: from each place jump to the latest later place of the path that one link
-    reaches more cheaply than the path does (the path stays simple, its weight never grows)."""
-    if len(path) < 3:
-        return list(path)
-    adj = topomap.adjacency()
-    p = np.asarray(path, dtype=np.int64)
-    pos = np.full(topomap.n_places + 1, -1, dtype=np.int64)
-    pos[p] = np.arange(len(p))
-    nb = adj.nbr[p]
-    later = pos[np.where(nb >= 0, nb, topomap.n_places)]  # (L, K): path position of each neighbour, -1 off it
-    cum = np.concatenate(([0.0], np.cumsum(_hop_weights(adj, p))))
-    rows = np.arange(len(p))[:, None]
-    gain = np.where(later > rows + 1, cum[np.maximum(later, 0)] - cum[rows] - adj.weight[p], -np.inf)
-    jump = np.where(gain > 0.0, later, rows + 1).max(axis=1)  # the latest cheaper jump, else the next place
-    out, i, last = [path[0]], 0, len(path) - 1
-    jl = jump.tolist()
-    while i < last:
-        i = jl[i]
-        out.append(path[i])
-    return out
-
-
-def _hop_weights(adj, p: np.ndarray) -> np.ndarray:
-    """Weights of the hops p[0] -> p[1] -> ... (each hop must be a link)."""
-    slot = np.argmax(adj.nbr[p[:-1]] == p[1:, None], axis=1)
-    return adj.weight[p[:-1], slot]
-
-
-def tube_path(topomap: TopologicalMap, path: list[int], radius: int = 2) -> list[int]:
-    """Local search on one path: the shortest path between its ends among the places at most `radius`
-    links from it (a tube around the path; radius 0: the path's own places). Never longer than `path`;
-    it straightens a path inside the rooms and past the obstacles it already passes, and changes a door
-    only where another one lies within the tube."""
-    if len(path) < 3:
-        return list(path)
-    adj = topomap.adjacency()
-    n = topomap.n_places
-    inside = np.zeros(n + 1, dtype=bool)
-    inside[path] = True
-    frontier = np.asarray(path, dtype=np.int64)
-    for _ in range(radius):
-        nb = adj.nbr[frontier].ravel()
-        nb = np.unique(nb[nb >= 0])
-        nb = nb[~inside[nb]]
-        if nb.size == 0:
-            break
-        inside[nb] = True
-        frontier = nb
-    nbr, wgt = adj.rows
-    ok = inside.tolist()
-    a, b = path[0], path[-1]
-    dist, prev, done = {a: 0.0}, {}, set()
-    heap = [(0.0, a)]
-    while heap:
-        d, u = heapq.heappop(heap)
-        if u in done:
-            continue
-        if u == b:
-            break
-        done.add(u)
-        for v, w in zip(nbr[u], wgt[u]):
-            if v < 0 or not ok[v] or v in done:
-                continue
-            nd = d + w
-            if nd < dist.get(v, math.inf):
-                dist[v] = nd
-                prev[v] = u
-                heapq.heappush(heap, (nd, v))
-    if b not in dist:  # cannot happen (the path itself lies in the tube); keep the path
-        return list(path)
-    out = [b]
-    while out[-1] != a:
-        out.append(prev[out[-1]])
-    return out[::-1]
 
 
 def greedy_trail(
@@ -340,22 +264,6 @@ class ColonyRun:
         return self.stats[k]
 
 
-@dataclass
-class _Walk:
-    status: np.ndarray  # per ant: 1 arrived, 2 dead end, 3 length cap, 4 bound
-    stack: np.ndarray  # (ants, min(n, moves + 1)) places of each ant's path, first `depth` valid
-    hop_weight: np.ndarray  # (ants, like stack) weight of the hop into stack[a, k]
-    depth: np.ndarray
-    backtracks: int
-
-    def path(self, a: int) -> list[int]:
-        return self.stack[a, :self.depth[a]].tolist()
-
-    def length(self, a: int) -> float:
-        return float(self.hop_weight[a, 1:self.depth[a]].sum())
-
-
-ARRIVED, DEAD_END, LENGTH_CAP, BOUND = 1, 2, 3, 4
 
 
 class AntColony:
@@ -463,137 +371,18 @@ class AntColony:
         return tau * self.eta_power(target, beta)
 
     def _walk(self, source: int, target: int, weights: np.ndarray, n_ants: int, max_moves: int,
-              limit: float = math.inf) -> _Walk:
-        """All ants step at once; a move samples P ~ weights over the untried neighbours by an exponential
-        race (argmax w_k / E_k with E_k ~ Exp(1) picks k with probability w_k / sum w), so a step is a
-        handful of array operations and the random numbers come in blocks. An ant whose path weight g
-        plus h(current) reaches `limit` ends there (BOUND): it can no longer arrive under the limit.
-        The state of walking ants is kept compact (one entry per walking ant), so a step touches only them."""
-        adj = self.topomap.adjacency()
-        nbr_safe = adj.nbr_padded
-        n, k = nbr_safe.shape
-        nbr_flat, wgt_flat = nbr_safe.ravel(), adj.weight.ravel()
-        width = n + 1
-        cols = min(n, max_moves + 1)  # a path holds at most one place per move
-        open_ = np.ones(n_ants * width)  # open_[a * width + j] = 1: ant a has not entered j; j = n is padding
-        open_[n::width] = 0.0
-        open_[source::width] = 0.0
-        stack = np.empty((n_ants, cols), dtype=np.int64)
-        hop_w = np.zeros((n_ants, cols))
-        stack[:, 0] = source
-        depth = np.ones(n_ants, dtype=np.int64)
-        status = np.zeros(n_ants, dtype=np.int64)
-        backtracks = 0
-        if source == target:
-            status[:] = ARRIVED
-            return _Walk(status, stack, hop_w, depth, 0)
-        stack_flat, hop_flat = stack.ravel(), hop_w.ravel()
-        # one test ends both arrivals and bounded ants: reach = h, +inf at the target
-        reach = np.append(self.remaining_array(target), 0.0)
-        reach[target] = math.inf
-        act = np.arange(n_ants)  # ant of each walking slot
-        base = act * width  # its row in open_
-        at = act * cols + 1  # where its next place goes in stack_flat
-        c = np.full(n_ants, source, dtype=np.int64)
-        g = np.zeros(n_ants)
-        row_k = np.arange(n_ants) * k
-        block = 64
-        inv_race = None
-        for step in range(max_moves):
-            m = act.size
-            if m == 0:
-                break
-            t = step % block
-            if t == 0:
-                inv_race = 1.0 / np.maximum(self.rng.standard_exponential((block, n_ants, k)), 1e-300)
-            key = weights[c]
-            key *= open_[base[:, None] + nbr_safe[c]]
-            key *= inv_race[t, :m]
-            pick = key.argmax(axis=1)
-            top = key.ravel()[row_k[:m] + pick]
-            mv = slice(None)
-            dead = None
-            if not top.all():  # some ant has no untried neighbour
-                stuck = top == 0.0
-                mv = np.flatnonzero(~stuck)
-                si = np.flatnonzero(stuck)
-                if self.params.backtrack:
-                    backtracks += si.size
-                    at[si] -= 1  # pop the dead end; it stays tabu
-                    g[si] -= hop_flat[at[si]]
-                    dead = stuck & (at == act * cols)  # backed up past the source: nothing left to try
-                    live = si[~dead[si]]
-                    c[live] = stack_flat[at[live] - 1]
-                else:
-                    dead = stuck
-            slot = c[mv] * k + pick[mv]
-            nx = nbr_flat[slot]
-            hw = wgt_flat[slot]
-            am = at[mv]
-            stack_flat[am] = nx
-            hop_flat[am] = hw
-            at[mv] = am + 1
-            g[mv] += hw
-            open_[base[mv] + nx] = 0.0
-            c[mv] = nx
-            stop = g + reach[c] >= limit
-            if dead is not None:
-                stop |= dead
-            if stop.any():
-                fin = act[stop]
-                status[fin] = np.where(c[stop] == target, ARRIVED, BOUND)
-                if dead is not None:
-                    status[act[dead]] = DEAD_END
-                depth[fin] = at[stop] - fin * cols
-                keep = ~stop
-                act, base, at, c, g = act[keep], base[keep], at[keep], c[keep], g[keep]
-        status[act] = LENGTH_CAP
-        depth[act] = at - act * cols
-        return _Walk(status, stack, hop_w, depth, backtracks)
+              limit: float = math.inf) -> Walk:
+        """All ants at once (ant_walk.walk_ants) with this colony's map, h, random numbers and backtracking."""
+        return walk_ants(self.topomap.adjacency(), source, target, weights, n_ants, max_moves,
+                         self.remaining_array(target), self.rng, self.params.backtrack, limit)
 
     def _greedy(self, source: int, target: int, tau: np.ndarray) -> tuple[list[int], float]:
-        """greedy_trail on the arrays: max tau, ties: shorter link, then lower index; only the rows of
-        the places it passes are read."""
-        adj = self.topomap.adjacency()
-        nbr_rows, w_rows = adj.rows
-        e_rows = adj.edge_rows
-        tl = tau.tolist()
-        path, seen, cur = [source], {source}, source
-        total = 0.0
-        while cur != target:
-            bt, bw, bj = -math.inf, math.inf, -1
-            for j, w, e in zip(nbr_rows[cur], w_rows[cur], e_rows[cur]):
-                if j < 0:  # padding comes last in a row
-                    break
-                if j in seen:
-                    continue
-                te = tl[e]
-                if te > bt or (te == bt and (w < bw or (w == bw and j < bj))):
-                    bt, bw, bj = te, w, j
-            if bj < 0:
-                return [], math.inf
-            path.append(bj)
-            seen.add(bj)
-            total += bw
-            cur = bj
-        return path, total
+        """greedy_trail on the arrays (ant_walk.greedy_read_out)."""
+        return greedy_read_out(self.topomap.adjacency(), source, target, tau)
 
     def _branching(self, trail: list[int], weights: np.ndarray, lam: float = 0.05) -> float:
-        """branching_factor on the arrays (the same rule the ants use)."""
-        if len(trail) < 2:
-            return math.nan
-        adj = self.topomap.adjacency()
-        pos = np.full(self.topomap.n_places + 1, np.iinfo(np.int64).max)
-        pos[trail] = np.arange(len(trail))
-        rows = np.asarray(trail[:-1])
-        nb = np.where(adj.nbr[rows] >= 0, adj.nbr[rows], self.topomap.n_places)
-        tabu = pos[nb] <= np.arange(len(rows))[:, None]
-        w = np.where(tabu, 0.0, weights[rows])
-        top = w.max(axis=1)
-        has = top > 0
-        if not has.any():
-            return math.nan
-        return float(np.mean(np.count_nonzero(w[has] >= lam * top[has, None], axis=1)))
+        """branching_factor on the arrays, by the rule the ants use (ant_walk.branching_read_out)."""
+        return branching_read_out(self.topomap.adjacency(), self.topomap.n_places, trail, weights, lam)
 
     def _tube(self, path: list[int]) -> list[int]:
         """tube_path with the colony's radius, remembered per path (the same ant path recurs once the
@@ -613,12 +402,6 @@ class AntColony:
         if self.params.aging_hops == "length":
             return length / self.hop_unit
         return normalised_hops(length, math.dist(self.topomap.position(source), self.topomap.position(target)))
-
-    def construct(self, source: int, target: int, alpha: float, beta: float) -> list[int] | None:
-        """One ant's walk; None if it dies in a dead end or runs out of moves."""
-        walk = self._walk(source, target, self.choice_weights(target, alpha, beta), 1, self._max_moves(),
-                          self._limit())
-        return walk.path(0) if walk.status[0] == ARRIVED else None
 
     def _max_moves(self) -> int:
         cap = self.params.max_steps or 2 * self.topomap.n_places  # each place entered and left at most once
@@ -652,7 +435,7 @@ class AntColony:
             self.table.evaporate()
             if self.params.shortcut:
                 adj = self.topomap.adjacency()
-                found = [(float(_hop_weights(adj, np.asarray(q)).sum()), q)
+                found = [(float(hop_weights(adj, np.asarray(q)).sum()), q)
                          for q in (shortcut_path(self.topomap, p) for _, p in found)]
             if self.params.deposit == "best" and found:
                 found_dep = [min(found, key=lambda t: t[0])]

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -254,36 +254,3 @@ class PheromoneTable:
             if not (isinstance(s, (int, float)) and math.isfinite(s) and s >= 0.0):
                 return False
         return True
-
-
-@dataclass
-class PathPheromone:
-    """The paper's routing table: pheromone on whole paths (ppath/pstrength), same four controls."""
-
-    params: PheromoneParams = field(default_factory=PheromoneParams)
-    strength: dict[tuple[int, ...], float] = field(default_factory=dict)
-
-    def reinforce(self, path: Iterable[int], hops: float = 0) -> float:
-        p = self.params
-        key = tuple(int(v) for v in path)
-        if not key:
-            raise ValueError("path must not be empty")
-        s = p.agefactor ** hops if p.aging else 1.0
-        old = self.strength.get(key, 0.0)  # a new path starts from 0: s * delta * tau_max
-        if p.limiting:
-            new = old + s * p.delta * (p.tau_max - old)  # T(new) = T(old) + delta * (T_max - T(old))
-        else:
-            new = old + s * p.delta * p.tau_max
-        self.strength[key] = new
-        return new
-
-    def evaporate(self) -> None:
-        if self.params.evaporation:
-            for key in self.strength:
-                self.strength[key] *= 1.0 - self.params.rho  # pstrength(i) = pstrength(i) * 0.9
-
-    def best(self) -> tuple[int, ...] | None:
-        """Strongest known path (ties: fewer places first)."""
-        if not self.strength:
-            return None
-        return max(self.strength, key=lambda k: (self.strength[k], -len(k)))

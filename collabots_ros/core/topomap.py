@@ -332,31 +332,8 @@ class TopologicalMap:
         """Dijkstra over unblocked links; ([], inf) when b cannot be reached from a."""
         self._check_place(a)
         self._check_place(b)
-        dist = {a: 0.0}
-        prev: dict[int, int] = {}
-        heap = [(0.0, a)]
-        done: set[int] = set()
-        while heap:
-            d, u = heapq.heappop(heap)
-            if u in done:
-                continue
-            if u == b:
-                break
-            done.add(u)
-            for v, link in self._adj[u].items():
-                if link.blocked or v in done:
-                    continue
-                nd = d + link.weight
-                if nd < dist.get(v, math.inf):
-                    dist[v] = nd
-                    prev[v] = u
-                    heapq.heappush(heap, (nd, v))
-        if b not in dist:
-            return [], math.inf
-        path = [b]
-        while path[-1] != a:
-            path.append(prev[path[-1]])
-        return path[::-1], dist[b]
+        adj = self._adj
+        return dijkstra(a, b, lambda u: ((v, link.weight) for v, link in adj[u].items() if not link.blocked))
 
     def _require_lattice(self) -> Lattice:
         if self._lattice is None:
@@ -366,3 +343,33 @@ class TopologicalMap:
     def _check_place(self, i: int) -> None:
         if not (isinstance(i, (int, np.integer)) and 0 <= i < len(self._places)):
             raise ValueError(f"place index {i!r} out of range 0..{len(self._places) - 1}")
+
+
+def dijkstra(a: int, b: int, links: Callable[[int], Iterable[tuple[int, float]]]) -> tuple[list[int], float]:
+    """Shortest path a -> b and its weight; links(u) yields (v, weight) of the links u may take, in a fixed
+    order (ties go to the first pushed). ([], inf) when b cannot be reached."""
+    dist = {a: 0.0}
+    prev: dict[int, int] = {}
+    heap = [(0.0, a)]
+    done: set[int] = set()
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        if u == b:
+            break
+        done.add(u)
+        for v, w in links(u):
+            if v in done:
+                continue
+            nd = d + w
+            if nd < dist.get(v, math.inf):
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+    if b not in dist:
+        return [], math.inf
+    path = [b]
+    while path[-1] != a:
+        path.append(prev[path[-1]])
+    return path[::-1], dist[b]

@@ -134,14 +134,9 @@ def test_ablation_no_evaporation_no_limiting_stagnates_and_reroutes_worse(result
 
 
 # ---- the colony on maps: vectorised rule, backtracking, failure reasons, aging, local search -----
-from collabots_ros.core.aco import (  # noqa: E402
-    ARRIVED,
-    BOUND,
-    AntColony,
-    ColonyRun,
-    shortcut_path,
-    tube_path,
-)
+from collabots_ros.core.aco import AntColony, ColonyRun  # noqa: E402
+from collabots_ros.core.ant_walk import ARRIVED, BOUND  # noqa: E402
+from collabots_ros.core.path_search import shortcut_path, tube_path  # noqa: E402
 
 
 def test_vectorised_choice_weights_are_the_rule_of_choice_probabilities():

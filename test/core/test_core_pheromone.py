@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from collabots_ros.core.pheromone import Deposit, PathPheromone, PheromoneParams, PheromoneTable
+from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
 
 
 # ---- the paper's rules against hand-computed values ---------------------------------------------
@@ -59,16 +59,6 @@ def test_switches_off_give_plain_rules():
         t.deposit([0, 1], hops=7)
         t.evaporate()
     assert t.tau(0, 1) == pytest.approx(5 * 33.0, rel=1e-9)  # additive, no aging, no evaporation, no cap
-
-
-def test_path_pheromone_matches_paper_code():
-    pp = PathPheromone()
-    assert pp.reinforce([0, 1, 2]) == pytest.approx(33.0)  # pstrength = smoothing * tmax
-    assert pp.reinforce([0, 1, 2]) == pytest.approx(33.0 + 0.33 * 67.0)
-    pp.reinforce([0, 3, 2], hops=2)
-    pp.evaporate()
-    assert pp.strength[(0, 3, 2)] == pytest.approx(0.81 * 33.0 * 0.9)
-    assert pp.best() == (0, 1, 2)
 
 
 def test_merge_rejects_bad_deposits_and_duplicates():
