@@ -162,7 +162,7 @@ def run_harness(path: str, fraction: float, seed: int, duration: float, progress
     import math
 
     from collabots_ros.behaviour.chirp import TargetEstimate
-    from collabots_ros.behaviour.layers import ring_radius
+    from collabots_ros.behaviour.layers.steering import ring_radius
     from collabots_ros.behaviour.params import BehaviourParams
     from collabots_ros.metrics.formation import ordering_factor
     from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_swarm  # noqa: E402
 
 from collabots_ros.behaviour.chirp import TargetEstimate
-from collabots_ros.behaviour.layers import ring_radius
+from collabots_ros.behaviour.layers.steering import ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.metrics.formation import ordering_factor
 from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams

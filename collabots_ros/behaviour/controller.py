@@ -8,23 +8,15 @@ import math
 import numpy as np
 
 from collabots_ros.behaviour.chirp import Arena, ChirpRelay
-from collabots_ros.behaviour.layers import (
-    AssemblyLayer,
-    AvoidLayer,
-    Behaviour,
-    CongregateLayer,
-    GuidedSearchLayer,
-    Memory,
-    PerimeterLayer,
-    WanderLayer,
-    arbitrate,
-    protect,
-    ring_radius,
-)
+from collabots_ros.behaviour.layers.avoid import AvoidLayer, protect
+from collabots_ros.behaviour.layers.congregate import CongregateLayer
+from collabots_ros.behaviour.layers.guided import GuidedSearchLayer, Stigmergy
+from collabots_ros.behaviour.layers.perimeter import PerimeterLayer, TargetProbe
+from collabots_ros.behaviour.layers.shared import Behaviour, Memory, arbitrate
+from collabots_ros.behaviour.layers.steering import ring_radius
+from collabots_ros.behaviour.layers.wander import WanderLayer
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Advertised, Layer, Perception
-from collabots_ros.behaviour.perimeter import TargetProbe
-from collabots_ros.behaviour.stigmergy import Stigmergy
 
 __all__ = ["BehaviourParams", "Controller"]
 
@@ -56,14 +48,16 @@ class Controller:
         )
         self.relay = ChirpRelay(self.robot_id, params, arena)
         self.stigmergy = stigmergy  # the trail follower over the robot's pheromone table (None: no table)
+        self.assembly = assembly  # layer 5 (behaviour.assembly.SelfAssembly), None with assembly:=false
         self.layers: list[Behaviour] = [
             AvoidLayer(params),
             WanderLayer(params, rng),
             GuidedSearchLayer(params, rng),
             CongregateLayer(params),
             PerimeterLayer(params),
-            assembly if assembly is not None else AssemblyLayer(params),  # the hook for layer 5
         ]
+        if assembly is not None:
+            self.layers.append(assembly)
 
     def retune(self, params: BehaviourParams) -> None:
         """New behaviour parameters from the next tick on (the layers hold this controller's params object)."""
@@ -108,11 +102,11 @@ class Controller:
         wishes = [(int(layer.layer), layer.propose(p, m)) for layer in self.layers]
         layer, wish = arbitrate(wishes)
         if self.stigmergy is not None:
-            # part of layer 2: the trail takes over from 1-3 when no better cue is there (stigmergy.py)
+            # part of layer 2: the trail takes over from 1-3 when no better cue is there (layers/guided.py)
             trail = self.stigmergy.propose(p, m, layer)
             if trail is not None:
                 layer, wish = int(Layer.GUIDED), trail
-        top = self.layers[5]
+        top = self.assembly
         # docking and a linked chain touch other robots on purpose: layer 5 may bypass protection then
         unprotected = layer == 5 and bool(getattr(top, "unprotected", False))
         safe = wish if unprotected else protect(wish, p, m, self.params)  # protection has the last word
@@ -135,7 +129,7 @@ class Controller:
             state.fitness, state.best_x, state.best_y = float(fit), float(pos[0]), float(pos[1])
         if m.target is not None:
             state.target_x, state.target_y, state.target_radius = m.target.x, m.target.y, m.target.radius
-        advertised = getattr(self.layers[5], "advertised", None)
+        advertised = getattr(self.assembly, "advertised", None)
         if callable(advertised):
             state.links, state.heading_vote = advertised()
         return state

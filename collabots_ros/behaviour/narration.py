@@ -4,8 +4,8 @@ Pure: the robot node logs what these return (None: nothing changed since the las
 """
 from __future__ import annotations
 
-from collabots_ros.behaviour.layers import Memory
-from collabots_ros.behaviour.perimeter import ProbePhase
+from collabots_ros.behaviour.layers.perimeter import ProbePhase
+from collabots_ros.behaviour.layers.shared import Memory
 
 
 class PhaseLog:

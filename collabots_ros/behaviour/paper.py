@@ -9,7 +9,7 @@ from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.narration import PhaseLog
 from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.behaviour.plugin import Plugin, Robot
-from collabots_ros.behaviour.stigmergy import Stigmergy
+from collabots_ros.behaviour.layers.guided import Stigmergy
 from collabots_ros.core.trail import Trail
 from collabots_ros.neighbourhood import Limits
 
@@ -31,7 +31,7 @@ class Paper(Plugin):
                                                                    SHARED_WITH_ASSEMBLY), robot.arena)
         self.assembly = assembly
         pher = robot.pheromone
-        # stigmergic navigation reads the same table the trail deposits on (behaviour/stigmergy.py)
+        # stigmergic navigation reads the same table the trail deposits on (behaviour/layers/guided.py)
         self.stigmergy = (Stigmergy(robot.body, pher.topomap, pher.table, robot.rng, float(c["map_spacing"]))
                           if "map_spacing" in c else None)
         self.controller = Controller(robot.robot_id, robot.body, robot.rng, assembly=assembly, arena=robot.arena,

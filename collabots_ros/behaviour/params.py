@@ -79,7 +79,7 @@ class BehaviourParams:
     probe_speed: float = 0.15
     probe_timeout: float = 40.0  # s
     probe_max_chord: float = 3.0  # m
-    # stigmergic navigation (behaviour/stigmergy.py, part of layer 2; docs/behaviour.md)
+    # stigmergic navigation (behaviour/layers/guided.py, part of layer 2; docs/behaviour.md)
     trails: bool = True  # follow the shared pheromone trails when no better cue is there (false: never)
     trail_alpha: float = 2.0  # pheromone exponent of the choice rule P ~ tau^alpha * eta^beta
     trail_beta: float = 1.0  # heuristic exponent (eta from link cost and the goal distance); 0 = pheromone only

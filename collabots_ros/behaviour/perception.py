@@ -42,11 +42,11 @@ class Neighbour:
     """The latest RobotState heard from one robot within communication range."""
 
     robot_id: int
-    x: float
+    x: float  # m, world frame, as the sender's own odometry has it
     y: float
-    vx: float = 0.0
+    vx: float = 0.0  # m/s
     vy: float = 0.0
-    layer: int = 0
+    layer: int = 0  # the layer that drove it (Layer)
     stamp: float = 0.0  # sim time (s) when heard
     fitness: float = math.nan
     best_x: float = math.nan
@@ -68,13 +68,13 @@ class ChirpHeard:
     kind: int
     x: float  # sender position
     y: float
-    target_x: float
+    target_x: float  # m, the called place (a target disc's centre, or an ASSEMBLE meeting point)
     target_y: float
-    target_radius: float
-    strength: float
-    hops: int
-    seq: int
-    stamp: float
+    target_radius: float  # m
+    strength: float  # as heard: 1 at the origin, decayed by every relay
+    hops: int  # relays between the origin and this sender
+    seq: int  # the origin's call number: (origin, seq) names one call
+    stamp: float  # sim time (s) when heard
 
 
 @dataclass

@@ -320,7 +320,9 @@ def drive(vx: float, vy: float, p: Perception, body: BehaviourParams, layer: int
           state: Advertised | None = None, reverse: bool = False) -> Action:
     """An Action following a world-frame velocity wish (m/s), with the paper's protection filter (layer 0:
     slow and turn away from rays and heard robots in the way) applied, within the body's limits."""
-    from collabots_ros.behaviour.layers import Memory, protect, steer
+    from collabots_ros.behaviour.layers.avoid import protect
+    from collabots_ros.behaviour.layers.shared import Memory
+    from collabots_ros.behaviour.layers.steering import steer
     w = protect(steer(vx, vy, p.yaw, body, reverse=reverse), p, Memory(robot_id=-1, neighbours=heard(p, body.neighbour_ttl)), body)
     return Action(v=w.v, omega=w.omega, layer=layer, state=state if state is not None else Advertised())
 

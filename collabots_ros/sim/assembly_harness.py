@@ -20,7 +20,7 @@ import yaml
 from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
 from collabots_ros.behaviour.chirp import Arena, TargetEstimate
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.layers import ring_radius
+from collabots_ros.behaviour.layers.steering import ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Perception
 from collabots_ros.sim import SimError

@@ -16,7 +16,7 @@ import numpy as np
 
 from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.layers import clamp, ring_radius
+from collabots_ros.behaviour.layers.steering import clamp, ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.sim import SimError

@@ -24,7 +24,6 @@ from collabots_ros.behaviour.perception import (
     Action,
     ChirpHeard,
     ChirpOut,
-    Layer,
     Neighbour,
     Perception,
 )
@@ -149,7 +148,7 @@ class SimLoop:
             for other, attach, hinge in links.take():
                 links.result(other, attach, self.physics.link(c.robot_id, other, attach, hinge))
             return
-        top = c.layers[int(Layer.ASSEMBLY)]
+        top = c.assembly
         for other, attach in getattr(top, "link_requests", ()):
             hinge = bool(getattr(top, "hinged", False))
             top.link_result(other, attach, self.physics.link(c.robot_id, int(other), bool(attach), hinge))

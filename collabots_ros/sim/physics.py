@@ -15,7 +15,7 @@ from typing import Self
 import numpy as np
 import pybullet as p
 
-from collabots_ros.behaviour.layers import clamp
+from collabots_ros.behaviour.layers.steering import clamp
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.sim import SimError, sensors, terrain
 from collabots_ros.sim.drive import GRAVITY, DriveLimits, drive

@@ -20,7 +20,7 @@ from collabots_ros.behaviour.assembly.detect import pushing_speed
 from collabots_ros.behaviour.assembly.layer import MEET_MARGIN, RAMP_MEET_MARGIN
 from collabots_ros.behaviour.assembly.phases import LipScan
 from collabots_ros.behaviour.chirp import Arena
-from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.layers.shared import Memory
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
     ChirpKind,

@@ -13,7 +13,7 @@ from collabots_ros.behaviour.perception import (
     Neighbour,
     Perception,
 )
-from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe, diameter_estimate
+from collabots_ros.behaviour.layers.perimeter import ProbePhase, TargetProbe, diameter_estimate
 
 P = BehaviourParams()
 

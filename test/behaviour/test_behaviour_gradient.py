@@ -8,7 +8,9 @@ import pytest
 import yaml
 
 from collabots_ros.behaviour.gradient import LightSlope as LightGradient
-from collabots_ros.behaviour.layers import GuidedSearchLayer, Memory, Wish
+from collabots_ros.behaviour.layers.guided import GuidedSearchLayer
+from collabots_ros.behaviour.layers.shared import Memory
+from collabots_ros.behaviour.layers.steering import Wish
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Neighbour, Perception
 
@@ -96,7 +98,7 @@ def test_robot_yaml_has_every_behaviour_parameter_with_the_dataclass_default():
 
 
 def test_offset_chord_estimate_by_hand():
-    from collabots_ros.behaviour.perimeter import offset_chord_estimate
+    from collabots_ros.behaviour.layers.perimeter import offset_chord_estimate
     # disc at (1, 2), r = 0.5; first chord along x with midpoint M = (1, 2.3); the normal leg started
     # e = 0.04 m past M, so it crossed at x = 1.04: A, B = (1.04, 2 -+ sqrt(0.25 - 0.04^2))
     h = math.sqrt(0.25 - 0.04**2)

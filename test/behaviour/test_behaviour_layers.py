@@ -5,23 +5,16 @@ import numpy as np
 import pytest
 
 from collabots_ros.behaviour.chirp import TargetEstimate
-from collabots_ros.behaviour.layers import (
-    AssemblyLayer,
-    AvoidLayer,
-    CongregateLayer,
-    GuidedSearchLayer,
-    Memory,
-    PerimeterLayer,
-    WanderLayer,
-    Wish,
-    arbitrate,
-    protect,
-    ring_radius,
-    steer,
-)
+from collabots_ros.behaviour.controller import Controller
+from collabots_ros.behaviour.layers.avoid import AvoidLayer, protect
+from collabots_ros.behaviour.layers.congregate import CongregateLayer
+from collabots_ros.behaviour.layers.guided import GuidedSearchLayer
+from collabots_ros.behaviour.layers.perimeter import PerimeterLayer, ring_gaps, ring_velocity
+from collabots_ros.behaviour.layers.shared import Memory, arbitrate
+from collabots_ros.behaviour.layers.steering import Wish, ring_radius, steer, wrap
+from collabots_ros.behaviour.layers.wander import WanderLayer
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Neighbour, Perception
-from collabots_ros.behaviour.perimeter import ring_gaps, ring_velocity, wrap
 
 P = BehaviourParams()
 
@@ -169,9 +162,9 @@ def test_perimeter_settles_stops_and_wakes_up():
     assert layer.propose(percept(x=5.0), Memory(0, target=tgt)) is None
 
 
-def test_assembly_slot_never_speaks():
-    assert AssemblyLayer(P).propose(percept(), Memory(0)) is None
-    assert AssemblyLayer(P).layer == Layer.ASSEMBLY == 5
+def test_without_assembly_the_controller_has_layers_0_to_4():
+    c = Controller(0, P, np.random.default_rng(0))
+    assert c.assembly is None and [int(layer.layer) for layer in c.layers] == [0, 1, 2, 3, 4]
 
 
 def test_params_validate_names_the_bad_parameter():
@@ -198,14 +191,14 @@ def test_a_waiter_never_waits_on_the_disc():
 
 
 def test_turning_in_place_has_a_floor_on_the_turn_rate():
-    from collabots_ros.behaviour.layers import MIN_TURN_RATE, steer_heading
+    from collabots_ros.behaviour.layers.steering import MIN_TURN_RATE, steer_heading
     w = steer_heading(-0.15, 0.1, 0.0, P, align=0.1)  # k e = 0.3 rad/s would stall a body
     assert w.v == 0.0 and w.omega == pytest.approx(-MIN_TURN_RATE)
     assert steer_heading(1.0, 0.1, 0.0, P, align=0.1).omega == pytest.approx(P.max_omega)  # 2.0 clipped
 
 
 def test_circle_fit_recovers_a_disc_from_noisy_boundary_points():
-    from collabots_ros.behaviour.perimeter import circle_fit
+    from collabots_ros.behaviour.layers.perimeter import circle_fit
     rng = np.random.default_rng(3)
     ang = rng.uniform(0, 2 * math.pi, 8)
     pts = [(1.0 + 0.4 * math.cos(a) + rng.normal(0, 0.01), 2.0 + 0.4 * math.sin(a) + rng.normal(0, 0.01))
@@ -219,7 +212,7 @@ def test_circle_fit_recovers_a_disc_from_noisy_boundary_points():
 
 
 def test_probe_falls_back_to_the_boundary_fit_after_failed_legs():
-    from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe
+    from collabots_ros.behaviour.layers.perimeter import ProbePhase, TargetProbe
     probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
     for k, a in enumerate(np.linspace(0, 2 * math.pi, 9)[:-1]):  # crossings seen while being pushed about
         inside, outside = (0.35 * math.cos(a), 0.35 * math.sin(a)), (0.45 * math.cos(a), 0.45 * math.sin(a))
@@ -235,7 +228,7 @@ def test_probe_falls_back_to_the_boundary_fit_after_failed_legs():
 
 
 def test_a_probe_leg_held_past_its_timeout_is_retried_on_a_new_heading():
-    from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe
+    from collabots_ros.behaviour.layers.perimeter import ProbePhase, TargetProbe
     probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
     probe.observe(-0.5, 0.0, False)
     probe.start(0.0, -0.38, 0.0, 0.0)  # entered heading +x, then held where it is (a body it cannot see)
@@ -251,7 +244,7 @@ def test_a_probe_leg_held_past_its_timeout_is_retried_on_a_new_heading():
 
 
 def test_a_re_entering_chord_that_misses_the_disc_aims_back_at_it():
-    from collabots_ros.behaviour.perimeter import CHORD_MISS, ProbePhase, TargetProbe
+    from collabots_ros.behaviour.layers.perimeter import CHORD_MISS, ProbePhase, TargetProbe
     probe = TargetProbe(probe_timeout=40.0, probe_max_chord=3.0)
     probe.observe(0.0, 0.0, True)
     probe.start_inside(0.0, 0.0)  # disc of 0.4 m round the origin, leaving along +x
@@ -271,7 +264,7 @@ def test_a_re_entering_chord_that_misses_the_disc_aims_back_at_it():
 
 
 def test_a_probe_under_way_goes_on_for_an_arrival_and_stops_for_a_lower_id_prober():
-    from collabots_ros.behaviour.perimeter import TargetProbe
+    from collabots_ros.behaviour.layers.perimeter import TargetProbe
     layer = PerimeterLayer(P)
 
     def probing(neighbour):
@@ -301,7 +294,7 @@ def ring_pair(R):
 
 
 def test_a_ray_hit_on_a_heard_neighbour_is_explained_and_one_elsewhere_is_not():
-    from collabots_ros.behaviour.layers import unexplained
+    from collabots_ros.behaviour.layers.shared import unexplained
     ranges = with_ray(0.0, 0.2)
     assert [h[0] for h in unexplained(percept(ranges=ranges), Memory(0), P)] == [8]
     heard = Memory(0, neighbours=[Neighbour(robot_id=1, x=0.28, y=0.0)])  # its surface at 0.2 m
@@ -309,7 +302,7 @@ def test_a_ray_hit_on_a_heard_neighbour_is_explained_and_one_elsewhere_is_not():
 
 
 def test_a_body_blocks_but_a_wall_is_too_wide_to_go_round():
-    from collabots_ros.behaviour.layers import blocking_body
+    from collabots_ros.behaviour.layers.shared import blocking_body
     body = blocking_body(percept(ranges=with_ray(0.0, 0.16)), Memory(0), P, 0.0)
     assert body == pytest.approx((0.16, 0.0))
     assert blocking_body(percept(ranges=with_ray(0.0, 0.16)), Memory(0), P, math.pi / 2) is None  # not that way

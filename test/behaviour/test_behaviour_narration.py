@@ -1,9 +1,9 @@
 """The robot's log lines on phase changes: one line per change, none while nothing changes."""
 from collabots_ros.behaviour.assembly import Call, Phase, SelfAssembly
 from collabots_ros.behaviour.chirp import TargetEstimate
-from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.layers.shared import Memory
 from collabots_ros.behaviour.narration import PhaseLog
-from collabots_ros.behaviour.perimeter import ProbePhase, TargetProbe
+from collabots_ros.behaviour.layers.perimeter import ProbePhase, TargetProbe
 
 
 def test_probe_lines_on_each_phase_retry_and_target_change():

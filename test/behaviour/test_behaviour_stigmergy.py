@@ -1,4 +1,4 @@
-"""Stigmergic navigation (behaviour/stigmergy.py): the choice along a trail, the arbitration rule, relays."""
+"""Stigmergic navigation (behaviour/layers/guided.py): the choice along a trail, the arbitration rule, relays."""
 import math
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 
 from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.layers.guided import Stigmergy
+from collabots_ros.behaviour.layers.shared import Memory
 from collabots_ros.behaviour.params import BehaviourError, BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Perception
-from collabots_ros.behaviour.stigmergy import Stigmergy
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.core.trail import Trail

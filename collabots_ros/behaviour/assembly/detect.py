@@ -25,9 +25,9 @@ import numpy as np
 
 from collabots_ros.behaviour.assembly.params import AssemblyParams
 from collabots_ros.behaviour.gradient import LightSlope
-from collabots_ros.behaviour.layers import Memory
+from collabots_ros.behaviour.layers.shared import Memory
+from collabots_ros.behaviour.layers.steering import wrap
 from collabots_ros.behaviour.perception import Neighbour, Perception
-from collabots_ros.behaviour.perimeter import wrap
 
 _AHEAD = math.radians(50.0)  # rad either side of the heading: the rays that would see a wall in front
 

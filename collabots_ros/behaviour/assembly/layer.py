@@ -1,19 +1,19 @@
 """SelfAssembly: layer 5 as a Behaviour (`.layer`, `.propose(p, m)`): senses, hears and makes calls, and
-hands the phase's step (phases.py) the detection (detect.py) and links (links.py) it keeps."""
+runs its phase's step (PhaseSteps, phases.py) with the detection (detect.py) and links (links.py) it keeps."""
 
 from __future__ import annotations
 
 import math
 
-from collabots_ros.behaviour.assembly import phases
 from collabots_ros.behaviour.assembly.consensus import circular_mean
 from collabots_ros.behaviour.assembly.detect import TerrainDetector
 from collabots_ros.behaviour.assembly.links import LinkBook
 from collabots_ros.behaviour.assembly.params import AssemblyParams
-from collabots_ros.behaviour.assembly.phases import Call, Phase
+from collabots_ros.behaviour.assembly.phases import Call, LipScan, Phase, PhaseSteps
 from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.gradient import LightSlope
-from collabots_ros.behaviour.layers import Memory, Wish
+from collabots_ros.behaviour.layers.shared import Memory
+from collabots_ros.behaviour.layers.steering import Wish
 from collabots_ros.behaviour.perception import (
     ASSEMBLE_KINDS,
     ChirpHeard,
@@ -33,7 +33,7 @@ MEET_MARGIN = 0.25
 RAMP_MEET_MARGIN = 0.6
 
 
-class SelfAssembly:
+class SelfAssembly(PhaseSteps):
     """Layer 5 behaviour (Behaviour protocol: `.layer`, `.propose(p, m)`) with its state machine.
     `arena`: the rectangle the robot knows it lives in; a meeting point is kept inside it."""
 
@@ -67,7 +67,7 @@ class SelfAssembly:
         self.across = False  # the chain's rear-most member got past the line (the crossing succeeded)
         self.back_until = -math.inf  # sim time until which the chain reverses (stalled, or giving up)
         self.giving_up = False
-        self.scan: phases.LipScan | None = None  # the turn in place at a lip that finds its normal
+        self.scan: LipScan | None = None  # the turn in place at a lip that finds its normal
         self._seen_samples: set[tuple[int, float]] = set()  # (robot_id, stamp) of heard samples already added
 
     # -- the links, as the robot node and the tests see them -------------------------------------------
@@ -139,7 +139,7 @@ class SelfAssembly:
             # DONE too: a robot that crossed one trench is held at the next lip like any other (its own
             # light-ahead test keeps it from calling at the lip it just crossed, which lies behind it)
             if self.detect.at_cliff(p, self.slope):
-                self.phase, self.scan = Phase.SCAN, phases.LipScan(p.t, p.yaw)  # find the lip's normal first
+                self.phase, self.scan = Phase.SCAN, LipScan(p.t, p.yaw)  # find the lip's normal first
             elif not math.isfinite(p.cliff) and self.detect.blocked(p, peers, m):
                 self.become_caller(p, stranded=True)
             elif self.call is None and self.detect.at_ramp(p, peers, m, self.slope):
@@ -147,7 +147,7 @@ class SelfAssembly:
             elif self.call is not None:
                 self.phase = Phase.GOTO
         self._chirp_call(p)
-        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else phases.step(self, p, peers, m, drop)
+        wish = None if self.phase in (Phase.CALLER, Phase.STUCK) else self.step_phase(p, peers, m, drop)
         if drop and self.phase not in (Phase.MEMBER, Phase.CROSS, Phase.RELEASE):
             # the cliff guard: never drive over a drop on one's own wheels (turning in place is safe)
             return Wish(0.0, 0.0 if wish is None else wish.omega)

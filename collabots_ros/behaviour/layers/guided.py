@@ -1,4 +1,6 @@
-"""Stigmergic navigation: a robot with no better cue walks the shared pheromone trails (part of layer 2).
+"""Layer 2, guided search: PSO on the light (GuidedSearchLayer), and the trail walk (Stigmergy).
+
+Stigmergic navigation: a robot with no better cue walks the shared pheromone trails.
 
 The robot's own pheromone table on its own topological map is what it and its neighbours deposited
 (core/trail.py: robots that reached the target lay pheromone on the loop-erased path they came by;
@@ -25,18 +27,107 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from collabots_ros.behaviour.layers import Memory, Wish, steer, steer_heading
+from collabots_ros.behaviour.gradient import LightSlope
+from collabots_ros.behaviour.layers.shared import Memory
+from collabots_ros.behaviour.layers.steering import Wish, steer, steer_heading
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Layer, Perception
 from collabots_ros.core.aco import choose_next
 from collabots_ros.core.pheromone import Deposit, PheromoneTable
+from collabots_ros.core.pso import Particle, PSOParams, velocity_to_unicycle
 from collabots_ros.core.topomap import TopologicalMap
 
-__all__ = ["Stigmergy", "TrailCounters"]
+__all__ = ["GuidedSearchLayer", "Stigmergy", "TrailCounters"]
+
+
+@dataclass
+class GuidedSearchLayer:
+    """Layer 2: PSO on the light reading, plus the robot's own light slope and room for its neighbours.
+
+    u = v_pso + grad_speed g/|g| + v_sep, then |u| clamped to [pso_min_speed, max_speed]
+      v_pso: v <- w v + c1 r1 (p_best - x) + c2 r2 (n_best - x)  (collabots_ros.core.pso.Particle)
+      g: ridge least-squares slope of the light under the robot's own last grad_window s (gradient.py);
+         used when |g| > grad_min, so the particle holding the swarm best keeps climbing
+      v_sep = k_separation sum_j (x - x_j)/d_j (1 - d_j/separation) over heard neighbours d_j < separation
+         (bodies cannot share p_best: without it the swarm converges into a jammed cluster)
+    Informative = (own light, own best or neighbours' best > light_threshold) and (the best seen
+    improved within the last pso_patience seconds or the slope is significant); otherwise wander
+    explores around it.
+    """
+
+    params: BehaviourParams
+    rng: np.random.Generator
+    layer: int = Layer.GUIDED
+    pso_patience: float = 5.0
+    particle: Particle | None = None
+    gradient: LightSlope | None = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    last_update: float = -math.inf
+    best_seen: float = -math.inf
+    improved_at: float = -math.inf
+    slope: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        prm = self.params
+        self.particle = Particle(
+            dim=2, params=PSOParams(w=prm.pso_w, c1=prm.pso_c1, c2=prm.pso_c2, v_max=prm.pso_v_max),
+            rng=self.rng, maximize=True,
+        )
+        # own samples only, ridge 0.01 m^2: runs shorter than ~0.1 m tell no slope
+        self.gradient = LightSlope(window=prm.grad_window, ridge=0.01)
+
+    def separation(self, p: Perception, m: Memory) -> np.ndarray:
+        """v_sep = k_separation sum_j (x - x_j)/d_j (1 - d_j/separation), heard neighbours only."""
+        prm = self.params
+        out = np.zeros(2)
+        for n in m.neighbours:
+            dx, dy = p.x - n.x, p.y - n.y
+            d = math.hypot(dx, dy)
+            if d >= prm.separation:
+                continue
+            if d < 1e-6:
+                dx, dy, d = math.cos(p.yaw + math.pi), math.sin(p.yaw + math.pi), 1e-6
+            out += prm.k_separation * (1.0 - d / prm.separation) * np.array([dx, dy]) / d
+        return out
+
+    def propose(self, p: Perception, m: Memory) -> Wish | None:
+        prm = self.params
+        self.gradient.add(p.t, p.x, p.y, p.light)
+        if p.t - self.last_update >= prm.pso_period:
+            self.last_update = p.t
+            self.velocity = np.asarray(
+                self.particle.update(np.array([p.x, p.y]), float(p.light), m.n_best), dtype=float
+            )
+            g = self.gradient.estimate()
+            self.slope = g if g is not None and float(np.hypot(*g)) > prm.grad_min else None
+        best = self.particle.best[1] if self.particle.best is not None else -math.inf
+        if m.n_best is not None:
+            best = max(best, m.n_best[1])
+        if best > self.best_seen:
+            self.best_seen, self.improved_at = best, p.t
+        informative = max(best, p.light) > prm.light_threshold
+        if not informative or (p.t - self.improved_at > self.pso_patience and self.slope is None):
+            return None
+        vel = self.velocity.copy()
+        if self.slope is not None:
+            vel = vel + prm.grad_speed * self.slope / float(np.hypot(*self.slope))
+        vel = vel + self.separation(p, m)
+        speed = float(np.hypot(*vel))
+        # a converged swarm (x = p_best ~ n_best) stalls; a body keeps exploring at pso_min_speed in
+        # the direction it points, so passing robots keep moving the bests up the light gradient
+        if speed < prm.pso_min_speed:
+            if speed < 1e-9:
+                a = self.rng.uniform(-math.pi, math.pi)
+                vel = prm.pso_min_speed * np.array([math.cos(a), math.sin(a)])
+            else:
+                vel = vel * (prm.pso_min_speed / speed)
+        v, omega = velocity_to_unicycle(vel, p.yaw, prm.max_speed, prm.max_omega, prm.k_heading)
+        return Wish(float(v), float(omega))
+
 
 # layers the trail may take over from (see the module docstring); wander always, 2 and 3 when blocked
 WHEN_BLOCKED = (int(Layer.GUIDED), int(Layer.CONGREGATE))

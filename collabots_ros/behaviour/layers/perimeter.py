@@ -1,4 +1,4 @@
-"""Perimeter formation: the finder's two-chord probe of the target disc, and the ring rule.
+"""Layer 4, perimeter formation: the finder's two-chord probe of the target disc, and the ring rule.
 
 The finder has only a ground sensor and odometry. It drives a chord straight across the disc
 (entry P1, exit P2), returns to the chord midpoint M and drives along the chord's normal until it
@@ -17,14 +17,11 @@ from enum import IntEnum
 
 import numpy as np
 
-from collabots_ros.behaviour.params import BehaviourError
-
-TWO_PI = 2.0 * math.pi
-
-
-def wrap(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % TWO_PI - math.pi
+from collabots_ros.behaviour.chirp import TargetEstimate
+from collabots_ros.behaviour.layers.shared import Memory, blocking_body
+from collabots_ros.behaviour.layers.steering import TWO_PI, Wish, ring_radius, steer, steer_heading, wrap
+from collabots_ros.behaviour.params import BehaviourError, BehaviourParams
+from collabots_ros.behaviour.perception import Layer, Perception
 
 
 def diameter_estimate(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float, float]:
@@ -324,3 +321,106 @@ def ring_velocity(
     v_t = k_tangential * tangential_err
     c, s = math.cos(theta), math.sin(theta)
     return v_r * c - v_t * s, v_r * s + v_t * c, radial_err, tangential_err
+
+
+@dataclass
+class PerimeterLayer:
+    """Layer 4: the finder's probe, then settling on the ring spread evenly among heard neighbours.
+
+    Speaks while probing, and whenever the target is known and |d - R| < ring_capture. Settled
+    (both errors within tolerance) means Wish(0, 0): the robot stops; it moves again only when an
+    error exceeds settle_hysteresis x tolerance (e.g. a neighbour arrived or vanished).
+    """
+
+    params: BehaviourParams
+    layer: int = Layer.PERIMETER
+
+    def _probe(self, p: Perception, m: Memory) -> Wish | None:
+        probe = m.probe
+        was_on, m.was_on_target = m.was_on_target, p.on_target
+        if probe is None:
+            return None
+        if m.target is not None:
+            if probe.active:
+                probe.abort()  # someone else's call arrived first: use it
+            return None
+        if probe.active and any(n.robot_id < m.robot_id and n.layer == int(Layer.PERIMETER) and n.on_target
+                                and not math.isfinite(n.target_x) for n in m.neighbours):
+            # two probers at once: the lower id goes on, the other makes room. A robot merely arriving on
+            # the disc does not stop a probe under way (it waits, _wait): yielding to every lower id that
+            # rolled in restarted the probe up to four times in a run, 60 sim s lost (runtime, perimeter8)
+            probe.abort()
+        if not probe.active:
+            if not p.on_target or m.claimant is not None:
+                probe.observe(p.x, p.y, p.on_target)
+                return None
+            if was_on:
+                probe.start_inside(p.t, p.yaw)  # e.g. a call faded out while on the disc
+            else:
+                probe.start(p.t, p.x, p.y, p.yaw)  # this robot is a finder
+        cmd = probe.update(p.t, p.x, p.y, p.on_target)
+        if cmd is not None:
+            # a leg pressing into a dead robot on the disc never ends: give it up after detour_hold s
+            way = cmd[1] if cmd[0] == "heading" else math.atan2(probe.midpoint[1] - p.y, probe.midpoint[0] - p.x)
+            retries = probe.retries
+            probe.obstructed(p.t, p.x, p.y, p.on_target, blocking_body(p, m, self.params, way) is not None,
+                             self.params.detour_hold)
+            if probe.retries != retries:  # given up just now: the new leg's first command (or done, or idle)
+                cmd = probe.update(p.t, p.x, p.y, p.on_target) if probe.active else None
+        if cmd is None:
+            if probe.phase == ProbePhase.DONE and probe.estimate is not None:
+                cx, cy, r = probe.estimate
+                m.target = TargetEstimate(cx, cy, r, p.t, committed=True)
+            return None
+        kind, heading = cmd
+        if kind == "heading":
+            # straight legs: turn in place until aligned, so the leg stays on its line
+            return steer_heading(heading, self.params.probe_speed, p.yaw, self.params, align=0.1)
+        mx, my = probe.midpoint
+        ex, ey = mx - p.x, my - p.y
+        dist = math.hypot(ex, ey)
+        # a floor: a body does not creep at a few mm/s toward a point its noisy odometry jitters around
+        s = max(min(self.params.probe_speed, dist), 0.3 * self.params.probe_speed)
+        return steer(s * ex / dist, s * ey / dist, p.yaw, self.params, reverse=True)
+
+    def propose(self, p: Perception, m: Memory) -> Wish | None:
+        probing = self._probe(p, m)
+        if probing is not None:
+            m.on_ring, m.settled, m.perimeter_angle = False, False, math.nan
+            return probing
+        if m.target is None:
+            m.on_ring, m.settled, m.perimeter_angle = False, False, math.nan
+            return None
+        prm = self.params
+        R = ring_radius(m.target, prm)
+        cx, cy = m.target.x, m.target.y
+        dx, dy = p.x - cx, p.y - cy
+        if abs(math.hypot(dx, dy) - R) >= prm.ring_capture:
+            m.on_ring, m.settled, m.perimeter_angle = False, False, math.nan
+            return None
+        m.on_ring = True
+        m.target.committed = True  # a robot on the ring is itself a caller
+        m.perimeter_angle = math.atan2(dy, dx)
+        others = [
+            math.atan2(n.y - cy, n.x - cx)
+            for n in m.neighbours
+            if abs(math.hypot(n.x - cx, n.y - cy) - R) < prm.ring_capture
+        ]
+        vx, vy, e_r, e_t = ring_velocity(dx, dy, R, others, prm.k_radial, prm.k_tangential)
+        speed = min(prm.congregate_speed, max(math.hypot(vx, vy), 0.5 * prm.congregate_speed))
+        # the radial pull pressing into a body no neighbour explains (a dead robot): go round it first;
+        # spreading into one on the ring with the gap midpoint beyond it: pass it
+        slide = m.detour.passing(p, m, prm, cx, cy, R, e_t, (vx, vy), speed) if m.detour.pass_sign else None
+        if slide is None:
+            slide = m.detour.wish(p, m, prm, cx, cy, e_r, e_t, speed)
+        if slide is None:
+            slide = m.detour.passing(p, m, prm, cx, cy, R, e_t, (vx, vy), speed)
+        if slide is not None:
+            m.settled = False
+            # forward only: a slide at right angles to the heading flips between forward and reverse every tick
+            return steer(*slide, p.yaw, prm, reverse=False)
+        slack = prm.settle_hysteresis if m.settled else 1.0
+        m.settled = abs(e_r) < slack * prm.ring_tolerance and abs(e_t) < slack * prm.tangential_tolerance
+        if m.settled:
+            return Wish(0.0, 0.0)
+        return steer(vx, vy, p.yaw, prm, reverse=True)
