@@ -22,7 +22,7 @@ from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.sim import SimError
 from collabots_ros.sim.loop import SimLoop
 
-__all__ = ["Disc", "KinematicSwarm", "KinematicWorld", "WorldParams", "scatter"]
+__all__ = ["Disc", "KinematicParams", "KinematicSwarm", "KinematicWorld", "scatter"]
 
 
 @dataclass
@@ -34,7 +34,10 @@ class Disc:
 
 
 @dataclass
-class WorldParams:
+class KinematicParams:
+    """The kinematic world's constants (control tick, arena, radio, rays, noise); the pybullet body
+    constants are sim.physics.WorldParams."""
+
     dt: float = 0.1  # s, one control tick (10 Hz)
     arena_half: float = 2.5  # m, walls at +-arena_half
     comm_range: float = 2.5  # m, RobotState and chirps
@@ -45,12 +48,12 @@ class WorldParams:
     light_noise: float = 0.01
     light_scale: float = 1.2  # m; light = 1 / (1 + (d / light_scale)^2)
 
-    def validate(self) -> WorldParams:
+    def validate(self) -> KinematicParams:
         for name in ("dt", "arena_half", "comm_range", "range_max", "light_scale"):
             if not getattr(self, name) > 0:
-                raise SimError(f"WorldParams.{name} must be > 0, got {getattr(self, name)}")
+                raise SimError(f"KinematicParams.{name} must be > 0, got {getattr(self, name)}")
         if self.n_rays < 1:
-            raise SimError(f"WorldParams.n_rays must be >= 1, got {self.n_rays}")
+            raise SimError(f"KinematicParams.n_rays must be >= 1, got {self.n_rays}")
         return self
 
 
@@ -70,7 +73,7 @@ def scatter(n: int, rng: np.random.Generator, half: float, radius: float, avoid:
 class KinematicWorld:
     """The bodies, their sensors and actuators: a Physics backend of sim.loop.SimLoop."""
 
-    def __init__(self, starts: np.ndarray, target: Disc, world: WorldParams, obstacles: list[Disc],
+    def __init__(self, starts: np.ndarray, target: Disc, world: KinematicParams, obstacles: list[Disc],
                  robot_radius: float, max_speed: float, max_omega: float, rng: np.random.Generator,
                  more_targets: list[Disc] = ()) -> None:
         """more_targets: further target discs; the light read is the strongest one's (as the pybullet world's),
@@ -185,7 +188,7 @@ class KinematicSwarm:
     starts: np.ndarray  # (N, 3) true poses x, y, yaw
     target: Disc
     params: BehaviourParams = field(default_factory=BehaviourParams)
-    world: WorldParams = field(default_factory=WorldParams)
+    world: KinematicParams = field(default_factory=KinematicParams)
     obstacles: list[Disc] = field(default_factory=list)
     seed: int = 0
 

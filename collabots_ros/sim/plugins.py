@@ -21,7 +21,7 @@ from collabots_ros.behaviour.plugin import Guarded, Pheromone, Robot, load_plugi
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
 from collabots_ros.metrics.patterns import PatternMeter
-from collabots_ros.sim.kinematic import Disc, KinematicWorld, WorldParams
+from collabots_ros.sim.kinematic import Disc, KinematicParams, KinematicWorld
 from collabots_ros.sim.loop import SimLoop
 from collabots_ros.sim.scenario import Scenario
 
@@ -90,7 +90,7 @@ class PluginRun:
             obstacles = [Disc(o.center[0] - half, o.center[1] - half,
                               o.radius if o.shape == "cylinder" else 0.5 * math.hypot(*o.size)) for o in sc.terrain.obstacles]
             starts = np.column_stack([pts[:, 0] - half, pts[:, 1] - half, yaws])
-            wp = WorldParams(arena_half=half, comm_range=self.comm_range, n_rays=8, range_max=0.6,
+            wp = KinematicParams(arena_half=half, comm_range=self.comm_range, n_rays=8, range_max=0.6,
                              light_scale=sc.targets[0].light.d0)
             self.bodies = KinematicWorld(starts, targets[0], wp, obstacles, body.robot_radius, body.max_speed,
                                          body.max_omega, np.random.default_rng(self.seed), more_targets=targets[1:])

@@ -130,12 +130,17 @@ class Target:
 
 @dataclass(frozen=True)
 class RobotStart:
-    center: Vec2
-    radius: float
+    """The disc the robots are spread over at the start, by seeded rejection sampling."""
+
+    center: Vec2  # m, world frame
+    radius: float  # m
 
 
 @dataclass(frozen=True)
 class Robots:
+    """How many robots, and where they start: the explicit `positions`, else spread over the `start` disc
+    no closer than `min_spacing` (m, centre to centre)."""
+
     count: int
     start: RobotStart | None = None
     positions: tuple[Vec2, ...] | None = None

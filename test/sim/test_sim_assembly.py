@@ -229,7 +229,7 @@ def test_swarm_assembles_a_hinged_chain_by_local_rules_and_climbs_the_ramp():
             h.tick()
         r = h.result(3)
         hinged = [rid for rid, a in h.assemblies.items() if a.served]  # crossed for a call and let go
-        bars = len(h.world._bars)
+        bars = len(h.world._links.bars)
     assert r.success and len(r.crossed) >= 5
     assert r.max_links >= 7 and r.attach_ok >= 7 and r.detach_ok >= 7
     assert len(hinged) >= 5 and bars <= 2  # the climbers let go (a leftover pair below may still hold)

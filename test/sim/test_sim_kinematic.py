@@ -9,7 +9,7 @@ from collabots_ros.metrics.formation import (
     mean_velocity_magnitude,
     ordering_factor,
 )
-from collabots_ros.sim.kinematic import Disc, KinematicSwarm, WorldParams, scatter
+from collabots_ros.sim.kinematic import Disc, KinematicSwarm, KinematicParams, scatter
 
 TOL_R, TOL_ANGLE = 0.08, 0.25  # m, rad (spacing for 8 robots is 0.785 rad)
 
@@ -18,7 +18,7 @@ def make_swarm(seed, n=8, world=None):
     rng = np.random.default_rng(seed)
     target = Disc(float(rng.uniform(-1.2, 1.2)), float(rng.uniform(-1.2, 1.2)), 0.35)
     starts = scatter(n, rng, 2.5, 0.08, [Disc(target.x, target.y, target.r + 0.5)])
-    return KinematicSwarm(starts, target, seed=seed, world=world or WorldParams())
+    return KinematicSwarm(starts, target, seed=seed, world=world or KinematicParams())
 
 
 def delta(sw):
@@ -73,7 +73,7 @@ def test_removing_two_of_eight_still_ends_in_a_ring_of_the_rest():
 
 def test_isolated_robot_is_called_only_through_a_relay_chain():
     """Robot 0 starts on the disc's edge; 1 hears it; 2 (1.7 m further) hears only 1 (1.8 m radio)."""
-    world = WorldParams(comm_range=1.8, arena_half=4.0)
+    world = KinematicParams(comm_range=1.8, arena_half=4.0)
     target = Disc(-2.4, 0.0, 0.3)  # ring radius 0.48: every ring point is within 1.68 m of robot 1
     starts = np.array([[-2.12, 0.0, math.pi], [-1.2, 0.0, 0.0], [0.5, 0.0, 0.0]])
     prm = BehaviourParams(wander_speed=0.0, light_threshold=2.0)  # nobody moves unless called

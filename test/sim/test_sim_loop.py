@@ -6,7 +6,7 @@ import numpy as np
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Perception
-from collabots_ros.sim.kinematic import Disc, KinematicWorld, WorldParams
+from collabots_ros.sim.kinematic import Disc, KinematicParams, KinematicWorld
 from collabots_ros.sim.loop import Medium, SimLoop
 
 
@@ -50,7 +50,7 @@ class Recording(Controller):
 def test_loop_gives_controllers_their_noisy_sensors_and_heard_states_only():
     target = Disc(2.0, 0.0, 0.3)
     starts = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, math.pi], [0.0, 2.4, 0.0]])
-    world = WorldParams(comm_range=1.0, arena_half=3.0)
+    world = KinematicParams(comm_range=1.0, arena_half=3.0)
     bodies = KinematicWorld(starts, target, world, [], 0.08, 0.2, 1.5, np.random.default_rng(0))
     prm = BehaviourParams()
     ctl = {i: Recording(i, prm, np.random.default_rng(i)) for i in range(3)}
