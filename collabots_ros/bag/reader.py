@@ -211,13 +211,11 @@ class BagReader:
             fs.channels, fs.schemas = dict(summary.channels), dict(summary.schemas)
             fs.chunks = len(summary.chunk_indexes)
             fs.compression = {ci.compression or "none" for ci in summary.chunk_indexes}
-            for idx in summary.metadata_indexes:
-                try:
-                    f.seek(idx.offset + _RECORD_HEAD)
-                    md = Metadata.read(ReadDataStream(f))
+            try:  # through the summary's metadata indexes
+                for md in reader.iter_metadata():
                     fs.metadata[md.name] = md.metadata
-                except Exception:  # noqa: BLE001 - metadata is optional; a damaged record is skipped
-                    pass
+            except Exception:  # noqa: BLE001 - metadata is optional; a damaged record ends the list
+                pass
 
 
 def _check_footer(f, size: int) -> None:

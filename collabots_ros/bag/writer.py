@@ -121,20 +121,26 @@ class BagWriter:
             raise BagError("BagWriter is closed")
         if topic not in self._channel_ids:
             raise BagError(f"topic {topic!r} was not added (call add_topic first)")
-        if self._should_split(log_time):
+        log_time = int(log_time)
+        if (self.split_size or self.split_duration_ns) and self._should_split(log_time):
             self._split()
         assert self._writer is not None
-        self._writer.add_message(self._channel_ids[topic], log_time=int(log_time), data=data,
-                                 publish_time=int(log_time if publish_time is None else publish_time),
+        self._writer.add_message(self._channel_ids[topic], log_time=log_time, data=data,
+                                 publish_time=log_time if publish_time is None else int(publish_time),
                                  sequence=int(sequence) & 0xFFFFFFFF)
         self._pending += len(data) + 31  # opcode, length, channel, sequence, two times, payload
+        # the bag metadata's counts and times, per file and in all (mcap's Writer keeps its own private)
         stats = self.files[-1]
-        stats.start = log_time if stats.count == 0 else min(stats.start, log_time)
-        stats.end = max(stats.end, log_time)
+        if stats.count == 0 or log_time < stats.start:
+            stats.start = log_time
+        if log_time > stats.end:
+            stats.end = log_time
         stats.count += 1
         stats.topic_counts[topic] = stats.topic_counts.get(topic, 0) + 1
-        self._start = log_time if self._start is None else min(self._start, log_time)
-        self._end = max(self._end, log_time)
+        if self._start is None or log_time < self._start:
+            self._start = log_time
+        if log_time > self._end:
+            self._end = log_time
         self.message_count += 1
         self.topic_counts[topic] += 1
 

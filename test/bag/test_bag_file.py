@@ -69,6 +69,8 @@ def test_messages_come_back_byte_identical_in_order_with_schemas_and_metadata(tm
         (md,) = [m for m in r.iter_metadata()]
         meta = yaml.safe_load(md.metadata["serialized_metadata"])
         assert md.name == "rosbag2" and meta["version"] == 9 and meta["message_count"] == len(stream)
+    (fs,) = BagReader(path).files  # our reader finds the same record through the summary's index
+    assert yaml.safe_load(fs.metadata["rosbag2"]["serialized_metadata"]) == meta
 
 
 def test_rosbags_reads_and_decodes_every_message_with_its_own_type_system(tmp_path):
