@@ -214,24 +214,23 @@ def offline(n: int, repeats: int, tmp: Path) -> dict[str, Any]:
     msgs = swarm_messages(n)
     payload = sum(len(d) for _t, _y, d, _l in msgs)
     res: dict[str, Any] = {"n": n, "payload": payload, "write": {}, "read": {}}
-    for backend in BACKENDS:
-        times, loops, size = [], [], 0
-        for i in range(repeats):
-            path = tmp / f"w_{backend}_{i}.mcap"
-            whole, loop = write_once(backend, path, msgs)
-            times.append(whole)
-            loops.append(loop)
-            size = _file_of(path).stat().st_size
-        res["write"][backend] = {"s": median(times), "loop": median(loops), "size": size}
-    ours_file = tmp / "w_ours_0.mcap"
-    for reader in ("ours", "mcap", "rosbags"):
-        times = []
-        for _ in range(repeats):
-            s, got = read_once(reader, ours_file)
+    whole: dict[str, list[float]] = {b: [] for b in BACKENDS}
+    loops: dict[str, list[float]] = {b: [] for b in BACKENDS}
+    reads: dict[str, list[float]] = {r: [] for r in ("ours", "mcap", "rosbags")}
+    for i in range(repeats):  # interleaved: a change of load hits every backend alike
+        for backend in BACKENDS:
+            w, loop = write_once(backend, tmp / f"w_{backend}_{i}.mcap", msgs)
+            whole[backend].append(w)
+            loops[backend].append(loop)
+        for reader in reads:
+            s, got = read_once(reader, tmp / "w_ours_0.mcap")
             if got != n:
                 raise SystemExit(f"{reader} reader read {got} of {n} messages")
-            times.append(s)
-        res["read"][reader] = {"s": median(times)}
+            reads[reader].append(s)
+    for backend in BACKENDS:
+        res["write"][backend] = {"s": median(whole[backend]), "loop": median(loops[backend]),
+                                 "size": _file_of(tmp / f"w_{backend}_0.mcap").stat().st_size}
+    res["read"] = {r: {"s": median(v)} for r, v in reads.items()}
     return res
 
 
@@ -326,8 +325,8 @@ def report(args, off: dict[str, Any], liv: dict[str, dict[str, float]] | None, l
         "|---|---|---|",
         *[f"| {b} | {n / v['s']:.0f} | {r['ours']['s'] / v['s']:.2f} |" for b, v in r.items()],
         "",
-        "ours reader: trailing magic and summary CRC at open, chunk CRCs as read; mcap: chunk CRCs "
-        "(validate_crcs=True); rosbags: no CRC check.",
+        "Every reader checks chunk CRCs as it reads (mcap: validate_crcs=True); ours also checks the "
+        "trailing magic and the summary CRC at open.",
         "",
     ]
     if liv:

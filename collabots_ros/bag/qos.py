@@ -57,12 +57,17 @@ def dump_profiles(profiles: list[dict[str, Any]]) -> str:
     return "\n".join(lines) if lines else "[]"
 
 
+# libyaml's safe loader where PyYAML was built with it (the wheel is): the same documents, about 10x
+# faster, which is most of what opening a bag of many topics costs
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def parse_profiles(text: str) -> list[dict[str, Any]]:
     """Read offered_qos_profiles (version 9 names or version <= 8 integers) into version 9 dicts."""
     if not text.strip():
         return []
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)
     except yaml.YAMLError as exc:
         raise BagError(f"offered_qos_profiles is not YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, list):

@@ -103,6 +103,9 @@ class BagWriter:
         if not name.startswith("/"):
             raise BagError(f"topic name {name!r} must be absolute (start with '/')")
         bag_schema.TypeName.parse(type_name)
+        if message_definition is None:  # one schema per type in the file: build its text once
+            message_definition = next((t.message_definition for t in self.topics.values() if t.type == type_name),
+                                      None)
         spec = TopicSpec(
             name=name, type=type_name, offered_qos_profiles=list(offered_qos_profiles),
             type_description_hash=bag_schema.type_hash(type_name) if type_hash is None else type_hash,
