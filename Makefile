@@ -19,19 +19,10 @@ TEST_WORKERS ?= 4
 test: setup
 	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --durations=20
 
+# every benchmark (python -m bench.<script> from this directory), each snippet stamped with its command and
+# commit, then docs/benchmarks.md assembled from them; the list is tools/benchmarks_md.py's SECTIONS. Idle machine.
 bench: setup
-	@$(PY) bench/bench_lockstep.py --write docs/_bench_lockstep.md && $(PY) bench/bench_modes.py --write docs/_bench_modes.md && \
-	$(PY) bench/bench_core.py && $(PY) bench/bench_aco_maps.py && $(PY) bench/bench_world.py && $(PY) bench/bench_bag.py && \
-	$(PY) bench/bench_swarm.py && $(PY) bench/bench_neighbours.py && $(PY) bench/cft_stress.py --write docs/_bench_cft.md && \
-	$(PY) bench/bench_assembly.py && $(PY) bench/bench_assembly.py --slope --append && \
-	$(PY) bench/bench_assembly.py --scenario slope_group --layer5 on --counts 8 10 12 --seeds 5 --until 250 --jobs 2 --append && \
-	$(PY) bench/bench_assembly.py --scenario slope --layer5 on --counts 14 --seeds 5 --until 300 --jobs 2 --append && \
-	$(PY) bench/bench_assembly.py --processes --counts 4 6 8 --seeds 5 --append && $(PY) bench/bench_assembly.py --processes --seeds 10 --scenario gap_narrow --append && \
-	$(PY) bench/bench_assembly.py --processes --scenario slope_group --counts 8 10 12 --seeds 5 --until 250 --append && \
-	$(PY) bench/bench_assembly.py --processes --scenario slope --counts 14 --seeds 5 --until 300 --real-time-factor 1.0 --append && \
-	$(PY) bench/bench_transport.py && $(PY) bench/bench_discovery.py && $(PY) bench/bench_convert.py && $(PY) bench/bench_auth.py && $(PY) bench/bench_soak.py && $(PY) bench/bench_relay.py && \
-	$(PY) bench/bench_test_timings.py --doc docs/_bench_test_timings.md && \
-	$(PY) tools/benchmarks_md.py
+	@$(PY) tools/benchmarks_md.py --run
 
 # the recording kept in bags/ (default scenario, sensors left out to keep it small)
 bag: setup

@@ -1,33 +1,29 @@
 """ACO on public grid benchmark maps (Moving AI format): trail quality, convergence, CPU, ablation.
 
-Run: python bench/bench_aco_maps.py [--quick] [--iterations 100] [--ants 10] [--jobs 2] [--ablation-pairs 10]
+Run: python -m bench.bench_aco_maps [--quick] [--iterations 100] [--ants 10] [--jobs 2] [--ablation-pairs 10]
 Per map: 10 start/goal pairs spread over the map's optimal lengths (from its .scen file in
 bench/data/maps/), the greedy max-tau trail after the run against the optimum (within 5 %), the first
 iteration from which it stays within 5 %, CPU time of one colony iteration against one run of the
 core's own Dijkstra (TopologicalMap.shortest_path) on the same pair, and why ants failed. Then every
-adaptation switched off in turn (ablation). Writes docs/_bench_aco_maps.md and its section of
-docs/benchmarks.md. `--make-scen` regenerates the spread-pair .scen files of maps that have none.
+adaptation switched off in turn (ablation). Writes docs/_bench_aco_maps.md (tools/benchmarks_md.py puts it
+into docs/benchmarks.md). `--make-scen` regenerates the spread-pair .scen files of maps that have none.
 """
 from __future__ import annotations
 
 import argparse
 import math
 import os
-import platform
-import re
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from collabots_ros.core.aco import ACOParams, AntColony  # noqa: E402
-from collabots_ros.core.movingai import Scenario, read_map, read_scen, write_scen  # noqa: E402
-from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable  # noqa: E402
-from collabots_ros.core.topomap import TopologicalMap  # noqa: E402
+from bench.common import ROOT, machine
+from collabots_ros.core.aco import ACOParams, AntColony
+from collabots_ros.core.movingai import Scenario, read_map, read_scen, write_scen
+from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
+from collabots_ros.core.topomap import TopologicalMap
 
 DATA = ROOT / "bench" / "data" / "maps"
 MAPS = [  # (name, kind); 64x64 maps carry the CPU target
@@ -169,18 +165,6 @@ def nanmed(xs) -> float:
     return float(np.median(xs)) if xs else math.nan
 
 
-def machine() -> str:
-    model = "?"
-    try:
-        for ln in Path("/proc/cpuinfo").read_text().splitlines():
-            if ln.startswith("model name"):
-                model = ln.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="4 maps, 3 pairs, 3 cases (smoke run)")
@@ -221,7 +205,7 @@ def main() -> int:
             if not (DATA / f"{name}-random-1.scen").is_file():
                 print(f"wrote {make_scen(name)}", flush=True)
     load0 = os.getloadavg()
-    print(f"machine: {machine()}; load {load0[0]:.2f}", flush=True)
+    print(f"machine: {machine()}, numpy {np.__version__}; load {load0[0]:.2f}", flush=True)
     t_start = time.perf_counter()
     info, tasks = {}, []
     for name, kind in maps:
@@ -274,8 +258,7 @@ def main() -> int:
     print(text)
     if not args.no_docs and not args.quick:
         Path(args.out).write_text(text)
-        update_benchmarks_md(text)
-        print(f"wrote {args.out} and its section of docs/benchmarks.md")
+        print(f"wrote {args.out} (tools/benchmarks_md.py puts it into docs/benchmarks.md)")
     return 0
 
 
@@ -284,7 +267,7 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
     lines = [
         "## ACO on public grid maps (bench/bench_aco_maps.py)",
         "",
-        (f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {load1[0]:.1f} at the end "
+        (f"Machine: {machine()}, numpy {np.__version__}; 1-min load {load0[0]:.1f} at the start, {load1[0]:.1f} at the end "
         f"(2 cores shared: CPU time is measured, not wall time); {args.jobs} worker(s). "
         f"{time.strftime('%Y-%m-%d', time.gmtime())}."),
         "",
@@ -349,22 +332,6 @@ def table(per_case, info, maps, cases, n_pairs, args, load0, load1, total) -> li
             f"| {nanmed([r['conv'] for r in allr]):.1f} | {nanmed([r['cost'] for r in allr]):.2f} |")
     lines += ["", f"Total bench time {total:.0f} s wall."]
     return lines
-
-
-def update_benchmarks_md(section: str) -> None:
-    """Replace (or append) this benchmark's section of docs/benchmarks.md, leaving the others alone."""
-    path = ROOT / "docs" / "benchmarks.md"
-    text = path.read_text() if path.is_file() else "# Benchmarks\n"
-    head = "## ACO on public grid maps (bench/bench_aco_maps.py)"
-    pat = re.compile(re.escape(head) + r".*?(?=\n## |\n### |\Z)", re.DOTALL)
-    body = section.strip() + "\n"
-    if pat.search(text):
-        text = pat.sub(lambda _: body, text)
-    else:  # where tools/benchmarks_md.py puts it: after the swarm-core section
-        core = re.search(r"## Swarm core \(bench/bench_core.py\).*?(?=\n## |\Z)", text, re.DOTALL)
-        cut = core.end() if core else len(text)
-        text = text[:cut].rstrip() + "\n\n" + body + ("\n" + text[cut:].lstrip("\n") if text[cut:].strip() else "")
-    path.write_text(text)
 
 
 if __name__ == "__main__":

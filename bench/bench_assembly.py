@@ -4,11 +4,11 @@ does a chain of N climb it; and (--processes) the same gap layouts over real pro
 (python -m collabots_ros.swarm) once per seed, judged as test/runtime/test_runtime_assembly.py judges a run;
 writes docs/_bench_assembly.md.
 
-Usage: python bench/bench_assembly.py [--scenario gap|gap_narrow|gap_two] [--seeds 5] [--until 150]
+Usage: python -m bench.bench_assembly [--scenario gap|gap_narrow|gap_two] [--seeds 5] [--until 150]
                                      [--counts 3 4 6 8] [--no-cliff] [--comm-range 1.5] [--layer5 both|on|off]
                                      [--jobs 1] [--append]
-       python bench/bench_assembly.py --slope [--angles 25 20] [--counts 4 6 8 10] [--jobs 1] [--append]
-       python bench/bench_assembly.py --processes [--scenario gap] [--seeds 5] [--until 150] [--counts 6]
+       python -m bench.bench_assembly --slope [--angles 25 20] [--counts 4 6 8 10] [--jobs 1] [--append]
+       python -m bench.bench_assembly --processes [--scenario gap] [--seeds 5] [--until 150] [--counts 6]
                                      [--real-time-factor 1.5] [--append]
 """
 from __future__ import annotations
@@ -19,7 +19,6 @@ import datetime
 import json
 import math
 import os
-import platform
 import re
 import signal
 import statistics
@@ -29,10 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import yaml
 
+from bench.common import ROOT, machine
+from collabots_ros.metrics.crossing import far_edge, judge, needed_across
 from collabots_ros.sim.assembly_harness import (
     AssemblyHarness,
     HarnessParams,
@@ -41,16 +40,7 @@ from collabots_ros.sim.assembly_harness import (
 from collabots_ros.sim.physics import World
 from collabots_ros.sim.scenario import Scenario
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
-
-
-def machine() -> str:
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
-    except OSError:
-        model = platform.processor() or "?"
-    return f"{os.cpu_count()} cores, {model}, Python {platform.python_version()}"
+SCENARIOS = ROOT / "config" / "scenarios"
 
 
 def climb(count: int, angle: float, hinge: bool, until: float = 45.0) -> tuple[bool, float, float, float]:
@@ -98,7 +88,7 @@ def slope_main(args: argparse.Namespace) -> None:
                      "yes" if up else "no", f"{t:.1f}" if up else "-", f"{rear:.2f}", f"{cpu:.1f}"))
     load1 = os.getloadavg()
     lines = [
-        "## Linked groups up slope.yaml's ramp (`python bench/bench_assembly.py --slope`)", "",
+        "## Linked groups up slope.yaml's ramp (`python -m bench.bench_assembly --slope`)", "",
         (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
          f" {load1[2]:.1f} at the end; {args.jobs} run(s) in parallel."),
@@ -137,46 +127,13 @@ def median_or_dash(xs: list[float]) -> str:
 # --- real processes (--processes): the launcher once per seed, judged as test/runtime/test_runtime_assembly.py
 
 
-def far_edge(scenario: dict) -> float:
-    """The x (m) a robot must be beyond to have crossed: the largest far side over the scenario's difficult
-    zones along x: a gap's centre x + width / 2 (gap.yaml 3.1, gap_two.yaml 5.0), a slope's crest, centre x +
-    length / 2 (slope_group.yaml 3.5)."""
-    zones = [z for z in (scenario.get("terrain") or {}).get("difficult_zones") or [] if z.get("axis", "x") == "x"]
-    edges = [z["center"][0] + z["width"] / 2 for z in zones if z.get("kind") == "gap"]
-    edges += [z["center"][0] + z["length"] / 2 for z in zones if z.get("kind") == "slope"]
-    if not edges:
-        raise ValueError("the scenario has no gap or slope zone along x")
-    return max(edges)
-
-
-def needed_across(count: int) -> int:
-    """Robots that must end beyond the far edge: max(3, ceil(count / 2)), at most count."""
-    return min(count, max(3, math.ceil(count / 2)))
-
-
-def judge(result: dict | None, logs: str, edge: float, count: int, stdout: str = "") -> dict:
-    """One launcher run (--until-reached 3), as the runtime tests judge it: links made (robot logs' "link
-    attach A-B: ok"), robots whose final x is beyond `edge`, and whether the run stopped because 3 robots
-    reached the target area holding no link (the launcher's stop line); crossed = a link made,
-    needed_across(count) robots across and that stop. result None (no result.json): not crossed."""
-    links = len(re.findall(r"link attach (\d+)-(\d+): ok", logs))
-    result = result or {}
-    across = sorted((rid for rid, (x, _) in (result.get("final_positions") or {}).items() if x > edge),
-                    key=lambda r: (len(str(r)), str(r)))
-    let_go = "robots reached the target area" in stdout
-    reached = result.get("sim_time") if let_go else None
-    return {"links": links, "across": across, "first_on_target": result.get("first_on_target"), "reached": reached,
-            "crossed": bool(links) and len(across) >= needed_across(count) and let_go}
-
-
 def launch(cmd: list[str], stdout_path: Path, wall_limit: float) -> tuple[int, str]:
     """Run the launcher to its end: (return code, why it ended early or ""). Past wall_limit, or on Ctrl-C
     here, it is stopped as Ctrl-C stops it (SIGINT, then waited for; killed only if it does not end within
     120 s); a KeyboardInterrupt is re-raised once it has ended."""
     with open(stdout_path, "w") as log:
-        root = Path(__file__).resolve().parents[1]
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=root, env=env)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT, env=env)
         why, interrupted = "", False
         try:
             proc.wait(timeout=wall_limit)
@@ -284,7 +241,7 @@ def processes_main(args: argparse.Namespace) -> None:
         print("interrupted: writing the rows done so far", flush=True)
     load1 = os.getloadavg()
     lines = [
-        (f"## Self-assembly on {args.scenario}.yaml over real processes (`python bench/bench_assembly.py --processes"
+        (f"## Self-assembly on {args.scenario}.yaml over real processes (`python -m bench.bench_assembly --processes"
          f" --scenario {args.scenario}`)"), "",
         (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"
@@ -338,7 +295,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1,
                     help="runs in parallel (processes); CPU time is per run; ignored with --processes (one at a time)")
     ap.add_argument("--append", action="store_true", help="append the table to --out instead of replacing it")
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_assembly.md"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_assembly.md"))
     args = ap.parse_args()
     if args.slope:
         args.counts = args.counts or [4, 6, 8, 10, 12]
@@ -370,7 +327,7 @@ def main() -> None:
     load1 = os.getloadavg()
     lines = [
         (f"## Self-assembly on {args.scenario}.yaml{'' if args.layer5 == 'both' else ', layer 5 ' + args.layer5}"
-         f" (`python bench/bench_assembly.py --scenario {args.scenario}"
+         f" (`python -m bench.bench_assembly --scenario {args.scenario}"
          f"{'' if args.layer5 == 'both' else ' --layer5 ' + args.layer5}`)"), "",
         (f"Machine: {machine()}; {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load average"
          f" (1, 5, 15 min) {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f} at the start, {load1[0]:.1f} {load1[1]:.1f}"

@@ -2,7 +2,7 @@
 publishing and verifying on receipt, for each swarm message, beside the message's CDR serialisation and
 the checks a robot runs anyway (the ratio says what the key adds). No DDS. Writes docs/_bench_auth.md.
 
-Usage: python bench/bench_auth.py [--number 5000] [--repeats 15]
+Usage: python -m bench.bench_auth [--number 5000] [--repeats 15]
 """
 from __future__ import annotations
 
@@ -10,25 +10,19 @@ import argparse
 import datetime
 import itertools
 import os
-import platform
 import statistics
-import sys
 import time
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState
 from rclpy.serialization import deserialize_message, serialize_message
 
+from bench.bench_convert import samples  # the same robot messages as the conversion benchmark
+from bench.common import ROOT, machine
 from collabots_ros.core.pheromone import Deposit
 from collabots_ros.neighbourhood import Limits
 from collabots_ros.nodes import convert
 from collabots_ros.swarm_key import Freshness, SwarmKey
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_convert import samples  # the same robot messages as the conversion benchmark
 
 KEY = SwarmKey(b"a benchmark swarm key, 32 bytes.")
 
@@ -91,8 +85,7 @@ def main() -> None:
         print(f"{name:28s} {size:6d} B  " + "  ".join(f"{k} {v:6.2f} us" for k, v in cost.items()), flush=True)
     load1 = os.getloadavg()
     lines = ["### Swarm key: CPU per message (bench/bench_auth.py)", "",
-             (f"{datetime.date.today()}, {platform.platform()}, {platform.processor() or platform.machine()}, "
-             f"{os.cpu_count()} cores, Python {platform.python_version()}; load average "
+             (f"{datetime.date.today()}, {machine()}; load average "
              f"{load0[0]:.1f} before, {load1[0]:.1f} after. CPU time (time.process_time) per call, median of "
              f"{a.repeats} x {a.number} calls, all measured in the same run. *sign*: pack the fields and HMAC-SHA256 "
              "(convert.sign); *verify*: pack, HMAC, constant-time compare and the replay rule "

@@ -1,7 +1,7 @@
 """Recorder throughput with no loss (messages/s, MB/s) against writing the same bytes with the mcap library
 alone, and replay timing accuracy (p50/p99 lateness). Writes docs/_bench_bag.md.
 
-Run: .venv/bin/python bench/bench_bag.py [--scales 1 4 8] [--duration 3]
+Run: .venv/bin/python -m bench.bench_bag [--scales 1 4 8] [--duration 3]
 """
 from __future__ import annotations
 
@@ -11,31 +11,19 @@ import os
 import re
 import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "test" / "bag"))
+from mcap.writer import CompressionType, Writer
 
-from mcap.writer import CompressionType, Writer  # noqa: E402
-
-from collabots_ros.bag.reader import BagReader  # noqa: E402
-from collabots_ros.bag.writer import BagWriter  # noqa: E402
-from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env  # noqa: E402
+from bench.common import ROOT, machine
+from collabots_ros.bag.reader import BagReader
+from collabots_ros.bag.writer import BagWriter
+from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
 
 PUBLISHER = str(ROOT / "test" / "bag" / "bag_publisher.py")
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        return next(line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name"))
-    except (OSError, StopIteration):
-        return "unknown"
 
 
 def record_run(env: dict, tmp: Path, scale: float, duration: float, robots: int) -> dict:
@@ -114,7 +102,6 @@ def main() -> int:
     ap.add_argument("--robots", type=int, default=12)
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_bag.md"))
     args = ap.parse_args()
-    machine = f"{os.cpu_count()} cores, {cpu_model()}"
     with tempfile.TemporaryDirectory() as d, DomainLease() as lease:
         tmp = Path(d)
         env = isolated_env(lease.domain_id)
@@ -134,7 +121,7 @@ def main() -> int:
     lines = [
         "## Recording and replay (bench/bench_bag.py)",
         "",
-        f"Machine: {machine}. Publisher: one process, {args.robots} robots x (pose 5 Hz + odom 20 Hz + "
+        f"Machine: {machine()}. Publisher: one process, {args.robots} robots x (pose 5 Hz + odom 20 Hz + "
         f"proximity 10 Hz) x rate factor, {args.duration:g} s, reliable; recorder: one process, zstd chunks.",
         "",
         "| rate factor | sent | recorded | lost | recorded msg/s | payload MB/s |",

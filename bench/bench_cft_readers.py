@@ -6,7 +6,7 @@ parameters) or with none. Delivered fraction = samples a reader took from a writ
 sent (median over all reader-writer pairs). Each configuration runs in a child process in its own
 isolated domain.
 
-    .venv/bin/python bench/bench_cft_readers.py [--nodes 2 4 6 8 12] [--seconds 8]
+    .venv/bin/python -m bench.bench_cft_readers [--nodes 2 4 6 8 12] [--seconds 8]
 """
 from __future__ import annotations
 
@@ -19,9 +19,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 
 def child(k: int, use_filter: bool, seconds: float) -> dict:
@@ -108,7 +105,7 @@ def main() -> int:
     for k in a.nodes:
         for f in (True, False):
             with DomainLease() as lease:
-                r = subprocess.run([sys.executable, __file__, "--child", str(k), "1" if f else "0", "--seconds",
+                r = subprocess.run([sys.executable, "-m", __spec__.name, "--child", str(k), "1" if f else "0", "--seconds",
                                     str(a.seconds)], env=isolated_env(lease.domain_id), capture_output=True,
                                    text=True, timeout=120 + a.seconds, check=False)
             out = r.stdout.strip().splitlines()

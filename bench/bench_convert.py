@@ -1,7 +1,7 @@
 """CPU cost of each message <-> core conversion the nodes run per message (collabots_ros.nodes.convert),
 no DDS: the baseline for cutting per-message CPU. Writes docs/_bench_convert.md.
 
-Usage: python bench/bench_convert.py [--number 5000] [--repeats 15]
+Usage: python -m bench.bench_convert [--number 5000] [--repeats 15]
 """
 from __future__ import annotations
 
@@ -9,18 +9,14 @@ import argparse
 import datetime
 import math
 import os
-import platform
 import statistics
-import sys
 import time
 import timeit
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
 import numpy as np
 
+from bench.common import ROOT, machine
 from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Layer
 from collabots_ros.neighbourhood import Limits
 from collabots_ros.nodes import convert
@@ -75,7 +71,7 @@ def main() -> None:
         rows.append((name, statistics.median(t), min(t)))
         print(f"{name}: median {rows[-1][1]:.2f} us CPU, min {rows[-1][2]:.2f} us", flush=True)
     load1 = os.getloadavg()[0]
-    about = (f"Machine: {os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}, "
+    about = (f"Machine: {machine()}, "
              f"{datetime.date.today()}; 1-min load {load0:.1f} before, {load1:.1f} after. CPU microseconds per "
              f"call (time.process_time), {a.repeats} repeats of {a.number} calls, no DDS.")
     lines = ["## Message conversion per message (bench/bench_convert.py)", "", about, "",

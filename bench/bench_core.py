@@ -1,28 +1,26 @@
 """Benchmark of the swarm-intelligence core: ACO controls on/off, PSO against pyswarms.
 
-Run: python bench/bench_core.py [--seeds 10] [--out docs/_bench_core.md]
+Run: python -m bench.bench_core [--seeds 10] [--out docs/_bench_core.md]
 Prints progress and medians; writes a markdown snippet (merged into docs/benchmarks.md by tools/benchmarks_md.py).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import os
-import platform
-import subprocess
-import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from collabots_ros.core.aco import ACOParams  # noqa: E402
-from collabots_ros.core.pheromone import PheromoneParams  # noqa: E402
-from collabots_ros.core.pso import BENCHMARKS, PSOParams, pso_minimize  # noqa: E402
-from collabots_ros.core.trials import STAGNANT, reroute_trial  # noqa: E402
+from bench.common import ROOT, machine
+from collabots_ros.core.aco import ACOParams
+from collabots_ros.core.pheromone import PheromoneParams
+from collabots_ros.core.pso import BENCHMARKS, PSOParams, pso_minimize
+from collabots_ros.core.trials import STAGNANT, reroute_trial
 
 def converged_at(lengths: list[float], best: float, tol: float = 0.05) -> float:
     """First iteration from which the greedy trail stays within tol of the shortest path (nan: never)."""
@@ -84,6 +82,12 @@ def bench_aco(seeds: int, iterations: int) -> list[str]:
 
 
 def bench_pso(seeds: int, dim: int, n: int, iters: int) -> list[str]:
+    """pyswarms logs to report.log in the working directory (on import and per optimiser): run it in a temporary one."""
+    with tempfile.TemporaryDirectory() as tmp, contextlib.chdir(tmp):
+        return pso_rows(seeds, dim, n, iters)
+
+
+def pso_rows(seeds: int, dim: int, n: int, iters: int) -> list[str]:
     import pyswarms  # test/bench dependency only
 
     logging.getLogger("pyswarms").setLevel(logging.ERROR)
@@ -117,30 +121,21 @@ def bench_pso(seeds: int, dim: int, n: int, iters: int) -> list[str]:
     return rows
 
 
-def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next((ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")), "?")
-    except OSError:
-        model = "?"
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--iterations", type=int, default=50)
     ap.add_argument("--pso-seeds", type=int, default=7)
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_bench_core.md"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_core.md"))
     args = ap.parse_args()
     load0 = os.getloadavg()
-    print(f"machine: {machine()}; load {load0[0]:.2f}", flush=True)
+    print(f"machine: {machine()}, numpy {np.__version__}; load {load0[0]:.2f}", flush=True)
     t0 = time.perf_counter()
     aco = bench_aco(args.seeds, args.iterations)
     pso = bench_pso(args.pso_seeds, 30, 30, 300)
     text = "\n".join(
         ["## Swarm core (bench/bench_core.py)", "",
-         f"Machine: {machine()}; 1-min load {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end.", ""]
+         f"Machine: {machine()}, numpy {np.__version__}; 1-min load {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end.", ""]
         + aco + [""] + pso
         + ["", f"Total bench time {time.perf_counter() - t0:.0f} s.", ""]
     )

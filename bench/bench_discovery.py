@@ -7,22 +7,20 @@ Per run: processes started 0.1 s apart; each reports when it sees all N publishe
 (endpoint discovery done) and all N nodes in the graph (participant discovery), or, at the timeout, how
 many it saw. Prints a table and writes docs/_bench_discovery.md.
 
-    .venv/bin/python bench/bench_discovery.py [--counts 10 20 40] [--timeout 60]
+    .venv/bin/python -m bench.bench_discovery [--counts 10 20 40] [--timeout 60]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from bench.common import ROOT, machine
 from collabots_ros.processes import (
     DomainLease,
     ProcessGroup,
@@ -79,7 +77,7 @@ def one_run(n: int, mode: str, timeout: float, tmp: Path) -> dict:
             t0 = time.time()
             kids = []
             for i in range(n):
-                kids.append(group.start(f"p{i}", [sys.executable, __file__, "--child", str(i), str(n), repr(t0),
+                kids.append(group.start(f"p{i}", [sys.executable, "-m", __spec__.name, "--child", str(i), str(n), repr(t0),
                                                   str(timeout)], env=env))
                 time.sleep(0.1)
             last_start = time.time() - t0
@@ -135,7 +133,7 @@ def main() -> None:
             ratios.append(f"N={n}: {d['median_own_s'] / s['median_own_s']:.2f}x")
     md = f"""### Discovery: SIMPLE against a discovery server (bench/bench_discovery.py)
 
-Machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, Python {platform.python_version()}.
+Machine: {machine()}.
 N processes, one rclpy node each (a shared topic published and subscribed by all, plus {PER_NODE_TOPICS}
 topics of its own), started 0.1 s apart, all over UDP on 127.0.0.1 (config/fastdds/localhost_udp.xml).
 `simple`: Fast DDS's SIMPLE discovery (unicast to 127.0.0.1, 100 participants probed). `server`: one

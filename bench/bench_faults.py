@@ -13,11 +13,11 @@ With no options it runs the real-process rows: default and perimeter8, 10/25/40 
 a few hours at real time). A later run of the same scenario, fraction and seed supersedes the recorded one;
 each run records the commit it measured (the table's *code*).
 
-    .venv/bin/python bench/bench_faults.py                  # real processes: default + perimeter8, 10/25/40 %, 5 seeds
-    .venv/bin/python bench/bench_faults.py --scenario default --fractions 0.25 --seeds 1 2 3 4 5
-    .venv/bin/python bench/bench_faults.py --kinematic 12 --bodies-stay --seeds 1 2 3 4 5 6 7 8 9 10 --duration 200
-    .venv/bin/python bench/bench_faults.py --harness --scenario test/data/perimeter8.yaml --seeds 1 2 3 4 5 6 7 8 9 10
-    .venv/bin/python bench/bench_faults.py --render   # the table from the recorded runs only
+    .venv/bin/python -m bench.bench_faults                  # real processes: default + perimeter8, 10/25/40 %, 5 seeds
+    .venv/bin/python -m bench.bench_faults --scenario default --fractions 0.25 --seeds 1 2 3 4 5
+    .venv/bin/python -m bench.bench_faults --kinematic 12 --bodies-stay --seeds 1 2 3 4 5 6 7 8 9 10 --duration 200
+    .venv/bin/python -m bench.bench_faults --harness --scenario test/data/perimeter8.yaml --seeds 1 2 3 4 5 6 7 8 9 10
+    .venv/bin/python -m bench.bench_faults --render   # the table from the recorded runs only
 """
 from __future__ import annotations
 
@@ -34,9 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
+from bench.common import ROOT, commit
 from collabots_ros.sim.scenario import load_scenario
 
 RUNS = ROOT / "bench" / "data" / "faults_runs.jsonl"
@@ -208,20 +206,6 @@ def latest(runs: list[dict]) -> list[dict]:
     return list(keep.values())
 
 
-def commit() -> str:
-    """The code a run measured: the short commit, '+' when the work tree had changes."""
-    try:
-        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-        # the code only: the runs file and the table change while a sweep runs
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
-                                "collabots_ros", "config", "bench/bench_faults.py"],
-                               capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "?"
-    return head + ("+" if dirty else "")
-
-
 def render(runs: list[dict]) -> str:
     runs = latest(runs)
     groups: dict[tuple, list[dict]] = {}
@@ -286,7 +270,7 @@ def main() -> int:
     runs_file = Path(a.runs)
     if a.fresh and runs_file.exists():
         runs_file.unlink()
-    code = commit()
+    code = commit(code=("collabots_ros", "config", "msg_defs", "bench/bench_faults.py"))
     if not a.render:
         scenarios = ["kinematic"] if a.kinematic else a.scenario
         runs_file.parent.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,7 @@ Each run's result.json (but its wall-clock fields and paths), series.csv and the
 between a robot's final positions. Cost: the achieved real-time factor of lockstep and free-running at
 real_time_factor 0, and the world's wall ms per period waiting for the robots' answers and stepping.
 
-    .venv/bin/python bench/bench_lockstep.py [--duration 30] [--seed 3] [--write docs/_bench_lockstep.md]
+    .venv/bin/python -m bench.bench_lockstep [--duration 30] [--seed 3] [--write docs/_bench_lockstep.md]
 Run it with nothing else on the machine; it prints the load average before and after.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, emit, load_average, machine, wait_for_idle
+from bench.common import ROOT, commit, emit, load_average, machine, wait_for_idle
 from mcap.reader import make_reader
 
 WALL = {"wall_time", "series_csv", "plot_png", "arena_png", "pheromone_png", "bag"}
@@ -104,7 +104,7 @@ def main() -> int:
     load1 = load_average()
     lines = [f"Machine: {machine()}; commit {commit()}; load average {load0:.2f} before, {load1:.2f} after "
              f"(the busy-loop run included). Default scenario, 12 robots, seed {a.seed}, {a.duration:g} sim s. "
-             f"`.venv/bin/python bench/bench_lockstep.py --duration {a.duration:g} --seed {a.seed}`", "",
+             f"`.venv/bin/python -m bench.bench_lockstep --duration {a.duration:g} --seed {a.seed}`", "",
              "| run | against the first run of its mode | formed at (sim s) | final Δ | wall s | world rtf (median) | "
              "wall ms per period waiting for answers | wall ms per period stepping and publishing |",
              "|---|---|---|---|---|---|---|---|"]

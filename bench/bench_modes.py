@@ -5,7 +5,7 @@ For each seed, the 8-robot perimeter scenario (test/data/perimeter8.yaml) until 
 --free-rtf (1.5x real time, as the free-running runtime tests ran). Prints and writes (--write) a table:
 per mode, runs formed, the median and range of the formation time, and per seed both times.
 
-    .venv/bin/python bench/bench_modes.py --seeds 20 [--write docs/_bench_modes.md]
+    .venv/bin/python -m bench.bench_modes --seeds 20 [--write docs/_bench_modes.md]
 Free-running runs depend on the load: run it with nothing else on the machine (the load is recorded).
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import ROOT, commit, emit, load_average, machine, wait_for_idle
+from bench.common import ROOT, commit, emit, load_average, machine, wait_for_idle
 
 SCENARIO = ROOT / "test" / "data" / "perimeter8.yaml"
 
@@ -57,7 +57,7 @@ def main() -> int:
     lines = [f"Machine: {machine()}; commit {commit()}; load average {min(loads):.2f}-{max(loads):.2f} over the sweep. "
              f"test/data/perimeter8.yaml (8 robot processes), seeds 1-{a.seeds}, until formed or {a.duration:g} sim s; "
              f"lockstep as fast as the machine allows, free-running at {a.free_rtf:g}x. "
-             f"`.venv/bin/python bench/bench_modes.py --seeds {a.seeds}`", "",
+             f"`.venv/bin/python -m bench.bench_modes --seeds {a.seeds}`", "",
              "| mode | formed | median wall s per run |", "|---|---|---|",
              f"| lockstep | {summary([r[1] for r in rows])} | {statistics.median(r[3] for r in rows):.0f} |",
              f"| free-running | {summary([r[2] for r in rows])} | {statistics.median(r[4] for r in rows):.0f} |", "",

@@ -16,8 +16,8 @@ Cases are NxK@RTF: N robots, K nodes per process (1: one process per robot), the
   and screening across processes, packed nodes and the shared screen;
 - moving: the default robot (max_speed 0.2 m/s) and world (odom_noise 0.01 m), the wider band.
 
-    .venv/bin/python bench/bench_neighbours.py                          # 40x1@0.8 and 200x20@0.2, both motions
-    .venv/bin/python bench/bench_neighbours.py --cases 20x1@1 --motions still --duration 10
+    .venv/bin/python -m bench.bench_neighbours                          # 40x1@0.8 and 200x20@0.2, both motions
+    .venv/bin/python -m bench.bench_neighbours --cases 20x1@1 --motions still --duration 10
 Writes docs/_bench_neighbours.md; exits 1 when a case is not exact.
 """
 from __future__ import annotations
@@ -36,17 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_swarm
+from bench import bench_swarm
+from bench.common import ROOT, machine
+from collabots_ros.metrics.heard import SUMMARY, judge, pair_bounds, tolerance
 
-ROOT = Path(__file__).resolve().parent.parent
 SLOW = 0.005  # m/s: every speed limit of the still robots
 MOTIONS = {"still": ([f"{p}:={SLOW}" for p in ("max_speed", "wander_speed", "congregate_speed", "pso_v_max")],
                      {"odom_noise": 0.0}),
            "moving": ([], {})}
 NOT_RECORDED = ["/clock", "/swarm/*", "/robot_*/odom", "/robot_*/cmd_vel", "/robot_*/proximity",
                 "/robot_*/light", "/robot_*/ground", "/robot_*/cliff", "/world/markers*"]
-SUMMARY = re.compile(r"robot (\d+): delivered (\d+),.*? heard \[([\d, ]*)\]")
 
 
 def parse_case(text: str) -> tuple[int, int, float]:
@@ -54,36 +53,6 @@ def parse_case(text: str) -> tuple[int, int, float]:
     if not m or int(m.group(1)) < 2 or int(m.group(2)) < 1:
         raise argparse.ArgumentTypeError(f"a case is NxK@RTF with N >= 2, K >= 1, e.g. 40x1@0.8 (got {text!r})")
     return int(m.group(1)), int(m.group(2)), float(m.group(3))
-
-
-def tolerance(max_speed: float, odom_noise: float, truth_rate: float, lag: float) -> float:
-    """m either side of comm_range that a pair's judged distance can differ from its sampled one."""
-    return 5.0 * math.sqrt(2.0) * odom_noise + 2.0 * max_speed * (0.5 / truth_rate + lag)
-
-
-def pair_bounds(samples: list[tuple[list[int], np.ndarray]], comm_range: float, tol: float
-                ) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
-    """From ground-truth samples (ids, (n, 2) positions): per robot, the must and the may senders."""
-    must: dict[int, set[int]] = {}
-    may: dict[int, set[int]] = {}
-    for ids, xy in samples:
-        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-        np.fill_diagonal(d, np.inf)
-        for bound, sets in ((comm_range - tol, must), (comm_range + tol, may)):
-            for a, b in zip(*np.nonzero(d <= bound)):
-                sets.setdefault(ids[a], set()).add(ids[b])
-    return must, may
-
-
-def judge(heard: dict[int, set[int]], must: dict[int, set[int]], may: dict[int, set[int]]) -> dict:
-    missed = {r: sorted(must.get(r, set()) - h) for r, h in heard.items()}
-    extra = {r: sorted(h - may.get(r, set())) for r, h in heard.items()}
-    return {"robots": len(heard),
-            "must_pairs": sum(len(s) for s in must.values()),
-            "heard_pairs": sum(len(h) for h in heard.values()),
-            "band_pairs": sum(len(may.get(r, set()) - must.get(r, set())) for r in heard),
-            "missed": {r: v for r, v in missed.items() if v},
-            "extra": {r: v for r, v in extra.items() if v}}
 
 
 def read_bag(path: Path) -> list[tuple[list[int], np.ndarray]]:
@@ -140,7 +109,7 @@ def run(n: int, k: int, rtf: float, motion: str, a, tmp: Path) -> dict:
 def write(rows: list[dict], a, load0: tuple[float, float, float]) -> str:
     load1 = os.getloadavg()
     lines = ["## Neighbour-limited delivery at scale: heard sets against the ground truth (bench/bench_neighbours.py)", "",
-             (f"Machine: {bench_swarm.machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} "
+             (f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/{load0[2]:.1f} "
               f"at the start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end. World + N robot nodes (K per process), "
               f"{a.duration:g} sim s, comm_range {a.comm_range:g} m, bench_swarm's constant-density arena, ground truth at "
               f"{a.truth_rate:g} Hz. still: every speed limit {SLOW} m/s, odom_noise 0; moving: the defaults (max_speed "

@@ -1,13 +1,13 @@
 """A network fault between hosts: one robot host's link goes down for some seconds mid-run, then comes back.
 
-Three network namespaces on a bridge (test/netns.py; needs root and iproute2) stand for three machines:
+Three network namespaces on a bridge (collabots_ros/netns.py; needs root and iproute2) stand for three machines:
 the world host (`swarm --world-only`, with the discovery server), robots 0-3 on host a, robots 4-7 on
 host b (`swarm --robots-only`). perimeter8, no stop at formation. At --cut-at sim s host b's link is set
 down for --cut-for wall s, then up. From the world's log (wall stamp, sim time, robots commanding) and
 the world host's series (ordering factor) it reports: robots active before, during and after the cut,
 how long until all 8 command again, and the ordering factor around the cut. Writes docs/_bench_netfault.md.
 
-    sudo .venv/bin/python bench/bench_netfault.py [--cut-at 30 70] [--cut-for 8] [--duration 100]
+    sudo .venv/bin/python -m bench.bench_netfault [--cut-at 30 70] [--cut-for 8] [--duration 100]
 
 One run per --cut-at: by default one cut while the robots still gather and one after the perimeter formed.
 """
@@ -16,18 +16,14 @@ from __future__ import annotations
 import argparse
 import csv
 import os
-import platform
 import re
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "test"))
-from netns import TestNet
-
+from bench.common import ROOT, machine
+from collabots_ros.netns import TestNet
 from collabots_ros.processes import DomainLease, ProcessGroup
 
 SCENARIO = ROOT / "test" / "data" / "perimeter8.yaml"
@@ -59,7 +55,7 @@ def main() -> None:
     a = ap.parse_args()
     parts = [f"""### A robot host cut off and back (bench/bench_netfault.py)
 
-Machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, Python {platform.python_version()}.
+Machine: {machine()}.
 Three network namespaces on a bridge: the world host (`swarm --world-only`, discovery server), robots 0-3
 on host a, robots 4-7 on host b (`swarm --robots-only`), perimeter8 at real time factor 1.0 asked,
 {a.duration:g} sim s per run. Host b's link (`ip link set eth0 down` in its namespace) down for

@@ -6,21 +6,18 @@ sim s within comm_range, and the UDP datagrams the kernel dropped for full recei
 docs/_bench_packed.md and docs/img/packed.png.
 
     git worktree add /tmp/before <commit> && (cd /tmp/before && make setup)
-    .venv/bin/python bench/bench_packed.py --before /tmp/before --specs 20x1 20x5 20x20 40x4 40x20 200x20
+    .venv/bin/python -m bench.bench_packed --before /tmp/before --specs 20x1 20x5 20x20 40x4 40x20 200x20
 """
 from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_swarm  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
+from bench.common import ROOT, commit, machine
+from bench import bench_swarm
 
 
 def spec(text: str) -> tuple[int, int]:
@@ -31,12 +28,6 @@ def spec(text: str) -> tuple[int, int]:
     if n < 1 or k < 1:
         raise argparse.ArgumentTypeError(f"N and K must be >= 1: {text!r}")
     return n, k
-
-
-def commit(tree: Path) -> str:
-    r = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                       check=False)
-    return r.stdout.strip() or "?"
 
 
 def figure(rows: list[dict], path: Path) -> None:
@@ -67,7 +58,7 @@ def figure(rows: list[dict], path: Path) -> None:
 def write(rows: list[dict], a, trees: dict[str, str], load0: tuple[float, float, float]) -> None:
     load1 = os.getloadavg()
     lines = ["## Packed robot processes at real time (bench/bench_packed.py)", "",
-             (f"Machine: {bench_swarm.machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/"
+             (f"Machine: {machine()}. Load average (1, 5, 15 min) {load0[0]:.1f}/{load0[1]:.1f}/"
               f"{load0[2]:.1f} at the start, {load1[0]:.1f}/{load1[1]:.1f}/{load1[2]:.1f} at the end; each row gives "
               f"the 1-min load when it ended (the run's own processes). World at real_time_factor "
               f"{a.real_time_factor:g}, {a.duration:g} sim s per run, bench_swarm's scenario (constant density), the "

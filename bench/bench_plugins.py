@@ -5,7 +5,7 @@ process, lockstep, its scenario and duration) for seeds 1..N; prints the metric 
 documented threshold, and with --write a markdown table. Lockstep makes each run the same on any machine and
 at any load, so this is an outcome table, not a speed figure (wall seconds are given for information).
 
-    python bench/bench_plugins.py [--seeds 3] [--write docs/_bench_plugins.md]
+    python -m bench.bench_plugins [--seeds 3] [--write docs/_bench_plugins.md]
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import commit, emit, load_average, machine
+from bench.common import commit, emit, load_average, machine
 
 # name, scenario, sim s: as the runtime test
 EXAMPLES = [("dispersion", "open", 30), ("aggregation", "scatter", 40), ("flocking", "open", 30),

@@ -5,8 +5,8 @@ Per run: when the perimeter formed (ordering factor >= 0.8), the final ordering 
 know a target at the end, own calls, relays sent and relays suppressed. Writes bench/data/relay_runs.jsonl
 and docs/_bench_relay.md.
 
-    .venv/bin/python bench/bench_relay.py                                    # default, perimeter8, bench40
-    .venv/bin/python bench/bench_relay.py --scenarios bench40 --seeds 1 2 --duration 150
+    .venv/bin/python -m bench.bench_relay                                    # default, perimeter8, bench40
+    .venv/bin/python -m bench.bench_relay --scenarios bench40 --seeds 1 2 --duration 150
 """
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_swarm  # noqa: E402
+from bench.common import ROOT, machine
+from bench import bench_swarm
 
 from collabots_ros.behaviour.chirp import TargetEstimate
 from collabots_ros.behaviour.layers import ring_radius
@@ -33,7 +33,6 @@ from collabots_ros.metrics.formation import ordering_factor
 from collabots_ros.sim.assembly_harness import AssemblyHarness, HarnessParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "bench" / "data" / "relay_runs.jsonl"
 DOC = ROOT / "docs" / "_bench_relay.md"
 
@@ -76,7 +75,7 @@ def run(sc, label: str, seed: int, suppress: int, duration: float) -> dict:
 
 def write(rows: list[dict], doc: Path, load: tuple[float, float, float]) -> str:
     lines = ["## Chirp relay suppression (bench/bench_relay.py)", "",
-             (f"Machine: {bench_swarm.machine()}; load {load[0]:.1f} at the start (the harness is one process and "
+             (f"Machine: {machine()}; load {load[0]:.1f} at the start (the harness is one process and "
               "deterministic: the figures below do not depend on the load). Pybullet harness with the robots' own "
               "controllers, no ROS; each seed runs with relay_suppress 0 (the default: every robot relays every call "
               "at once) and with relay_suppress 3, back-off 0.3 s. formed = first sim s with ordering factor "

@@ -13,8 +13,8 @@ RSS growth is taken from the first sample after --warmup sim s (imports, discove
 allocations done) to the last sample before the run ends. Writes docs/_bench_soak.md and
 docs/img/soak_rss.png.
 
-    .venv/bin/python bench/bench_soak.py                      # 20 robots, 600 sim s, real time asked
-    .venv/bin/python bench/bench_soak.py --robots 40 --duration 600
+    .venv/bin/python -m bench.bench_soak                      # 20 robots, 600 sim s, real time asked
+    .venv/bin/python -m bench.bench_soak --robots 40 --duration 600
 """
 from __future__ import annotations
 
@@ -30,14 +30,8 @@ import threading
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-sys.path.insert(0, str(ROOT / "bench"))
-
-from bench_swarm import machine  # noqa: E402
-
-from collabots_ros.processes import DomainLease, apply_dds_env, isolated_env  # noqa: E402
+from bench.common import ROOT, machine
+from collabots_ros.processes import DomainLease, apply_dds_env, isolated_env
 
 STATUS = re.compile(r"\[world\]: sim\s+([\d.]+) s\s+real-time factor\s+([\d.]+)\s+robots active (\d+)/(\d+)")
 

@@ -11,9 +11,9 @@ the nodes it holds), world CPU per robot per sim second, and per robot per sim s
 delivered within comm_range (median). Constant density: the arena grows with N. Writes a table to
 docs/_bench_swarm.md and the figure docs/swarm_scaling.png.
 
-    .venv/bin/python bench/bench_swarm.py                        # N = 10 20 40 80 processes, 40 and 200 nodes packed
-    .venv/bin/python bench/bench_swarm.py --robots 10 20 --packed 40 --duration 10 --configs after
-    .venv/bin/python bench/bench_swarm.py --resume --duration 10   # run only what bench/data/swarm_runs.json lacks
+    .venv/bin/python -m bench.bench_swarm                        # N = 10 20 40 80 processes, 40 and 200 nodes packed
+    .venv/bin/python -m bench.bench_swarm --robots 10 20 --packed 40 --duration 10 --configs after
+    .venv/bin/python -m bench.bench_swarm --resume --duration 10   # run only what bench/data/swarm_runs.json lacks
 A run still going after --wall-limit wall s (900) is stopped as Ctrl-C stops it and its row says so.
 """
 from __future__ import annotations
@@ -22,7 +22,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import re
 import signal
 import statistics
@@ -33,7 +32,8 @@ import threading
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from bench.common import ROOT, machine
+
 TICK = os.sysconf("SC_CLK_TCK")
 # the configurations compared: robot parameters and world parameter overrides
 CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
@@ -160,16 +160,6 @@ def run(n: int, k: int, config: str, duration: float, rtf: float, tmp: Path, wal
             "delivered": statistics.median(delivered) if delivered else math.nan,
             "reports": len(delivered), "rc": proc.returncode, "load": os.getloadavg()[0], "udp_drops": drops,
             "limited": limited}
-
-
-def machine() -> str:
-    model = ""
-    try:
-        model = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                     if ln.startswith("model name"))
-    except StopIteration:
-        pass
-    return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
 def figure(rows: list[dict], path: Path) -> None:

@@ -8,22 +8,20 @@ reach neighbours) once per transport, alternating, and measures over a window:
   at 20 Hz, stamped with the wall clock, and another receives it while the swarm runs (p50, p99).
 Prints a table and writes docs/_bench_transport.md.
 
-    .venv/bin/python bench/bench_transport.py [--rounds 2] [--window 20]
+    .venv/bin/python -m bench.bench_transport [--rounds 2] [--window 20]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from bench.common import ROOT, machine
 from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
 
 SCENARIO = ROOT / "test" / "data" / "perimeter8.yaml"
@@ -96,12 +94,12 @@ def one_run(transport: str, window: float, tmp: Path) -> dict:
             robots = [group.start(f"robot_{i}", [sys.executable, "-m", "collabots_ros.nodes.robot",
                                                  "--ros-args", "-p", f"robot_id:={i}", "-r", f"__ns:=/robot_{i}"],
                                   env=env) for i in range(N)]
-            clock = group.start("clock", [sys.executable, __file__, "--clock", str(window + 90)], env=env)
+            clock = group.start("clock", [sys.executable, "-m", __spec__.name, "--clock", str(window + 90)], env=env)
             lat_file = tmp / f"lat_{transport}_{time.monotonic_ns()}.json"
             # wait until the world's clock runs (every robot up), then measure a window
             t_sim0 = _wait_clock(clock, 90.0)
-            group.start("ping", [sys.executable, __file__, "--probe", "ping", str(window + 3)], env=env)
-            group.start("listen", [sys.executable, __file__, "--probe", "listen", str(window + 2), str(lat_file)],
+            group.start("ping", [sys.executable, "-m", __spec__.name, "--probe", "ping", str(window + 3)], env=env)
+            group.start("listen", [sys.executable, "-m", __spec__.name, "--probe", "listen", str(window + 2), str(lat_file)],
                         env=env)
             time.sleep(1.5)  # the probes discover each other
             cpu0 = [group_cpu(r.pid) for r in robots]
@@ -196,7 +194,7 @@ def main() -> None:
               f"p99 {u['p99'] / m['p99']:.2f}x.")
     md = f"""### Transports: UDP only against shared memory (bench/bench_transport.py)
 
-Machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, Python {platform.python_version()}.
+Machine: {machine()}.
 World + {N} robot processes (perimeter8, one cluster, real time factor 1.0 asked), {a.rounds} rounds per
 transport, alternating, {a.window:g} wall s measured each. `udp_only`: what every child gets now
 (SYSTEM_DEFAULT range + config/fastdds/localhost_udp.xml). `shm_udp`: the LOCALHOST range, where

@@ -7,8 +7,8 @@ workload on both. Prints and writes to docs/_bench_world.md: physics steps per s
 factor (sim s per wall s) and the world's CPU seconds per robot per sim second, medians of the repeats,
 and where one sim second's CPU goes at the largest N (pybullet calls against the rest).
 
-    python bench/bench_world.py [--quick] [--baseline REV]
-    python bench/bench_world.py --crossings    # which gaps / slopes one robot or a chain crosses
+    python -m bench.bench_world [--quick] [--baseline REV]
+    python -m bench.bench_world --crossings    # which gaps / slopes one robot or a chain crosses
 """
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench.common import ROOT, machine
+
 BASELINE = "c55d288"  # the World before one state read per step and the held drive forces
 # (robots, arena side m, start disc radius m, sim seconds, repeats): about 1 robot per m^2 of start disc
 CASES = [(10, 8.0, 1.0, 10.0, 3), (100, 12.0, 3.5, 5.0, 3), (500, 24.0, 7.0, 2.0, 3), (1000, 34.0, 10.0, 1.0, 3)]
@@ -106,8 +106,8 @@ def _time_calls(calls: dict[str, float]) -> None:
 
 
 def worker(args: argparse.Namespace) -> None:
-    """Run in a child process: one measurement on the tree given, one JSON line on stdout."""
-    sys.path.insert(0, args.tree)
+    """Run in a child process: one measurement on the tree given (the child's working directory, so first on
+    its path), one JSON line on stdout."""
     import collabots_ros
     assert Path(collabots_ros.__file__).resolve().is_relative_to(Path(args.tree).resolve()), collabots_ros.__file__
     n, side, start_r = args.robots, args.side, args.start_r
@@ -120,10 +120,11 @@ def worker(args: argparse.Namespace) -> None:
 
 def measure(tree: Path, case: tuple, batched: bool = False, drive_every: int = 0, profile: bool = False) -> dict:
     n, side, start_r, secs, _ = case
-    cmd = [sys.executable, __file__, "--worker", "--tree", str(tree), "--robots", str(n), "--side", str(side),
+    cmd = [sys.executable, "-m", "bench.bench_world", "--worker", "--tree", str(tree), "--robots", str(n), "--side", str(side),
            "--start-r", str(start_r), "--seconds", str(secs), "--drive-every", str(drive_every)]
     cmd += ["--batched"] * batched + ["--profile"] * profile
-    out = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    out = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=tree, env=env)
     if out.returncode != 0:
         sys.exit(f"bench_world: the measurement failed ({' '.join(cmd[2:])}):\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -172,7 +173,6 @@ def crossing(kind: str, size: float, chain: int, params, seconds: float = 12.0) 
 
 
 def crossings() -> None:
-    sys.path.insert(0, str(ROOT))
     from collabots_ros.sim.physics import WorldParams
     for name, params in (("dt=1/120 drive_every=2", WorldParams()), ("dt=1/120 drive_every=1", WorldParams(drive_every=1)),
                          ("dt=1/240 drive_every=1", WorldParams(time_step=1 / 240, drive_every=1))):
@@ -185,15 +185,6 @@ def crossings() -> None:
         print(f"{name} slope one robot: " + "  ".join(row), flush=True)
         row = [f"{a:g}deg:{'yes' if crossing('slope', a, 3, params) else 'no'}" for a in (14, 18, 25)]
         print(f"{name} slope chain of 3: " + "  ".join(row), flush=True)
-
-
-def machine() -> str:
-    try:
-        cpu = subprocess.run(["lscpu"], check=False, capture_output=True, text=True).stdout
-        model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
-    except OSError:
-        model = platform.processor() or "?"
-    return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
 def main() -> None:

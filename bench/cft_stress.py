@@ -15,22 +15,21 @@ as in the fault-injection test. Variants, run side by side in one invocation:
   no-filter       plain subscriptions; range checked in the callback
 
 Prints, per variant, process-starts, unexpected deaths (with exit codes) and messages received.
-Usage: python bench/cft_stress.py [--procs 6] [--seconds 60] [--variants writer-filter,reader-filter]
+Usage: python -m bench.cft_stress [--procs 6] [--seconds 60] [--variants writer-filter,reader-filter]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import os
 import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import ROOT, commit, machine
+
 
 VARIANTS = ("writer-filter", "reader-filter", "recreate", "no-filter")
 
@@ -109,7 +108,7 @@ def run_variant(variant: str, args, domain: int, workdir: Path) -> dict:
             nonlocal starts
             starts += 1
             rep = workdir / f"{variant}_{starts}.json"
-            c = group.start(f"p{starts}", [sys.executable, __file__, "--child", "--index", str(i),
+            c = group.start(f"p{starts}", [sys.executable, "-m", __spec__.name, "--child", "--index", str(i),
                                            "--variant", variant, "--report", str(rep),
                                            "--pub-hz", str(args.pub_hz), "--update-hz", str(args.update_hz)],
                             env=env)
@@ -165,10 +164,11 @@ def main() -> int:
     if bad:
         print(f"cft_stress: unknown variant {bad[0]!r} (choose from {', '.join(VARIANTS)})", file=sys.stderr)
         return 2
-    from collabots_ros.processes import DomainLease
+    from collabots_ros.processes import DomainLease, isolated_env
 
     results = []
     with DomainLease() as lease, tempfile.TemporaryDirectory() as tmp:
+        profile = Path(isolated_env(lease.domain_id)["FASTDDS_DEFAULT_PROFILES_FILE"]).name  # what the children use
         for v in variants:
             results.append(run_variant(v, args, lease.domain_id, Path(tmp)))
     lines = [f"{args.procs} processes, {args.seconds:.0f} s per variant, publish {args.pub_hz:g} Hz, "
@@ -181,10 +181,11 @@ def main() -> int:
                      f"{' '.join(map(str, r['codes'])) or '-'} | {r['rx']} |")
     print("\n".join(lines))
     if args.write:
-        import platform
         head = [f"## Content-filter re-subscription under churn ({Path(__file__).relative_to(ROOT)})", "",
-                f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, "
-                f"{time.strftime('%Y-%m-%d')}; Fast DDS with localhost-only discovery (shared memory + UDP loopback), one isolated domain.", ""]
+                f"Machine: {machine()}; commit {commit()}; {time.strftime('%Y-%m-%d')}; Fast DDS with the children's "
+                f"environment of collabots_ros.processes.isolated_env (config/fastdds/{profile}"
+                f"{': UDPv4 only, no shared memory' if profile.endswith('_udp.xml') else ''}), one isolated domain. "
+                f"`python -m bench.cft_stress {' '.join(sys.argv[1:])}`", ""]
         tail = ["", "- writer-filter / reader-filter call `set_content_filter` on a live subscription, as robot "
                 "nodes did before: processes abort (\"pure virtual method called\", -6) or segfault (-11).",
                 "- recreate is what robot nodes do now (`collabots_ros/nodes/filtered.py`); its message count "

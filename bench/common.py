@@ -1,6 +1,6 @@
 """What every benchmark says about where and on what its figures were taken: the machine, the code, the load.
 
-    from common import machine, commit, load_average   (bench/ scripts run from the repository root)
+    from bench.common import machine, commit, load_average   (bench/ scripts run from the repository root)
 """
 from __future__ import annotations
 
@@ -23,14 +23,14 @@ def machine() -> str:
     return f"{os.cpu_count()} cores, {model}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
-def commit() -> str:
-    """The code a run measured: the short commit, '+' when collabots_ros/ or config/ had changes."""
+def commit(tree: Path = ROOT, code: tuple[str, ...] = ("collabots_ros", "config", "msg_defs")) -> str:
+    """The code a run measured: the short commit of `tree`, '+' when its `code` paths had changes (the code
+    only: a runs file or a table may change while a sweep runs)."""
     try:
-        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+        head = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
-                                "collabots_ros", "config", "msg_defs"], capture_output=True, text=True,
-                               check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no", "--", *code],
+                               capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return head + ("+" if dirty else "")

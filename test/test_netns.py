@@ -1,5 +1,5 @@
 """The test hosts' guard: where namespaces cannot be made, the hosts test is skipped with the reason."""
-import netns
+from collabots_ros import netns
 import pytest
 
 

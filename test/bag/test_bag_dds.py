@@ -123,7 +123,7 @@ def test_hard_kill_leaves_complete_chunks_readable(tmp_path, ros_env, procs):
 
 def test_record_replay_record_again_same_bytes_in_order(tmp_path, ros_env, procs):
     """Recorded, replayed and recorded again: the same messages, byte for byte, in the same order (how well
-    replay keeps their timing: bench/bench_test_timings.py replay and bench/bench_bag.py)."""
+    replay keeps their timing: test/timings.py replay and bench/bench_bag.py)."""
     first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
     rec = procs.start("record1", record_cmd(first), env=ros_env)
     pub = procs.start("publisher", [sys.executable, PUBLISHER, "--robots", "2", "--duration", "2",
@@ -178,7 +178,7 @@ def test_replay_errors_are_one_line_and_ctrl_c_stops(tmp_path, ros_env, procs):
     third_party_bag(loop, count=10)
     child = procs.start("looping", replay_cmd(loop, "--loop"), env=ros_env)
     wait_for(lambda: "bag time" in child.log_tail(5), 20, "replay progress")
-    assert interrupt(child) == 0  # within interrupt()'s hang guard; how fast: bench/bench_test_timings.py replay
+    assert interrupt(child) == 0  # within interrupt()'s hang guard; how fast: test/timings.py replay
     assert "(stopped)" in child.log_tail(2)
 
 

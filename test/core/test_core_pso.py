@@ -83,7 +83,8 @@ def test_robots_as_particles_climb_to_the_light_source():
     assert np.min(d) < 0.2
 
 
-def test_batch_pso_matches_pyswarms_at_equal_budget():
+def test_batch_pso_matches_pyswarms_at_equal_budget(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # pyswarms logs to report.log in the working directory, from its import on
     pyswarms = pytest.importorskip("pyswarms")
     logging.getLogger("pyswarms").setLevel(logging.ERROR)
     dim, n, iters, seeds = 30, 30, 300, range(5)

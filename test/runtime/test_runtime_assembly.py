@@ -8,7 +8,7 @@ more seeds are in docs/assembly.md.
 - gap.yaml, 6 robots: a trench wider than one body between the start (x < 1.8 m) and the light (x = 5 m);
   at least 3 robots past it, rigid links (cliff sensor at the lip, ASSEMBLE).
 The hinged chain on a ramp over real processes (slope_group.yaml, 10 robots, seed 1 in lockstep: 9 on the
-plateau by 133.0 sim s) is a benchmark run, `bench/bench_assembly.py --processes --scenario slope_group`
+plateau by 133.0 sim s) is a benchmark run, `python -m bench.bench_assembly --processes --scenario slope_group`
 (a minute and a half of both cores); in the suite it is test/sim/test_sim_assembly.py's, in the pybullet
 harness, as the rest of layer 5's ramp rules.
 """

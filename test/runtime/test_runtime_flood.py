@@ -1,7 +1,7 @@
 """A neighbour flooding /swarm/pheromone and /swarm/pose with oversized and malformed samples does not
 wedge a robot process: it keeps hearing its legitimate neighbour and publishing its state, and counts every
 sample it takes by its reason (oversized, malformed). Its CPU and state rate under the flood are
-bench figures (bench/bench_test_timings.py flood).
+bench figures (test/timings.py flood).
 
 Before the robot's swarm subscriptions took raw bytes (collabots_ros/nodes/filtered.py), this flood left
 robot 0 silent for good in 4 of 5 runs: its executor taking, again and again, a sample that Fast CDR

@@ -1,4 +1,4 @@
-"""The swarm across hosts: four network namespaces on a bridge (test/netns.py) stand for four machines.
+"""The swarm across hosts: four network namespaces on a bridge (collabots_ros/netns.py) stand for four machines.
 
 The world host runs `swarm --world-only` with a discovery server it starts; robots 0-3 and 4-7 run on two
 other hosts (`swarm --robots-only --ids ...`); a recorder on a fourth host records the run. All over UDP
@@ -27,7 +27,7 @@ pytestmark = pytest.mark.timeout(600)
 
 @pytest.fixture
 def net():
-    from netns import NetnsUnavailable, TestNet, leftovers
+    from collabots_ros.netns import NetnsUnavailable, TestNet, leftovers
     try:
         n = TestNet(["world", "robots_a", "robots_b", "recorder"])
     except NetnsUnavailable as e:

@@ -31,7 +31,7 @@ def test_launcher_reports_dead_robot_and_ctrl_c_cleans_up(tmp_path, ros_env):
         time.sleep(2.0)
         assert all(alive(p) for n, p in pids.items() if n != "robot_2")
         proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=60)  # a hang guard; how long it takes: bench/bench_test_timings.py
+        rest, _ = proc.communicate(timeout=60)  # a hang guard; how long it takes: test/timings.py
         assert proc.returncode == 1, rest  # non-zero: a child died
         assert "died unexpectedly: robot_2" in rest, rest
         assert (out / "series.csv").is_file() and (out / "ordering.png").is_file()

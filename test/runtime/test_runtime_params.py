@@ -78,7 +78,7 @@ def test_set_parameters_apply_or_are_refused_with_a_reason(ros_env, procs):
         assert node.spin_until(lambda: len(world) >= 2, 20)
         assert world[-1].target_real_time_factor == 1.0
         # slowing down is what any load allows: the world must not run faster than the new target (a bound
-        # that holds on any machine; the paces measured: bench/bench_test_timings.py params)
+        # that holds on any machine; the paces measured: test/timings.py params)
         assert _set(node, world_params, "real_time_factor", 0.2) == (True, "")
         assert node.spin_until(lambda: world[-1].target_real_time_factor == 0.2, 15)
         after = pace(6.0)

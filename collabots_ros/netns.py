@@ -1,4 +1,5 @@
-"""Test hosts on one machine: network namespaces on a bridge, all made and removed by the test.
+"""Hosts on one machine, for the tests and benchmarks of a swarm across hosts: network namespaces on a bridge,
+all made and removed by their user.
 
 Every host is a namespace with one veth (eth0, 10.213.77.<k>/24) whose peer sits on a bridge in a switch
 namespace of its own, so the machine's own namespace gains no interface, address or route. cut()/mend()

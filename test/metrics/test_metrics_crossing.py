@@ -1,14 +1,13 @@
-"""bench/bench_assembly.py --processes: the trench's far edge from a scenario, and judging one launcher run
-(result.json + robot logs) as test/runtime/test_runtime_assembly.py does. Pure functions only: no ROS."""
-import sys
+"""metrics/crossing.py (bench/bench_assembly.py --processes): the trench's far edge from a scenario, and judging
+one launcher run (result.json + robot logs) as test/runtime/test_runtime_assembly.py does. Pure: no ROS."""
 from pathlib import Path
 
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "bench"))
-import bench_assembly
+from collabots_ros.metrics import crossing
+
+ROOT = Path(__file__).resolve().parents[2]
 
 SCENARIOS = ROOT / "config" / "scenarios"
 
@@ -16,7 +15,7 @@ SCENARIOS = ROOT / "config" / "scenarios"
 @pytest.mark.parametrize("name, edge", [("gap", 3.1), ("gap_narrow", 3.1), ("gap_two", 5.0), ("slope_group", 3.5)])
 def test_far_edge_of_the_gap_scenarios(name, edge):
     d = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
-    assert bench_assembly.far_edge(d) == pytest.approx(edge)
+    assert crossing.far_edge(d) == pytest.approx(edge)
 
 
 def test_far_edge_ignores_other_zones_and_other_axes():
@@ -26,18 +25,18 @@ def test_far_edge_ignores_other_zones_and_other_axes():
         {"kind": "ramp", "center": [8.0, 1.0], "width": 1.0, "length": 1.0},
         {"kind": "slope", "center": [9.0, 1.0], "width": 1.0, "length": 1.0, "axis": "y"},
     ]}}
-    assert bench_assembly.far_edge(d) == pytest.approx(2.1)
+    assert crossing.far_edge(d) == pytest.approx(2.1)
     d["terrain"]["difficult_zones"].append({"kind": "slope", "center": [3.0, 1.5], "width": 3.0, "length": 1.0})
-    assert bench_assembly.far_edge(d) == pytest.approx(3.5)  # a ramp's crest
+    assert crossing.far_edge(d) == pytest.approx(3.5)  # a ramp's crest
     with pytest.raises(ValueError):
-        bench_assembly.far_edge({"terrain": {"difficult_zones": []}})
+        crossing.far_edge({"terrain": {"difficult_zones": []}})
     with pytest.raises(ValueError):
-        bench_assembly.far_edge({})
+        crossing.far_edge({})
 
 
 @pytest.mark.parametrize("count, need", [(1, 1), (2, 2), (3, 3), (4, 3), (6, 3), (7, 4), (8, 4), (10, 5)])
 def test_needed_across(count, need):
-    assert bench_assembly.needed_across(count) == need
+    assert crossing.needed_across(count) == need
 
 
 LOGS = ("[robot_0]: link attach 0-1: ok\n[robot_2]: link attach 2-1: refused\n"
@@ -55,12 +54,12 @@ def result(xs, first=42.5, sim=61.0):
 
 
 def test_judge_crossed():
-    j = bench_assembly.judge(result([3.5, 3.2, 4.9, 1.0, 3.0, 2.0]), LOGS, 3.1, 6, LET_GO)
+    j = crossing.judge(result([3.5, 3.2, 4.9, 1.0, 3.0, 2.0]), LOGS, 3.1, 6, LET_GO)
     assert j == {"links": 2, "across": ["0", "1", "2"], "first_on_target": 42.5, "reached": 61.0, "crossed": True}
 
 
 def test_judge_sorts_ids_numerically():
-    j = bench_assembly.judge(result([0.0] * 10 + [4.0, 4.0]), LOGS, 3.1, 12, LET_GO)
+    j = crossing.judge(result([0.0] * 10 + [4.0, 4.0]), LOGS, 3.1, 12, LET_GO)
     assert j["across"] == ["10", "11"] and not j["crossed"]
 
 
@@ -70,17 +69,17 @@ def test_judge_sorts_ids_numerically():
     ([3.5, 3.2, 4.9, 1.0, 3.0, 2.0], LOGS, BOUND, "the bound ended it: 3 never reached the target area let go"),
 ])
 def test_judge_not_crossed(xs, logs, stdout, why):
-    j = bench_assembly.judge(result(xs), logs, 3.1, 6, stdout)
+    j = crossing.judge(result(xs), logs, 3.1, 6, stdout)
     assert not j["crossed"], why
     assert (j["reached"] is None) == (stdout is BOUND)
 
 
 def test_judge_needs_half_of_a_larger_swarm():
     xs = [4.0, 4.0, 4.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-    assert not bench_assembly.judge(result(xs), LOGS, 3.1, 8, LET_GO)["crossed"]
-    assert bench_assembly.judge(result(xs[:3] + [4.0] + xs[4:]), LOGS, 3.1, 8, LET_GO)["crossed"]
+    assert not crossing.judge(result(xs), LOGS, 3.1, 8, LET_GO)["crossed"]
+    assert crossing.judge(result(xs[:3] + [4.0] + xs[4:]), LOGS, 3.1, 8, LET_GO)["crossed"]
 
 
 def test_judge_without_a_result_json():
-    j = bench_assembly.judge(None, LOGS, 3.1, 6, "")
+    j = crossing.judge(None, LOGS, 3.1, 6, "")
     assert j == {"links": 2, "across": [], "first_on_target": None, "reached": None, "crossed": False}

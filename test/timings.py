@@ -1,5 +1,6 @@
 """The speed figures the runtime tests assert behaviour around, measured (a test asserts behaviour, a bench
-reports speed). Each section sets up what its test does, with the test's own helpers, and reports:
+reports speed). Each section sets up what its test does, with the test's own helpers (so it lives in test/,
+beside them, and bench/ imports nothing from test/), and reports:
 
   flood     robot 0's CPU (cores) and RobotStates per wall s during test_runtime_flood.py's oversized flood
   replay    record -> replay -> record again (test_bag_dds.py): inter-message gap error p50/p90 (ms); the
@@ -8,7 +9,7 @@ reports speed). Each section sets up what its test does, with the test's own hel
   params    the world's pace (sim s per wall s) before and after real_time_factor is set to 0.2 at run time
             (test_runtime_params.py)
 
-Run on an idle machine: .venv/bin/python bench/bench_test_timings.py [--sections flood replay launcher params]
+Run on an idle machine: .venv/bin/python test/timings.py [--sections flood replay launcher params]
 [--repeats 3] [--doc docs/_bench_test_timings.md]
 """
 from __future__ import annotations
@@ -22,10 +23,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-for d in (ROOT, ROOT / "test", ROOT / "test" / "bag", ROOT / "test" / "runtime", ROOT / "bench"):
+for d in (ROOT, ROOT / "test" / "bag", ROOT / "test" / "runtime"):  # the tests' helpers, as pytest finds them
     sys.path.insert(0, str(d))
 
-from common import commit, emit, load_average, machine, median, wait_for_idle  # noqa: E402
+from bench.common import commit, emit, load_average, machine, median, wait_for_idle  # noqa: E402
 
 SECTIONS = ("flood", "replay", "launcher", "params")
 
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--repeats must be >= 1 (got {a.repeats})")
     from collabots_ros.processes import DomainLease
     load0 = wait_for_idle(a.idle)
-    lines = ["## The runtime tests' speed figures (bench/bench_test_timings.py)", "",
+    lines = ["## The runtime tests' speed figures (test/timings.py)", "",
              "What the tests asserted as thresholds before they asserted only behaviour: robot 0's CPU and RobotState "
              "rate under test_runtime_flood.py's oversized flood; record, replay, record again (test_bag_dds.py): the "
              "inter-message gap error; a looping replay's and a 4-robot launcher's stop on SIGINT; the world's pace "

@@ -1,0 +1,59 @@
+"""Every benchmark runs the one documented way, `python -m bench.<script>` from the repository root (bench/ is a
+package; nothing edits sys.path): each answers --help, and bench_neighbours refuses a malformed case in one
+line. The benchmarks themselves run on an idle machine (`make bench`), not in the suite."""
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPTS = sorted(p.stem for p in (ROOT / "bench").glob("*.py") if p.stem not in ("__init__", "common"))
+
+
+def bench(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", *argv], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_every_bench_script_answers_help(script):
+    r = bench(f"bench.{script}", "--help")
+    assert r.returncode == 0 and "usage:" in r.stdout, r.stderr[-2000:]
+
+
+def test_no_bench_script_edits_sys_path_or_imports_the_tests():
+    for p in (ROOT / "bench").glob("*.py"):
+        text = p.read_text()
+        assert "sys.path" not in text, p.name
+        assert not any(ln.startswith(("from test", "import test")) for ln in text.splitlines()), p.name
+
+
+@pytest.mark.parametrize("text", ["40x1", "1x1@1", "40x0@1", "ax1@1", "40x1@"])
+def test_a_malformed_neighbours_case_is_a_usage_error(text):
+    r = bench("bench.bench_neighbours", "--cases", text)
+    assert r.returncode == 2 and "a case is NxK@RTF" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def benchmarks_md():
+    spec = importlib.util.spec_from_file_location("benchmarks_md", ROOT / "tools" / "benchmarks_md.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmarks_page_is_assembled_from_every_snippet_each_naming_its_command_and_commit():
+    md = benchmarks_md()
+    listed = [name for name, _, _ in md.SECTIONS]
+    snippets = sorted(p.name for p in (ROOT / "docs").glob("_bench_*.md"))
+    assert sorted(set(snippets) - set(listed)) == [], "a snippet tools/benchmarks_md.py does not put on the page"
+    assert (ROOT / "docs" / "benchmarks.md").read_text() == md.assemble(), \
+        "docs/benchmarks.md differs from what tools/benchmarks_md.py assembles: edited by hand, or not re-assembled"
+    for name, commands, _ in md.SECTIONS:
+        for cmd in commands:  # every command names a script that exists
+            target = cmd.split()[1] if cmd.startswith("-m ") else cmd.split()[0]
+            path = ROOT / (target.replace(".", "/") + ".py" if cmd.startswith("-m ") else target)
+            assert path.is_file(), (name, cmd)
+        text = (ROOT / "docs" / name).read_text() if (ROOT / "docs" / name).is_file() else None
+        if text is not None:
+            assert "no commit named" not in md.source_line(commands, "", text), name
