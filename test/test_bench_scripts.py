@@ -57,3 +57,16 @@ def test_benchmarks_page_is_assembled_from_every_snippet_each_naming_its_command
         text = (ROOT / "docs" / name).read_text() if (ROOT / "docs" / name).is_file() else None
         if text is not None:
             assert "no commit named" not in md.source_line(commands, "", text), name
+
+
+def test_run_stamps_each_snippet_with_its_command_and_commit(tmp_path, monkeypatch):
+    md = benchmarks_md()
+    out = tmp_path / "_bench_convert.md"
+    cmd = f"-m bench.bench_convert --number 5 --repeats 1 --out {out}"
+    monkeypatch.setattr(md, "DOCS", tmp_path)
+    monkeypatch.setattr(md, "SECTIONS", [("_bench_convert.md", [cmd], ""), ("_bench_faults.md", ["-m x"], "by hand")])
+    md.run_all()
+    text = out.read_text()
+    assert text.startswith("## Message conversion per message") and f"Made by `.venv/bin/python {cmd}` at commit " in text
+    page = md.assemble()
+    assert "each run's stamp" not in page and "(named above)" in page and "has not been produced yet" in page
