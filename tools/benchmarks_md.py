@@ -65,10 +65,10 @@ Every figure here was measured by a script in `bench/` (run from the repository 
 helpers) on the machine named in its section. `make bench` re-runs every benchmark not marked "by hand" and
 rewrites this page (`tools/benchmarks_md.py --run`); no table here is edited by hand. Each section ends with
 the command that writes it and the commits its text names: the commit a run measured (stamped by `make
-bench`, or written by the benchmark), or, for runs that did not record it, the commit that wrote the table to
-the repository (the code measured is that one or an earlier one). Medians
-unless said otherwise; ratios come from the same run, side by side. Each section says how loaded the
-machine was: on a 2-core machine shared with other jobs, real-time factors are lower bounds.
+bench`, or written by the benchmark), or, for runs that did not record it, the commit that wrote the table
+to the repository (the code measured is that one or an earlier one). Medians unless said otherwise; ratios
+come from the same run, side by side. Each section says how loaded the machine was: on a 2-core machine
+shared with other jobs, real-time factors are lower bounds.
 """
 
 # the heading of a snippet its benchmark writes without one
