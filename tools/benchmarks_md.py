@@ -36,6 +36,7 @@ SECTIONS: list[tuple[str, list[str], str]] = [
     ("_bench_core.md", ["-m bench.bench_core"], ""),
     ("_bench_aco_maps.md", ["-m bench.bench_aco_maps"], ""),
     ("_bench_bag.md", ["-m bench.bench_bag"], ""),
+    ("_bench_bag_libs.md", ["-m bench.bench_bag_libs --write docs/_bench_bag_libs.md"], ""),
     ("_bench_assembly.md", [
         "-m bench.bench_assembly",
         "-m bench.bench_assembly --slope --append",
