@@ -23,9 +23,11 @@ from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState
 from rclpy.serialization import deserialize_message, serialize_message
 
 from collabots_ros.core.pheromone import Deposit
-from collabots_ros.neighbourhood import Limits
+from collabots_ros.trust.neighbourhood import Limits
 from collabots_ros.nodes import convert
-from collabots_ros.swarm_key import Freshness, SwarmKey
+from collabots_ros.trust import signing
+from collabots_ros.trust import plausibility
+from collabots_ros.trust.swarm_key import Freshness, SwarmKey
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_convert import samples  # the same robot messages as the conversion benchmark
@@ -55,21 +57,21 @@ def cpu_us(fn, number: int, repeats: int) -> float:
 def costs(m, number: int, repeats: int) -> tuple[int, dict[str, float]]:
     """CDR size and the CPU µs of each step for one message, side by side."""
     lim = Limits()
-    wire = serialize_message(convert.sign(KEY, m))
+    wire = serialize_message(signing.sign(KEY, m))
     received = deserialize_message(wire, type(m))
-    now = convert.stamp_seconds(m)
-    assert convert.auth_reject_reason(KEY, Freshness(), received, now) is None
-    checks = {RobotState: lambda: convert.state_reject_reason(received, lim),
-              Chirp: lambda: convert.chirp_reject_reason(received, lim),
-              PheromoneDeposit: lambda: convert.deposit_reject_reason(received, 289, lim)}
+    now = signing.stamp_seconds(m)
+    assert signing.auth_reject_reason(KEY, Freshness(), received, now) is None
+    checks = {RobotState: lambda: plausibility.state_reject_reason(received, lim),
+              Chirp: lambda: plausibility.chirp_reject_reason(received, lim),
+              PheromoneDeposit: lambda: plausibility.deposit_reject_reason(received, 289, lim)}
     fresh = Freshness(window=1e9)
 
     def verify():
         fresh.last_state.clear()  # the same message each call: the RobotState rule would take it as a duplicate
-        return convert.auth_reject_reason(KEY, fresh, received, now)
+        return signing.auth_reject_reason(KEY, fresh, received, now)
 
     return len(wire), {
-        "sign": cpu_us(lambda: convert.sign(KEY, m), number, repeats),
+        "sign": cpu_us(lambda: signing.sign(KEY, m), number, repeats),
         "verify": cpu_us(verify, number, repeats),
         "serialise": cpu_us(lambda: serialize_message(received), number, repeats),
         "deserialise": cpu_us(lambda: deserialize_message(wire, type(m)), number, repeats),
@@ -95,8 +97,8 @@ def main() -> None:
              f"{os.cpu_count()} cores, Python {platform.python_version()}; load average "
              f"{load0[0]:.1f} before, {load1[0]:.1f} after. CPU time (time.process_time) per call, median of "
              f"{a.repeats} x {a.number} calls, all measured in the same run. *sign*: pack the fields and HMAC-SHA256 "
-             "(convert.sign); *verify*: pack, HMAC, constant-time compare and the replay rule "
-             "(convert.auth_reject_reason); beside them what a robot does to every message anyway (rclpy CDR "
+             "(signing.sign); *verify*: pack, HMAC, constant-time compare and the replay rule "
+             "(signing.auth_reject_reason); beside them what a robot does to every message anyway (rclpy CDR "
              "serialise / deserialise, the neighbourhood checks)."), "",
              "| message | CDR bytes | sign µs | verify µs | serialise µs | deserialise µs | checks µs | (sign + verify) / (serialise + deserialise) |",
              "|---|---|---|---|---|---|---|---|"]

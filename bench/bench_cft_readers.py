@@ -31,7 +31,7 @@ def child(k: int, use_filter: bool, seconds: float) -> dict:
     from rclpy.serialization import deserialize_message
     from rclpy.subscription_content_filter_options import ContentFilterOptions
 
-    from collabots_ros.neighbourhood import FILTER_EXPRESSION
+    from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION
     from collabots_ros.nodes.robot import POSE_QOS
     rclpy.init()
     ex = SingleThreadedExecutor()

@@ -22,8 +22,10 @@ sys.path.insert(0, str(ROOT))
 import numpy as np
 
 from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Layer
-from collabots_ros.neighbourhood import Limits
+from collabots_ros.trust.neighbourhood import Limits
 from collabots_ros.nodes import convert
+from collabots_ros.trust import plausibility
+from collabots_ros.nodes import world_convert
 
 
 def samples(chirp_kind: int = 0) -> tuple:
@@ -42,12 +44,12 @@ def samples(chirp_kind: int = 0) -> tuple:
 def cases() -> dict:
     stamp, odom, act, state, chirp = samples()
     angles = np.linspace(-math.pi, math.pi, 8, endpoint=False)
-    scan = convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582)
+    scan = world_convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582)
     lim = Limits()
     return {
-        "robot: RobotState -> check + Neighbour": lambda: (convert.state_reject_reason(state, lim),
+        "robot: RobotState -> check + Neighbour": lambda: (plausibility.state_reject_reason(state, lim),
                                                           convert.neighbour_from_state(state, 12.5, 1023)),
-        "robot: Chirp -> check + ChirpHeard": lambda: (convert.chirp_reject_reason(chirp, lim),
+        "robot: Chirp -> check + ChirpHeard": lambda: (plausibility.chirp_reject_reason(chirp, lim),
                                                       convert.chirp_heard(chirp, 12.5)),
         "robot: Odometry + LaserScan -> Perception": lambda: convert.perception(12.5, odom, scan, 0.4, False,
                                                                                0.0, {}, []),
@@ -55,9 +57,9 @@ def cases() -> dict:
         "robot: ChirpOut -> Chirp": lambda: convert.chirp_msg(3, 1.0, 2.0, ChirpOut(
             origin=3, seq=1, kind=0, target_x=6.0, target_y=7.0, target_radius=0.5, strength=1.0, hops=0), stamp),
         "world: Odometry": lambda: convert.odometry(3, stamp, 1.0, 2.0, 0.7, 0.1, -0.2, 0.3),
-        "world: LaserScan (8 rays)": lambda: convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582),
-        "world: Illuminance + Range": lambda: (convert.illuminance(3, stamp, 0.4),
-                                               convert.cliff_range(3, stamp, 0.0, 0.05)),
+        "world: LaserScan (8 rays)": lambda: world_convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582),
+        "world: Illuminance + Range": lambda: (world_convert.illuminance(3, stamp, 0.4),
+                                               world_convert.cliff_range(3, stamp, 0.0, 0.05)),
     }
 
 

@@ -42,7 +42,7 @@ def child(args) -> int:
     from rclpy.subscription_content_filter_options import ContentFilterOptions
     from collabots_msgs.msg import RobotState
 
-    from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
+    from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION, FilterBox
     from collabots_ros.nodes.filtered import MovingFilter, Topic
 
     rclpy.init(args=None)

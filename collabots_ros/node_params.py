@@ -225,7 +225,7 @@ def load_params_file(path, node_fqn: str, specs: list[ParamSpec], overrides: lis
 def swarm_key_param(value: str):
     """The swarm key named by a node's `swarm_key_file` parameter (None when empty); ParameterError, naming the
     parameter and never the key, for a file that cannot be used."""
-    from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+    from collabots_ros.trust.swarm_key import SwarmKey, SwarmKeyError
     try:
         return SwarmKey.from_file(value) if value else None
     except SwarmKeyError as e:

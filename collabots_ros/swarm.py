@@ -337,7 +337,7 @@ class Swarm:
                                              ROBOT_PARAMS + BEHAVIOUR_PARAMS + specs_of(self.plugin_cls),
                                              a.robot_param)
         # the robots' swarm key, if they have one: the measurement verifies what it takes as they do
-        from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+        from collabots_ros.trust.swarm_key import SwarmKey, SwarmKeyError
         try:
             key_file = self.robot_values.get("swarm_key_file", "")
             self.swarm_key = SwarmKey.from_file(key_file) if key_file else None
@@ -498,7 +498,7 @@ class Swarm:
         from collabots_ros.core.pheromone import PheromoneParams
         from collabots_ros.node_params import dataclass_from
         from collabots_ros.core.topomap import TopologicalMap
-        from collabots_ros.neighbourhood import Limits
+        from collabots_ros.trust.neighbourhood import Limits
         arena = self.scenario.arena
         places = TopologicalMap.grid(0.0, 0.0, arena.width, arena.height,
                                      float(self.robot_values["map_spacing"])).n_places

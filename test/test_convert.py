@@ -20,8 +20,11 @@ from collabots_ros.behaviour.perception import (
     Neighbour,
 )
 from collabots_ros.core.pheromone import PheromoneTable
-from collabots_ros.neighbourhood import Limits, Neighbourhood
+from collabots_ros.trust.neighbourhood import Limits, Neighbourhood
 from collabots_ros.nodes import convert
+from collabots_ros.trust import signing
+from collabots_ros.trust import plausibility
+from collabots_ros.nodes import world_convert
 
 
 def _odom(x=1.0, y=2.0, yaw=0.7, vx=0.1, vy=-0.2, wz=0.3, sec=4) -> Odometry:
@@ -42,7 +45,7 @@ def test_world_odometry_is_what_the_robot_perceives():
     o = _odom()
     assert (o.header.frame_id, o.child_frame_id) == ("world", "robot_3/base_link")
     assert convert.odom_xy(o) == (1.0, 2.0)
-    scan = convert.proximity_scan(3, o.header.stamp, np.linspace(-math.pi, math.pi, 8, endpoint=False),
+    scan = world_convert.proximity_scan(3, o.header.stamp, np.linspace(-math.pi, math.pi, 8, endpoint=False),
                                   np.array([0.1, 0.2, np.inf, 0.4, 0.5, 0.6, 0.7, 0.8]), 0.08, 0.582)
     p = convert.perception(5.0, o, scan, light=0.4, on_target=True, cliff=0.0, neighbours={}, chirps=[])
     assert (p.t, p.x, p.y, p.vx, p.vy, p.omega) == (5.0, 1.0, 2.0, 0.1, -0.2, 0.3)
@@ -55,8 +58,8 @@ def test_world_odometry_is_what_the_robot_perceives():
 
 def test_sensor_readings_reject_what_is_not_a_reading():
     assert convert.light_reading(Illuminance(illuminance=float("nan"))) == 0.0
-    assert convert.light_reading(convert.illuminance(1, convert.to_time(0.0), 0.6)) == 0.6
-    c = convert.cliff_range(1, convert.to_time(0.0), 0.03, 0.05)
+    assert convert.light_reading(world_convert.illuminance(1, convert.to_time(0.0), 0.6)) == 0.6
+    c = world_convert.cliff_range(1, convert.to_time(0.0), 0.03, 0.05)
     assert (c.radiation_type, c.max_range, convert.cliff_reading(c)) == (Range.INFRARED, 0.05, pytest.approx(0.03))
     assert math.isnan(convert.cliff_reading(Range(range=-1.0)))
     assert math.isnan(convert.cliff_reading(Range(range=float("inf"))))
@@ -68,7 +71,7 @@ def test_robot_state_carries_the_target_radius():
     o = _odom(x=0.0, y=0.0, yaw=0.0)
     call = ChirpHeard(sender=9, origin=9, kind=int(ChirpKind.COME_HITHER), x=0.0, y=0.0, target_x=3.0,
                       target_y=0.0, target_radius=0.3, strength=1.0, hops=0, seq=1, stamp=0.0)
-    scan = convert.proximity_scan(3, o.header.stamp, np.linspace(-math.pi, math.pi, 8, endpoint=False),
+    scan = world_convert.proximity_scan(3, o.header.stamp, np.linspace(-math.pi, math.pi, 8, endpoint=False),
                                   np.full(8, 1.0), 0.08, 1.0)
     c.step(convert.perception(0.0, o, scan, 0.0, False, math.nan, {}, []))
     caller = {9: Neighbour(9, 0.0, 0.0, stamp=0.1, target_x=3.0, target_y=0.0)}  # heard, backing its call
@@ -88,7 +91,7 @@ def test_robot_state_round_trips_into_the_neighbour_a_receiver_sees():
                                 target_x=5.0, target_y=6.0, target_radius=0.5, links=(1, 7), heading_vote=0.3))
     m = convert.robot_state(4, _odom(), 0.42, a, False)
     assert m.header.stamp == _odom().header.stamp and m.fitness == 0.42
-    assert convert.state_reject_reason(m, Limits()) is None
+    assert plausibility.state_reject_reason(m, Limits()) is None
     n = convert.neighbour_from_state(m, 9.0, max_robot_id=1023)
     assert (n.robot_id, n.x, n.y, n.vx, n.vy, n.stamp) == (4, 1.0, 2.0, 0.1, -0.2, 9.0)
     assert (n.fitness, n.best_x, n.best_y, n.on_target, n.layer) == (0.9, 3.0, 4.0, True, Layer.PERIMETER)
@@ -105,7 +108,7 @@ def test_neighbour_from_an_odd_state_drops_what_it_cannot_trust():
     assert math.isnan(n.target_x) and math.isnan(n.target_y)
     assert math.isnan(n.perimeter_angle) and math.isnan(n.heading_vote)
     m.fitness = float("nan")
-    assert convert.state_reject_reason(m, Limits()) == "non-finite value"
+    assert plausibility.state_reject_reason(m, Limits()) == "non-finite value"
 
 
 def test_chirp_round_trip_and_clamps():
@@ -114,7 +117,7 @@ def test_chirp_round_trip_and_clamps():
     m = convert.chirp_msg(5, 0.5, 0.75, out, convert.to_time(13.0))
     assert (m.strength, m.hops, m.header.frame_id) == (1.0, 255, "world")  # clamped to what the message holds
     m = deserialize_message(serialize_message(m), Chirp)
-    assert convert.chirp_reject_reason(m, Limits()) is None
+    assert plausibility.chirp_reject_reason(m, Limits()) is None
     h = convert.chirp_heard(m, 13.5)
     assert (h.sender, h.origin, h.kind, h.x, h.y, h.seq, h.stamp) == (5, 2, Chirp.ASSEMBLE, 0.5, 0.75, 8, 13.5)
     assert (h.target_x, h.target_y, h.target_radius, h.strength, h.hops) == (6.0, 7.0, 0.5, 1.0, 255)
@@ -127,8 +130,8 @@ def test_deposit_round_trip_merges_exactly_once():
     m = deserialize_message(serialize_message(convert.deposit_msg(4, 2.0, 3.0, dep, [0, 5, 9], convert.to_time(1.0))),
                             PheromoneDeposit)
     assert (m.deposit_id, m.seq, list(m.path), m.hops) == (dep.deposit_id, int(dep.deposit_id.split(":")[1]), [0, 5, 9], 2)
-    assert convert.deposit_reject_reason(m, n_places=10, lim=Limits()) is None
-    assert convert.deposit_reject_reason(m, n_places=6, lim=Limits()) == "unknown place"
+    assert plausibility.deposit_reject_reason(m, n_places=10, lim=Limits()) is None
+    assert plausibility.deposit_reject_reason(m, n_places=6, lim=Limits()) == "unknown place"
     got = convert.deposit_from_msg(m)
     assert (got.deposit_id, got.sender, got.edges, got.hops) == (dep.deposit_id, "4", list(dep.edges), 2.0)
     assert theirs.merge(got) and not theirs.merge(got)
@@ -141,16 +144,16 @@ def test_status_and_world_messages():
     s = convert.robot_status(6, h, 7, now=1.5, stamp=convert.to_time(1.5))
     assert (s.delivered, s.out_of_range, s.filter_updates, s.neighbours, list(s.heard)) == (1, 1, 7, 1, [2])
     gt = np.array([[0, 0, 0, 0, 0], [1.0, 2.0, 0.5, 0.1, 0.2], [3.0, 4.0, -0.5, 0.0, 0.0]])
-    t = convert.ground_truth(convert.to_time(2.0), [1, 2], gt)
+    t = world_convert.ground_truth(convert.to_time(2.0), [1, 2], gt)
     assert (list(t.robot_ids), list(t.x), list(t.yaw), list(t.vy)) == ([1, 2], [1.0, 3.0], [0.5, -0.5], [0.2, 0.0])
-    w = convert.world_status(15.5, 7.0, 2.2, 1.0, 12, 11, [(1, 2), (2, 5)])
+    w = world_convert.world_status(15.5, 7.0, 2.2, 1.0, 12, 11, [(1, 2), (2, 5)])
     assert (w.header.stamp.sec, w.target_real_time_factor, list(w.links_a), list(w.links_b)) == (15, 1.0, [1, 2], [2, 5])
-    scan = convert.proximity_scan(0, convert.to_time(0.0), np.array([0.5]), np.array([0.3]), 0.08, 0.6)
+    scan = world_convert.proximity_scan(0, convert.to_time(0.0), np.array([0.5]), np.array([0.3]), 0.08, 0.6)
     assert isinstance(scan, LaserScan) and scan.angle_increment == 0.0 and list(scan.ranges) == [pytest.approx(0.3)]
 
 
 # --- the swarm key ------------------------------------------------------------------------------
-from collabots_ros.swarm_key import Freshness, SwarmKey
+from collabots_ros.trust.swarm_key import Freshness, SwarmKey
 
 KEY = SwarmKey(b"a swarm key of the test, 32 byte")
 
@@ -167,24 +170,24 @@ def _swarm_samples():
 
 @pytest.mark.parametrize("name", ["RobotState", "Chirp", "PheromoneDeposit"])
 def test_signed_message_verifies_after_cdr_and_any_changed_field_does_not(name):
-    m = convert.sign(KEY, _swarm_samples()[name])
+    m = signing.sign(KEY, _swarm_samples()[name])
     assert len(m.mac) == 32
-    now = convert.stamp_seconds(m)
+    now = signing.stamp_seconds(m)
     wire = serialize_message(m)
     got = deserialize_message(wire, type(m))
-    assert convert.auth_reject_reason(KEY, Freshness(), got, now) is None
-    assert convert.auth_reject_reason(None, Freshness(), got, now) is None  # no key: macs ignored
-    assert convert.auth_reject_reason(SwarmKey(b"another key, also 32 bytes long!"), Freshness(), got, now) == "bad MAC"
+    assert signing.auth_reject_reason(KEY, Freshness(), got, now) is None
+    assert signing.auth_reject_reason(None, Freshness(), got, now) is None  # no key: macs ignored
+    assert signing.auth_reject_reason(SwarmKey(b"another key, also 32 bytes long!"), Freshness(), got, now) == "bad MAC"
     # every field but the mac is covered: change each one, the tag no longer verifies
     for field, kind in m.get_fields_and_field_types().items():
         if field == "mac":
             continue
         forged = deserialize_message(wire, type(m))
         _perturb(forged, field, kind)
-        assert convert.auth_reject_reason(KEY, Freshness(), forged, now) == "bad MAC", field
+        assert signing.auth_reject_reason(KEY, Freshness(), forged, now) == "bad MAC", field
     unsigned = deserialize_message(wire, type(m))
     unsigned.mac = []
-    assert convert.auth_reject_reason(KEY, Freshness(), unsigned, now) == "unsigned message"
+    assert signing.auth_reject_reason(KEY, Freshness(), unsigned, now) == "unsigned message"
 
 
 def _perturb(m, field: str, kind: str) -> None:
@@ -212,32 +215,32 @@ def _perturb(m, field: str, kind: str) -> None:
 
 
 def test_header_frame_id_is_signed_too():
-    m = convert.sign(KEY, _swarm_samples()["Chirp"])
+    m = signing.sign(KEY, _swarm_samples()["Chirp"])
     m.header.frame_id = "robot_1/base_link"
-    assert convert.auth_reject_reason(KEY, Freshness(), m, convert.stamp_seconds(m)) == "bad MAC"
+    assert signing.auth_reject_reason(KEY, Freshness(), m, signing.stamp_seconds(m)) == "bad MAC"
 
 
 def test_a_tag_of_one_kind_does_not_pass_for_another():
     s = _swarm_samples()
-    st = convert.sign(KEY, s["RobotState"])
+    st = signing.sign(KEY, s["RobotState"])
     ch = s["Chirp"]
     ch.mac = st.mac
-    assert convert.auth_reject_reason(KEY, Freshness(), ch, convert.stamp_seconds(ch)) == "bad MAC"
+    assert signing.auth_reject_reason(KEY, Freshness(), ch, signing.stamp_seconds(ch)) == "bad MAC"
 
 
 def test_replays_of_signed_messages():
     fresh = Freshness(window=2.0)
-    st = convert.sign(KEY, _swarm_samples()["RobotState"])
-    t = convert.stamp_seconds(st)
-    assert convert.auth_reject_reason(KEY, fresh, st, t + 0.1) is None
-    assert convert.auth_reject_reason(KEY, fresh, st, t + 0.2) == ""  # the same copy again: dropped quietly
-    assert convert.auth_reject_reason(KEY, fresh, st, t + 30.0) == "stamp outside the replay window"
+    st = signing.sign(KEY, _swarm_samples()["RobotState"])
+    t = signing.stamp_seconds(st)
+    assert signing.auth_reject_reason(KEY, fresh, st, t + 0.1) is None
+    assert signing.auth_reject_reason(KEY, fresh, st, t + 0.2) == ""  # the same copy again: dropped quietly
+    assert signing.auth_reject_reason(KEY, fresh, st, t + 30.0) == "stamp outside the replay window"
     older = _swarm_samples()["RobotState"]
     older.header.stamp.sec -= 1
-    convert.sign(KEY, older)
-    assert convert.auth_reject_reason(KEY, fresh, older, t + 0.3) == "replayed or reordered RobotState"
-    ch = convert.sign(KEY, _swarm_samples()["Chirp"])
-    assert convert.auth_reject_reason(KEY, fresh, ch, convert.stamp_seconds(ch) + 2.5) == "stamp outside the replay window"
+    signing.sign(KEY, older)
+    assert signing.auth_reject_reason(KEY, fresh, older, t + 0.3) == "replayed or reordered RobotState"
+    ch = signing.sign(KEY, _swarm_samples()["Chirp"])
+    assert signing.auth_reject_reason(KEY, fresh, ch, signing.stamp_seconds(ch) + 2.5) == "stamp outside the replay window"
 
 
 def test_a_late_replay_is_refused_by_a_receiver_that_never_took_the_original():
@@ -245,23 +248,23 @@ def test_a_late_replay_is_refused_by_a_receiver_that_never_took_the_original():
     range at t: refused once the receiver has taken a RobotState of its sender newer than t + sender_lag."""
     for name in ("Chirp", "PheromoneDeposit"):
         fresh = Freshness(window=5.0, sender_lag=1.0)
-        old = convert.sign(KEY, _swarm_samples()[name])
-        t = convert.stamp_seconds(old)
-        assert convert.auth_reject_reason(KEY, fresh, old, t + 0.1) is None  # fresh, nothing known of its sender
+        old = signing.sign(KEY, _swarm_samples()[name])
+        t = signing.stamp_seconds(old)
+        assert signing.auth_reject_reason(KEY, fresh, old, t + 0.1) is None  # fresh, nothing known of its sender
         st = _swarm_samples()["RobotState"]
         st.robot_id = old.sender_id
         st.header.stamp = convert.to_time(t + 1.5)
-        convert.sign(KEY, st)
-        assert convert.auth_reject_reason(KEY, fresh, st, t + 1.6) is None  # the sender heard since
-        assert convert.auth_reject_reason(KEY, fresh, old, t + 2.0) == "stale for its sender", name
+        signing.sign(KEY, st)
+        assert signing.auth_reject_reason(KEY, fresh, st, t + 1.6) is None  # the sender heard since
+        assert signing.auth_reject_reason(KEY, fresh, old, t + 2.0) == "stale for its sender", name
         recent = _swarm_samples()[name]
         recent.header.stamp = convert.to_time(t + 1.2)  # within sender_lag of that state: a genuine late one
-        convert.sign(KEY, recent)
-        assert convert.auth_reject_reason(KEY, fresh, recent, t + 2.0) is None, name
+        signing.sign(KEY, recent)
+        assert signing.auth_reject_reason(KEY, fresh, recent, t + 2.0) is None, name
 
 
 def test_sign_without_a_key_leaves_the_message_unsigned():
-    m = convert.sign(None, _swarm_samples()["Chirp"])
+    m = signing.sign(None, _swarm_samples()["Chirp"])
     assert len(m.mac) == 0
 
 
@@ -279,10 +282,10 @@ def _lockstep_samples():
 
 @pytest.mark.parametrize("name", ["Step", "StepCommand"])
 def test_lockstep_messages_signed_over_every_field(name):
-    m = convert.sign(KEY, _lockstep_samples()[name])
+    m = signing.sign(KEY, _lockstep_samples()[name])
     wire = serialize_message(m)
-    assert convert.lockstep_reject_reason(KEY, deserialize_message(wire, type(m))) is None
-    assert convert.lockstep_reject_reason(None, deserialize_message(wire, type(m))) is None
+    assert signing.lockstep_reject_reason(KEY, deserialize_message(wire, type(m))) is None
+    assert signing.lockstep_reject_reason(None, deserialize_message(wire, type(m))) is None
     for field, kind in m.get_fields_and_field_types().items():
         if field == "mac":
             continue
@@ -291,7 +294,7 @@ def test_lockstep_messages_signed_over_every_field(name):
             setattr(forged, field, [*getattr(forged, field), True])
         else:
             _perturb(forged, field, kind)
-        assert convert.lockstep_reject_reason(KEY, forged) == "bad MAC", field
+        assert signing.lockstep_reject_reason(KEY, forged) == "bad MAC", field
     unsigned = deserialize_message(wire, type(m))
     unsigned.mac = []
-    assert convert.lockstep_reject_reason(KEY, unsigned) == "unsigned message"
+    assert signing.lockstep_reject_reason(KEY, unsigned) == "unsigned message"

@@ -4,7 +4,7 @@ import pytest
 import rclpy
 from collabots_msgs.msg import Chirp, RobotState
 
-from collabots_ros.neighbourhood import FilterBox
+from collabots_ros.trust.neighbourhood import FilterBox
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 
 

@@ -3,7 +3,7 @@ import rclpy
 from collabots_msgs.msg import PheromoneDeposit
 from rclpy.serialization import serialize_message
 
-from collabots_ros.neighbourhood import FilterBox
+from collabots_ros.trust.neighbourhood import FilterBox
 from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES, FanOut, Topic
 
 

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from collabots_ros.neighbourhood import FilterBox, Neighbourhood, SeenChirps, drop_stale
+from collabots_ros.trust.neighbourhood import FilterBox, Neighbourhood, SeenChirps, drop_stale
 
 
 def test_box_covers_the_comm_disc_until_the_robot_moves_past_the_margin():
@@ -49,7 +49,7 @@ def test_drop_stale_forgets_only_the_silent():
 
 
 def test_chirp_static_checks_kind_and_origin():
-    from collabots_ros.neighbourhood import Limits, check_chirp
+    from collabots_ros.trust.neighbourhood import Limits, check_chirp
     ok = (1, 1, 0.0, 0.0, 1.0, 1.0, 0.3, 1.0, Limits())
     assert check_chirp(*ok) is None and check_chirp(*ok, kind=2, hops=0) is None
     assert check_chirp(*ok, kind=7) == "unknown chirp kind"

@@ -2,7 +2,7 @@
 PheromoneDeposit's bounds is rejected even though the middleware delivers it."""
 from collabots_msgs.msg import PheromoneDeposit
 
-from collabots_ros.neighbourhood import Limits, check_deposit
+from collabots_ros.trust.neighbourhood import Limits, check_deposit
 
 
 def _dep(n: int, deposit_id: str = "3:1"):

@@ -8,7 +8,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Illuminance
 
-from collabots_ros.neighbourhood import FilterBox
+from collabots_ros.trust.neighbourhood import FilterBox
 from collabots_ros.nodes.filtered import FanOut, Topic
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from ros_probe import robot_node

@@ -1,7 +1,7 @@
-"""The swarm key and its replay rules (collabots_ros.swarm_key), pure; signing real messages: test_convert."""
+"""The swarm key and its replay rules (collabots_ros.trust.swarm_key), pure; signing real messages: test_convert."""
 import pytest
 
-from collabots_ros.swarm_key import (
+from collabots_ros.trust.swarm_key import (
     CHIRP,
     MAC_BYTES,
     STATE,

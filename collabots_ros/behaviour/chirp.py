@@ -7,7 +7,8 @@ default) the relay is counter-based (Ni et al., "The broadcast storm problem in 
 seq), and is dropped if meanwhile relay_suppress distinct robots were heard passing the same call on: in a
 crowd a few relay, not all.
 
-Before a chirp is used or relayed it must be plausible (docs/behaviour.md, "Trusting a chirp"):
+Before a chirp is used or relayed it must be plausible (docs/behaviour.md, "Trusting a chirp"; the checks are
+collabots_ros.trust.plausibility's implausible and backed):
 - its sender is a robot heard on /swarm/pose (a fresh RobotState) near where the chirp says it is;
 - a hops-0 chirp comes from its origin;
 - a target chirp is backed by the sender's own RobotState (it advertises the same target area);
@@ -33,15 +34,8 @@ from collabots_ros.behaviour.perception import (
     ChirpOut,
     Neighbour,
 )
+from collabots_ros.trust.plausibility import MapBounds, backed, implausible
 
-# a chirp's sender position may differ from its last RobotState by this plus 2 * max_speed * age
-POSITION_SLACK = 0.3  # m: odometry noise and one state period of motion
-# a sender's advertised target agrees with the chirp's when their centres are within max(radius, this)
-TARGET_AGREEMENT = 0.3  # m
-# a sender's RobotState older than this many neighbour_ttl does not vouch for its chirps
-STATE_AGE_TTLS = 4.0
-# an ASSEMBLE meeting point lies at most this far from the sender per hop (the caller meets meet_back behind)
-MEET_REACH = 3.0  # m
 UNCONFIRMED_RELAY = 0.5  # relay strength factor of a call this robot has not confirmed
 CONFIRMING_SENDERS = 2  # distinct heard senders that confirm a target
 
@@ -104,53 +98,13 @@ def fuse_estimate(
     return target
 
 
-@dataclass(frozen=True)
-class Arena:
-    """The rectangle this robot knows it lives in (world frame, m)."""
-
-    x_min: float
-    y_min: float
-    x_max: float
-    y_max: float
-
-    def contains(self, x: float, y: float) -> bool:
-        return self.x_min <= x <= self.x_max and self.y_min <= y <= self.y_max
-
-
-def implausible(c: ChirpHeard, neighbours: dict[int, Neighbour], t: float, params: BehaviourParams,
-                arena: Arena | None) -> str | None:
-    """Why a chirp must not be used or relayed (a reason to count), or None. Static checks (finite
-    values, ids, strength) are the node's (neighbourhood.check_chirp); these need what the robot heard."""
-    n = neighbours.get(c.sender)
-    if n is None or t - n.stamp > STATE_AGE_TTLS * params.neighbour_ttl:
-        return "chirp sender not heard on /swarm/pose"
-    age = abs(t - n.stamp)
-    if math.hypot(c.x - n.x, c.y - n.y) > POSITION_SLACK + 2.0 * params.max_speed * age:
-        return "chirp sender not where its RobotState says"
-    if c.hops == 0 and c.origin != c.sender:
-        return "hops-0 chirp not from its origin"
-    if c.kind in ASSEMBLE_KINDS:
-        if arena is not None and not arena.contains(c.target_x, c.target_y):
-            return "meeting point outside the arena"
-        if math.hypot(c.target_x - c.x, c.target_y - c.y) > MEET_REACH * (c.hops + 1):
-            return "meeting point far from the sender"
-    return None
-
-
-def backed(c: ChirpHeard, n: Neighbour) -> bool | None:
-    """Does the sender's RobotState advertise the chirp's target area? None: it advertises none (yet)."""
-    if not (math.isfinite(n.target_x) and math.isfinite(n.target_y)):
-        return None
-    return math.hypot(c.target_x - n.target_x, c.target_y - n.target_y) <= max(c.target_radius, TARGET_AGREEMENT)
-
-
 @dataclass
 class ChirpRelay:
     """One robot's chirp memory: which calls it already relayed, and its own call sequence."""
 
     robot_id: int
     params: BehaviourParams
-    arena: Arena | None = None  # None: no arena check (the distance to the sender is still checked)
+    arena: MapBounds | None = None  # None: no arena check (the distance to the sender is still checked)
     seq: int = 0
     last_own: float = -math.inf
     seen: dict[tuple[int, int], float] = field(default_factory=dict)

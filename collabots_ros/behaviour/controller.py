@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import Arena, ChirpRelay
+from collabots_ros.behaviour.chirp import ChirpRelay
 from collabots_ros.behaviour.layers import (
     AssemblyLayer,
     AvoidLayer,
@@ -25,6 +25,7 @@ from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Advertised, Layer, Perception
 from collabots_ros.behaviour.perimeter import TargetProbe
 from collabots_ros.behaviour.stigmergy import Stigmergy
+from collabots_ros.trust.plausibility import MapBounds
 
 __all__ = ["BehaviourParams", "Controller"]
 
@@ -44,7 +45,7 @@ class Controller:
         rng: np.random.Generator,
         *,
         assembly: Behaviour | None = None,
-        arena: Arena | None = None,
+        arena: MapBounds | None = None,
         stigmergy: Stigmergy | None = None,
     ) -> None:
         self.robot_id = int(robot_id)

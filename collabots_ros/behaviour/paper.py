@@ -11,7 +11,7 @@ from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.behaviour.plugin import Plugin, Robot
 from collabots_ros.behaviour.stigmergy import Stigmergy
 from collabots_ros.core.trail import Trail
-from collabots_ros.neighbourhood import Limits
+from collabots_ros.trust.neighbourhood import Limits
 
 SHARED_WITH_ASSEMBLY = ("robot_radius", "max_omega", "k_heading")  # one body, one steering law
 ASSEMBLY_PREFIX = "assembly_"

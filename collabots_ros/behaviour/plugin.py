@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Perception
 from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
@@ -136,7 +136,7 @@ class Robot:
     rng: np.random.Generator  # seeded from (seed, robot_id): the plug-in's only randomness
     pheromone: Pheromone
     links: Links = field(default_factory=Links)
-    arena: Arena = field(default_factory=lambda: Arena(0.0, 0.0, 8.0, 8.0))  # the map's extent
+    arena: MapBounds = field(default_factory=lambda: MapBounds(0.0, 0.0, 8.0, 8.0))  # the map's extent
     config: Mapping[str, Any] = field(default_factory=dict)  # every robot parameter's value (read only)
     log: Callable[[str], None] = print  # one line to the robot's log
     rejected: list[str] = field(default_factory=list)  # reasons of inputs the plug-in refused (counted)

@@ -1,29 +1,17 @@
 """Messages <-> the pure core: every field the nodes read or write, converted in one place.
 
 Plain functions over message objects (no node, no DDS): test/test_convert.py exercises them directly.
-They run for every message, so each is straight-line attribute copying; validation of what neighbours
-send stays in collabots_ros.neighbourhood (check_*), called here with the message's fields.
+They run for every message, so each is straight-line attribute copying. What a neighbour sends is checked
+before it is converted, in collabots_ros.trust (plausibility, signing); what the world's sensors say is
+world_convert's.
 """
 from __future__ import annotations
 
 import math
-import struct
-import sys
-from array import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from collabots_msgs.msg import (
-    Chirp,
-    PheromoneDeposit,
-    RobotState,
-    RobotStatus,
-    SensorFrame,
-    Step,
-    StepCommand,
-    SwarmGroundTruth,
-    WorldStatus,
-)
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, RobotStatus, SensorFrame
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Illuminance, LaserScan, Range
@@ -37,14 +25,7 @@ from collabots_ros.behaviour.perception import (
     Perception,
 )
 from collabots_ros.core.pheromone import Deposit
-from collabots_ros.neighbourhood import (
-    Limits,
-    Neighbourhood,
-    check_chirp,
-    check_deposit,
-    check_state,
-)
-from collabots_ros.swarm_key import CHIRP, COMMAND, DEPOSIT, LINK, STATE, STEP, Freshness, SwarmKey
+from collabots_ros.trust.neighbourhood import Neighbourhood
 
 MAX_LINKS = 16  # link ids read from one RobotState; a chain member has two
 
@@ -65,11 +46,6 @@ def quat_to_yaw(q) -> float:
 
 
 # --- what a robot hears from its neighbours ----------------------------------------------------
-def state_reject_reason(m: RobotState, lim: Limits) -> str | None:
-    return check_state(m.robot_id, m.x, m.y, m.velocity.linear.x, m.velocity.linear.y, m.velocity.angular.z,
-                       m.fitness, m.best_x, m.best_y, m.best_fitness, lim)
-
-
 def neighbour_from_state(m: RobotState, stamp: float, max_robot_id: int) -> Neighbour:
     """A checked RobotState as the controller sees it (NaN where the sender says 'none')."""
     target_ok = m.target_known and math.isfinite(m.target_x) and math.isfinite(m.target_y)
@@ -83,11 +59,6 @@ def neighbour_from_state(m: RobotState, stamp: float, max_robot_id: int) -> Neig
         heading_vote=m.heading_vote if math.isfinite(m.heading_vote) else math.nan)
 
 
-def chirp_reject_reason(m: Chirp, lim: Limits) -> str | None:
-    return check_chirp(m.sender_id, m.origin_id, m.x, m.y, m.target.x, m.target.y, m.target_radius,
-                       m.strength, lim, kind=m.kind, hops=m.hops)
-
-
 def chirp_key(m: Chirp) -> tuple[int, int, int, int]:
     """What makes a chirp the same chirp (it can arrive through two subscriptions while the box moves)."""
     return m.sender_id, m.origin_id, m.seq, m.kind
@@ -99,11 +70,6 @@ def chirp_heard(m: Chirp, stamp: float) -> ChirpHeard:
                       strength=m.strength, hops=m.hops, seq=m.seq, stamp=stamp)
 
 
-def deposit_reject_reason(m: PheromoneDeposit, n_places: int, lim: Limits) -> str | None:
-    return check_deposit(m.sender_id, m.x, m.y, list(m.edge_from), list(m.edge_to), list(m.amounts),
-                         n_places=n_places, lim=lim, deposit_id=m.deposit_id)
-
-
 def deposit_seq(deposit_id: str) -> int:
     """The seq of a "<sender>:<seq>" deposit id (check_deposit has made sure of the form); 0 otherwise."""
     _, _, seq = deposit_id.partition(":")
@@ -113,144 +79,6 @@ def deposit_seq(deposit_id: str) -> int:
 def deposit_from_msg(m: PheromoneDeposit) -> Deposit:
     return Deposit(deposit_id=m.deposit_id, sender=str(m.sender_id), edges=list(zip(m.edge_from, m.edge_to)),
                    amounts=list(m.amounts), hops=float(m.hops))
-
-
-# --- the swarm key: what is signed, signing, verifying (collabots_ros/swarm_key.py) ----------------
-# every field a receiver reads, little-endian, fixed part first, then the bounded arrays and strings
-_STATE_FIXED = struct.Struct("<iIIdd7d6dB4d??4dd")
-_CHIRP_FIXED = struct.Struct("<iIIddIIB3dddB")
-_DEPOSIT_FIXED = struct.Struct("<iIIddIHH")
-_LITTLE = sys.byteorder == "little"
-
-
-def _packed(typecode: str, values) -> bytes:
-    a = values if isinstance(values, array) and values.typecode == typecode else array(typecode, values)
-    if not _LITTLE:
-        a = array(typecode, a)
-        a.byteswap()
-    return len(a).to_bytes(4, "little") + a.tobytes()
-
-
-def _text(s: str) -> bytes:
-    b = s.encode()
-    return len(b).to_bytes(4, "little") + b
-
-
-def state_signed(m: RobotState) -> bytes:
-    p, q, v, w = m.pose.position, m.pose.orientation, m.velocity.linear, m.velocity.angular
-    return (_STATE_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.robot_id, m.x, m.y,
-                              p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z, m.layer,
-                              m.fitness, m.best_x, m.best_y, m.best_fitness, m.on_target, m.target_known,
-                              m.target_x, m.target_y, m.target_radius, m.perimeter_angle, m.heading_vote)
-            + _packed("I", m.links) + _text(m.header.frame_id))
-
-
-def chirp_signed(m: Chirp) -> bytes:
-    t = m.target
-    return (_CHIRP_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.sender_id, m.x, m.y, m.origin_id,
-                              m.seq, m.kind, t.x, t.y, t.z, m.target_radius, m.strength, m.hops)
-            + _text(m.header.frame_id))
-
-
-def deposit_signed(m: PheromoneDeposit) -> bytes:
-    return (_DEPOSIT_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.sender_id, m.x, m.y, m.seq,
-                                m.hops, m.relay_hops)
-            + _text(m.deposit_id) + _packed("I", m.path) + _packed("I", m.edge_from) + _packed("I", m.edge_to)
-            + _packed("d", m.amounts) + _text(m.header.frame_id))
-
-
-_STEP_FIXED = struct.Struct("<iII???II")
-_COMMAND_FIXED = struct.Struct("<IIBQddIII?")
-
-
-def step_signed(m: Step) -> bytes:
-    return (_STEP_FIXED.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.period, m.announce, m.stop, m.observe,
-                             m.robot_processes, m.listeners)
-            + b"".join(_packed("I", a) for a in (m.robot_ids, m.counted_ids, m.states_sent, m.chirps_sent,
-                                                 m.deposits_sent, m.hello_ids, m.ready_ids))
-            + _text(m.header.frame_id))
-
-
-def command_signed(m: StepCommand) -> bytes:
-    return (_COMMAND_FIXED.pack(m.robot_id, m.period, m.phase, m.process_id, m.v, m.omega, m.states_sent,
-                                m.chirps_sent, m.deposits_sent, m.stop)
-            + _packed("I", m.link_other) + _packed("B", [int(b) for b in m.link_attach])
-            + _packed("B", [int(b) for b in m.link_hinge]) + _packed("I", m.remove_ids))
-
-
-_SIGNED = {RobotState: (STATE, state_signed), Chirp: (CHIRP, chirp_signed), PheromoneDeposit: (DEPOSIT, deposit_signed),
-           Step: (STEP, step_signed), StepCommand: (COMMAND, command_signed)}
-
-
-def sign(key: SwarmKey | None, m):
-    """m with its mac set (unchanged without a key); the last change before publishing."""
-    if key is not None:
-        kind, signed = _SIGNED[type(m)]
-        m.mac = key.tag(kind, signed(m))
-    return m
-
-
-_LINK_FIXED = struct.Struct("<II??iI")
-
-
-def link_signed(req) -> bytes:
-    return _LINK_FIXED.pack(req.robot_a, req.robot_b, req.attach, req.hinge, req.stamp.sec, req.stamp.nanosec)
-
-
-def sign_link(key: SwarmKey | None, req):
-    """A /world/link request with its tag (unchanged without a key)."""
-    if key is not None:
-        req.mac = key.tag(LINK, link_signed(req))
-    return req
-
-
-def _tag_reason(key: SwarmKey, kind: bytes, body: bytes, mac, unsigned: str = "unsigned message") -> str | None:
-    """The first check of every signed message: a tag there and right (None), else why not."""
-    if len(mac) == 0:
-        return unsigned
-    return None if key.verifies(kind, body, bytes(mac)) else "bad MAC"
-
-
-def link_reject_reason(key: SwarmKey | None, req, last: dict[int, float], now: float, window: float) -> str | None:
-    """Why a /world/link request fails the swarm key, or None (without a key: None). `last`: the newest
-    accepted stamp per requesting robot (updated here): a replay is no newer than it."""
-    if key is None:
-        return None
-    if reason := _tag_reason(key, LINK, link_signed(req), req.mac, "unsigned request"):
-        return reason
-    t = req.stamp.sec + req.stamp.nanosec * 1e-9
-    if abs(now - t) > window:
-        return "stamp outside the replay window"
-    if t <= last.get(int(req.robot_a), -math.inf):
-        return "replayed or reordered request"
-    last[int(req.robot_a)] = t
-    return None
-
-
-def lockstep_reject_reason(key: SwarmKey | None, m) -> str | None:
-    """Why a Step or StepCommand fails the swarm key, or None (without a key: None). No replay window: a
-    period already stepped is ignored by its receiver anyway, and a repeat of one in progress changes nothing."""
-    if key is None:
-        return None
-    kind, signed = _SIGNED[type(m)]
-    return _tag_reason(key, kind, signed(m), m.mac)
-
-
-def stamp_seconds(m) -> float:
-    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-
-
-def auth_reject_reason(key: SwarmKey | None, fresh: Freshness, m, now: float) -> str | None:
-    """Why a swarm message fails the swarm key, or None. "" = a duplicate RobotState (drop, do not count).
-    Without a key everything passes (and macs are ignored)."""
-    if key is None:
-        return None
-    kind, signed = _SIGNED[type(m)]
-    if reason := _tag_reason(key, kind, signed(m), m.mac):
-        return reason
-    if kind == STATE:
-        return fresh.state(m.robot_id, stamp_seconds(m), now)
-    return fresh.from_sender(m.sender_id, stamp_seconds(m), now)
 
 
 # --- own sensors -------------------------------------------------------------------------------
@@ -354,7 +182,7 @@ def robot_status(robot_id: int, hood: Neighbourhood, filter_updates: int, now: f
     return m
 
 
-# --- what the world's sensors say --------------------------------------------------------------
+# --- the world's odometry (free-running on odom, in lockstep from the SensorFrame) ---------------
 def odometry(rid: int, stamp: Time, x: float, y: float, yaw: float, vx: float, vy: float, wz: float) -> Odometry:
     m = Odometry()
     m.header.stamp, m.header.frame_id, m.child_frame_id = stamp, "world", f"robot_{rid}/base_link"
@@ -362,59 +190,6 @@ def odometry(rid: int, stamp: Time, x: float, y: float, yaw: float, vx: float, v
     m.pose.pose.orientation.z, m.pose.pose.orientation.w = yaw_quat(yaw)
     m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z = vx, vy, wz
     return m
-
-
-def proximity_scan(rid: int, stamp: Time, angles: np.ndarray, ranges: np.ndarray, range_min: float,
-                   range_max: float) -> LaserScan:
-    """ranges are from the body centre; range_min is the hull, range_max the rays' reach."""
-    s = LaserScan()
-    s.header.stamp, s.header.frame_id = stamp, f"robot_{rid}/base_link"
-    s.angle_min = float(angles[0])
-    s.angle_increment = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
-    s.angle_max = float(angles[-1])
-    s.range_min, s.range_max = range_min, range_max
-    s.ranges = ranges.astype(float).tolist()
-    return s
-
-
-def illuminance(rid: int, stamp: Time, value: float) -> Illuminance:
-    m = Illuminance()
-    m.header.stamp, m.header.frame_id = stamp, f"robot_{rid}/base_link"
-    m.illuminance = value
-    return m
-
-
-def cliff_range(rid: int, stamp: Time, drop: float, max_range: float) -> Range:
-    """range = the floor's distance below the bottom face (the drop); max_range = nothing within reach."""
-    c = Range()
-    c.header.stamp, c.header.frame_id = stamp, f"robot_{rid}/cliff"
-    c.radiation_type = Range.INFRARED
-    c.field_of_view = 0.0  # one ray, straight down the body's -z, cliff_ahead in front of the centre
-    c.min_range, c.max_range = 0.0, float(max_range)
-    c.range = float(drop)
-    return c
-
-
-def sensor_frame(rid: int, period: int, stamp: Time, fresh: int, odom, ranges: np.ndarray | None, angles: np.ndarray,
-                 range_min: float, range_max: float, light: float, ground: bool, cliff: float, cliff_max: float,
-                 links: list[tuple[int, bool, bool, str]]) -> SensorFrame:
-    """Lockstep: one robot's readings of one period (odom = x, y, yaw, vx, vy, wz; links = the answers to its
-    link requests: other, attach, ok, message)."""
-    f = SensorFrame(period=period, robot_id=rid, fresh=fresh, light=float(light), ground=bool(ground),
-                    cliff=float(cliff), cliff_max=float(cliff_max), range_min=float(range_min),
-                    range_max=float(range_max))
-    f.header.stamp, f.header.frame_id = stamp, "world"
-    f.x, f.y, f.yaw, f.vx, f.vy, f.omega = (float(v) for v in odom)
-    if ranges is not None:
-        f.ranges = ranges.astype(np.float32)
-        f.angle_min = float(angles[0])
-        f.angle_increment = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
-    if links:
-        f.link_other = [int(o) for o, _, _, _ in links]
-        f.link_attach = [bool(a) for _, a, _, _ in links]
-        f.link_ok = [bool(ok) for _, _, ok, _ in links]
-        f.link_message = next((msg for _, _, ok, msg in links if not ok), "")[:64]
-    return f
 
 
 def frame_scan(f: SensorFrame) -> LaserScan:
@@ -426,22 +201,3 @@ def frame_scan(f: SensorFrame) -> LaserScan:
     s.range_min, s.range_max = f.range_min, f.range_max
     s.ranges = f.ranges
     return s
-
-
-def ground_truth(stamp: Time, ids: list[int], gt: np.ndarray) -> SwarmGroundTruth:
-    """gt rows by robot id: x, y, yaw, vx, vy."""
-    m = SwarmGroundTruth()
-    m.header.stamp, m.header.frame_id = stamp, "world"
-    m.robot_ids = ids
-    m.x, m.y, m.yaw = gt[ids, 0].tolist(), gt[ids, 1].tolist(), gt[ids, 2].tolist()
-    m.vx, m.vy = gt[ids, 3].tolist(), gt[ids, 4].tolist()
-    return m
-
-
-def world_status(t: float, wall: float, rtf: float, target_rtf: float, spawned: int, active: int,
-                 links: list[tuple[int, int]]) -> WorldStatus:
-    m = WorldStatus(sim_time=t, wall_time=wall, real_time_factor=rtf, target_real_time_factor=target_rtf,
-                    robots_spawned=spawned, robots_active=active)
-    m.header.stamp = to_time(t)
-    m.links_a, m.links_b = [a for a, _ in links], [b for _, b in links]
-    return m

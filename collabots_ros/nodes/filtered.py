@@ -44,7 +44,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.subscription_content_filter_options import ContentFilterOptions
 
-from collabots_ros.neighbourhood import FILTER_EXPRESSION, FilterBox
+from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION, FilterBox
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
 from collabots_ros.wire import MAX_FRAME_ID, sender
 

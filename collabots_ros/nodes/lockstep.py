@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from collabots_ros.lockstep import ANNOUNCE, Inbox
-from collabots_ros.nodes import convert
+from collabots_ros.trust import signing
 from collabots_ros.nodes.polled import take_raw
 from collabots_ros.wire import NS
 
@@ -147,10 +147,10 @@ class LockstepDriver:
 
     # --- a period -------------------------------------------------------------------------------
     def send(self, m: StepCommand) -> None:
-        self.pub.publish(convert.sign(self.key, m))
+        self.pub.publish(signing.sign(self.key, m))
 
     def _on_step(self, m: Step) -> None:
-        if reason := convert.lockstep_reject_reason(self.key, m):  # not the world's: no effect, counted
+        if reason := signing.lockstep_reject_reason(self.key, m):  # not the world's: no effect, counted
             self.node.hood.reject(reason)
             return
         if m.announce:

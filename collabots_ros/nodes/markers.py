@@ -19,10 +19,10 @@ from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
 from collabots_ros.node_params import ParameterError, ParamSpec, declare_all, swarm_key_param
-from collabots_ros.nodes.convert import auth_reject_reason
+from collabots_ros.trust.signing import auth_reject_reason
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
-from collabots_ros.swarm_key import Freshness
+from collabots_ros.trust.swarm_key import Freshness
 from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
 from collabots_ros.viz.swarm_view import SwarmView
 

@@ -30,21 +30,15 @@ from collabots_ros.metrics.formation import (
     mean_velocity_magnitude,
     ordering_factor,
 )
-from collabots_ros.neighbourhood import Limits
+from collabots_ros.trust.neighbourhood import Limits
 from collabots_ros.lockstep import OBSERVER, Inbox
-from collabots_ros.nodes.convert import (
-    auth_reject_reason,
-    deposit_from_msg,
-    deposit_reject_reason,
-    lockstep_reject_reason,
-    sign,
-    stamp_seconds,
-    state_reject_reason,
-)
+from collabots_ros.nodes.convert import deposit_from_msg
+from collabots_ros.trust.signing import auth_reject_reason, lockstep_reject_reason, sign, stamp_seconds
+from collabots_ros.trust.plausibility import deposit_reject_reason, state_reject_reason
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC, SWARM_DEPTH, poll_until
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
-from collabots_ros.swarm_key import Freshness, SwarmKey
+from collabots_ros.trust.swarm_key import Freshness, SwarmKey
 from collabots_ros.wire import NS, stamp_ns
 
 ORDERING_TOPIC = "/swarm/measure/ordering_factor"  # std_msgs/Float64: Δ

@@ -36,7 +36,7 @@ from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
 from collabots_ros.behaviour.assembly import AssemblyParams
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.paper import ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY
 from collabots_ros.behaviour.params import BehaviourParams
@@ -54,7 +54,7 @@ from collabots_ros.behaviour.plugin import (
 )
 from collabots_ros.core.pheromone import PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
-from collabots_ros.neighbourhood import (
+from collabots_ros.trust.neighbourhood import (
     FilterBox,
     Limits,
     Neighbourhood,
@@ -71,12 +71,14 @@ from collabots_ros.node_params import (
     swarm_key_param,
 )
 from collabots_ros.nodes import convert
+from collabots_ros.trust import signing
+from collabots_ros.trust import plausibility
 from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
-from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, Freshness
+from collabots_ros.trust.swarm_key import KEYED_PARAMS_REFUSED, Freshness
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
 WALL_PERIOD = 0.5  # wall s between the steady-clock ticks (watchdog; sensors while sim time is 0)
@@ -175,7 +177,7 @@ class RobotNode(Node):
         self.behaviour = dataclass_from(BehaviourParams, p)
         self.limits = Limits(max_robot_id=int(p["max_robot_id"]), position_limit=float(p["position_limit"]))
         self.use_filter = bool(p["content_filter"])
-        # the swarm key (collabots_ros/swarm_key.py): read from its file, never logged nor a parameter value
+        # the swarm key (collabots_ros/trust/swarm_key.py): read from its file, never logged nor a parameter value
         self.swarm_key = swarm_key_param(p["swarm_key_file"])
         self.freshness = Freshness(float(p["swarm_key_window"]))
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
@@ -190,7 +192,7 @@ class RobotNode(Node):
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # the arena this robot knows (its map's extent): meeting points outside it are rejected, its own
         # are kept inside it
-        arena = Arena(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
+        arena = MapBounds(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]))
         # the plug-in sees its Robot only (behaviour/plugin.py): link requests go to the world's /world/link
         # service, answers come back through robot.links; deposits it lays are sent from here
         self.robot = Robot(self.robot_id, plugin_params, self.behaviour, rng, Pheromone(self.pheromone, self.topomap),
@@ -384,7 +386,7 @@ class RobotNode(Node):
 
     def _send(self, kind: int, msg) -> None:
         """Sign and publish a swarm message (0 RobotState, 1 Chirp, 2 PheromoneDeposit), counted for lockstep."""
-        (self.pose_pub, self.chirp_pub, self.deposit_pub)[kind].publish(convert.sign(self.swarm_key, msg))
+        (self.pose_pub, self.chirp_pub, self.deposit_pub)[kind].publish(signing.sign(self.swarm_key, msg))
         self.sent[kind] += 1
 
     def _heard(self, sender: int, reason: str | None, x: float, y: float, now: float, state: bool = False) -> bool:
@@ -399,16 +401,16 @@ class RobotNode(Node):
         if m.robot_id == self.robot_id:
             return
         now = self._now()
-        if (auth := convert.auth_reject_reason(self.swarm_key, self.freshness, m, now)) == "":
+        if (auth := signing.auth_reject_reason(self.swarm_key, self.freshness, m, now)) == "":
             return  # the same RobotState through the old and the new filter
-        if self._heard(m.robot_id, auth or convert.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
+        if self._heard(m.robot_id, auth or plausibility.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
             self.neighbours[m.robot_id] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
 
     def _on_chirp(self, m: Chirp) -> None:
         if m.sender_id == self.robot_id:
             return
         now = self._now()
-        reason = convert.auth_reject_reason(self.swarm_key, self.freshness, m, now) or convert.chirp_reject_reason(m, self.limits)
+        reason = signing.auth_reject_reason(self.swarm_key, self.freshness, m, now) or plausibility.chirp_reject_reason(m, self.limits)
         if (self._heard(m.sender_id, reason, m.x, m.y, now)
                 and self.chirps_seen.first(convert.chirp_key(m), now)):
             self.chirps.append(convert.chirp_heard(m, now))
@@ -417,8 +419,8 @@ class RobotNode(Node):
         if m.sender_id == self.robot_id:
             return
         now = self._now()
-        reason = (convert.auth_reject_reason(self.swarm_key, self.freshness, m, now)
-                  or convert.deposit_reject_reason(m, self.topomap.n_places, self.limits))
+        reason = (signing.auth_reject_reason(self.swarm_key, self.freshness, m, now)
+                  or plausibility.deposit_reject_reason(m, self.topomap.n_places, self.limits))
         if self._heard(m.sender_id, reason, m.x, m.y, now):
             dep = convert.deposit_from_msg(m)
             if self.pheromone.merge(dep) and self.odom is not None:  # exactly once per deposit_id; counted
@@ -542,7 +544,7 @@ class RobotNode(Node):
                                    f"{'ok' if ok else (res.message if res is not None else fut.exception())}")
 
         # a ramp call's chain is hinged (it bends over the foot and the crest), a gap's is rigid (a beam)
-        req = convert.sign_link(self.swarm_key, Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
+        req = signing.sign_link(self.swarm_key, Link.Request(robot_a=self.robot_id, robot_b=other, attach=attach,
                                                              hinge=hinge, stamp=self._stamp()))
         self.link_client.call_async(req).add_done_callback(self.guard.wrap(done))
 

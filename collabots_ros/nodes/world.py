@@ -41,6 +41,8 @@ from collabots_ros.node_params import (
     swarm_key_param,
 )
 from collabots_ros.nodes import convert
+from collabots_ros.trust import signing
+from collabots_ros.nodes import world_convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
@@ -48,7 +50,7 @@ from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
-from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED
+from collabots_ros.trust.swarm_key import KEYED_PARAMS_REFUSED
 
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 _NODE_PARAMS: list[ParamSpec] = [
@@ -217,7 +219,7 @@ class WorldNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_step_command(self, m: StepCommand) -> None:
-        if reason := convert.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
+        if reason := signing.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
             self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
             return
         with self.cond:
@@ -258,7 +260,7 @@ class WorldNode(Node):
         if self.lockstep:  # the robots' links come in their StepCommands, in a fixed order; anyone else's would not
             res.success, res.message = False, "lockstep: links are requested in the robots' StepCommands"
             return res
-        if reason := convert.link_reject_reason(self.swarm_key, req, self.link_stamps, self.world.sim_time,
+        if reason := signing.link_reject_reason(self.swarm_key, req, self.link_stamps, self.world.sim_time,
                                                 LINK_WINDOW):
             self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
             res.success, res.message = False, f"swarm key: {reason}"
@@ -291,19 +293,19 @@ class WorldNode(Node):
                 odom_pub.publish(convert.odometry(rid, stamp, *w.odometry(rid, self.rng)))
             if due["proximity"]:
                 # ranges from the body centre (the rays start just outside the hull)
-                scan_pub.publish(convert.proximity_scan(rid, stamp, w.ray_angles, scans[k] + r + RAY_OFFSET,
+                scan_pub.publish(world_convert.proximity_scan(rid, stamp, w.ray_angles, scans[k] + r + RAY_OFFSET,
                                                         r, r + RAY_OFFSET + w.params.proximity_range))
             if due["light"]:
-                light_pub.publish(convert.illuminance(rid, stamp, w.light(rid, self.rng)))
+                light_pub.publish(world_convert.illuminance(rid, stamp, w.light(rid, self.rng)))
             if due["ground"]:
                 ground_pub.publish(Bool(data=w.ground(rid)))
-                cliff_pub.publish(convert.cliff_range(rid, stamp, drops[k], w.params.cliff_range))
+                cliff_pub.publish(world_convert.cliff_range(rid, stamp, drops[k], w.params.cliff_range))
         if due["ground_truth"]:
-            self.truth_pub.publish(convert.ground_truth(stamp, ids, w.ground_truth_all()))
+            self.truth_pub.publish(world_convert.ground_truth(stamp, ids, w.ground_truth_all()))
         return due["status"]
 
     def publish_status(self, t: float, wall: float, rtf: float, active: int) -> None:
-        self.status_pub.publish(convert.world_status(t, wall, rtf, self.rtf_target, len(self.ids), active,
+        self.status_pub.publish(world_convert.world_status(t, wall, rtf, self.rtf_target, len(self.ids), active,
                                                      sorted(self.world.links())))
 
     def wait_for_robots(self, timeout: float) -> None:
@@ -348,13 +350,13 @@ class WorldNode(Node):
             odom = self._odom.get(rid)
             if odom is None:  # joined after the last odometry reading
                 odom = self._odom[rid] = w.odometry_many([rid], self.rng)[0]
-            self.frame_pubs[rid].publish(convert.sensor_frame(
+            self.frame_pubs[rid].publish(world_convert.sensor_frame(
                 rid, k, stamp, fresh, odom, scans[j] + r + RAY_OFFSET if scans is not None else None, w.ray_angles,
                 r, r + RAY_OFFSET + pr.proximity_range, lights[j] if lights is not None else 0.0,
                 bool(grounds[j]) if grounds is not None else False, drops[j] if drops is not None else pr.cliff_range,
                 pr.cliff_range, links.pop(rid, [])))
         if due["ground_truth"] and truth:
-            self.truth_pub.publish(convert.ground_truth(stamp, w.robot_ids, w.ground_truth_all()))
+            self.truth_pub.publish(world_convert.ground_truth(stamp, w.robot_ids, w.ground_truth_all()))
         self._truth_due = due["ground_truth"] and truth
         return due["status"]
 
@@ -383,7 +385,7 @@ class WorldNode(Node):
             with self.lock:
                 hello = sorted(self.hello)
             self.publish_frames(0.0, ANNOUNCE, [r for r in ids if r not in ready], {}, truth=False)
-            self.step_pub.publish(convert.sign(self.swarm_key, self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
+            self.step_pub.publish(signing.sign(self.swarm_key, self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
                                                  listeners=int(self.p["listeners"]), hello_ids=hello,
                                                  ready_ids=sorted(ready))))
             now = time.monotonic()
@@ -432,7 +434,7 @@ class WorldNode(Node):
                 step.chirps_sent = [c[1] for c in totals]
                 step.deposits_sent = [c[2] for c in totals]
                 self.last_answer = time.monotonic()
-            self.step_pub.publish(convert.sign(self.swarm_key, step))
+            self.step_pub.publish(signing.sign(self.swarm_key, step))
             if status_due:
                 rtf, wall = pace.achieved(t)
                 self.publish_status(t, wall, rtf, len(b.live))

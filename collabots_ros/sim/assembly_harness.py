@@ -18,7 +18,8 @@ import numpy as np
 import yaml
 
 from collabots_ros.behaviour.assembly import AssemblyParams, SelfAssembly
-from collabots_ros.behaviour.chirp import Arena, TargetEstimate
+from collabots_ros.behaviour.chirp import TargetEstimate
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.controller import Controller
 from collabots_ros.behaviour.layers import ring_radius
 from collabots_ros.behaviour.params import BehaviourParams
@@ -147,7 +148,7 @@ class AssemblyHarness:
         self._reach = [(t.center[0], t.center[1], ring_radius(TargetEstimate(*t.center, t.radius, 0.0), bp)
                         + bp.robot_radius) for t in scenario.targets]
         # the arena every robot knows, as the robot node gives it (arena_width, arena_height)
-        arena = Arena(0.0, 0.0, scenario.arena.width, scenario.arena.height)
+        arena = MapBounds(0.0, 0.0, scenario.arena.width, scenario.arena.height)
         self.assemblies: dict[int, SelfAssembly] = ({rid: SelfAssembly(rid, ap, arena) for rid in ids}
                                                     if assemble else {})
         controllers = {rid: Controller(rid, bp, np.random.default_rng([seed, rid]), assembly=self.assemblies.get(rid),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Perception
 from collabots_ros.behaviour.plugin import Guarded, Pheromone, Robot, load_plugin, params_from, plugin_name
@@ -103,7 +103,7 @@ class PluginRun:
             table = PheromoneTable(PheromoneParams(), owner=str(rid))
             robot = Robot(rid, params if params is None else type(params)(**vars(params)), BehaviourParams.from_values(self.values),
                           np.random.default_rng([self.seed, rid]), Pheromone(table, topomap),
-                          arena=Arena(0.0, 0.0, w, h), config=config, log=lambda line: None)
+                          arena=MapBounds(0.0, 0.0, w, h), config=config, log=lambda line: None)
             self.robots[rid] = PluginRobot(self.cls, robot, offset, self.spec)
         self.offset = offset
         self.loop = SimLoop(self.bodies, dict(self.robots), self.comm_range)

@@ -55,8 +55,8 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
     sender's last one, are not drawn (counted in run.unverified)."""
     from rclpy.serialization import deserialize_message
 
-    from collabots_ros.nodes.convert import auth_reject_reason
-    from collabots_ros.swarm_key import Freshness
+    from collabots_ros.trust.signing import auth_reject_reason
+    from collabots_ros.trust.swarm_key import Freshness
     fresh = Freshness(window=math.inf)  # a bag is read after the fact: no clock to be fresh against
 
     from collabots_ros.bag.reader import BagError, BagReader
@@ -296,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         check_output(out)  # before the bag is read: a bad -o is told at once
         key = None
         if a.swarm_key_file:
-            from collabots_ros.swarm_key import SwarmKey, SwarmKeyError
+            from collabots_ros.trust.swarm_key import SwarmKey, SwarmKeyError
             try:
                 key = SwarmKey.from_file(a.swarm_key_file)
             except SwarmKeyError as e:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from collabots_ros.core.pheromone import Deposit, PheromoneParams, PheromoneTable
 from collabots_ros.core.topomap import TopologicalMap
+from collabots_ros.trust.neighbourhood import Limits
 
 
 @dataclass(frozen=True)
@@ -64,11 +65,10 @@ class ChirpTrail:
 class SwarmView:
     arena_width: float
     arena_height: float
+    limits: Limits = field(default_factory=Limits)  # ids and positions beyond these are rejected, as a robot does
     map_spacing: float = 0.5
     evaporation_period: float = 1.0
     chirp_lifetime: float = 1.0
-    max_robot_id: int = 1023
-    position_limit: float = 1000.0
     t: float = 0.0
     robots: dict[int, RobotPose] = field(default_factory=dict)
     layers: dict[int, int] = field(default_factory=dict)
@@ -84,10 +84,10 @@ class SwarmView:
         self._evaporated_to: float | None = None
 
     def _valid_id(self, rid: int) -> bool:
-        return 0 <= rid <= self.max_robot_id
+        return 0 <= rid <= self.limits.max_robot_id
 
     def _valid_xy(self, *values: float) -> bool:
-        return all(math.isfinite(v) and abs(v) <= self.position_limit for v in values)
+        return all(math.isfinite(v) and abs(v) <= self.limits.position_limit for v in values)
 
     def update_truth(self, t: float, ids, xs, ys, yaws) -> None:
         if not math.isfinite(t) or not (len(ids) == len(xs) == len(ys) == len(yaws)):

@@ -19,7 +19,7 @@ from collabots_ros.behaviour.assembly import (
 from collabots_ros.behaviour.assembly.detect import pushing_speed
 from collabots_ros.behaviour.assembly.layer import MEET_MARGIN, RAMP_MEET_MARGIN
 from collabots_ros.behaviour.assembly.phases import LipScan
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.layers import Memory
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
@@ -312,7 +312,7 @@ def test_a_meeting_point_behind_a_wall_is_moved_inside_the_arena_the_robot_knows
     free = SelfAssembly(2)
     free.become_caller(p, stranded=False, across=0.25)
     assert free.call.my < 0.0  # without an arena: straight behind the lip
-    walled = SelfAssembly(2, arena=Arena(0.0, 0.0, 6.0, 3.0))
+    walled = SelfAssembly(2, arena=MapBounds(0.0, 0.0, 6.0, 3.0))
     walled.become_caller(p, stranded=False, across=0.25)
     assert walled.call.my == pytest.approx(MEET_MARGIN) and walled.call.mx == pytest.approx(free.call.mx)
     assert walled.call.crossing == pytest.approx(0.25)  # the way across is still the lip's normal
@@ -330,7 +330,7 @@ def _moving_chain(t: float) -> list[Neighbour]:
                                          (2.1, 2.1, False),    # ahead but well beside it: waits
                                          (0.9, 1.5, False)])   # behind the tail: the chain drives away from it
 def test_a_joiner_in_the_way_of_a_chain_that_drives_off_moves_out_sideways(x, y, moves):
-    a, m = SelfAssembly(9, arena=Arena(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=9)
+    a, m = SelfAssembly(9, arena=MapBounds(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=9)
     a.propose(perc(0.0, x, y, chirps=[call(1, 1.4, 1.5)]), m)
     m.neighbours = _moving_chain(0.1)
     w = a.propose(perc(0.1, x, y), m)
@@ -622,7 +622,7 @@ def test_a_hinged_chain_waits_for_ramp_chain_length_and_lets_go_past_ramp_pass()
 def test_a_ramp_call_beside_a_wall_meets_well_inside_the_arena():
     """A hinged chain grown beside the wall scraped it on the ramp and turned: its M keeps 0.6 m off the walls
     (a gap's keeps MEET_MARGIN, 0.25 m: a gap may lie in a corridor)."""
-    a, m = SelfAssembly(0, AssemblyParams(), Arena(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=0)
+    a, m = SelfAssembly(0, AssemblyParams(), MapBounds(0.0, 0.0, 6.0, 3.0)), Memory(robot_id=0)
     x = push_into(a, m, y=2.85)
     assert a.call is not None and a.call.hinged
     assert (a.call.mx, a.call.my) == pytest.approx((x - a.params.ramp_meet_back, 3.0 - RAMP_MEET_MARGIN))

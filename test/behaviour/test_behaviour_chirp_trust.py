@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from collabots_ros.behaviour.chirp import Arena, ChirpRelay
+from collabots_ros.behaviour.chirp import ChirpRelay
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
@@ -15,7 +16,7 @@ from collabots_ros.behaviour.perception import (
 )
 
 P = BehaviourParams()
-ARENA = Arena(0.0, 0.0, 8.0, 8.0)
+ARENA = MapBounds(0.0, 0.0, 8.0, 8.0)
 
 
 def chirp(sender=5, origin=None, kind=ChirpKind.TARGET_FOUND, x=1.0, y=1.0, tx=2.0, ty=2.0, r=0.3, hops=0,
@@ -97,3 +98,9 @@ def test_the_own_ground_sensor_confirms():
     c.step(Perception(t=0.0, x=1.0, y=1.0, yaw=0.0, chirps=[chirp()], neighbours=state()))
     c.step(Perception(t=0.1, x=2.1, y=2.0, yaw=0.0, on_target=True, neighbours=state(t=0.1)))
     assert c.memory.target.confirmed
+
+
+def test_the_meeting_point_checks_know_every_assemble_kind():
+    from collabots_ros.behaviour.perception import ASSEMBLE_KINDS
+    from collabots_ros.trust.plausibility import MEETING_KINDS
+    assert set(MEETING_KINDS) == {int(k) for k in ASSEMBLE_KINDS}

@@ -178,9 +178,9 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     from summary import Acked, rejections
     from test_runtime_flood import attack_payloads
 
-    from collabots_ros.nodes import convert
+    from collabots_ros.trust import signing
     from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
-    from collabots_ros.swarm_key import STATE, SwarmKey
+    from collabots_ros.trust.swarm_key import STATE, SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     swarm_key = SwarmKey.from_file(key)
@@ -193,7 +193,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
 
     def on_state(m: RobotState) -> None:
         # the robots' own states are the ones that verify (the attacker's fuzz uses their ids too)
-        if m.robot_id not in own_states or not swarm_key.verifies(STATE, convert.state_signed(m), bytes(m.mac)):
+        if m.robot_id not in own_states or not swarm_key.verifies(STATE, signing.state_signed(m), bytes(m.mac)):
             return
         own_states[m.robot_id] += 1
         if len(genuine) < 20:
@@ -283,19 +283,19 @@ FUZZ_RATE = 200  # messages per second, over the three swarm topics
 
 def _would_reject(m, robot: tuple[int, tuple[float, float]], comm_range: float) -> str | None:
     """The reason robot (id, position) must count m as rejected for, or None: not its own echo, within range
-    or unreadable there, and refused by the checks every robot makes (convert.*_reject_reason)."""
-    from collabots_ros.neighbourhood import Limits
-    from collabots_ros.nodes import convert
+    or unreadable there, and refused by the checks every robot makes (plausibility.*_reject_reason)."""
+    from collabots_ros.trust.neighbourhood import Limits
+    from collabots_ros.trust import plausibility
     rid, (x, y) = robot
     sender = m.robot_id if isinstance(m, RobotState) else m.sender_id
     if sender == rid or math.hypot(m.x - x, m.y - y) > comm_range:
         return None
     lim = Limits()
     if isinstance(m, Chirp):
-        return convert.chirp_reject_reason(m, lim)
+        return plausibility.chirp_reject_reason(m, lim)
     if isinstance(m, RobotState):
-        return convert.state_reject_reason(m, lim)
-    return convert.deposit_reject_reason(m, 20 * 20, lim)
+        return plausibility.state_reject_reason(m, lim)
+    return plausibility.deposit_reject_reason(m, 20 * 20, lim)
 
 
 @pytest.mark.timeout(150)
@@ -309,6 +309,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
     from summary import Acked, rejections
 
     from collabots_ros.nodes import convert
+    from collabots_ros.trust import signing
     from collabots_ros.nodes.robot import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
     robots = start_world_and_two_robots(procs, ros_env, lockstep=True)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
@@ -319,7 +320,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
         # the robots' own: frame "world" (the fuzz's RobotStates, under ids 0 and 1 too, never use that frame)
         if m.robot_id in (0, 1) and m.header.frame_id == "world":
             states[m.robot_id] = time.monotonic()
-            sim["t"] = max(sim["t"], convert.stamp_seconds(m))
+            sim["t"] = max(sim["t"], signing.stamp_seconds(m))
             if m.robot_id == 0:
                 sim[0] = (m.x, m.y)
 
@@ -384,8 +385,9 @@ def test_keyed_robots_refuse_a_late_replay_whose_original_they_never_took(ros_en
     from summary import Acked, rejections
 
     from collabots_ros.nodes import convert
+    from collabots_ros.trust import signing
     from collabots_ros.nodes.robot import EVENT_QOS
-    from collabots_ros.swarm_key import SwarmKey
+    from collabots_ros.trust.swarm_key import SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     swarm_key = SwarmKey.from_file(key)
@@ -403,7 +405,7 @@ def test_keyed_robots_refuse_a_late_replay_whose_original_they_never_took(ros_en
             now = clock[-1].sec + clock[-1].nanosec * 1e-9
             c = fake(0, Chirp.TARGET_FOUND, 1.0, 1.0, *FAKE, seq)  # robot 0's own place and id
             c.header.stamp = convert.to_time(now - 3.0)  # signed then, replayed now
-            chirp_pub.publish(convert.sign(swarm_key, c))
+            chirp_pub.publish(signing.sign(swarm_key, c))
             acked.sent(c)
             node.spin_until(lambda: False, 0.1)
         acked.settle()

@@ -91,7 +91,7 @@ def test_set_parameters_apply_or_are_refused_with_a_reason(ros_env, procs):
 def test_a_keyed_robot_refuses_every_run_time_parameter_change(ros_env, procs, tmp_path):
     """With the swarm key the parameter services are no way in: anyone on the domain can call them, so a
     keyed robot refuses every set (docs/security.md) and keeps the value its params file gave it."""
-    from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED
+    from collabots_ros.trust.swarm_key import KEYED_PARAMS_REFUSED
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     robot = procs.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0",
@@ -137,8 +137,8 @@ def test_a_keyed_free_running_world_takes_only_signed_fresh_link_requests(ros_en
     from rclpy.qos import qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
 
-    from collabots_ros.nodes import convert
-    from collabots_ros.swarm_key import SwarmKey
+    from collabots_ros.trust import signing
+    from collabots_ros.trust.swarm_key import SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     world = procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
@@ -158,11 +158,11 @@ def test_a_keyed_free_running_world_takes_only_signed_fresh_link_requests(ros_en
         now = clock[-1]
         assert call(Link.Request(robot_a=0, robot_b=1, attach=True, stamp=now)).message == "swarm key: unsigned request"
         assert call(Link.Request(robot_a=0, robot_b=1, attach=True, stamp=now, mac=[0] * 32)).message == "swarm key: bad MAC"
-        signed = convert.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=0, robot_b=1, attach=False, stamp=now))
+        signed = signing.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=0, robot_b=1, attach=False, stamp=now))
         first = call(signed)
         assert not first.message.startswith("swarm key"), first  # the world's own answer (they were not linked)
         assert call(signed).message == "swarm key: replayed or reordered request"
-        stale = convert.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=2, robot_b=1, attach=True,
+        stale = signing.sign_link(SwarmKey.from_file(key), Link.Request(robot_a=2, robot_b=1, attach=True,
                                                                           stamp=Time(sec=now.sec + 60)))
         assert call(stale).message == "swarm key: stamp outside the replay window"
     assert world.alive()

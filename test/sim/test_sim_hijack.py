@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.perception import ChirpHeard, ChirpKind
 from collabots_ros.metrics.formation import ordering_factor
 from collabots_ros.sim.kinematic import Disc, KinematicSwarm, scatter
@@ -28,7 +28,7 @@ def test_fake_calls_are_rejected_and_the_real_target_is_ringed():
     starts = scatter(8, rng, 2.5, 0.08, [Disc(target.x, target.y, target.r + 0.5)])
     sw = KinematicSwarm(starts, target, seed=0)
     for c in sw.controllers:
-        c.relay.arena = Arena(-2.5, -2.5, 2.5, 2.5)  # what the robot node gives from arena_width/height
+        c.relay.arena = MapBounds(-2.5, -2.5, 2.5, 2.5)  # what the robot node gives from arena_width/height
     deliver = sw.loop.medium.deliver
 
     def attacked(ids, where):  # the attacker's chirps reach every robot, every tick

@@ -203,8 +203,8 @@ def test_arena_picture_of_a_measured_run(tmp_path):
 def test_render_with_the_swarm_key_draws_only_what_verifies(tmp_path):
     """A bag holding the robots' signed states and, interleaved, unsigned forgeries of robot 2 (layer 6):
     with the key file the forgeries are not drawn and are counted; without it they are drawn."""
-    from collabots_ros.nodes import convert
-    from collabots_ros.swarm_key import SwarmKey
+    from collabots_ros.trust import signing
+    from collabots_ros.trust.swarm_key import SwarmKey
     key_file = tmp_path / "swarm.key"
     key_file.write_text("the swarm key of this test, 40 characters\n")
     key = SwarmKey.from_file(key_file)
@@ -217,7 +217,7 @@ def test_render_with_the_swarm_key_draws_only_what_verifies(tmp_path):
             t, ns = k / RATE, T0 + int(k / RATE * 1e9)
             pos = positions(t)
             for rid in range(N):
-                w.write("/swarm/pose", serialize_message(convert.sign(key, RobotState(
+                w.write("/swarm/pose", serialize_message(signing.sign(key, RobotState(
                     header=Header(stamp=sim_stamp(t), frame_id="world"), robot_id=rid, x=pos[rid][0],
                     y=pos[rid][1], layer=RobotState.LAYER_PERIMETER))), ns)
             w.write("/swarm/pose", serialize_message(RobotState(  # no tag: not a key holder's

@@ -11,7 +11,7 @@ from collabots_ros.behaviour.assembly.detect import TerrainDetector
 from collabots_ros.behaviour.assembly.links import LinkBook
 from collabots_ros.behaviour.assembly.params import AssemblyParams
 from collabots_ros.behaviour.assembly.phases import Call, Phase
-from collabots_ros.behaviour.chirp import Arena
+from collabots_ros.trust.plausibility import MapBounds
 from collabots_ros.behaviour.gradient import LightSlope
 from collabots_ros.behaviour.layers import Memory, Wish
 from collabots_ros.behaviour.perception import (
@@ -39,7 +39,7 @@ class SelfAssembly:
 
     layer = int(Layer.ASSEMBLY)
 
-    def __init__(self, robot_id: int, params: AssemblyParams | None = None, arena: Arena | None = None) -> None:
+    def __init__(self, robot_id: int, params: AssemblyParams | None = None, arena: MapBounds | None = None) -> None:
         self.robot_id = int(robot_id)
         self.params = params if params is not None else AssemblyParams()
         self.arena = arena

@@ -110,7 +110,7 @@ CHIRP_KINDS = (0, 1, 2, 3)  # Chirp.COME_HITHER, TARGET_FOUND, ASSEMBLE, ASSEMBL
 
 def check_chirp(sender: int, origin: int, x: float, y: float, tx: float, ty: float, radius: float,
                 strength: float, lim: Limits, kind: int = 0, hops: int = 0) -> str | None:
-    """Why a chirp is invalid on its own, or None (what needs the heard RobotStates: behaviour/chirp.py)."""
+    """Why a chirp is invalid on its own, or None (what needs the heard RobotStates: trust.plausibility)."""
     if sender > lim.max_robot_id or origin > lim.max_robot_id:
         return "unknown robot id"
     if kind not in CHIRP_KINDS:

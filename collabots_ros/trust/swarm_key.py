@@ -1,5 +1,5 @@
 """The swarm key: an HMAC-SHA256 tag on every swarm message (RobotState, Chirp, PheromoneDeposit), and the
-freshness rules that make a recorded message useless to replay. Pure: no rclpy; collabots_ros.nodes.convert
+freshness rules that make a recorded message useless to replay. Pure: no rclpy; collabots_ros.trust.signing
 packs a message's fields into the bytes signed here.
 
 DDS-Security is compiled out of the Fast DDS wheels, so this is the swarm's own authentication: one
