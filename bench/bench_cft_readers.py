@@ -32,7 +32,7 @@ def child(k: int, use_filter: bool, seconds: float) -> dict:
     from rclpy.subscription_content_filter_options import ContentFilterOptions
 
     from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION
-    from collabots_ros.nodes.robot import POSE_QOS
+    from collabots_ros.nodes.robot_swarm import POSE_QOS
     rclpy.init()
     ex = SingleThreadedExecutor()
     got: dict[int, dict[int, set]] = {i: {} for i in range(k)}
@@ -78,7 +78,7 @@ def per_message_cpu() -> tuple[float, float]:
     from collabots_msgs.msg import RobotState
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from collabots_ros.nodes.filtered import sender_position
+    from collabots_ros.nodes.screen import sender_position
     data = serialize_message(RobotState(robot_id=3, x=1.25, y=-7.5))
 
     def us(f, n=20000):

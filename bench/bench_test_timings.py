@@ -42,7 +42,7 @@ def flood(env: dict[str, str], tmp: Path) -> dict[str, float]:
     from ros_probe import probe_node
     from test_runtime_flood import FLOOD_S, SCENARIO, attack_payloads, cpu_seconds
 
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, POSE_QOS
     from collabots_ros.processes import ProcessGroup
     payloads = attack_payloads()
     with ProcessGroup(log_dir=tmp / "flood") as procs:

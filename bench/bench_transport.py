@@ -61,7 +61,7 @@ def probe(role: str, seconds: float, out: str | None) -> None:
     from builtin_interfaces.msg import Time
     from collabots_msgs.msg import RobotState
 
-    from collabots_ros.nodes.robot import POSE_QOS
+    from collabots_ros.nodes.robot_swarm import POSE_QOS
     rclpy.init()
     node = rclpy.create_node(f"bench_{role}")
     lat: list[float] = []

@@ -10,7 +10,7 @@ as in the fault-injection test. Variants, run side by side in one invocation:
                   readers' filters themselves (writer-side filtering) and readers filter again
   reader-filter   the writers offer a finite liveliness lease: Fast DDS then filters on the reader
                   side only (DataWriterImpl enables writer-side filtering only for infinite leases)
-  recreate        what robot nodes do (collabots_ros.nodes.filtered.MovingFilter): a new box is a new
+  recreate        what robot nodes do (collabots_ros.nodes.moving_filter.MovingFilter): a new box is a new
                   subscription, the old one destroyed 1 s later, never set_content_filter
   no-filter       plain subscriptions; range checked in the callback
 
@@ -43,7 +43,8 @@ def child(args) -> int:
     from collabots_msgs.msg import RobotState
 
     from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION, FilterBox
-    from collabots_ros.nodes.filtered import MovingFilter, Topic
+    from collabots_ros.nodes.screen import Topic
+    from collabots_ros.nodes.moving_filter import MovingFilter
 
     rclpy.init(args=None)
     node = rclpy.create_node(f"stress_{args.index}")

@@ -5,7 +5,9 @@ import rclpy
 from collabots_msgs.msg import Chirp, RobotState
 
 from collabots_ros.trust.neighbourhood import FilterBox
-from collabots_ros.nodes.filtered import FanOut, MovingFilter, Topic
+from collabots_ros.nodes.filtered import FanOut
+from collabots_ros.nodes.screen import Topic
+from collabots_ros.nodes.moving_filter import MovingFilter
 
 
 def _node(ros_env: dict):
@@ -79,7 +81,7 @@ def test_sender_position_reads_x_y_of_every_swarm_message_from_its_bytes():
     from collabots_msgs.msg import PheromoneDeposit
     from rclpy.serialization import serialize_message
 
-    from collabots_ros.nodes.filtered import sender_position
+    from collabots_ros.nodes.screen import sender_position
     for frame_id in ("", "w", "world", "abc", "x" * 64):  # every padding the frame_id's length can leave
         for msg in (RobotState(robot_id=3, x=1.25, y=-7.5), Chirp(sender_id=3, x=1.25, y=-7.5, seq=9),
                     PheromoneDeposit(sender_id=3, x=1.25, y=-7.5, deposit_id="3:1", amounts=[0.5], edge_from=[0],
@@ -89,7 +91,7 @@ def test_sender_position_reads_x_y_of_every_swarm_message_from_its_bytes():
 
 
 def test_sender_reads_the_id_too_and_a_member_skips_its_own_echo_unread(ros_env, monkeypatch):
-    import collabots_ros.nodes.filtered as filtered
+    import collabots_ros.nodes.screen as filtered
     from rclpy.serialization import serialize_message
     assert filtered.sender(serialize_message(Chirp(sender_id=77, x=0.5, y=2.0))) == (77, 0.5, 2.0)
     ctx, node = _node(ros_env)
@@ -112,7 +114,7 @@ def test_sender_reads_the_id_too_and_a_member_skips_its_own_echo_unread(ros_env,
 
 
 def test_sender_position_refuses_what_is_not_plain_cdr_of_that_shape():
-    from collabots_ros.nodes.filtered import sender_position
+    from collabots_ros.nodes.screen import sender_position
     assert sender_position(b"") is None
     assert sender_position(b"\x00\x07" + bytes(40)) is None  # XCDR2: not read here, deserialised instead
     assert sender_position(b"\x00\x01\x00\x00" + bytes(8) + (1000).to_bytes(4, "little") + bytes(40)) is None
@@ -144,7 +146,7 @@ def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env
 
 
 def test_each_member_of_a_fanout_hears_what_its_own_box_holds_from_one_deserialisation(ros_env, monkeypatch):
-    import collabots_ros.nodes.filtered as filtered
+    import collabots_ros.nodes.screen as filtered
     from rclpy.serialization import serialize_message
     ctx, node = _node(ros_env)
     built = []

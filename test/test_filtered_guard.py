@@ -4,7 +4,8 @@ from collabots_msgs.msg import PheromoneDeposit
 from rclpy.serialization import serialize_message
 
 from collabots_ros.trust.neighbourhood import FilterBox
-from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES, FanOut, Topic
+from collabots_ros.nodes.filtered import FanOut
+from collabots_ros.nodes.screen import MAX_SAMPLE_BYTES, Topic
 
 
 def test_oversized_and_malformed_samples_are_refused(ros_env, monkeypatch):

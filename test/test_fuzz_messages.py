@@ -16,8 +16,8 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from ros_probe import robot_node
 
-from collabots_ros.nodes.filtered import screen
-from collabots_ros.nodes.robot import SWARM_CHIRP, SWARM_PHEROMONE, SWARM_POSE
+from collabots_ros.nodes.screen import screen
+from collabots_ros.nodes.robot_swarm import SWARM_CHIRP, SWARM_PHEROMONE, SWARM_POSE
 
 SWARM = [(RobotState, SWARM_POSE), (Chirp, SWARM_CHIRP), (PheromoneDeposit, SWARM_PHEROMONE)]
 

@@ -9,7 +9,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Illuminance
 
 from collabots_ros.trust.neighbourhood import FilterBox
-from collabots_ros.nodes.filtered import FanOut, Topic
+from collabots_ros.nodes.filtered import FanOut
+from collabots_ros.nodes.screen import Topic
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from ros_probe import robot_node
 
@@ -134,7 +135,7 @@ def test_the_wall_tick_makes_the_timers_anew_when_sim_time_runs_on_without_a_con
 
 
 def test_a_polled_moving_filter_takes_from_its_current_and_retiring_sets(ros_env):
-    from collabots_ros.nodes.filtered import MovingFilter
+    from collabots_ros.nodes.moving_filter import MovingFilter
     ctx = _context(ros_env)
     node = rclpy.create_node("polled_filter", context=ctx)
     executor = SingleThreadedExecutor(context=ctx)

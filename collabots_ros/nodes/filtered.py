@@ -10,152 +10,35 @@ K times through its one Python executor and, at K = 20, fell behind and lost bes
 (docs/scaling.md). Each node keeps its own box, counters and callbacks: what it hears does not depend on
 how many nodes share its process.
 
-The subscriptions take serialized bytes (raw) and deserialise them here: a sample that fails to
-deserialise inside rmw's take is never removed from the reader, so the executor takes it again forever
-(a robot wedged in Executor._take_subscription, Fast CDR throwing in read_encapsulation; reproduced by
-test/runtime/test_runtime_flood.py). Raw, a sample larger than any bounded swarm message or one that
-does not deserialise is refused before a callback sees it, and counted through on_reject.
-
 poll true (the robot's `poll_inputs`): the subscriptions are in a `Polled` callback group
 (collabots_ros.nodes.polled) and are drained at each control tick (`poll()`) instead of waking the executor
 for each sample; their histories are POLL_DEPTH_FACTOR times deeper, as a tick's worth of samples queues.
 
-content_filter true: each node has its own DDS content-filtered subscriptions (MovingFilter), lossy with
-these Fast DDS wheels once more than about six writers and readers share a topic (docs/scaling.md). Moving
-the filter box never calls set_content_filter on a live subscription: that races with the reception
-threads evaluating the old filter and aborts the process ("pure virtual method called", exit -6, or a
-SIGSEGV); bench/cft_stress.py reproduces it. Instead a new box is a new set of subscriptions; the old set
-keeps delivering for `grace` seconds, until remote writers have matched the new readers, and is then
-destroyed. Messages inside both boxes during that overlap arrive twice: receivers de-duplicate (deposit
-ids, chirp (sender, origin, seq), pose is latest-wins). The position read and the distance check stay
-behind the DDS filter.
+Each sample goes through collabots_ros.nodes.screen (the size guard, the sender read from the raw bytes, one
+deserialisation). content_filter true: each node has its own DDS content-filtered subscriptions instead
+(collabots_ros.nodes.moving_filter).
 """
 from __future__ import annotations
 
-import copy
-import math
-import struct
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
-from rclpy.subscription_content_filter_options import ContentFilterOptions
 
-from collabots_ros.trust.neighbourhood import FILTER_EXPRESSION, FilterBox
 from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
-from collabots_ros.wire import MAX_FRAME_ID, sender
-
-# above the largest bounded swarm message (PheromoneDeposit, about 20.6 KB: docs/messages.md)
-MAX_SAMPLE_BYTES = 32 * 1024
-DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, beyond the one it was called for
-POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples queue until it; a late tick more)
-POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
-
-
-def sender_position(data: bytes) -> tuple[float, float] | None:
-    """(x, y) of a serialized swarm message, or None (see sender)."""
-    got = sender(data)
-    return None if got is None else got[1:]
-
-
-@dataclass
-class Topic:
-    msg_type: Any
-    name: str
-    callback: Callable
-    qos: Any
-
-
-def _nothing(*_: Any) -> None:
-    return None
-
-
-@dataclass(eq=False)
-class Member:
-    """One robot node's share of its process's swarm subscriptions: its own box, callbacks and counters."""
-    box: FilterBox
-    callbacks: dict[str, Callable]  # topic name -> the node's callback
-    on_reject: Callable[[str], None] = _nothing
-    on_outside: Callable[[], None] = _nothing
-    started: bool = False  # False until the first position: a node without one hears nothing
-    fanout: FanOut | None = None
-    own_id: int | None = None  # the node's own robot id: its own messages come back and are skipped unread
-    filter_enabled: bool = field(default=True, init=False)  # no DDS filter asked: nothing to lose
-    here: tuple[float, float] = field(default=(math.nan, math.nan), init=False)  # the latest own position
-
-    def update(self, x: float, y: float) -> bool:
-        """Call with each own position; True when the box was (re)centred on it."""
-        self.here = (x, y)
-        if self.started and not self.box.needs_update(x, y):
-            return False
-        self.box.recentre(x, y)
-        if not self.started and self.fanout is not None:
-            self.fanout.subscribe()
-        self.started = True
-        return True
-
-    def poll(self) -> int:
-        """Polled FanOut: take what its subscriptions hold, for every member (see FanOut.poll)."""
-        return self.fanout.poll() if self.fanout is not None else 0
-
-    def admits(self, who: tuple[int, float, float] | None) -> bool:
-        """Whether a sample from `who` (sender id, x, y) may be deserialised for this node: not its own echo
-        and not beyond comm_range of its latest position, the check the node makes after deserialising
-        (counted as outside if beyond). Unreadable or non-finite: deserialise, and the node decides."""
-        if who is None:
-            return True
-        rid, x, y = who
-        if rid == self.own_id:
-            return False
-        hx, hy = self.here
-        d = math.hypot(x - hx, y - hy)
-        if not d > self.box.comm_range:  # within, or NaN somewhere: deserialised, then checked and counted
-            return True
-        self.on_outside()
-        return False
-
-
-def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None:
-    """Hand one raw sample to each member whose box holds its sender, deserialised once; refuse and count an
-    oversized or malformed one at each member it would have reached."""
-    if len(data) > MAX_SAMPLE_BYTES:
-        for m in members:
-            m.on_reject("oversized sample")
-        return
-    who = sender(data)
-    msg, malformed = None, False
-    for m in [m for m in members if m.admits(who)]:
-        if msg is None and not malformed:
-            try:
-                msg = deserialize_message(data, msg_type)
-            except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
-                malformed = True
-        if malformed:
-            m.on_reject("malformed sample")
-        else:
-            m.callbacks[name](msg)
-
-
-def drain(sub: Any, topic: Topic, members: list[Member], limit: int = POLL_MAX) -> int:
-    """Take the samples queued on a raw subscription (at most limit) and screen each for members."""
-    for n in range(limit):
-        data = take_raw(sub, topic.msg_type)
-        if data is None:
-            return n
-        screen(data, topic.msg_type, topic.name, members)
-    return limit
-
-
-def deeper(qos: Any, factor: int) -> Any:
-    """A copy of qos (a QoSProfile or a bare depth) with a history `factor` times deeper."""
-    if isinstance(qos, int):
-        return qos * factor
-    qos = copy.copy(qos)
-    qos.depth *= factor
-    return qos
+from collabots_ros.nodes.screen import (
+    DRAIN_MAX,
+    MAX_SAMPLE_BYTES,
+    POLL_DEPTH_FACTOR,
+    POLL_MAX,
+    Member,
+    Topic,
+    ignore,
+    deeper,
+    drain,
+    screen,
+)
+from collabots_ros.trust.neighbourhood import FilterBox
 
 
 class FanOut:
@@ -177,7 +60,7 @@ class FanOut:
         self.depth: int | None = None  # lockstep: the history depth of every subscription (none may be lost)
 
     def join(self, node: Node, topics: list[Topic], box: FilterBox,
-             on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
+             on_reject: Callable[[str], None] = ignore, on_outside: Callable[[], None] = ignore,
              event_callbacks: Any = None, poll: bool = False, own_id: int | None = None) -> Member:
         """A new member with these callbacks; the first member's node will hold the subscriptions (with the
         first member's event_callbacks: rclpy's SubscriptionEventCallbacks, None for its defaults). poll: the
@@ -256,61 +139,3 @@ class FanOut:
             # history overflows. Drain what has queued up meanwhile, bounded so that timers still run.
             self.taken += drain(self.subscriptions[index], topic, members, DRAIN_MAX)
         return take
-
-
-class MovingFilter:
-    """One node's own subscriptions on `topics`, DDS content-filtered on `box` and following it."""
-
-    def __init__(self, node: Node, topics: list[Topic], box: FilterBox, grace: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic,
-                 on_reject: Callable[[str], None] = _nothing, on_outside: Callable[[], None] = _nothing,
-                 poll: bool = False, own_id: int | None = None):
-        self.node, self.topics, self.box = node, topics, box
-        self.group = Polled() if poll else None  # polled: poll() takes what the subscriptions hold
-        self.member = Member(box, {t.name: t.callback for t in topics}, on_reject, on_outside, started=True,
-                             own_id=own_id)
-        self.grace, self.clock = grace, clock
-        self.current: list = []
-        self.retiring: list[tuple[float, list]] = []  # (destroy after, subscriptions)
-        self.filter_enabled = True  # False once DDS reported a subscription without its filter
-
-    @property
-    def started(self) -> bool:
-        return bool(self.current)
-
-    def update(self, x: float, y: float) -> bool:
-        """Call with each own position; (re)subscribes when needed. True if it did."""
-        self._retire_expired()
-        self.member.here = (x, y)
-        if self.current and not self.box.needs_update(x, y):
-            return False
-        opts = ContentFilterOptions(filter_expression=FILTER_EXPRESSION, expression_parameters=self.box.recentre(x, y))
-        if self.group is not None:
-            new = [polled_subscription(self.node, self.group, t.msg_type, t.name, deeper(t.qos, POLL_DEPTH_FACTOR),
-                                       content_filter_options=opts) for t in self.topics]
-        else:
-            new = [self.node.create_subscription(t.msg_type, t.name, self._taker(t), t.qos,
-                                                 content_filter_options=opts, raw=True)
-                   for t in self.topics]
-        if not all(s.is_cft_enabled for s in new):
-            self.filter_enabled = False
-        if self.current:
-            self.retiring.append((self.clock() + self.grace, self.current))
-        self.current = new
-        return True
-
-    def _taker(self, topic: Topic) -> Callable[[bytes], None]:
-        return lambda data: screen(data, topic.msg_type, topic.name, [self.member])
-
-    def poll(self) -> int:
-        """Polled: take what the current and the retiring subscriptions hold; returns how many."""
-        self._retire_expired()
-        return sum(drain(sub, t, [self.member])
-                   for subs in [self.current] + [s for _, s in self.retiring] for t, sub in zip(self.topics, subs))
-
-    def _retire_expired(self) -> None:
-        now = self.clock()
-        while self.retiring and self.retiring[0][0] <= now:
-            _, subs = self.retiring.pop(0)
-            for s in subs:
-                self.node.destroy_subscription(s)

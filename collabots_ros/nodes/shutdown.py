@@ -1,13 +1,15 @@
 """A node process's quiet stop: whatever signal arrives when, it ends without a traceback.
 
     def main(args=None) -> int:
-        return quiet_main(_run, args)     # _run spins, and in its `finally` calls stopping() before clean-up
+        return quiet_main(_run, args)     # _run spins inside `with quiet_stop(close)`; close calls stopping() first
 """
 from __future__ import annotations
 
 import os
 import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Callable
 
 
@@ -50,3 +52,21 @@ def stopping() -> None:
     """Already stopping: a further SIGINT or SIGTERM must not cut the summary or the clean-up short."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
+
+
+@contextmanager
+def quiet_stop(close: Callable[[], None]) -> Iterator[None]:
+    """A node process's spin and run: a signal (KeyboardInterrupt, rclpy's ExternalShutdownException), or an
+    exception once rclpy has shut down, is a stop; close() runs however the body ended."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    try:
+        yield
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a publish raced the signal handler's shutdown ("publisher's context is invalid"): a stop
+    finally:
+        close()

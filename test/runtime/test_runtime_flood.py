@@ -75,7 +75,7 @@ def expected_rejection(data: bytes, here: tuple[float, float], comm_range: float
 
     from rclpy.serialization import deserialize_message
 
-    from collabots_ros.nodes.filtered import MAX_SAMPLE_BYTES
+    from collabots_ros.nodes.screen import MAX_SAMPLE_BYTES
     from collabots_ros.wire import sender
     if len(data) > MAX_SAMPLE_BYTES:
         return "oversized sample"
@@ -109,7 +109,7 @@ def test_oversized_flood_does_not_wedge_a_robot(ros_env, procs):
     from rclpy.duration import Duration
     from summary import rejections
 
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, POSE_QOS
     payloads = attack_payloads()
     assert len(payloads["pheromone"][0]) > 3_000_000 and len(payloads["pose"][0]) > 400_000
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",

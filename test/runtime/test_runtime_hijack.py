@@ -47,7 +47,7 @@ def test_fake_chirps_over_dds_are_rejected_and_counted(ros_env, procs):
     from rclpy.duration import Duration
     from summary import rejections
 
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, POSE_QOS
     robots = start_world_and_two_robots(procs, ros_env)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     targets: list[tuple[int, float, float]] = []  # (robot, target_x, target_y) of every target_known state
@@ -179,7 +179,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     from test_runtime_flood import attack_payloads
 
     from collabots_ros.trust import signing
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, POSE_QOS
     from collabots_ros.trust.swarm_key import STATE, SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
@@ -310,7 +310,7 @@ def test_a_flood_of_well_typed_hostile_messages_kills_no_robot_and_each_fake_is_
 
     from collabots_ros.nodes import convert
     from collabots_ros.trust import signing
-    from collabots_ros.nodes.robot import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, LOCKSTEP_POSE_QOS, POSE_QOS
     robots = start_world_and_two_robots(procs, ros_env, lockstep=True)
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     states: dict[int, float] = {}  # robot -> wall time of its last RobotState
@@ -386,7 +386,7 @@ def test_keyed_robots_refuse_a_late_replay_whose_original_they_never_took(ros_en
 
     from collabots_ros.nodes import convert
     from collabots_ros.trust import signing
-    from collabots_ros.nodes.robot import EVENT_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS
     from collabots_ros.trust.swarm_key import SwarmKey
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")

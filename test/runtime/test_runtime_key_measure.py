@@ -54,7 +54,7 @@ def forged(rid: int, t: float, mac: bytes) -> RobotState:
 def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_path):
     from rclpy.qos import qos_profile_sensor_data
 
-    from collabots_ros.nodes.robot import LOCKSTEP_POSE_QOS
+    from collabots_ros.nodes.robot_swarm import LOCKSTEP_POSE_QOS
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     out = tmp_path / "run"

@@ -73,7 +73,7 @@ def test_forged_states_do_not_mask_a_wedged_robot_of_a_keyed_swarm(tmp_path, ros
     from rosgraph_msgs.msg import Clock
 
     from collabots_ros.nodes import convert
-    from collabots_ros.nodes.robot import POSE_QOS
+    from collabots_ros.nodes.robot_swarm import POSE_QOS
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
     out = tmp_path / "run"

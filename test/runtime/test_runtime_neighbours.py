@@ -106,7 +106,7 @@ def _rogue_state(**kw) -> RobotState:
 
 def test_rogue_messages_are_rejected_and_robot_keeps_running(swarm6):
     env, group, robots = swarm6
-    from collabots_ros.nodes.robot import EVENT_QOS, POSE_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS, POSE_QOS
     status: dict[int, RobotStatus] = {}
     with probe_node(env, "rogue") as node:
         node.create_subscription(RobotStatus, "/robot_0/status", lambda m: status.__setitem__(0, m), 10)

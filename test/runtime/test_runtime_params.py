@@ -29,7 +29,7 @@ def _set(node, client, name, value):
 
 
 def test_set_parameters_apply_or_are_refused_with_a_reason(ros_env, procs):
-    from collabots_ros.nodes.robot import POSE_QOS
+    from collabots_ros.nodes.robot_swarm import POSE_QOS
     procs.start("world", [sys.executable, "-m", "collabots_ros.nodes.world", "--ros-args", "-p", f"scenario:={SCENARIO}",
                           "-p", "real_time_factor:=1.0", "-p", "lockstep:=false"], env=ros_env)
     robot = procs.start("robot_0", [sys.executable, "-m", "collabots_ros.nodes.robot", "--ros-args", "-p", "robot_id:=0",

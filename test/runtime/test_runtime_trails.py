@@ -35,7 +35,7 @@ def off_trail(x: float, y: float) -> float:
 def test_a_robot_given_a_trail_follows_it_through_the_opening(tmp_path):
     from collabots_ros.core.topomap import TopologicalMap
     from collabots_ros.nodes.convert import to_time
-    from collabots_ros.nodes.robot import EVENT_QOS
+    from collabots_ros.nodes.robot_swarm import EVENT_QOS
     from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
     topomap = TopologicalMap.grid(0.0, 0.0, 4.0, 3.0, 0.5)  # the robot's own map (arena 4 x 3, spacing 0.5)
     path = [topomap.nearest_place(x, y) for x, y in TRAIL_XY]

@@ -106,7 +106,7 @@ def test_no_process_of_a_run_maps_fastdds_shared_memory(swarm6, procs, ros_env):
 
 def test_another_domain_hears_nothing_of_the_run(swarm6, ros_env):
     env, _group, _world, _robots = swarm6
-    from collabots_ros.nodes.robot import POSE_QOS
+    from collabots_ros.nodes.robot_swarm import POSE_QOS
     assert ros_env["ROS_DOMAIN_ID"] != env["ROS_DOMAIN_ID"]
     here, there = [], []
     with probe_node(ros_env, "other_domain") as other:

@@ -1,0 +1,206 @@
+"""The world's side of lockstep (docs/lockstep.md): the barrier of a period (every live robot's StepCommand),
+the announce until every robot is ready, one SensorFrame per robot and period, and the loop that steps the
+physics once every answer is in. Part of nodes/world.py's WorldNode; the bookkeeping is collabots_ros.lockstep's."""
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import rclpy
+from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from rosgraph_msgs.msg import Clock
+
+from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
+from collabots_ros.nodes import world_convert
+from collabots_ros.nodes.convert import to_time
+from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
+from collabots_ros.nodes.world_pace import Pace
+from collabots_ros.sim.sensors import RAY_OFFSET
+from collabots_ros.trust import signing
+
+
+class LockstepError(Exception):
+    """A robot that stopped answering (or never got ready): the run cannot go on exactly."""
+
+
+class WorldLockstep:
+    """The lockstep side of WorldNode."""
+
+    def _open_robot_frames(self, rid: int, quiet) -> None:
+        self.frame_pubs[rid] = self.create_publisher(SensorFrame, f"/robot_{rid}/sensors", FRAME_QOS,
+                                                     event_callbacks=quiet)
+
+    def _open_lockstep(self) -> None:
+        g = self.guard.wrap
+        self.cond = threading.Condition(self.lock)
+        self.step_pub = self.create_publisher(Step, STEP_TOPIC, STEP_QOS)
+        self.command_sub = self.create_subscription(StepCommand, COMMAND_TOPIC,
+                                                    g(self._on_step_command, "step_command"), COMMAND_QOS)
+        self.hello: dict[int, int] = {}  # robot -> process id
+        self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
+        self.barrier: Barrier | None = None
+        self.last_answer = time.monotonic()
+
+    def _on_step_command(self, m: StepCommand) -> None:
+        if reason := signing.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
+            self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
+            return
+        with self.cond:
+            if m.phase == StepCommand.HELLO and m.robot_id in self.world.robot_ids:
+                self.hello[int(m.robot_id)] = int(m.process_id)
+            elif m.phase == StepCommand.READY and (m.robot_id in self.hello or m.robot_id == OBSERVER):
+                self.ready.add(int(m.robot_id))
+            elif m.phase == StepCommand.LEAVE and self.barrier is not None:
+                gone = [int(r) for r in m.remove_ids] if m.robot_id == OBSERVER else [int(m.robot_id)]
+                self.barrier.remove(gone)
+                self.get_logger().info(f"lockstep: robots {gone} leave the run at period {self.barrier.period}")
+                self.cond.notify_all()
+            elif m.phase == StepCommand.COMMAND and self.barrier is not None:
+                v, w = float(m.v), float(m.omega)
+                if not (math.isfinite(v) and math.isfinite(w)):
+                    self.rejected_cmds += 1
+                    v = w = 0.0
+                links = [(int(o), bool(a), bool(h)) for o, a, h in zip(m.link_other, m.link_attach, m.link_hinge)]
+                cmd = Command(int(m.robot_id), v, w, (int(m.states_sent), int(m.chirps_sent), int(m.deposits_sent)),
+                              links)
+                if self.barrier.offer(int(m.period), int(m.robot_id), cmd, list(m.remove_ids), bool(m.stop)):
+                    self.last_answer = time.monotonic()
+                    self.cond.notify_all()
+            else:
+                return
+
+    def publish_frames(self, t: float, k: int, ids: list[int], links: dict[int, list], truth: bool = True) -> bool:
+        """Every sensor due at t, one SensorFrame per live robot; ground truth if due. True when the status is."""
+        w, stamp = self.world, to_time(t)
+        due = {kind: s(t) for kind, s in self.sched.items()}
+        if ids:
+            if due["odom"] or not hasattr(self, "_odom"):
+                self._odom = {rid: row for rid, row in zip(ids, w.odometry_many(ids, self.rng))}
+            scans = w.proximity_many(ids, self.rng) if due["proximity"] else None
+            lights = w.light_many(ids, self.rng) if due["light"] else None
+            grounds = w.ground_many(ids) if due["ground"] else None
+            drops = w.cliff_many(ids) if due["ground"] else None
+        fresh = ((SensorFrame.ODOM if due["odom"] else 0) | (SensorFrame.PROXIMITY if due["proximity"] else 0)
+                 | (SensorFrame.LIGHT if due["light"] else 0) | (SensorFrame.GROUND if due["ground"] else 0))
+        r, pr = w.params.robot_radius, w.params
+        for j, rid in enumerate(ids):
+            odom = self._odom.get(rid)
+            if odom is None:  # joined after the last odometry reading
+                odom = self._odom[rid] = w.odometry_many([rid], self.rng)[0]
+            self.frame_pubs[rid].publish(world_convert.sensor_frame(
+                rid, k, stamp, fresh, odom, scans[j] + r + RAY_OFFSET if scans is not None else None, w.ray_angles,
+                r, r + RAY_OFFSET + pr.proximity_range, lights[j] if lights is not None else 0.0,
+                bool(grounds[j]) if grounds is not None else False, drops[j] if drops is not None else pr.cliff_range,
+                pr.cliff_range, links.pop(rid, [])))
+        if due["ground_truth"] and truth:
+            self.truth_pub.publish(world_convert.ground_truth(stamp, w.robot_ids, w.ground_truth_all()))
+        self._truth_due = due["ground_truth"] and truth
+        return due["status"]
+
+    def _step_msg(self, k: int, t: float, **kw) -> Step:
+        m = Step(period=k, **kw)
+        m.header.stamp, m.header.frame_id = to_time(t), "world"
+        return m
+
+    def lockstep_start(self, timeout: float, observers: int) -> None:
+        """Announce until every robot (and observer) is ready; LockstepError naming the others at the timeout."""
+        end = time.monotonic() + timeout
+        next_log = time.monotonic() + 5.0
+        ids = list(self.ids)
+        while rclpy.ok():
+            with self.lock:
+                procs = len(set(self.hello.values())) if len(self.hello) >= len(ids) else 0
+                ready = set(self.ready)
+            # the observer, the recorder and the markers node take ground truth from the first period on
+            watchers = min(observers, 1) + int(self.p["listeners"])
+            if (all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1)
+                    and self.truth_pub.get_subscription_count() >= watchers):
+                break
+            # the frames of the announce make each robot's frame reader match; nothing in them is used. A robot
+            # says HELLO and READY until the announce lists it as heard (start-up traffic O(robots), not O(robots)
+            # per announce: at 200 robots the repeats buried the world's reader for tens of seconds)
+            with self.lock:
+                hello = sorted(self.hello)
+            self.publish_frames(0.0, ANNOUNCE, [r for r in ids if r not in ready], {}, truth=False)
+            self.step_pub.publish(signing.sign(self.swarm_key, self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
+                                                 listeners=int(self.p["listeners"]), hello_ids=hello,
+                                                 ready_ids=sorted(ready))))
+            now = time.monotonic()
+            if now >= end:
+                raise LockstepError(f"robots {[r for r in ids if r not in ready]} not ready within {timeout:g} wall s "
+                                    f"({len(self.hello)}/{len(ids)} said hello; no hello from "
+                                    f"{[r for r in ids if r not in self.hello]}; Step readers matched "
+                                    f"{self.step_pub.get_subscription_count()}, StepCommand writers matched "
+                                    f"{self.command_sub.get_publisher_count()})")
+            if now >= next_log:
+                next_log += 5.0
+                self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
+                                       f"{len(ready & set(ids))} ready")
+            time.sleep(0.1)
+        time.sleep(0.3)  # the last matches (each side of a writer-reader pair learns of the other on its own)
+        self.get_logger().info(f"lockstep: {len(ids)} robots in {len(set(self.hello.values()))} processes ready")
+
+    def run_lockstep(self) -> None:
+        w, p = self.world, self.p
+        steps = max(1, round(1.0 / float(p["control_rate"]) / w.params.time_step))
+        period = steps * w.params.time_step
+        observers = int(p["observers"])
+        self.lockstep_start(float(p["start_timeout"]), observers)
+        self.rng = np.random.default_rng(int(p["seed"]))  # the announce drew noise: start from the seed again
+        for sched in self.sched.values():
+            sched.due = 0.0
+        timeout, duration = float(p["lockstep_timeout"]), float(p["duration"])
+        with self.lock:
+            self.barrier = b = Barrier(list(self.ids), observers=observers)
+        links: dict[int, list] = {}
+        self.period_walls: list[tuple[float, float]] = []  # wall s per period: (waiting for answers, the rest)
+        pace = Pace(self.rtf_target)
+        k = 0
+        while rclpy.ok():
+            t = k * period
+            w0 = time.perf_counter()
+            with self.lock:
+                status_due = self.publish_frames(t, k, list(b.live), links)
+                self.clock_pub.publish(Clock(clock=to_time(t)))
+                end = b.stop or (duration and t >= duration - 1e-9)
+                b.observer_due = bool(observers and self._truth_due and not end)
+                step = self._step_msg(k, t, stop=bool(end), observe=b.observer_due, robot_ids=list(b.live))
+                totals = b.totals()
+                step.counted_ids = b.counted()
+                step.states_sent = [c[0] for c in totals]
+                step.chirps_sent = [c[1] for c in totals]
+                step.deposits_sent = [c[2] for c in totals]
+                self.last_answer = time.monotonic()
+            self.step_pub.publish(signing.sign(self.swarm_key, step))
+            if status_due:
+                rtf, wall = pace.achieved(t)
+                self.publish_status(t, wall, rtf, len(b.live))
+                self.get_logger().info(f"sim {t:7.1f} s  real-time factor {rtf:5.2f}  robots live {len(b.live)}")
+            if end:
+                self.get_logger().info(f"lockstep: the run ends at period {k} (sim {t:.1f} s)"
+                                       + (" at the observer's request" if b.stop else ""))
+                time.sleep(0.2)
+                return
+            w1 = time.perf_counter()
+            with self.cond:
+                while not b.complete() and rclpy.ok():
+                    self.cond.wait(0.05)
+                    if time.monotonic() - self.last_answer > timeout:
+                        raise LockstepError(f"robots {b.waiting_for()} did not answer period {k} (sim {t:.1f} s) "
+                                            f"within {timeout:g} wall s")
+                w2 = time.perf_counter()
+                commands = b.close()
+                for c in commands:  # in robot id order
+                    w.set_command(c.robot_id, c.v, c.omega)
+                for c in commands:
+                    for other, attach, hinge in c.links:
+                        links.setdefault(c.robot_id, []).append((other, attach, *self._link(c.robot_id, other,
+                                                                                           attach, hinge)))
+                w.step(steps)
+                t = w.sim_time
+                self._update_gates(t)
+            self.period_walls.append((w2 - w1, (w1 - w0) + (time.perf_counter() - w2)))
+            k += 1
+            pace.wait(t, self.rtf_target)
