@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from collabots_ros.behaviour.chirp import Arena, ChirpRelay
+from collabots_ros.behaviour.chirp import ChirpRelay
 from collabots_ros.behaviour.layers.avoid import AvoidLayer, protect
 from collabots_ros.behaviour.layers.congregate import CongregateLayer
 from collabots_ros.behaviour.layers.guided import GuidedSearchLayer, Stigmergy
@@ -17,6 +17,7 @@ from collabots_ros.behaviour.layers.steering import ring_radius
 from collabots_ros.behaviour.layers.wander import WanderLayer
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import Action, Advertised, Layer, Perception
+from collabots_ros.trust.plausibility import MapBounds
 
 __all__ = ["BehaviourParams", "Controller"]
 
@@ -36,7 +37,7 @@ class Controller:
         rng: np.random.Generator,
         *,
         assembly: Behaviour | None = None,
-        arena: Arena | None = None,
+        arena: MapBounds | None = None,
         stigmergy: Stigmergy | None = None,
     ) -> None:
         self.robot_id = int(robot_id)
