@@ -2,6 +2,7 @@ import os
 
 from setuptools import find_packages, setup
 
+# runs before the package is installed, so not imported from it: collabots_ros/config_paths.PACKAGE says the same
 PACKAGE = "collabots_ros"
 
 

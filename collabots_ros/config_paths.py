@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-PACKAGE = "collabots_ros"
+PACKAGE = "collabots_ros"  # the one definition (setup.py and tools/bootstrap.py run before it is installed)
 SOURCE_CONFIG = Path(__file__).resolve().parent.parent / "config"
 
 

@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Self
 
+from collabots_ros.config_paths import PACKAGE
+
 DOMAIN_MIN, DOMAIN_MAX = 1, 101  # ROS_DOMAIN_ID range that stays clear of other port ranges
-PACKAGE = "collabots_ros"
 # UDP only, never shared memory: a process SIGKILLed while it holds a Fast DDS shared-memory port mutex
 # can block the others for good (seen once: the world froze in Port::regenerate_port). The LOCALHOST
 # discovery range would make rmw_fastrtps add shared memory over any profile, so the range is

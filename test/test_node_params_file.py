@@ -68,7 +68,7 @@ def test_missing_file(tmp_path):
 
 
 def test_config_robot_yaml_is_the_robot_table_defaults():
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
     specs = ROBOT_PARAMS + BEHAVIOUR_PARAMS
     values = load_params_file(ROOT / "config" / "robot.yaml", "/robot_0/robot", specs)
     assert values == {s.name: s.default for s in specs}

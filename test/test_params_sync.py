@@ -14,7 +14,7 @@ def test_config_and_the_parameter_table_match_declarations():
 
 
 def test_config_files_are_valid_ros_params_files():
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
     doc = yaml.safe_load((sync_params.ROOT / "config" / "robot.yaml").read_text())
     values = doc["/**"]["ros__parameters"]
     assert set(values) == {s.name for s in ROBOT_PARAMS + BEHAVIOUR_PARAMS} - {"robot_id"}
@@ -29,7 +29,7 @@ def test_every_tunable_is_a_robot_parameter_declared_once():
     from collabots_ros.behaviour.assembly import AssemblyParams
     from collabots_ros.behaviour.params import BehaviourParams
     from collabots_ros.core.pheromone import PheromoneParams
-    from collabots_ros.nodes.robot import (
+    from collabots_ros.specs.robot import (
         ASSEMBLY_PREFIX,
         BEHAVIOUR_PARAMS,
         ROBOT_PARAMS,
@@ -52,7 +52,7 @@ def test_dataclass_from_round_trips_defaults_and_names_the_bad_field():
     from collabots_ros.behaviour.assembly import AssemblyParams
     from collabots_ros.behaviour.params import BehaviourParams
     from collabots_ros.node_params import ParameterError, dataclass_from, defaults_yaml
-    from collabots_ros.nodes.robot import (
+    from collabots_ros.specs.robot import (
         ASSEMBLY_PREFIX,
         BEHAVIOUR_PARAMS,
         ROBOT_PARAMS,
@@ -74,12 +74,13 @@ def test_dataclass_from_round_trips_defaults_and_names_the_bad_field():
 
 
 def test_read_only_is_declared_in_the_descriptor_and_shown_in_the_table():
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
-    from collabots_ros.nodes.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.node_params import descriptor
+    from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
     robot = {s.name: s for s in ROBOT_PARAMS + BEHAVIOUR_PARAMS}
     world = {s.name: s for s in WORLD_NODE_PARAMS + PHYSICS_PARAMS}
     for s in list(robot.values()) + list(world.values()):
-        d = s.descriptor()
+        d = descriptor(s)
         assert d.read_only == s.read_only and s.description.endswith("(read-only)") == s.read_only, s.name
     assert {n for n, s in world.items() if not s.read_only} == {"real_time_factor"}
     assert not robot["comm_range"].read_only and not robot["filter_margin"].read_only

@@ -24,7 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(os.environ.get("COLLABOTS_VENV", ROOT / ".venv"))
 LOCK = ROOT / "requirements.lock"
-PACKAGE = "collabots_ros"
+PACKAGE = "collabots_ros"  # the set-up runs before the package exists: config_paths.PACKAGE says the same
 # the ROS wheels were built under /opt/python/cp311-cp311, and their CMake export files
 # (<venv>/share/*/cmake/*Export.cmake) name that machine's include paths: CMake's generate step
 # fails on them until they point at this interpreter's headers and numpy's

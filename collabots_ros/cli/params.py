@@ -8,8 +8,8 @@ NODES = ("robot", "world")
 
 
 def tables() -> dict[str, list]:
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
-    from collabots_ros.nodes.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
     return {"robot": ROBOT_PARAMS + BEHAVIOUR_PARAMS, "world": WORLD_NODE_PARAMS + PHYSICS_PARAMS}
 
 

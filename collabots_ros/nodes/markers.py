@@ -18,34 +18,16 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.node_params import ParameterError, ParamSpec, declare_all, swarm_key_param
+from collabots_ros.node_params import ParameterError, declare_all, swarm_key_param
 from collabots_ros.nodes.convert import auth_reject_reason
 from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.specs.markers import MARKERS_PARAMS
 from collabots_ros.swarm_key import Freshness
 from collabots_ros.viz.markers import Look, MarkerSchedule, SwarmMarkers, ring_radius
 from collabots_ros.viz.swarm_view import SwarmView
 
 MARKERS_TOPIC = "/swarm/markers"
-MARKERS_PARAMS: list[ParamSpec] = [
-    ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
-    ParamSpec("rate", 5.0, 0.1, 60.0, "Hz (sim); robots, links and chirps are redrawn at most this often"),
-    ParamSpec("static_period", 2.0, 0.1, 3600.0, "s (sim); arena, obstacles, zones, target, ring republished"),
-    ParamSpec("pheromone_period", 1.0, 0.1, 3600.0, "s (sim); the pheromone line list republished"),
-    ParamSpec("robot_radius", 0.08, 0.01, 1.0, "m; body radius drawn (and for the derived ring)"),
-    ParamSpec("perimeter_radius", -1.0, -1.0, 1000.0,
-              "m; desired ring radius; -1 = target radius + robot_radius + ring_margin (as the robots)"),
-    ParamSpec("ring_margin", 0.3, 0.0, 10.0, "m; ring beyond the target's edge and a body radius"),
-    ParamSpec("comm_range", 1.5, 0.01, 100.0, "m; radius of the comm-range circles"),
-    ParamSpec("show_comm_range", False, None, None, "draw each robot's comm-range circle"),
-    ParamSpec("chirp_lifetime", 1.0, 0.1, 60.0, "s (sim); a chirp relay line stays this long"),
-    ParamSpec("map_spacing", 0.5, 0.05, 10.0, "m; the topological map's spacing (as the robots')"),
-    ParamSpec("evaporation_period", 1.0, 0.05, 3600.0, "s (sim); one pheromone evaporation iteration"),
-    ParamSpec("pheromone_threshold", 0.02, 0.0, 1.0, "tau / tau_max below which an edge is not drawn"),
-    ParamSpec("swarm_key_file", "", None, None,
-              "the robots' swarm key file (docs/security.md): draw only what verifies; empty: draw what is heard"),
-    ParamSpec("swarm_key_window", 5.0, 0.1, 3600.0, "s (sim); with the key, messages stamped further away are not drawn"),
-]
 # best effort: compatible with the reliable and the best-effort publishers of every input
 INPUT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
 MARKERS_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)

@@ -35,14 +35,11 @@ from rclpy.qos import (
 from sensor_msgs.msg import Illuminance, LaserScan, Range
 from std_msgs.msg import Bool
 
-from collabots_ros.behaviour.assembly import AssemblyParams
 from collabots_ros.behaviour.chirp import Arena
 from collabots_ros.behaviour.controller import Controller
-from collabots_ros.behaviour.paper import ASSEMBLY_PREFIX, SHARED_WITH_ASSEMBLY
 from collabots_ros.behaviour.params import BehaviourParams
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
 from collabots_ros.behaviour.plugin import (
-    DEFAULT,
     Guarded,
     Pheromone,
     PluginError,
@@ -63,11 +60,8 @@ from collabots_ros.neighbourhood import (
 )
 from collabots_ros.node_params import (
     ParameterError,
-    ParamSpec,
     dataclass_from,
-    dataclass_specs,
     declare_all,
-    read_only,
     swarm_key_param,
 )
 from collabots_ros.nodes import convert
@@ -76,6 +70,7 @@ from collabots_ros.nodes.guard import CallbackGuard
 from collabots_ros.nodes.lockstep import FRAME_QOS, FrameReader, LockstepDriver
 from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
+from collabots_ros.specs.robot import BEHAVIOUR_NAMES, BEHAVIOUR_PARAMS, ROBOT_PARAMS
 from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED, Freshness
 
 SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
@@ -89,65 +84,6 @@ EVENT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
 # lockstep: every RobotState counts (a receiver waits for all of them), so the pose stream is reliable too
 LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-
-# what `ros2 param set` changes on a running robot (validated in _on_set_parameters); the rest is read-only
-RUNTIME_NODE_PARAMS = {"comm_range", "filter_margin", "max_robot_id", "position_limit"}
-_NODE_PARAMS: list[ParamSpec] = [
-    ParamSpec("robot_id", 0, 0, 1023, "this robot's id; its namespace is /robot_<id>"),
-    ParamSpec("controller", DEFAULT, None, None,
-              "the controller plug-in: a name (paper, dispersion, aggregation, flocking, random_walk, majority, "
-              "or an entry point of collabots_ros.controllers), module:Class or file.py:Class (docs/behaviours.md)"),
-    ParamSpec("seed", 0, 0, 2**31 - 1, "seed of this robot's randomness (combined with robot_id)"),
-    ParamSpec("comm_range", 1.5, 0.05, 100.0, "m; the robot hears only senders within this distance"),
-    ParamSpec("filter_margin", 0.5, 0.01, 100.0,
-              "m; the content-filter box is comm_range + margin and re-set after moving this far"),
-    ParamSpec("content_filter", False, None, None,
-              "DDS content filters on sender position (lossy past about six robots: docs/scaling.md); "
-              "false: the sender position is read from each raw sample, then the distance check"),
-    ParamSpec("poll_inputs", True, None, None,
-              "take the swarm messages and the sensors (odometry, proximity, light, ground, cliff) at each control "
-              "tick instead of waking the executor for each sample (docs/scaling.md); false: a callback per sample"),
-    ParamSpec("qos_event_warnings", False, None, None,
-              "rclpy's default QoS-event handlers (warnings on incompatible QoS or type) on this robot's topics; "
-              "false: none, as each is an entity every executor pass visits (docs/scaling.md)"),
-    ParamSpec("lockstep", True, None, None,
-              "tick on the world's /world/step (lockstep: the same seed gives the same run whatever the load; "
-              "docs/lockstep.md); false: free-running on sim-time timers (the world's lockstep must say the same)"),
-    ParamSpec("lockstep_wait", 10.0, 0.1, 3600.0,
-              "wall s a lockstep period waits for its sensor frame and its neighbours' messages before it goes "
-              "on without them (counted and logged: the run is then no longer exact)"),
-    ParamSpec("assembly", True, None, None,
-              "run layer 5, self-assembly on terrain too hard alone (docs/assembly.md; false: no layer 5)"),
-    ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz; controller ticks (sim time)"),
-    ParamSpec("state_rate", 5.0, 0.1, 100.0, "Hz; RobotState on /swarm/pose"),
-    ParamSpec("status_rate", 1.0, 0.1, 10.0, "Hz; RobotStatus counters on <ns>/status"),
-    ParamSpec("max_robot_id", 1023, 0, 100000, "ids above this are rejected as unknown"),
-    ParamSpec("position_limit", 1000.0, 1.0, 1e6, "m; positions beyond this are rejected as absurd"),
-    ParamSpec("arena_width", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (x from 0)"),
-    ParamSpec("arena_height", 8.0, 0.5, 1000.0, "m; extent of the robot's topological map (y from 0)"),
-    ParamSpec("map_spacing", 0.5, 0.05, 100.0, "m; spacing of the places of the topological map"),
-    ParamSpec("swarm_key_file", "", None, None,
-              "file holding the swarm key: sign every swarm message, drop what does not verify (docs/security.md;"
-              " empty: no authentication)"),
-    ParamSpec("swarm_key_window", 5.0, 0.1, 3600.0,
-              "sim s; with a swarm key, messages stamped further from the own clock are refused as replays"),
-]
-# the pheromone table's controls (PheromoneParams, paper's names), read-only: its state is quantised on them
-PHEROMONE_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
-    PheromoneParams, note="pheromone (core/pheromone.py)"))
-ROBOT_PARAMS: list[ParamSpec] = (read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_NODE_PARAMS)
-                                 + PHEROMONE_PARAMS)
-
-# layers 0-4: every BehaviourParams field, same name; runtime-settable but for what the controller copies
-# at start-up. The body's radius and steering (robot_radius, max_omega, k_heading) feed layer 5 too
-# (one body, one steering law): read-only, as layer 5 reads its parameters at start-up.
-_BEHAVIOUR: list[ParamSpec] = dataclass_specs(BehaviourParams, note="behaviour (docs/behaviour.md)")
-# layer 5: AssemblyParams' own fields as assembly_<field> (travel_speed alone would read as any speed)
-ASSEMBLY_PARAMS: list[ParamSpec] = read_only(dataclass_specs(
-    AssemblyParams, note="self-assembly (docs/assembly.md)", prefix=ASSEMBLY_PREFIX, skip=SHARED_WITH_ASSEMBLY))
-BEHAVIOUR_PARAMS: list[ParamSpec] = (read_only(_BEHAVIOUR, set(Controller.FIXED_AT_START) | set(SHARED_WITH_ASSEMBLY))
-                                     + ASSEMBLY_PARAMS)
-_BEHAVIOUR_NAMES = {s.name for s in _BEHAVIOUR}
 
 
 class RobotNode(Node):
@@ -304,7 +240,7 @@ class RobotNode(Node):
         try:
             FilterBox(float(v["comm_range"]), float(v["filter_margin"]))  # validates
             limits = Limits(max_robot_id=int(v["max_robot_id"]), position_limit=float(v["position_limit"]))
-            behaviour = dataclass_from(BehaviourParams, v) if _BEHAVIOUR_NAMES & set(new) else None
+            behaviour = dataclass_from(BehaviourParams, v) if BEHAVIOUR_NAMES & set(new) else None
             own = {s.name for s in specs_of(self.plugin_cls)}
             plugin_params = params_from(self.plugin_cls, v) if own & set(new) else None
         except ValueError as e:

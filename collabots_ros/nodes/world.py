@@ -34,10 +34,7 @@ from collabots_ros.config_paths import find_scenario
 from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
 from collabots_ros.node_params import (
     ParameterError,
-    ParamSpec,
-    dataclass_specs,
     declare_all,
-    read_only,
     swarm_key_param,
 )
 from collabots_ros.nodes import convert
@@ -48,46 +45,8 @@ from collabots_ros.nodes.shutdown import quiet_main, ros_init, stopping
 from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
+from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
 from collabots_ros.swarm_key import KEYED_PARAMS_REFUSED
-
-RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
-_NODE_PARAMS: list[ParamSpec] = [
-    ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
-    ParamSpec("robot_count", 0, 0, 1024, "robots to spawn; 0 = the scenario's count"),
-    ParamSpec("gui", False, None, None, "open the pybullet GUI (needs a display)"),
-    ParamSpec("real_time_factor", 0.0, 0.0, 1000.0, "sim seconds per wall second at most; 0 = as fast as possible"),
-    ParamSpec("duration", 0.0, 0.0, 1e7, "sim seconds to run, then exit; 0 = until stopped"),
-    ParamSpec("seed", 0, 0, 2**31 - 1, "seed of the sensor noise"),
-    ParamSpec("tick_rate", 50.0, 5.0, 1000.0, "Hz (sim); command application and sensor scheduling rate"),
-    ParamSpec("clock_rate", 10.0, 1.0, 1000.0,
-              "Hz (sim); /clock, at most tick_rate (robots' timers fire on it: keep it >= their control_rate)"),
-    ParamSpec("odom_rate", 10.0, 0.1, 200.0, "Hz (sim); odometry per robot"),
-    ParamSpec("proximity_rate", 10.0, 0.1, 200.0, "Hz (sim); proximity scan per robot"),
-    ParamSpec("light_rate", 5.0, 0.1, 200.0, "Hz (sim); light sensor per robot"),
-    ParamSpec("ground_rate", 5.0, 0.1, 200.0, "Hz (sim); ground (target area) sensor per robot"),
-    ParamSpec("ground_truth_rate", 5.0, 0.1, 200.0, "Hz (sim); /world/ground_truth for the measurement"),
-    ParamSpec("status_rate", 1.0, 0.1, 50.0, "Hz (sim); /world/status"),
-    ParamSpec("wait_for_robots", 0.0, 0.0, 600.0,
-              "free-running: wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
-    ParamSpec("lockstep", True, None, None,
-              "advance one control period only when every live robot has answered it (docs/lockstep.md): the same "
-              "seed gives the same run whatever the load; false: free-running (robots on sim-time timers)"),
-    ParamSpec("control_rate", 10.0, 0.5, 100.0, "Hz (sim); lockstep: periods per sim second (the robots' control_rate)"),
-    ParamSpec("observers", 0, 0, 8,
-              "lockstep: observers (the launcher's measurement) that answer every period with ground truth too"),
-    ParamSpec("listeners", 0, 0, 64,
-              "lockstep: processes besides the robots that subscribe to every swarm topic (a recorder, the markers "
-              "node): the first period waits until every robot's writers have matched them too"),
-    ParamSpec("lockstep_timeout", 60.0, 1.0, 3600.0,
-              "lockstep: wall s without an answer from a live robot after which the run ends with an error naming it"),
-    ParamSpec("start_timeout", 120.0, 1.0, 3600.0,
-              "lockstep: wall s for every robot to be ready before the first period (else: an error naming them)"),
-    ParamSpec("swarm_key_file", "", None, None,
-              "the robots' swarm key file (docs/security.md): with it, run-time parameter changes are refused"),
-]
-WORLD_NODE_PARAMS: list[ParamSpec] = read_only(_NODE_PARAMS, {s.name for s in _NODE_PARAMS} - RUNTIME_PARAMS)
-# the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
-PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
 
 LINK_WINDOW = 5.0  # sim s: with the swarm key, a link request stamped further from the world's clock is refused
 SENSOR_QOS = qos_profile_sensor_data

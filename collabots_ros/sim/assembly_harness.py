@@ -4,7 +4,7 @@
 `WorldBodies` is the loop's pybullet backend: it reads each robot's sensors as the world node publishes
 them (odometry, proximity from the body centre, light, ground, cliff), drives World.set_command, and
 executes link requests with World.attach / World.detach (the /world/link service over ROS). Ground truth
-is used only by the medium's range check and the measurement (RunResult), never by a robot.
+is used only by the medium's range check and the measurement (HarnessResult), never by a robot.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from collabots_ros.sim.physics import World, WorldParams
 from collabots_ros.sim.scenario import Scenario
 from collabots_ros.sim.sensors import RAY_OFFSET
 
-__all__ = ["AssemblyHarness", "HarnessParams", "RunResult", "WorldBodies", "gap_scenario"]
+__all__ = ["AssemblyHarness", "HarnessParams", "HarnessResult", "WorldBodies", "gap_scenario"]
 
 GAP_YAML = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "gap.yaml"
 
@@ -45,10 +45,15 @@ def gap_scenario(count: int, seed: int, path: Path = GAP_YAML, start_radius: flo
     return Scenario.from_dict(d, source=f"{Path(path).name} (count {count}, seed {seed})")
 
 
+# m, RobotState and chirps are heard within this distance in the harness: not the robot node's comm_range
+# (specs/robot.py) but the range the harness's gap runs and tests were measured with (docs/assembly.md)
+HARNESS_COMM_RANGE = 4.0
+
+
 @dataclass(frozen=True)
 class HarnessParams:
     control_period: float = 0.1  # s, 10 Hz like the robot node
-    comm_range: float = 4.0  # m, RobotState and chirps are heard within this distance
+    comm_range: float = HARNESS_COMM_RANGE  # m (see HARNESS_COMM_RANGE)
     cliff: bool = True  # robots carry the world's cliff (drop) sensor; False: no cliff sensor (nan)
 
     def __post_init__(self) -> None:
@@ -112,7 +117,7 @@ class WorldBodies:
 
 
 @dataclass
-class RunResult:
+class HarnessResult:
     success: bool
     time: float  # sim s when the need-th robot reached the target: on its disc or its ring (or the end of the run)
     cross_time: float  # sim s when the need-th robot got past the gap (nan if fewer did)
@@ -213,14 +218,14 @@ class AssemblyHarness:
                   and getattr(z, "axis", "x") == "x"]
         return max(edges, default=math.inf)
 
-    def result(self, need: int) -> RunResult:
+    def result(self, need: int) -> HarnessResult:
         w, b = self.world, self.bodies
         ids = list(w.robot_ids)
         at = sorted(self.reached)
         edge = self.far_edge()
         done = len(at) >= need
         across = sorted(self.crossed_at.values())
-        return RunResult(success=done, time=sorted(self.reached.values())[need - 1] if done else w.sim_time,
+        return HarnessResult(success=done, time=sorted(self.reached.values())[need - 1] if done else w.sim_time,
                          cross_time=across[need - 1] if len(across) >= need else math.nan,
                          found_time=min(self.stood.values(), default=math.nan),
                          at_target=at, on_target=sorted(self.stood),
@@ -231,7 +236,7 @@ class AssemblyHarness:
                          phases={rid: (self.assemblies[rid].phase.value if rid in self.assemblies else "-")
                                  for rid in ids})
 
-    def run(self, until: float, need: int) -> RunResult:
+    def run(self, until: float, need: int) -> HarnessResult:
         """Tick until `need` robots have reached the target (disc or ring) or sim time `until`."""
         while self.world.sim_time < until:
             self.tick()

@@ -33,11 +33,16 @@ class Disc:
     light: float = 1.0  # a target's light intensity
 
 
+# m, RobotState and chirps in this backend: not the robot node's comm_range (specs/robot.py) but the range the
+# kinematic end-to-end tests were measured with (half the side of their 5 m arena)
+KINEMATIC_COMM_RANGE = 2.5
+
+
 @dataclass
 class WorldParams:
     dt: float = 0.1  # s, one control tick (10 Hz)
     arena_half: float = 2.5  # m, walls at +-arena_half
-    comm_range: float = 2.5  # m, RobotState and chirps
+    comm_range: float = KINEMATIC_COMM_RANGE  # m, RobotState and chirps (see KINEMATIC_COMM_RANGE)
     n_rays: int = 16
     range_max: float = 0.5  # m, from the robot centre
     odom_noise: float = 0.005  # m, per reading

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from collabots_ros.nodes.markers import MARKERS_PARAMS
+from collabots_ros.specs.markers import MARKERS_PARAMS
 from collabots_ros.nodes.measure import ORDERING_TOPIC, VELOCITY_TOPIC
 from collabots_ros.viz.markers import LIVE_NAMESPACES, STATIC_NAMESPACES
 
