@@ -2,10 +2,11 @@
 transport, as `swarm` (docs/usage.md). Pure of launch: launch/swarm.launch.py turns this plan into actions,
 and a test checks it where launch is not installed.
 
-The launch arguments are `swarm`'s own options (names with underscores, defaults from swarm's parser), so
-there is no second list of defaults. The plan is `swarm`'s own: its world, markers, recorder and robot
-commands, plus `swarm --measure-only`, which runs the measurement (the world's observer in lockstep), the
-stop rules and the results, and whose exit ends the launch.
+The launch arguments are `swarm`'s own options (names with underscores, defaults from swarm's parser, which
+takes them from collabots_ros/specs/launcher.py), so there is no second list of defaults. The plan is
+`swarm`'s own (collabots_ros/launcher/plan.py): its world, markers, recorder and robot commands, plus
+`swarm --measure-only`, which runs the measurement (the world's observer in lockstep), the stop rules and the
+results, and whose exit ends the launch.
 """
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ class Process:
 
 def launch_arguments() -> list[LaunchArg]:
     """Each launch argument with swarm's default and help text."""
-    from collabots_ros.swarm import build_parser
+    from collabots_ros.launcher.command_line import build_parser
     actions = {a.option_strings[0]: a for a in build_parser()._actions if a.option_strings}
     out = []
     for name, flag in OPTIONS.items():
@@ -70,12 +71,14 @@ def swarm_argv(values: dict[str, str]) -> list[str]:
 
 def plan(values: dict[str, str], domain_id: int) -> list[Process]:
     """The processes of the run, in start order: recorder (with record), world, markers, robots, then the
-    measurement. Raises swarm.UsageError (and the scenario's and parameters' own errors) for bad values."""
+    measurement. Raises launcher.config.UsageError (and the scenario's and parameters' own errors) for bad
+    values."""
+    from collabots_ros.launcher.command_line import parse_args
+    from collabots_ros.launcher.plan import RunPlan
     from collabots_ros.processes import isolated_env
-    from collabots_ros.swarm import Swarm, parse_args
     values = dict(values, domain_id=str(domain_id))
     a = parse_args(swarm_argv(values))
-    sw = Swarm(a)
+    sw = RunPlan(a)
     udp_only = values.get(UDP_ONLY, "true").strip().lower() in ("true", "1", "yes")
     env = isolated_env(domain_id) if udp_only else dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     procs = []
@@ -91,5 +94,5 @@ def plan(values: dict[str, str], domain_id: int) -> list[Process]:
 
 
 def swarm_command() -> list[str]:
-    from collabots_ros.swarm import executable
+    from collabots_ros.launcher.plan import executable
     return executable("swarm")

@@ -1,5 +1,4 @@
-# Defaults of every markers node parameter (docs/visualisation.md); test/viz/test_viz_node_params.py checks them
-# against the declarations in collabots_ros/nodes/markers.py.
+# Defaults of every markers node parameter (docs/visualisation.md); written by tools/sync_params.py from the declarations.
 /**:
   ros__parameters:
     scenario: 'default'

@@ -10,7 +10,8 @@ import pytest
 
 from collabots_ros import atomic
 from collabots_ros.cli import main as cli_main
-from collabots_ros.report import plot_series, write_series
+from collabots_ros.metrics.experiment import write_series
+from collabots_ros.viz.report import plot_series
 
 
 def sample(t: float):

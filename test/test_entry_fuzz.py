@@ -131,8 +131,9 @@ FUZZ = settings(max_examples=60, deadline=None, database=None, derandomize=True,
 def test_swarm_arguments_and_input_files(pool, tmp_path, monkeypatch):
     """swarm's every check (arguments, scenario, params files, --out), up to the point a run would start."""
     from collabots_ros import swarm
+    from collabots_ros.launcher import command_line
     monkeypatch.chdir(tmp_path)  # relative --out and --record values land here
-    flags = flags_of(swarm)
+    flags = flags_of(command_line)
     assert {"--scenario", "--params-file", "--out", "--robots", "--duration"} <= set(flags)
 
     @FUZZ
@@ -217,9 +218,9 @@ NODE_TIMEOUT = 8.0  # wall s: a node still running then took its arguments as va
 
 
 def node_cases(pool) -> list[tuple[str, list[str]]]:
-    from collabots_ros.nodes.markers import MARKERS_PARAMS
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
-    from collabots_ros.nodes.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
+    from collabots_ros.specs.markers import MARKERS_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
     names = {"robot": [p.name for p in ROBOT_PARAMS + BEHAVIOUR_PARAMS],
              "world": [p.name for p in WORLD_NODE_PARAMS + PHYSICS_PARAMS],
              "markers": [p.name for p in MARKERS_PARAMS]}

@@ -26,7 +26,7 @@ def test_the_launch_file_takes_its_arguments_from_the_plan_only():
 
 def test_launch_arguments_are_swarms_options_with_its_defaults():
     from collabots_ros.launch_plan import FLAGS, OPTIONS, UDP_ONLY, launch_arguments
-    from collabots_ros.swarm import build_parser
+    from collabots_ros.launcher.command_line import build_parser
     actions = {a.option_strings[0]: a for a in build_parser()._actions if a.option_strings}
     args = {a.name: a for a in launch_arguments()}
     assert set(args) == set(OPTIONS) | {UDP_ONLY}
@@ -40,9 +40,9 @@ def test_launch_arguments_are_swarms_options_with_its_defaults():
 
 def _declared(cmd: list[str]) -> set[str]:
     from collabots_ros.behaviour.plugin import load_plugin, specs_of
-    from collabots_ros.nodes.markers import MARKERS_PARAMS
-    from collabots_ros.nodes.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
-    from collabots_ros.nodes.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
+    from collabots_ros.specs.markers import MARKERS_PARAMS
+    from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
+    from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
     exe = Path(cmd[0]).name if cmd[0] != sys.executable else cmd[2].rsplit(".", 1)[-1]
     specs = {"world": WORLD_NODE_PARAMS + PHYSICS_PARAMS, "markers": MARKERS_PARAMS,
              "robot": ROBOT_PARAMS + BEHAVIOUR_PARAMS + specs_of(load_plugin("paper"))}[exe]

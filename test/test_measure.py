@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from collabots_ros.nodes.measure import Measurement, Topology
-from collabots_ros.report import write_series
+from collabots_ros.metrics.measurement import Measurement, Topology
+from collabots_ros.metrics.experiment import write_series
 
 
 def test_opposite_motion_cancels_in_V_but_not_in_speed(tmp_path):

@@ -5,8 +5,9 @@ import math
 import rclpy
 from collabots_msgs.msg import RobotState, SwarmGroundTruth
 
-from collabots_ros.nodes.measure import Measurement, MeasureNode, Topology
-from collabots_ros.swarm import strict_json
+from collabots_ros.metrics.measurement import Measurement, Topology
+from collabots_ros.nodes.measure import MeasureNode
+from collabots_ros.launcher.results import strict_json
 
 
 def _no_constants(name):

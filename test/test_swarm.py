@@ -1,12 +1,8 @@
 """The launcher's options for a swarm split over hosts (parsing only; the runs are in test/runtime)."""
 import pytest
 
-from collabots_ros.swarm import (
-    UsageError,
-    parse_args,
-    parse_discovery_server,
-    parse_ids,
-)
+from collabots_ros.launcher.command_line import parse_args
+from collabots_ros.launcher.config import UsageError, parse_discovery_server, parse_ids
 
 
 def test_ids_lists_and_ranges():
@@ -41,7 +37,7 @@ def test_a_part_of_a_swarm_needs_a_domain_and_ids_need_robots_only():
 
 
 def test_default_nodes_per_process_keeps_six_processes_per_core():
-    from collabots_ros.swarm import default_nodes_per_process
+    from collabots_ros.launcher.config import default_nodes_per_process
     assert [default_nodes_per_process(n, cores=2) for n in (1, 8, 12, 13, 20, 40, 80, 200)] == [1, 1, 1, 2, 2, 4, 7, 17]
     assert default_nodes_per_process(40, cores=8) == 1
     assert parse_args(["--nodes-per-process", "0"]).nodes_per_process == 0  # auto, resolved per run

@@ -20,19 +20,9 @@ import pkgutil
 import sys
 from types import ModuleType
 
+from collabots_ros.arguments import VerbParser, one_line  # noqa: F401 (the verbs and nodes take them from here)
+
 PROG = "collabots"
-
-
-def one_line(text: str) -> str:
-    """A message as one line: a line break inside a value the user gave is shown escaped."""
-    return text.replace("\r", "\\r").replace("\n", "\\n")
-
-
-class VerbParser(argparse.ArgumentParser):
-    """argparse with the verbs' convention: a bad argument is one line and exit 2 (no usage block)."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
 
 
 @contextlib.contextmanager

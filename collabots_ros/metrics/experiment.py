@@ -3,7 +3,7 @@ both readings of |V|, and the study of a desired ordering factor used as stoppin
 rows and text out).
 
 A run is a sequence of samples with .t, .delta, .v_norm (|sum v_i / N| / v_max, the paper's formula) and
-.speed_norm (mean |v_i| / v_max), as nodes.measure.Sample has them and series.csv stores them.
+.speed_norm (mean |v_i| / v_max), as metrics.measurement.Sample has them and series.csv stores them.
 """
 from __future__ import annotations
 
@@ -74,8 +74,23 @@ def reading_error(rows: Sequence[Table1Row], reading: str) -> dict:
             "max_abs": max(diffs, default=math.nan)}
 
 
+SERIES_FIELDS = ("t", "delta", "v_mag", "v_norm", "speed", "speed_norm", "n")
+
+
+def write_series(samples: Sequence, path: Path) -> Path:
+    """A run's samples (metrics/measurement.Sample) as series.csv, written whole."""
+    from collabots_ros.atomic import atomic_open
+    path = Path(path)
+    with atomic_open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(SERIES_FIELDS)
+        for s in samples:
+            w.writerow([f"{getattr(s, k):.6g}" if k != "n" else s.n for k in SERIES_FIELDS])
+    return path
+
+
 def read_series(path: Path) -> list[SimpleNamespace]:
-    """A run's samples back from its series.csv (report.write_series), for re-reporting finished runs."""
+    """A run's samples back from its series.csv (write_series), for re-reporting finished runs."""
     with Path(path).open(newline="") as f:
         rows = list(csv.DictReader(f))
     try:

@@ -1,15 +1,14 @@
-"""The trails experiment's table and plot (collabots experiment trails): per scenario and condition, the
-median time until N/2 and until all robots reached the target area, with each run's times."""
+"""The trails experiment's tables (collabots experiment trails): per scenario and condition, the median time until
+N/2 and until all robots reached the target area, with each run's times (its plot: viz/report.plot_trails)."""
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 from collabots_ros.metrics.arrival import censored_median
 
 
-def _groups(runs: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
+def by_condition(runs: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
     out: dict[tuple[str, str], list[dict]] = {}
     for r in runs:
         out.setdefault((r["scenario"], r["condition"]), []).append(r)
@@ -45,7 +44,7 @@ def trails_table(runs: Sequence[dict], horizon: float) -> str:
     lines = [("| scenario | condition | runs | N/2 reached, median s (each seed) | all reached, median s (each seed) "
               "| N/2, all: condition / on | robots there by the horizon (each seed) |"),
              "|---|---|---|---|---|---|---|"]
-    groups = _groups(runs)
+    groups = by_condition(runs)
     for (scenario, condition), rs in groups.items():
         rs = sorted(rs, key=lambda r: r["seed"])
         half = [r["half"] for r in rs]
@@ -92,7 +91,7 @@ def ablation_table(runs: Sequence[dict], horizon: float) -> str:
     lines = ["| scenario | condition | seeds | robots there by the horizon, per run: mean [95 % CI] | "
              "paired difference to on: mean [95 % CI] | seeds with any arrival different | more / fewer than on "
              "(sign test p) |", "|---|---|---|---|---|---|---|"]
-    groups = _groups(runs)
+    groups = by_condition(runs)
     for (scenario, condition), rs in groups.items():
         base = {r["seed"]: r for r in groups.get((scenario, "on"), [])}
         rs = sorted(rs, key=lambda r: r["seed"])
@@ -109,33 +108,3 @@ def ablation_table(runs: Sequence[dict], horizon: float) -> str:
                      f"[{dlo:+.2f}, {dhi:+.2f}] | {differ} of {len(pairs)} | {more} / {fewer} "
                      f"({_sign_p(more, fewer):.2f}) |")
     return "\n".join(lines)
-
-
-def plot_trails(runs: Sequence[dict], horizon: float, path: Path) -> Path | None:
-    """Each run's time until N/2 (o) and all (x) per scenario and condition; the horizon drawn dashed."""
-    if not runs:
-        return None
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from collabots_ros.report import save_figure
-
-    groups = _groups(runs)
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(groups) + 2), 4.2))
-    for k, ((scenario, condition), rs) in enumerate(groups.items()):
-        for j, (key, marker, colour) in enumerate((("half", "o", "tab:blue"), ("all", "x", "tab:red"))):
-            ts = [horizon if r[key] is None else r[key] for r in rs]
-            xs = [k + (j - 0.5) * 0.25 + 0.03 * (n - len(rs) / 2) for n in range(len(rs))]
-            ax.plot(xs, ts, marker, color=colour, ms=6, label=("N/2" if key == "half" else "all") if k == 0 else None)
-            med, _ = censored_median([r[key] for r in rs], horizon)
-            ax.plot([min(xs) - 0.05, max(xs) + 0.05], [med, med], "-", color=colour, lw=2)
-    ax.axhline(horizon, ls="--", color="0.5", lw=1)
-    ax.text(len(groups) - 0.5, horizon, " never (horizon)", va="bottom", ha="right", fontsize=7, color="0.4")
-    ax.set_xticks(range(len(groups)), [f"{s}\n{c}" for s, c in groups], fontsize=8)
-    ax.set_ylabel("sim s until reached the target area")
-    ax.set_title("Stigmergic navigation: time until N/2 and all robots reached the target (bars: medians)",
-                 fontsize=9)
-    ax.legend(fontsize=8, loc="upper left")
-    ax.set_ylim(0, horizon * 1.08)
-    return save_figure(fig, path)

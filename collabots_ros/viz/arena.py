@@ -127,7 +127,7 @@ def arena_picture(scene_markers: Sequence, width_m: float, height_m: float, trac
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
 
-    from collabots_ros.report import save_figure
+    from collabots_ros.viz.figure import save_figure
 
     fig, ax = scene_axes(width_m, height_m)
     draw_markers(ax, scene_markers)

@@ -26,7 +26,7 @@ def pheromone_picture(scene_markers: Sequence, width_m: float, height_m: float, 
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Rectangle
 
-    from collabots_ros.report import save_figure
+    from collabots_ros.viz.figure import save_figure
 
     fig, ax = scene_axes(width_m, height_m)
     draw_markers(ax, scene_markers)

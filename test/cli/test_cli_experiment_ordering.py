@@ -6,7 +6,7 @@ import pytest
 
 from collabots_ros.cli import main
 from collabots_ros.cli.experiment.ordering import parse
-from collabots_ros.report import write_series
+from collabots_ros.metrics.experiment import write_series
 
 
 def one_line(capsys, argv, *words):

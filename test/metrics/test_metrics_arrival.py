@@ -2,7 +2,8 @@
 import pytest
 
 from collabots_ros.metrics.arrival import arrival_times, censored_median, half_and_all, time_to_count
-from collabots_ros.metrics.trails_report import plot_trails, trails_table
+from collabots_ros.metrics.trails_report import trails_table
+from collabots_ros.viz.report import plot_trails
 
 
 def test_arrival_is_the_first_sample_within_the_radius():

@@ -16,7 +16,7 @@ from collabots_ros.metrics.experiment import (
     table1_markdown,
     table1_text,
 )
-from collabots_ros.report import write_series
+from collabots_ros.metrics.experiment import write_series
 
 
 def run(*points):

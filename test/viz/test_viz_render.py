@@ -17,7 +17,7 @@ from visualization_msgs.msg import MarkerArray
 from collabots_ros.bag.writer import BagWriter
 from collabots_ros.cli import main as cli_main
 from collabots_ros.config_paths import find_scenario
-from collabots_ros.nodes.measure import Measurement, Topology
+from collabots_ros.metrics.measurement import Measurement, Topology
 from collabots_ros.sim.scenario import load_scenario
 from collabots_ros.viz.arena import RunTrace, arena_picture
 from collabots_ros.viz.markers import (

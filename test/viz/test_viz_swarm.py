@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 from collabots_ros.bag.reader import BagReader
-from collabots_ros.swarm import parse_args
+from collabots_ros.launcher.command_line import parse_args
 
 
 def test_swarm_run_records_markers_and_writes_the_arena_picture(tmp_path, ros_env):

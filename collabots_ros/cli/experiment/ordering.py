@@ -82,18 +82,18 @@ def seeds(a) -> list[int]:
 def run_all(ap, a) -> tuple[list, list[str]]:
     """One swarm run per seed, its progress shown; the runs' samples and what died or wedged."""
     from collabots_ros.sim.scenario import ScenarioError
-    from collabots_ros.swarm import Swarm, UsageError, parse_args
+    from collabots_ros.launcher.config import RunConfig, UsageError
+    from collabots_ros.launcher.run import Swarm
     runs, trouble, walls = [], [], []
     for k, seed in enumerate(seeds(a), 1):
         eta = f", about {sum(walls) / len(walls) * (a.seeds - k + 1) / 60:.0f} wall min left" if walls else ""
         print(f"[{k}/{a.seeds}] scenario {a.scenario}, {a.robots or 'its'} robots, seed {seed}, "
               f"{a.duration:g} sim s, {a.nodes_per_process} node(s) per process{eta}", flush=True)
-        argv = ["--scenario", a.scenario, "--seed", str(seed), "--duration", str(a.duration),
-                "--robots", str(a.robots), "--real-time-factor", str(a.real_time_factor),
-                "--nodes-per-process", str(a.nodes_per_process), "--progress", str(a.progress),
-                "--out", str(Path(a.out) / f"seed{seed}")] + (["--until-formed"] if a.until_formed else [])
+        config = RunConfig(scenario=a.scenario, seed=seed, duration=a.duration, robots=a.robots,
+                           real_time_factor=a.real_time_factor, nodes_per_process=a.nodes_per_process,
+                           progress=a.progress, out=str(Path(a.out) / f"seed{seed}"), until_formed=a.until_formed)
         try:
-            sw = Swarm(parse_args(argv))
+            sw = Swarm(config.checked())
         except (UsageError, ScenarioError, FileNotFoundError, ValueError) as e:
             ap.error(str(e))
         wall0 = time.monotonic()
@@ -134,7 +134,7 @@ def main(argv: list[str]) -> int:
         table1,
         table1_markdown,
     )
-    from collabots_ros.report import plot_experiment
+    from collabots_ros.viz.report import plot_experiment
     load0 = os.getloadavg()
     runs, trouble = (read_runs(ap, a), []) if a.report_only else run_all(ap, a)
     load1 = os.getloadavg()

@@ -1,7 +1,7 @@
 """`collabots experiment trails`: time until N/2 and all robots reach the target area, trails on vs off, and
 each pheromone control off in turn, over several seeds of real swarm runs (one process per robot).
 
-The runs are the launcher's (collabots_ros.swarm); arrival is measured from ground truth
+The runs are the launcher's (collabots_ros.launcher); arrival is measured from ground truth
 (collabots_ros.metrics.arrival). Results are appended to <out>/results.json as each run ends, so an
 interrupted experiment is resumed with the same command (--fresh starts over).
 """
@@ -17,6 +17,7 @@ from pathlib import Path
 
 from collabots_ros import atomic
 from collabots_ros.cli import VerbParser
+from collabots_ros.specs.launcher import DEFAULTS as LAUNCHER
 
 HELP = "trails on/off and each pheromone control off: time until N/2 and all robots reach the target"
 
@@ -58,11 +59,14 @@ def parse(argv: list[str]):
                                                  "machines, each with its own --out) [5]")
     ap.add_argument("--duration", type=float, default=120.0, help="sim s per run at most [120]")
     ap.add_argument("--robots", type=int, default=0, help="robots per run (0 = the scenario's)")
-    ap.add_argument("--real-time-factor", type=float, default=0.0,
-                    help="world speed; 0 = as fast as the machine allows (lockstep: the same runs at any speed) [0]")
-    ap.add_argument("--nodes-per-process", type=int, default=0,
-                    help="robot nodes per process (lockstep: the same runs whatever the packing); 0 = the "
-                         "launcher's choice [0]")
+    # handed to the launcher as they are, with its defaults
+    for flag, kind, text in (
+            ("--real-time-factor", float, "world speed; 0 = as fast as the machine allows (lockstep: the same runs at "
+                                          "any speed) [{:g}]"),
+            ("--nodes-per-process", int, "robot nodes per process (lockstep: the same runs whatever the packing); "
+                                         "0 = the launcher's choice [{}]")):
+        default = LAUNCHER[flag[2:].replace("-", "_")]
+        ap.add_argument(flag, type=kind, default=default, help=text.format(default))
     ap.add_argument("--out", default="out/trails", help="runs, results.json, trails.png [out/trails]")
     ap.add_argument("--doc", default=None, help="also write the table (markdown) to this file")
     ap.add_argument("--fresh", action="store_true", help="forget the results of earlier runs in --out")
@@ -103,17 +107,15 @@ class Interrupted(Exception):
 def run_one(scenario: str, condition: str, seed: int, a) -> dict:
     """One swarm run; stops once every robot has reached the target area (or at --duration)."""
     from collabots_ros.metrics.arrival import arrival_times, half_and_all
-    from collabots_ros.swarm import Swarm, parse_args
+    from collabots_ros.launcher.config import RunConfig
+    from collabots_ros.launcher.run import Swarm
     out = Path(a.out) / scenario / condition / f"seed{seed}"
-    args = ["--scenario", scenario, "--seed", str(seed), "--duration", str(a.duration), "--robots", str(a.robots),
-            "--real-time-factor", str(a.real_time_factor), "--nodes-per-process", str(a.nodes_per_process),
-            "--out", str(out), "--quiet", "--no-markers"]
-    for p in CONDITIONS[condition]:
-        args += ["--robot-param", p]
-    sw = Swarm(parse_args(args))
+    sw = Swarm(RunConfig(scenario=scenario, seed=seed, duration=a.duration, robots=a.robots,
+                         real_time_factor=a.real_time_factor, nodes_per_process=a.nodes_per_process, out=str(out),
+                         quiet=True, no_markers=True, robot_param=list(CONDITIONS[condition])).checked())
     target = sw.scenario.targets[0]
-    # the launcher keeps who reached the target area (Swarm.reached, the rule of --until-reached)
-    sw.stop_when = lambda m: "every robot reached the target area" if len(sw.reached) >= sw.n else None
+    # the launcher keeps who reached the target area (LoopFunctions.reached, the rule of --until-reached)
+    sw.loop.stop_when = lambda m: "every robot reached the target area" if len(sw.loop.reached) >= sw.n else None
     load0, cpu0, wall0 = os.getloadavg()[0], _children_cpu(), time.monotonic()
     res = sw.run()
     if sw.interrupted:
@@ -139,7 +141,7 @@ def main(argv: list[str]) -> int:
     ap, a = parse(argv)
     from collabots_ros.config_paths import find_scenario
     from collabots_ros.sim.scenario import ScenarioError, load_scenario
-    from collabots_ros.swarm import UsageError
+    from collabots_ros.launcher.config import UsageError
     for scenario in sorted({s for s, _ in a.plan}):
         try:
             load_scenario(find_scenario(scenario))
@@ -181,7 +183,8 @@ def main(argv: list[str]) -> int:
         print(f"      N/2 at {fmt(r['half'])} s, all at {fmt(r['all'])} s ({r['sim_time']:.0f} sim s in "
               f"{r['wall_time']:.0f} wall s, load {r['load_end']:.1f})" + (f", died {r['died']}" if r["died"] else ""),
               flush=True)
-    from collabots_ros.metrics.trails_report import ablation_table, plot_trails, trails_table
+    from collabots_ros.metrics.trails_report import ablation_table, trails_table
+    from collabots_ros.viz.report import plot_trails
     wanted = {(s, c) for s, c in a.plan}
     mine = [r for r in runs if (r["scenario"], r["condition"]) in wanted and r["seed"] in a.seed_range]
     table = trails_table(mine, a.duration)
