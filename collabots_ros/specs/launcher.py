@@ -7,7 +7,7 @@ parameter has the node's default (specs/world.py, specs/robot.py), not a second 
 from __future__ import annotations
 
 from collabots_ros.param_spec import ParamSpec
-from collabots_ros.specs.world import DEFAULTS as WORLD
+from collabots_ros.specs.world import NODE_DEFAULTS as WORLD
 
 LAUNCHER_PARAMS: list[ParamSpec] = [
     ParamSpec("scenario", WORLD["scenario"], None, None, "scenario name or YAML path (the world's scenario)"),

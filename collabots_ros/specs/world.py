@@ -8,7 +8,6 @@ launcher's --real-time-factor is the same value handed to the world, with this d
 from __future__ import annotations
 
 from collabots_ros.param_spec import ParamSpec, dataclass_specs, read_only
-from collabots_ros.sim.physics import WorldParams
 
 RUNTIME_PARAMS = {"real_time_factor"}  # what `ros2 param set` changes on a running world; the rest is read-only
 NODE_PARAMS: list[ParamSpec] = [
@@ -46,6 +45,16 @@ NODE_PARAMS: list[ParamSpec] = [
               "the robots' swarm key file (docs/security.md): with it, run-time parameter changes are refused"),
 ]
 WORLD_NODE_PARAMS: list[ParamSpec] = read_only(NODE_PARAMS, {s.name for s in NODE_PARAMS} - RUNTIME_PARAMS)
-# the physics/body parameters are WorldParams' fields, same names; the world is built from them at start-up
-PHYSICS_PARAMS: list[ParamSpec] = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
-DEFAULTS: dict = {s.name: s.default for s in WORLD_NODE_PARAMS + PHYSICS_PARAMS}
+NODE_DEFAULTS: dict = {s.name: s.default for s in WORLD_NODE_PARAMS}
+
+
+def __getattr__(name: str):
+    """PHYSICS_PARAMS and DEFAULTS, made on first use: the physics/body parameters are WorldParams' fields, same
+    names (the world is built from them at start-up), and sim/physics.py loads pybullet, which the launcher's
+    command line must not (it prints its build time)."""
+    if name not in ("PHYSICS_PARAMS", "DEFAULTS"):
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from collabots_ros.sim.physics import WorldParams
+    physics = read_only(dataclass_specs(WorldParams, note="body/physics (docs/simulation.md)"))
+    globals().update(PHYSICS_PARAMS=physics, DEFAULTS={s.name: s.default for s in WORLD_NODE_PARAMS + physics})
+    return globals()[name]
