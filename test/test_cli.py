@@ -67,7 +67,7 @@ def test_a_verb_or_sub_verb_is_one_file(tmp_path, monkeypatch, capsys):
     (pkg / "__init__.py").write_text("")
     (pkg / "_shared.py").write_text("HELP = 'not a verb'\n")
     (pkg / "greet.py").write_text(textwrap.dedent("""
-        from collabots_ros.cli import VerbParser
+        from collabots_ros.arguments import VerbParser
         HELP = "say hello"
         def main(argv):
             a = VerbParser(prog="demo greet").parse_args(argv)

@@ -88,3 +88,12 @@ def test_read_only_is_declared_in_the_descriptor_and_shown_in_the_table():
     for n in ("robot_id", "seed", "content_filter", "control_rate", "map_spacing", "rho", "evaporation_period",
               "pso_w", "grad_window", "probe_timeout", "robot_radius", "max_omega", "assembly_stuck_time"):
         assert robot[n].read_only, n
+
+
+def test_the_harnesses_that_model_the_robot_parameter_take_its_default():
+    """sim/ sits below the parameter tables, so the plug-in harness writes the robot's comm_range itself: held
+    equal here, as the markers' Look, which reads the table."""
+    from collabots_ros.sim.plugins import PluginRun
+    from collabots_ros.specs.robot import DEFAULTS
+    from collabots_ros.viz.markers import Look
+    assert PluginRun.__dataclass_fields__["comm_range"].default == DEFAULTS["comm_range"] == Look().comm_range

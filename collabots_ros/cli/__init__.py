@@ -20,7 +20,7 @@ import pkgutil
 import sys
 from types import ModuleType
 
-from collabots_ros.arguments import VerbParser, one_line  # noqa: F401 (the verbs and nodes take them from here)
+from collabots_ros.arguments import VerbParser
 
 PROG = "collabots"
 

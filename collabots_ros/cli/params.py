@@ -1,7 +1,7 @@
 """`collabots params [robot|world]`: every node parameter as a Markdown table (the README's tables)."""
 from __future__ import annotations
 
-from collabots_ros.cli import VerbParser
+from collabots_ros.arguments import VerbParser
 
 HELP = "the node parameter tables (name, default, range, meaning) in Markdown"
 NODES = ("robot", "world")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from collabots_ros.cli import VerbParser
+from collabots_ros.arguments import VerbParser
 
 HELP = "run a controller plug-in without ROS (kinematic or pybullet) and print its metric"
 

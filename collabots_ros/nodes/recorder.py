@@ -145,7 +145,7 @@ class Recorder(Node):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
+    from collabots_ros.arguments import VerbParser  # a bad argument: one line, exit 2
     parser = VerbParser(prog="record", description="Record the swarm's topics to MCAP "
                                      "(rosbag2 conventions). Ctrl-C finalizes the file.")
     parser.add_argument("-o", "--output", default=None,

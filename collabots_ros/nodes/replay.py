@@ -133,7 +133,7 @@ class Player(Node):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    from collabots_ros.cli import VerbParser  # a bad argument: one line, exit 2
+    from collabots_ros.arguments import VerbParser  # a bad argument: one line, exit 2
     parser = VerbParser(prog="replay", description="Play an MCAP bag (rosbag2 conventions) "
                                      "with its original timing.")
     parser.add_argument("bag", nargs="+", help="a .mcap file, a rosbag2 bag directory, or several .mcap files")

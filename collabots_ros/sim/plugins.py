@@ -63,7 +63,7 @@ class PluginRun:
     seed: int = 1
     pybullet: bool = False
     values: dict = field(default_factory=dict)  # robot parameter values (plug-in's and body's), as -p gives
-    comm_range: float = 1.5  # m, as the robot parameter
+    comm_range: float = 1.5  # m: the robot parameter's default (specs/robot.py, above sim/; a test holds them equal)
 
     def __post_init__(self) -> None:
         sc = self.scenario

@@ -15,6 +15,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker
 
 from collabots_ros.sim.scenario import GapZone, Scenario
+from collabots_ros.specs.robot import DEFAULTS as ROBOT
 from collabots_ros.viz import palette
 from collabots_ros.viz.palette import RGBA
 from collabots_ros.viz.swarm_view import SwarmView
@@ -32,7 +33,7 @@ HEADING_LENGTH = 2.5  # robot radii from the centre to the arrow's tip
 class Look:
     """How the live markers are drawn (node parameters)."""
     robot_radius: float = 0.08
-    comm_range: float = 1.5
+    comm_range: float = ROBOT["comm_range"]  # m, the robot parameter's default
     show_comm_range: bool = False
     pheromone_threshold: float = 0.02
 

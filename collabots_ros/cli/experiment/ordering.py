@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from collabots_ros import atomic
-from collabots_ros.cli import VerbParser
+from collabots_ros.arguments import VerbParser
 
 HELP = "Δ against |V| over several seeds beside Table 1, and a desired Δ as stopping target; PNG plot"
 

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from collabots_ros import atomic
-from collabots_ros.cli import VerbParser
+from collabots_ros.arguments import VerbParser
 from collabots_ros.specs.launcher import DEFAULTS as LAUNCHER
 
 HELP = "trails on/off and each pheromone control off: time until N/2 and all robots reach the target"
