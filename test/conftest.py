@@ -78,10 +78,17 @@ def pytest_collection_modifyitems(session, config, items):
         if line.strip() and not line.startswith("#"):
             seconds, nodeid = line.split(maxsplit=1)
             hints[nodeid] = float(seconds)
-    items.sort(key=lambda item: -hints.get(item.nodeid, 0.0))  # stable: the rest keep collection order
-    for item in items:  # the tests sharing one of their module's module-scoped fixtures go to one worker
+    group: dict[str, str] = {}  # the tests sharing one of their module's module-scoped fixtures: one worker
+    for item in items:
         module = item.nodeid.split("::")[0]
         defs = getattr(item, "_fixtureinfo", None)
         if defs is not None and any(d[-1].scope == "module" and d[-1].baseid == module
                                     for d in defs.name2fixturedefs.values()):
+            group[item.nodeid] = module
             item.add_marker(pytest.mark.xdist_group(module))
+    longest: dict[str, float] = {}  # a group goes at its longest test's place, its tests in the module's order
+    for nodeid, module in group.items():
+        longest[module] = max(longest.get(module, 0.0), hints.get(nodeid, 0.0))
+    order = {item.nodeid: k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (-longest[group[item.nodeid]] if item.nodeid in group
+                                 else -hints.get(item.nodeid, 0.0), order[item.nodeid]))
