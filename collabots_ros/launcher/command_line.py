@@ -57,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="topics (globs) not to record, e.g. '/robot_*/proximity' (repeatable)")
     ap.add_argument("--no-markers", action="store_true",
                     help="do not start the markers node (/swarm/markers for RViz and Foxglove)")
+    ap.add_argument("--no-plots", action="store_true",
+                    help="write no pictures (ordering.png, arena.png, pheromone.png, pattern.png): series.csv and "
+                    "result.json only, about 1.7 CPU s less per run")
     ap.add_argument("--out", default=D["out"], help=f"directory for logs, series, plot [{D['out']}]")
     ap.add_argument("--progress", type=float, default=D["progress"],
                     help=f"sim s between progress lines [{D['progress']:g}]")

@@ -40,6 +40,7 @@ class RunConfig:
     record: str | None = None
     record_exclude: list[str] = field(default_factory=list)
     no_markers: bool = False
+    no_plots: bool = False  # no PNGs (ordering, arena, pheromone, pattern): batch runs, tests
     out: str = D["out"]
     progress: float = D["progress"]
     demo: bool = False

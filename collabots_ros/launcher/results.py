@@ -61,7 +61,8 @@ def finish(plan, loop, m, node, pattern, wall: float, died: list[str]) -> SwarmR
     title = report.run_title(plan.scenario.name, plan.n, seed)
     csv = out / "series.csv"
     write_series(m.samples, csv)
-    png = report.plot_series(m.samples, out / "ordering.png", title=title)
+    plots = not plan.config.no_plots
+    png = report.plot_series(m.samples, out / "ordering.png", title=title) if plots else None
     last = m.last
     res = SwarmResult(scenario=plan.scenario.name, robots=plan.n, seed=seed,
                       sim_time=last.t if last else 0.0, wall_time=wall, formed=m.formed_at is not None,
@@ -73,17 +74,18 @@ def finish(plan, loop, m, node, pattern, wall: float, died: list[str]) -> SwarmR
                       final_layers={str(k): v for k, v in sorted(m.layers.items())},
                       series_csv=str(csv), plot_png=str(png) if png else None, bag=plan.config.record,
                       arena_png=report.arena_png(plan.scenario, plan.ring, m, loop.kill_times, out / "arena.png",
-                                                 title),
+                                                 title) if plots else None,
                       wedged=sorted(loop.wedged),
                       pheromone_png=report.pheromone_png(plan.scenario, plan.ring, m,
                                                          float(plan.robot_values["map_spacing"]), seed,
-                                                         out / "pheromone.png"),
+                                                         out / "pheromone.png") if plots else None,
                       reached={str(k): round(v, 2) for k, v in sorted(loop.reached.items())},
                       controller=plan.controller, controller_errors=controller_errors(out),
                       measurement_rejected=dict(sorted(node.rejected.items())) if node else {})
     if pattern is not None:
         res.pattern = dict(pattern.summary(), line=pattern.line())
-        res.pattern_png = report.pattern_png(pattern, m.samples, res.pattern, out / "pattern.png", title)
+        if plots:
+            res.pattern_png = report.pattern_png(pattern, m.samples, res.pattern, out / "pattern.png", title)
     atomic.write_text(out / "result.json", json.dumps(strict_json(asdict(res)), indent=2, allow_nan=False))
     return res
 

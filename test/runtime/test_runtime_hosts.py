@@ -44,7 +44,7 @@ def net():
 def swarm_cmd(out: Path, domain: str, *part: str, rtf: str = "1.5", duration: float = BOUND) -> list[str]:
     return [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "1",
             "--duration", str(duration), "--real-time-factor", rtf, "--out", str(out), "--domain-id", domain,
-            "--progress", "10", *part]
+            "--progress", "10", "--no-plots", *part]
 
 
 def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):

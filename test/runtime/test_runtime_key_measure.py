@@ -59,7 +59,7 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
     key.write_text("the swarm key of this test, 40 characters\n")
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "12",
-           "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet",
+           "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-plots",
            "--robot-param", f"swarm_key_file:={key}"]
     sent = {"unsigned": 0, "bad": 0}
     with probe_node(ros_env, "forger") as node:
@@ -107,7 +107,7 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
 
     def run(out, attack: bool):
         cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "8",
-               "--seed", "3", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-markers",
+               "--seed", "3", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-markers", "--no-plots",
                "--robot-param", f"swarm_key_file:={key}"]
         sent = 0
         with probe_node(ros_env, "forger") as node:

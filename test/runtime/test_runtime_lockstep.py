@@ -21,7 +21,7 @@ pytestmark = pytest.mark.timeout(600)
 def run(out: Path, ros_env: dict, *extra: str) -> tuple[dict, str, dict[str, list[bytes]]]:
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "5",
            "--duration", str(DURATION), "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"],
-           "--no-markers", "--record", str(out / "run.mcap"), "--record-exclude", "/robot_*/sensors", *extra]
+           "--no-markers", "--no-plots", "--record", str(out / "run.mcap"), "--record-exclude", "/robot_*/sensors", *extra]
     r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     return comparable(out / "result.json"), (out / "series.csv").read_text(), bag_content(out / "run.mcap")

@@ -22,7 +22,7 @@ pytestmark = pytest.mark.timeout(600)
 def run_swarm(out: Path, seed: int, ros_env: dict, *extra: str) -> dict:
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", str(seed),
            "--duration", str(BOUND), "--until-formed", "--out", str(out),
-           "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "10", *extra]
+           "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "10", "--no-plots", *extra]
     r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=600)
     (out / "stdout.txt").write_text(r.stdout + r.stderr)
     res = json.loads((out / "result.json").read_text())
@@ -47,6 +47,8 @@ def test_perimeter_forms_and_the_call_spreads_by_relay_only(tmp_path, ros_env):
           f"wall {r['wall_time']:.0f} s")
     assert r["formed"] and r["final_delta"] >= 0.8, r["stdout"][-3000:]
     assert abs(r["formed_at"] - 56.4) <= SLACK and abs(r["first_on_target"] - 27.8) <= SLACK, r
+    # --no-plots: no picture, and result.json says so
+    assert r["plot_png"] is r["arena_png"] is r["pheromone_png"] is None and not list((tmp_path / "seed1").glob("*.png"))
 
 
 def test_killing_2_of_8_still_ends_in_a_perimeter_of_the_rest(tmp_path, ros_env):

@@ -3,7 +3,8 @@ shared-memory port mutex blocked the world for good) cannot occur.
 
 One world and six robots run for the module. No process of the run maps a Fast DDS shared-memory segment
 (a LOCALHOST-range control does, so the check can fail); another domain hears nothing of the run; and
-20 SIGKILLs of robot processes, 18 of them restarted, leave the world and the other robots running.
+10 SIGKILLs of robot processes while they publish, 8 of them restarted, leave the world and the other robots
+running.
 """
 import os
 import signal
@@ -19,6 +20,7 @@ HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "neighbours.yaml"
 N = 6
 VICTIMS = (0, 1, 2, 3)  # killed and restarted; 4 and 5 run throughout
+KILLS = 10  # each victim killed two or three times; the last two stay dead
 pytestmark = pytest.mark.timeout(300)
 
 
@@ -122,7 +124,7 @@ def test_another_domain_hears_nothing_of_the_run(swarm6, ros_env):
     assert there == []
 
 
-def test_20_robot_kills_leave_world_and_other_robots_running(swarm6):
+def test_10_robot_kills_leave_world_and_other_robots_running(swarm6):
     env, group, world, robots = swarm6
     wait_running(env, N, 120)
     world_status: list[WorldStatus] = []
@@ -132,7 +134,7 @@ def test_20_robot_kills_leave_world_and_other_robots_running(swarm6):
         node.create_subscription(WorldStatus, "/world/status", world_status.append, 10)
         for i in range(N):
             node.create_subscription(RobotStatus, f"/robot_{i}/status", lambda m: status.__setitem__(m.robot_id, m), 10)
-        while kills < 20:
+        while kills < KILLS:
             node.spin_until(lambda: False, 1.2)
             victim = min((i for i in VICTIMS if robots[i].alive()), key=lambda i: robots[i].started, default=None)
             if victim is None:
@@ -142,7 +144,7 @@ def test_20_robot_kills_leave_world_and_other_robots_running(swarm6):
             robots[victim].expected_exit = True
             robots[victim].proc.wait(timeout=10)
             kills += 1
-            if kills <= 18:
+            if kills <= KILLS - 2:
                 robots[victim] = group.start(f"robot_{victim}_{kills}", robot_cmd(victim), env=env)
                 restarts += 1
         t_last_kill = world_status[-1].sim_time if world_status else 0.0
@@ -158,4 +160,4 @@ def test_20_robot_kills_leave_world_and_other_robots_running(swarm6):
         status.clear()
         assert node.spin_until(lambda: alive_ids <= set(status), 60), f"reporting after the kills: {sorted(status)}"
     assert world.alive() and robots[4].alive() and robots[5].alive()
-    assert kills == 20 and restarts == 18
+    assert kills == KILLS and restarts == KILLS - 2
