@@ -64,7 +64,6 @@
     min_strength: 0.0
     relay_backoff: 0.3
     relay_suppress: 0
-    estimate_gain: 0.2
     congregate_speed: 0.2
     yield_distance: 0.8
     perimeter_radius: -1.0

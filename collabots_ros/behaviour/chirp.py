@@ -75,29 +75,6 @@ class TargetEstimate:
         return not self.told or self.grounded or len(self.senders) >= CONFIRMING_SENDERS
 
 
-def fuse_estimate(
-    target: TargetEstimate | None, chirp: ChirpHeard, t: float, gain: float
-) -> TargetEstimate | None:
-    """Adopt or move toward a heard estimate (local consensus: x <- x + gain * (x_heard - x)).
-
-    Chirps about a different area (centre farther than the current radius) are ignored, so two
-    target areas are never averaged into a point between them.
-    """
-    if not (math.isfinite(chirp.target_x) and math.isfinite(chirp.target_y)):
-        return target
-    if not (math.isfinite(chirp.target_radius) and chirp.target_radius > 0):
-        return target
-    if target is None:
-        return TargetEstimate(chirp.target_x, chirp.target_y, chirp.target_radius, t, told=True)
-    if math.hypot(chirp.target_x - target.x, chirp.target_y - target.y) > target.radius:
-        return target
-    target.x += gain * (chirp.target_x - target.x)
-    target.y += gain * (chirp.target_y - target.y)
-    target.radius += gain * (chirp.target_radius - target.radius)
-    target.heard = t
-    return target
-
-
 @dataclass
 class ChirpRelay:
     """One robot's chirp memory: which calls it already relayed, and its own call sequence."""

@@ -59,7 +59,6 @@ class BehaviourParams:
     # (docs/behaviour.md, "Relay suppression").
     relay_backoff: float = 0.3  # s
     relay_suppress: int = 0
-    estimate_gain: float = 0.2  # consensus step toward a heard target estimate
     # layer 3: congregation
     congregate_speed: float = 0.2
     yield_distance: float = 0.8  # m kept from a neighbour probing the disc, before its call
@@ -138,8 +137,6 @@ class BehaviourParams:
             raise BehaviourError("BehaviourParams.wander_min_run must be <= wander_max_run")
         if self.chirp_decay > 1.0:
             raise BehaviourError(f"BehaviourParams.chirp_decay must be in (0, 1], got {self.chirp_decay}")
-        if not 0.0 < self.estimate_gain <= 1.0:
-            raise BehaviourError(f"BehaviourParams.estimate_gain must be in (0, 1], got {self.estimate_gain}")
         if self.settle_hysteresis < 1.0:
             raise BehaviourError(f"BehaviourParams.settle_hysteresis must be >= 1, got {self.settle_hysteresis}")
         if self.perimeter_radius is not None and self.perimeter_radius <= self.robot_radius:

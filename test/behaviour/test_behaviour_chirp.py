@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from collabots_ros.behaviour.chirp import ChirpRelay, TargetEstimate, fuse_estimate
+from collabots_ros.behaviour.chirp import ChirpRelay, TargetEstimate
 from collabots_ros.behaviour.controller import BehaviourParams, Controller
 from collabots_ros.behaviour.perception import (
     ChirpHeard,
@@ -53,14 +53,6 @@ def test_assemble_chirps_are_relayed_and_kept_for_layer_5():
     r = ChirpRelay(0, P)
     out, tgt = r.receive(0.0, [heard(kind=ChirpKind.ASSEMBLE)], None)
     assert tgt is None and len(out) == 1 and len(r.assemble_calls) == 1
-
-
-def test_fuse_moves_toward_heard_estimate_and_ignores_other_areas():
-    t = TargetEstimate(0.0, 0.0, 0.5, 0.0)
-    fuse_estimate(t, heard(tx=0.1, ty=0.0, tr=0.4), 1.0, 0.5)
-    assert (t.x, t.y, t.radius, t.heard) == pytest.approx((0.05, 0.0, 0.45, 1.0))
-    fuse_estimate(t, heard(tx=5.0, ty=0.0), 2.0, 0.5)  # a different target area
-    assert t.x == pytest.approx(0.05) and t.heard == 1.0
 
 
 def test_own_chirp_is_periodic_with_fresh_seq():
