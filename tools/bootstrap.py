@@ -101,9 +101,9 @@ def ensure_venv() -> None:
         if r.returncode:
             raise SetupError(f"could not create the venv at {VENV} (python3 -m venv failed)")
     say(f"installing pinned packages from {LOCK.name} (first run: about a minute)")
-    # the lock pins every package (no resolver needed); no bytecode for the ~1 GB of wheels up front: Python
-    # compiles what a process imports, once, on first use (31 s instead of 50 s here)
-    pip(["install", "-q", "--no-deps", "--no-compile", "-r", str(LOCK)], f"pip install -r {LOCK.name}")
+    # the lock pins every package: no resolver. pip compiles the bytecode: this machine sets
+    # PYTHONDONTWRITEBYTECODE=1, so without it every process would compile every module it imports, each time
+    pip(["install", "-q", "--no-deps", "-r", str(LOCK)], f"pip install -r {LOCK.name}")
     patch_wheel_cmake(VENV)
     write_stamp("requirements", key)
 

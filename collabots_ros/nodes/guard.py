@@ -15,8 +15,12 @@ from typing import Any
 
 
 class CallbackGuard:
-    def __init__(self, log: Callable[[str], None], on_error: Callable[[str], None] | None = None):
-        self.log, self.on_error = log, on_error
+    def __init__(self, log: Callable[[str], None], on_error: Callable[[str], None] | None = None,
+                 running: Callable[[], bool] | None = None):
+        """running: whether the node's context is still up (node.context.ok). A callback that raises once it
+        is down raced the signal handler's shutdown (a publish on a context just invalidated): a stop, neither
+        counted nor logged, as the process's own spin treats it (nodes/shutdown.quiet_stop)."""
+        self.log, self.on_error, self.running = log, on_error, running
         self.errors: dict[str, int] = {}  # reason -> count
 
     @property
@@ -42,6 +46,7 @@ class CallbackGuard:
             try:
                 return fn(*args, **kwargs)
             except Exception as e:  # noqa: BLE001 - any callback's failure, counted and logged
-                self.failed(name, e)
+                if self.running is None or self.running():
+                    self.failed(name, e)
                 return default
         return guarded

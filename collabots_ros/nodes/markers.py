@@ -56,7 +56,8 @@ class MarkersNode(Node):
         self.freshness, self.now, self.unverified = Freshness(float(p["swarm_key_window"])), 0.0, 0
         self.pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, MARKERS_QOS)
         # an input that makes drawing fail is dropped and counted, never the end of the node
-        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
+        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None,
+                                   running=self.context.ok)
         g = self.guard.wrap
         self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), INPUT_QOS)
         self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose), INPUT_QOS)

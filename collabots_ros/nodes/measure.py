@@ -63,7 +63,7 @@ class MeasureNode(Node):
         self.swarm_key, self.freshness = swarm_key, Freshness(key_window)
         self.now = 0.0  # sim s: the replay window's clock (the world's status, or the lockstep period)
         g = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None,
-                          self._reject).wrap
+                          self._reject, running=self.context.ok).wrap
         self.m = Measurement(topology, pheromone=PheromoneTable(pheromone, owner="measure"))
         self.formed_delta = formed_delta
         self.exclude = exclude if exclude is not None else set()  # robots known dead (fault runs)

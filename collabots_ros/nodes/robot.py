@@ -88,7 +88,7 @@ class RobotNode(RobotSensors, RobotSwarm, RobotClock, RobotReport, Node):
         self.box = FilterBox(float(p["comm_range"]), float(p["filter_margin"]))
         self.hood = Neighbourhood(self.robot_id, float(p["comm_range"]))
         # every callback below runs guarded: an exception drops its input, counts as a rejection, the robot goes on
-        self.guard = CallbackGuard(self._log_error, self.hood.reject)
+        self.guard = CallbackGuard(self._log_error, self.hood.reject, running=self.context.ok)
         g = self.guard.wrap
         # the discrete topological map, this robot's own pheromone table and its way to the target
         self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),

@@ -71,7 +71,8 @@ class WorldNode(WorldRobots, WorldLockstep, WorldLinks, Node):
         self.rtf_target = float(p["real_time_factor"])  # settable at run time
 
         # a command or link request that makes a callback fail is dropped and counted; the world goes on
-        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None)
+        self.guard = CallbackGuard(lambda text: self.get_logger().error(text) if self.context.ok() else None,
+                                   running=self.context.ok)
         g = self.guard.wrap
         self.lockstep = bool(p["lockstep"])
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)

@@ -156,7 +156,8 @@ def test_killed_robot_leaves_world_and_others_running(swarm6):
         node.create_subscription(WorldStatus, "/world/status", world_status.append, 10)
         for i in (2, 4):
             node.create_subscription(RobotStatus, f"/robot_{i}/status", lambda m: status.__setitem__(m.robot_id, m), 10)
-        ok = node.spin_until(lambda: world_status and world_status[-1].robots_active == N - 1 and len(status) == 2, 30)
-        assert ok, [w.robots_active for w in world_status]
+        # 90 s as the module's first test: at the suite's start the machine runs its longest tests beside this one
+        ok = node.spin_until(lambda: world_status and world_status[-1].robots_active == N - 1 and len(status) == 2, 90)
+        assert ok, ([w.robots_active for w in world_status], sorted(status))
     assert all(robots[i].alive() for i in robots if i != 5)
     assert group.children[0].alive(), "world died"
