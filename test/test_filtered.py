@@ -1,5 +1,8 @@
 """MovingFilter (content filters): a moved box is a new set of subscriptions; the old set lives `grace` s, then
 goes. FanOut (the default): one set of raw subscriptions per process, screened for each member's box."""
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import pytest
 import rclpy
 from collabots_msgs.msg import Chirp, RobotState
@@ -10,16 +13,22 @@ from collabots_ros.nodes.screen import Topic
 from collabots_ros.nodes.moving_filter import MovingFilter
 
 
-def _node(ros_env: dict):
+@contextmanager
+def _node(ros_env: dict) -> Iterator:
+    """A node in a context of its own, on the test's leased domain (no cross-talk); shut down after."""
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))  # a leased domain: no cross-talk
-    return ctx, rclpy.create_node("filtered_test", context=ctx)
+    rclpy.init(context=ctx, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("filtered_test", context=ctx)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
 
 
 def test_moved_box_resubscribes_and_retires_the_old_set_after_grace(ros_env):
-    ctx, node = _node(ros_env)
     now = [0.0]
-    try:
+    with _node(ros_env) as node:
         topics = [Topic(RobotState, "/t/a", lambda m: None, 10), Topic(Chirp, "/t/b", lambda m: None, 10)]
         mf = MovingFilter(node, topics, FilterBox(1.5, 0.5), grace=1.0, clock=lambda: now[0])
         base = len(list(node.subscriptions))  # the node's own (e.g. parameter events)
@@ -37,14 +46,10 @@ def test_moved_box_resubscribes_and_retires_the_old_set_after_grace(ros_env):
         now[0] = 1.0
         mf.update(1.6, 1.0)
         assert len(list(node.subscriptions)) == base + 2 and all(s not in list(node.subscriptions) for s in old)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_fanout_subscribes_once_for_all_its_members_and_never_again(ros_env):
-    ctx, node = _node(ros_env)
-    try:
+    with _node(ros_env) as node:
         base = len(list(node.subscriptions))
         fan = FanOut()
         a = fan.join(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], FilterBox(1.5, 0.5))
@@ -57,14 +62,10 @@ def test_fanout_subscribes_once_for_all_its_members_and_never_again(ros_env):
         assert len(list(node.subscriptions)) == base + 1
         with pytest.raises(ValueError):
             fan.join(node, [Topic(RobotState, "/t/other", lambda m: None, 10)], FilterBox(1.5, 0.5))
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_resized_box_resubscribes_at_the_next_position_without_moving(ros_env):
-    ctx, node = _node(ros_env)
-    try:
+    with _node(ros_env) as node:
         box = FilterBox(1.5, 0.5)
         mf = MovingFilter(node, [Topic(RobotState, "/t/a", lambda m: None, 10)], box, grace=1.0)
         assert mf.update(1.0, 1.0) and not mf.update(1.0, 1.0)
@@ -72,9 +73,6 @@ def test_resized_box_resubscribes_at_the_next_position_without_moving(ros_env):
         box.resize(3.0, 0.5)  # comm_range set at run time
         assert mf.update(1.0, 1.0) and not set(mf.current) & set(old)
         assert box.parameters() == ["-2.500000", "4.500000", "-2.500000", "4.500000"] and box.updates == 2
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_sender_position_reads_x_y_of_every_swarm_message_from_its_bytes():
@@ -94,11 +92,10 @@ def test_sender_reads_the_id_too_and_a_member_skips_its_own_echo_unread(ros_env,
     import collabots_ros.nodes.screen as filtered
     from rclpy.serialization import serialize_message
     assert filtered.sender(serialize_message(Chirp(sender_id=77, x=0.5, y=2.0))) == (77, 0.5, 2.0)
-    ctx, node = _node(ros_env)
     built, got, outside = [], [], []
     real = filtered.deserialize_message
     monkeypatch.setattr(filtered, "deserialize_message", lambda d, t: built.append(1) or real(d, t))
-    try:
+    with _node(ros_env) as node:
         fan = FanOut()
         m = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5),
                      on_outside=lambda: outside.append(1), own_id=4)
@@ -108,9 +105,6 @@ def test_sender_reads_the_id_too_and_a_member_skips_its_own_echo_unread(ros_env,
         assert built == [] and got == [] and outside == []
         take(serialize_message(RobotState(robot_id=5, x=float("nan"), y=0.0)))  # the node's checks decide
         assert len(built) == 1 and len(got) == 1
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_sender_position_refuses_what_is_not_plain_cdr_of_that_shape():
@@ -123,9 +117,8 @@ def test_sender_position_refuses_what_is_not_plain_cdr_of_that_shape():
 
 def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env):
     from rclpy.serialization import serialize_message
-    ctx, node = _node(ros_env)
     got, outside = [], []
-    try:
+    with _node(ros_env) as node:
         fan = FanOut()
         m = fan.join(node, [Topic(RobotState, "/t/a", got.append, 10)], FilterBox(1.0, 0.5),
                      on_outside=lambda: outside.append(1))
@@ -140,19 +133,15 @@ def test_samples_from_outside_the_box_are_dropped_before_deserialisation(ros_env
         assert m.update(2.0, 0.0) and m.box.cx == 2.0  # the box follows; no new subscription
         take(serialize_message(RobotState(robot_id=2, x=1.6, y=0.0)))
         assert [m.robot_id for m in got] == [1, 2] and fan.taken == 4
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_each_member_of_a_fanout_hears_what_its_own_box_holds_from_one_deserialisation(ros_env, monkeypatch):
     import collabots_ros.nodes.screen as filtered
     from rclpy.serialization import serialize_message
-    ctx, node = _node(ros_env)
     built = []
     real = filtered.deserialize_message
     monkeypatch.setattr(filtered, "deserialize_message", lambda d, t: built.append(1) or real(d, t))
-    try:
+    with _node(ros_env) as node:
         fan = FanOut()
         heard = {k: [] for k in "abc"}
         out = {k: 0 for k in "abc"}
@@ -174,6 +163,3 @@ def test_each_member_of_a_fanout_hears_what_its_own_box_holds_from_one_deseriali
         built.clear()
         take(serialize_message(RobotState(robot_id=9, x=50.0, y=0.0)))  # nobody's: never deserialised
         assert built == [] and out == {"a": 3, "b": 3, "c": 4}
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)

@@ -16,9 +16,9 @@ from collabots_ros.trust.neighbourhood import Limits
 
 @dataclass(frozen=True)
 class RobotPose:
-    x: float
-    y: float
-    yaw: float
+    x: float  # m, world frame
+    y: float  # m
+    yaw: float  # rad, counter-clockwise from +x
 
 
 @dataclass(frozen=True)
