@@ -14,12 +14,12 @@ demo: setup
 
 # four workers: the integration tests isolate themselves (a ROS domain each, 127.0.0.1 only) and the
 # multi-process ones run in lockstep, so load changes their speed and not their outcome (docs/lockstep.md).
-# Each worker takes a test (or the tests sharing a module's swarm) at a time off a queue that starts with the
-# longest (test/durations.txt, test/conftest.py), so the long runs overlap and none is left to run alone at the end.
+# Each worker takes one test at a time off a queue that starts with the longest (test/durations.txt,
+# test/conftest.py), so the long runs overlap and none is left to run alone at the end.
 # pytest's exit 5 (nothing collected) fails the run like any other.
 TEST_WORKERS ?= 4
 test: setup
-	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=20
+	@$(PY) -m pytest test -q -p no:cacheprovider -n $(TEST_WORKERS) --maxschedchunk 1 --durations=20
 
 # every benchmark (python -m bench.<script> from this directory), each snippet stamped with its command and
 # commit, then docs/benchmarks.md assembled from them; the list is tools/benchmarks_md.py's SECTIONS. Idle machine.

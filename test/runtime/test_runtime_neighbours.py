@@ -21,8 +21,8 @@ N = 6
 SHARED = (2, 3, 4)  # robot nodes of one process
 
 
-@pytest.fixture(scope="module")
-def swarm6(tmp_path_factory):
+def _swarm6(tmp_path_factory):
+    """The run the module's tests watch (a generator: the fixtures below share it or start their own)."""
     from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
     with DomainLease() as lease:
         env = isolated_env(lease.domain_id)
@@ -52,6 +52,19 @@ def swarm6(tmp_path_factory):
             group.stop_all()
             left = group.alive()
             assert not left, [c.name for c in left]
+
+
+@pytest.fixture(scope="module")
+def swarm6(tmp_path_factory):
+    """One run for the tests that only watch it."""
+    yield from _swarm6(tmp_path_factory)
+
+
+@pytest.fixture
+def own_swarm6(tmp_path_factory):
+    """A run of its own for a test that kills robots of it: the watching tests' run stays whole, whatever
+    order the workers take the tests in."""
+    yield from _swarm6(tmp_path_factory)
 
 
 def expected_pairs(truth: list[SwarmGroundTruth]) -> dict[int, set[int]]:
@@ -147,8 +160,8 @@ def _twist(v):
     return t
 
 
-def test_killed_robot_leaves_world_and_others_running(swarm6):
-    env, group, robots = swarm6
+def test_killed_robot_leaves_world_and_others_running(own_swarm6):
+    env, group, robots = own_swarm6
     group.stop(robots[5], sigint_wait=0.0, sigterm_wait=0.0)  # SIGKILL: no goodbye
     world_status: list[WorldStatus] = []
     status: dict[int, RobotStatus] = {}

@@ -29,8 +29,8 @@ def robot_cmd(i: int) -> list[str]:
             "-r", f"__ns:=/robot_{i}", "-p", "comm_range:=1.0", "-p", "lockstep:=false"]
 
 
-@pytest.fixture(scope="module")
-def swarm6(tmp_path_factory):
+def _swarm6(tmp_path_factory):
+    """The run the module's tests watch (a generator: the fixtures below share it or start their own)."""
     from collabots_ros.processes import DomainLease, ProcessGroup, isolated_env
     with DomainLease() as lease:
         env = isolated_env(lease.domain_id)
@@ -45,6 +45,19 @@ def swarm6(tmp_path_factory):
             group.stop_all()
             left = group.alive()
             assert not left, [c.name for c in left]
+
+
+@pytest.fixture(scope="module")
+def swarm6(tmp_path_factory):
+    """One run for the tests that only watch it."""
+    yield from _swarm6(tmp_path_factory)
+
+
+@pytest.fixture
+def own_swarm6(tmp_path_factory):
+    """A run of its own for a test that kills robots of it: the watching tests' run stays whole, whatever
+    order the workers take the tests in."""
+    yield from _swarm6(tmp_path_factory)
 
 
 def group_pids(pgid: int) -> list[int]:
@@ -124,8 +137,8 @@ def test_another_domain_hears_nothing_of_the_run(swarm6, ros_env):
     assert there == []
 
 
-def test_10_robot_kills_leave_world_and_other_robots_running(swarm6):
-    env, group, world, robots = swarm6
+def test_10_robot_kills_leave_world_and_other_robots_running(own_swarm6):
+    env, group, world, robots = own_swarm6
     wait_running(env, N, 120)
     world_status: list[WorldStatus] = []
     status: dict[int, RobotStatus] = {}
