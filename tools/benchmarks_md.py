@@ -107,7 +107,7 @@ def run_all() -> None:
                 f.write(f"\n{STAMP}{command_line(cmd)}` at commit {code}, {time.strftime('%Y-%m-%d', time.gmtime())}.\n")
 
 
-COMMIT = re.compile(r"\bcommit ([0-9a-f]{7,}\+?)")
+COMMIT = re.compile(r"\b[Cc]ommit ([0-9a-f]{7,}\+?)")
 
 
 def source_line(commands: list[str], by_hand: str, text: str) -> str:
