@@ -123,7 +123,7 @@ def test_rogue_messages_are_rejected_and_robot_keeps_running(swarm6):
     status: dict[int, RobotStatus] = {}
     with probe_node(env, "rogue") as node:
         node.create_subscription(RobotStatus, "/robot_0/status", lambda m: status.__setitem__(0, m), 10)
-        assert node.spin_until(lambda: 0 in status, 30)
+        assert node.spin_until(lambda: 0 in status, 90)  # the module's run may be just starting
         before = status[0].rejected
         pose = node.create_publisher(RobotState, "/swarm/pose", POSE_QOS)
         chirp = node.create_publisher(Chirp, "/swarm/chirp", EVENT_QOS)

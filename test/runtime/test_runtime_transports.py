@@ -123,14 +123,15 @@ def test_another_domain_hears_nothing_of_the_run(swarm6, ros_env):
     env, _group, _world, _robots = swarm6
     from collabots_ros.nodes.robot_swarm import POSE_QOS
     assert ros_env["ROS_DOMAIN_ID"] != env["ROS_DOMAIN_ID"]
+    wait_running(env, N, 120)  # the module's run may be just starting (this test may be its first)
     here, there = [], []
     with probe_node(ros_env, "other_domain") as other:
         other.create_subscription(RobotState, "/swarm/pose", there.append, POSE_QOS)
         other.create_subscription(WorldStatus, "/world/status", there.append, 10)
         with probe_node(env, "same_domain") as same:
             same.create_subscription(RobotState, "/swarm/pose", here.append, POSE_QOS)
-            end = time.monotonic() + 6.0
-            while time.monotonic() < end:
+            t0 = time.monotonic()  # at least 6 s, and until the run's own domain has heard enough to tell
+            while time.monotonic() - t0 < 6.0 or (len(here) <= 20 and time.monotonic() - t0 < 60.0):
                 same.spin_until(lambda: False, 0.1)
                 other.spin_until(lambda: False, 0.1)
     assert len(here) > 20, "the run's own domain heard too little to tell"
