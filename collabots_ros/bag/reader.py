@@ -53,9 +53,9 @@ class Topic:
 class BagMessage:
     topic: str
     data: bytes
-    log_time: int      # ns, receive time
-    publish_time: int  # ns, send time
-    sequence: int = 0
+    log_time: int             # ns, receive time
+    publish_time: int | None  # ns, send time (None: a plain read, see BagReader.messages)
+    sequence: int | None = 0
 
 
 @dataclass
@@ -86,6 +86,8 @@ class BagReader:
 
     def __init__(self, path: str | os.PathLike | Iterable[str | os.PathLike], *, recover: bool = False):
         self.files = [self._open(f, recover) for f in bag_files(path)]
+        self.directory = (Path(path) if isinstance(path, (str, os.PathLike)) and Path(path).is_dir()
+                          and (Path(path) / "metadata.yaml").is_file() else None)
         self.topics: dict[str, Topic] = {}
         for fs in self.files:
             for cid, ch in fs.channels.items():
@@ -126,15 +128,42 @@ class BagReader:
         return any(f.recovered for f in self.files)
 
     # -- messages ------------------------------------------------------------------------------------
-    def messages(self, topics: Iterable[str] | None = None, start_time: int | None = None
-                 ) -> Iterator[BagMessage]:
-        """Messages in log-time order (file order for equal times), optionally from start_time [ns] on."""
+    def messages(self, topics: Iterable[str] | None = None, start_time: int | None = None,
+                 publish_times: bool = True) -> Iterator[BagMessage]:
+        """Messages in log-time order (file order for equal times), optionally from start_time [ns] on.
+
+        publish_times=False, the plain read (replay, render): a rosbag2 directory whose files are intact and
+        follow each other in time is read by rosbags' reader (2.26x ours on our files, docs/recording.md;
+        it checks chunk CRCs as ours does), and its messages carry log times only (publish_time and
+        sequence None). A bare .mcap, a list of files, a recovered bag or files that overlap in time: ours."""
         wanted = None if topics is None else set(topics)
+        if not publish_times and self._plain_ok():
+            yield from self._rosbags_messages(wanted, start_time)
+            return
         streams = [self._file_messages(fs, wanted, start_time) for fs in self.files]
         if len(streams) == 1:
             yield from streams[0]
             return
         yield from heapq.merge(*streams, key=lambda m: m.log_time)
+
+    def _plain_ok(self) -> bool:
+        if self.directory is None or self.recovered:
+            return False
+        spans = [(f.start, f.end) for f in self.files if f.message_count]
+        return all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))  # the files of a split, in time order
+
+    def _rosbags_messages(self, wanted: set[str] | None, start_time: int | None) -> Iterator[BagMessage]:
+        from rosbags.rosbag2 import Reader
+        from rosbags.rosbag2.errors import ReaderError
+        try:
+            with Reader(self.directory) as reader:
+                conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+                if not conns:
+                    return
+                for conn, t, data in reader.messages(connections=conns, start=start_time):
+                    yield BagMessage(conn.topic, bytes(data), t, None, None)
+        except (ReaderError, Exception) as exc:  # noqa: BLE001 - a damaged chunk, whatever the library raised
+            raise BagError(f"{self.directory}: damaged chunk while reading messages ({_reason(exc)})") from None
 
     def _file_messages(self, fs: FileSummary, wanted: set[str] | None, start_time: int | None
                        ) -> Iterator[BagMessage]:

@@ -15,6 +15,9 @@ from collabots_ros.launcher.children import RunChildren
 LAYER_NAMES = tuple(layer.name.lower() for layer in Layer)  # avoid, wander, guided, ... as in the Layer enum
 # wall s a restarted robot process gets to import, match its peers and publish before it is watched again
 RESTART_GRACE = 20.0
+# lockstep start-up: wall s (plus per robot) with no new HELLO or READY before the processes of the robots
+# still missing are restarted, once each (a frozen process, or one whose DDS endpoints never matched)
+START_STALL, START_STALL_PER_ROBOT = 30.0, 0.5
 
 
 class LoopFunctions:
@@ -22,6 +25,7 @@ class LoopFunctions:
         self.children, self.plan, self.config, self.say = children, children.plan, children.config, say
         self.wedged: set[int] = set()
         self.restarted: dict[int, float] = {}  # robot -> wall time its process was last restarted
+        self.start_restarted: set[int] = set()  # robots whose process was restarted before the first period
         self.stop_reason = ""
         self.reached: dict[int, float] = {}  # robot id -> sim s it first reached the target area
         self.stop_when = None  # an experiment's own end: callable(Measurement) -> reason, or None to go on
@@ -95,6 +99,7 @@ class LoopFunctions:
                 rid, t_kill, _ = self.kill_queue.pop(0)
                 self.children.kill(rid, t_kill, self.say)
             self.watch_wedged(m, self.killed)
+            self.watch_start()
             s = m.last
             if s is not None and s.t >= next_progress:
                 next_progress = s.t + a.progress
@@ -132,6 +137,10 @@ class LoopFunctions:
             self.node.leave([i for i, rc in ch.robot_children.items() if rc is c and i not in self.killed])
             self.say(f"swarm: {c.name} exited unexpectedly with code {c.proc.returncode}; "
                      f"the others go on. Last lines:\n{c.log_tail(5)}")
+            if c is ch.world and (ids := not_ready(c.log_tail(5))):
+                # lockstep start-up: what the robots it named saw of the world and each other
+                for rc in {id(ch.robot_children[i]): ch.robot_children[i] for i in ids if i in ch.robot_children}.values():
+                    self.say(f"  {rc.name}'s last lines:\n{rc.log_tail(3)}")
             if c is ch.world:
                 self.stop_reason = "the world exited"
             if c is ch.ds_child:
@@ -177,9 +186,40 @@ class LoopFunctions:
                 self.restarted[i] = now
 
 
+    def watch_start(self) -> None:
+        """Lockstep, before the first period: when the world's announces have shown no new HELLO or READY for
+        START_STALL (+ per robot) wall s, restart the processes of the robots missing, once each; the world
+        forgets their HELLO and checks every READY again. The run has not begun, so nothing of it changes."""
+        node, ch = self.node, self.children
+        if node.step_period >= 0 or node.start_seen is None or self.config.free_running:
+            return
+        hello, ready, ids, since = node.start_seen
+        if time.monotonic() - since < START_STALL + START_STALL_PER_ROBOT * len(ids):
+            return
+        missing = [i for i in ids if i not in ready and i in ch.robot_children and i not in self.start_restarted]
+        for child in {id(ch.robot_children[r]): ch.robot_children[r] for r in missing}.values():
+            if not child.alive():
+                continue
+            group = ch.group_of(child)
+            self.say(f"swarm: lockstep start-up stalled: robots {ids_text([i for i in group if i in missing])} "
+                     f"not ready ({ids_text([i for i in group if i not in hello]) or 'none'} without a HELLO); "
+                     f"restarting {child.name} (pid {child.pid}). Its last lines:\n{child.log_tail(2)}")
+            ch.restart(child, lambda c: (f"restarted by the launcher before the first period: pid {c.pid} "
+                                         f"(robots {ids_text(group)}) held the start-up; exit {c.proc.returncode}"))
+            node.leave(group)  # before the first period: the world forgets their HELLO
+            self.start_restarted.update(group)
+        node.start_seen = (hello, ready, ids, time.monotonic())  # the stall is counted again from now
+
+
 def unanswered(log: str) -> set[int]:
     """The robots a lockstep world named when it ended the run ("robots [3, 7] did not answer period ...")."""
     m = re.search(r"robots \[([\d, ]*)\] did not answer", log)
+    return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
+
+
+def not_ready(log: str) -> set[int]:
+    """The robots a lockstep world named when no first period came ("robots [1] not ready within ...")."""
+    m = re.search(r"robots \[([\d, ]*)\] not ready within", log)
     return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
 
 

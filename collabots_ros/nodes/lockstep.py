@@ -94,6 +94,7 @@ class LockstepDriver:
         self.pid = process_id()
         self.announces = 0  # announce Steps heard before the first period
         self.hellos = 0
+        self.last_announce: tuple[int, int] | None = None  # (robots, processes) the last announce counted
 
     def join(self, node, fanout) -> None:
         """A robot node of this process (the first one holds the driver's subscription and publisher)."""
@@ -116,10 +117,12 @@ class LockstepDriver:
         if self.started or self.stopped:
             self.node.destroy_timer(self.start_timer)
             return
+        waits = [w for n in self.members if self.last_announce is not None
+                 and (w := self.waiting_for(n, *self.last_announce))]
         self.node.get_logger().info(
             f"lockstep: waiting for the first period: {self.announces} announces heard, {self.hellos} hellos sent; "
             f"world Step writers matched {self.step_sub.get_publisher_count()}, StepCommand readers matched "
-            f"{self.pub.get_subscription_count()}")
+            f"{self.pub.get_subscription_count()}" + ("; " + "; ".join(waits) if waits else ""))
 
     def _announce(self, m: Step) -> None:
         self.announces += 1
@@ -131,19 +134,30 @@ class LockstepDriver:
             if n.robot_id not in heard:
                 self.send(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
                 self.hellos += 1
+            if m.robot_processes:
+                self.last_announce = (len(ids), int(m.robot_processes) + int(m.listeners))
             if (m.robot_processes and n.robot_id not in ready
                     and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners))):
-                self.send(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.READY, process_id=self.pid))
+                self.send(StepCommand(robot_id=n.robot_id, period=m.period, phase=StepCommand.READY,
+                                      process_id=self.pid))
 
     def ready(self, n, robots: int, processes: int) -> bool:
         """Node n can take part: its frames arrive, the process's swarm readers have matched every robot's
         writers and its own writers the readers of every robot process and listener (`processes` in all)."""
+        return not self.waiting_for(n, robots, processes)
+
+    def waiting_for(self, n, robots: int, processes: int) -> str:
+        """What node n still waits for before it is ready ('' when nothing): the start-up log names it."""
         n.frames.take(None)
         if not n.frames.seen_any:
-            return False
-        if any(sub.get_publisher_count() < robots for sub in self.fanout.subscriptions):
-            return False
-        return all(p.get_subscription_count() >= processes for p in (n.pose_pub, n.chirp_pub, n.deposit_pub))
+            return f"robot {n.robot_id}: no sensor frame from the world yet"
+        short = [f"{t.name} writers {sub.get_publisher_count()}/{robots}"
+                 for t, sub in zip(self.fanout.topics, self.fanout.subscriptions) if sub.get_publisher_count() < robots]
+        if not self.fanout.subscriptions:
+            short.append("swarm readers not yet open")
+        short += [f"{p.topic_name} readers {p.get_subscription_count()}/{processes}"
+                  for p in (n.pose_pub, n.chirp_pub, n.deposit_pub) if p.get_subscription_count() < processes]
+        return f"robot {n.robot_id}: matched " + ", ".join(short) if short else ""
 
     # --- a period -------------------------------------------------------------------------------
     def send(self, m: StepCommand) -> None:

@@ -71,6 +71,8 @@ class MeasureNode(Node):
         self.on_sample = on_sample
         self.lockstep = lockstep
         self.step_period = -1  # the last period the world announced (lockstep)
+        # lockstep start-up in the announces: (HELLOs held, READYs held, robot ids, wall time those last changed)
+        self.start_seen: tuple[frozenset, frozenset, tuple, float] | None = None
         self.period = -1  # the last period this observer answered (lockstep)
         self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
         if lockstep:
@@ -101,9 +103,13 @@ class MeasureNode(Node):
             self._reject(reason)
             return
         if m.announce:
+            seen = (frozenset(m.hello_ids), frozenset(m.ready_ids))
+            if self.start_seen is None or seen != self.start_seen[:2]:
+                self.start_seen = (*seen, tuple(m.robot_ids), time.monotonic())
             if (OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
-                self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, phase=StepCommand.READY)))
+                self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, period=m.period,
+                                                                     phase=StepCommand.READY)))
             return
         self.step_period = max(self.step_period, int(m.period))  # the launcher kills a leaver once it is past
         if m.stop or not m.observe or m.period < self.next_period:
@@ -144,7 +150,8 @@ class MeasureNode(Node):
 
     def leave(self, ids: list[int]) -> None:
         """Lockstep: robots that are gone (a process that died) leave the run now; the world waits for them no
-        longer. Without lockstep nothing waits for them anyway."""
+        longer. Before the first period the world forgets their HELLO instead (a restarted process says it
+        again). Without lockstep nothing waits for them anyway."""
         if self.lockstep and ids:
             self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, phase=StepCommand.LEAVE,
                                                                  remove_ids=[int(i) for i in ids])))

@@ -105,7 +105,7 @@ class Player(Node):
         def bag_now() -> int:
             return start_ns + int((time.monotonic_ns() - t0) * rate)
 
-        for m in self.reader.messages(topics=topics, start_time=start_ns):
+        for m in self.reader.messages(topics=topics, start_time=start_ns, publish_times=False):
             due = t0 + int((m.log_time - start_ns) / rate)
             while not stop:
                 now = time.monotonic_ns()

@@ -40,6 +40,10 @@ class WorldLockstep:
                                                     g(self._on_step_command, "step_command"), COMMAND_QOS)
         self.hello: dict[int, int] = {}  # robot -> process id
         self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
+        # start-up generation: one more whenever the set of processes heard changes (a new HELLO, a robot's
+        # new process, a restart). A READY counts only for the generation it was checked against, so a
+        # restarted process's readers are matched by every writer before the first period.
+        self.generation = 0
         self.barrier: Barrier | None = None
         self.last_answer = time.monotonic()
 
@@ -49,9 +53,19 @@ class WorldLockstep:
             return
         with self.cond:
             if m.phase == StepCommand.HELLO and m.robot_id in self.world.robot_ids:
-                self.hello[int(m.robot_id)] = int(m.process_id)
-            elif m.phase == StepCommand.READY and (m.robot_id in self.hello or m.robot_id == OBSERVER):
+                if self.hello.get(int(m.robot_id)) != int(m.process_id):
+                    self.hello[int(m.robot_id)] = int(m.process_id)
+                    self._new_generation()
+            elif (m.phase == StepCommand.READY and (m.robot_id in self.hello or m.robot_id == OBSERVER)
+                    and m.period == self.generation):
                 self.ready.add(int(m.robot_id))
+            elif m.phase == StepCommand.LEAVE and self.barrier is None and m.robot_id == OBSERVER:
+                # before the first period: the launcher restarts these robots' process; forget their HELLO
+                gone = [int(r) for r in m.remove_ids]
+                for r in gone:
+                    self.hello.pop(r, None)
+                self._new_generation()
+                self.get_logger().info(f"lockstep: robots {gone} start again (their process was restarted or lost)")
             elif m.phase == StepCommand.LEAVE and self.barrier is not None:
                 gone = [int(r) for r in m.remove_ids] if m.robot_id == OBSERVER else [int(m.robot_id)]
                 self.barrier.remove(gone)
@@ -70,6 +84,11 @@ class WorldLockstep:
                     self.cond.notify_all()
             else:
                 return
+
+    def _new_generation(self) -> None:
+        """The processes heard changed: every READY is to be checked again (the caller holds the lock)."""
+        self.generation += 1
+        self.ready.clear()
 
     def publish_frames(self, t: float, k: int, ids: list[int], links: dict[int, list], truth: bool = True) -> bool:
         """Every sensor due at t, one SensorFrame per live robot; ground truth if due. True when the status is."""
@@ -122,9 +141,9 @@ class WorldLockstep:
             # says HELLO and READY until the announce lists it as heard (start-up traffic O(robots), not O(robots)
             # per announce: at 200 robots the repeats buried the world's reader for tens of seconds)
             with self.lock:
-                hello = sorted(self.hello)
+                hello, generation = sorted(self.hello), self.generation
             self.publish_frames(0.0, ANNOUNCE, [r for r in ids if r not in ready], {}, truth=False)
-            self.step_pub.publish(signing.sign(self.swarm_key, self._step_msg(0, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
+            self.step_pub.publish(signing.sign(self.swarm_key, self._step_msg(generation, 0.0, announce=True, robot_processes=procs, robot_ids=ids,
                                                  listeners=int(self.p["listeners"]), hello_ids=hello,
                                                  ready_ids=sorted(ready))))
             now = time.monotonic()

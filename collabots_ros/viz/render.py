@@ -83,7 +83,7 @@ def read_run(path: str, start: float = 0.0, end: float = float("inf"), step: flo
     overlays: dict[str, object] = {}
     next_t = None
     try:
-        for bm in reader.messages(wanted):
+        for bm in reader.messages(wanted, publish_times=False):
             msg = deserialize_message(bm.data, types[bm.topic])
             if bm.topic == POSE:
                 if (reason := auth_reject_reason(swarm_key, fresh, msg, 0.0)) is not None:

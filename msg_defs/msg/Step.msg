@@ -4,7 +4,7 @@
 # when it holds all of them.
 
 Header header                     # stamp: sim time at the start of the period
-uint32 period                     # k; sim time = k * period length
+uint32 period                     # k; sim time = k * period length (announce: the start-up generation)
 bool announce                     # true while the world waits for its robots: not a period yet
 bool stop                         # the run ends here: no StepCommand is expected
 bool observe                      # the observers (the measurement) answer this period too: ground truth was published

@@ -5,7 +5,7 @@
 uint32 OBSERVER=4294967295
 
 uint32 robot_id
-uint32 period                     # the Step answered
+uint32 period                     # the Step answered (READY: the announce generation it was checked for)
 uint8 phase                       # HELLO, READY (before the first period), COMMAND, or LEAVE
 uint8 HELLO=0
 uint8 READY=1

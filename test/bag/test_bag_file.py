@@ -104,6 +104,23 @@ def test_split_by_duration_and_size_into_a_rosbag2_directory(tmp_path):
     assert meta["relative_file_paths"] == [f"by_time_{i}.mcap" for i in range(5)]
     assert sum(f["message_count"] for f in meta["files"]) == len(stream) == meta["message_count"]
     assert [m.data for m in BagReader(tmp_path / "by_time").messages()] == [s[4] for s in stream]
+    # the plain read of a directory goes through rosbags' reader: the same messages, log times and order
+    r = BagReader(tmp_path / "by_time")
+    ours = [(m.topic, m.log_time, m.data) for m in r.messages()]
+    plain = list(r.messages(publish_times=False))
+    assert [(m.topic, m.log_time, m.data) for m in plain] == ours and {m.publish_time for m in plain} == {None}
+    start, odom = stream[len(stream) // 2][2], [t for t in r.topics if "odom" in t]
+    assert ([(m.topic, m.log_time) for m in r.messages(odom, start, publish_times=False)]
+            == [(m.topic, m.log_time) for m in r.messages(odom, start)] != [])
+    # a chunk damaged after opening (the summary still checks out) raises BagError, one line, either way
+    f = tmp_path / "by_time" / "by_time_2.mcap"
+    data = bytearray(f.read_bytes())
+    data[len(data) // 3] ^= 0xFF
+    f.write_bytes(bytes(data))
+    for publish_times in (True, False):
+        with pytest.raises(BagError, match="by_time.*damaged chunk") as err:
+            list(BagReader(tmp_path / "by_time").messages(publish_times=publish_times))
+        assert "\n" not in str(err.value)
     w = write_stream(tmp_path / "by_size", stream, split_size=20_000, chunk_size=2048)
     assert len(w.files) >= 2 and all(f.path.stat().st_size < 40_000 for f in w.files)
     assert BagReader(tmp_path / "by_size").message_count == len(stream)

@@ -5,9 +5,12 @@ paced and the free-running cases: bench/bench_lockstep.py, docs/benchmarks.md). 
 and paths), the ordering-factor series, and the /world/ground_truth and /swarm/pose messages of the bags,
 byte for byte.
 """
+import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -18,12 +21,31 @@ DURATION = 10.0
 pytestmark = pytest.mark.timeout(600)
 
 
-def run(out: Path, ros_env: dict, *extra: str) -> tuple[dict, str, dict[str, list[bytes]]]:
+def run(out: Path, ros_env: dict, *extra: str, freeze: str | None = None) -> tuple[dict, str, dict[str, list[bytes]]]:
+    """One run; freeze: the name of a robot process to stop (SIGSTOP) as soon as out/pids.json lists it,
+    before it can say HELLO (the launcher's start-up watch must restart it)."""
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO), "--seed", "5",
            "--duration", str(DURATION), "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"],
            "--no-markers", "--no-plots", "--record", str(out / "run.mcap"), "--record-exclude", "/robot_*/sensors", *extra]
-    r = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    frozen = None
+    try:
+        while freeze and frozen is None and proc.poll() is None:
+            try:
+                frozen = json.loads((out / "pids.json").read_text()).get(freeze)
+            except (OSError, ValueError):
+                pass
+            if frozen is not None:
+                os.kill(frozen, signal.SIGSTOP)
+            time.sleep(0.01)
+        stdout, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, stdout[-5000:]
+    if freeze:
+        assert f"restarting {freeze} (pid {frozen})" in stdout, stdout[-3000:]
     return comparable(out / "result.json"), (out / "series.csv").read_text(), bag_content(out / "run.mcap")
 
 
@@ -45,7 +67,7 @@ def test_the_same_seed_gives_the_same_run_loaded_and_packed(tmp_path, ros_env):
         for h in hogs:
             h.kill()
             h.wait()
-    packed = run(tmp_path / "packed", ros_env, "--nodes-per-process", "3")
+    packed = run(tmp_path / "packed", ros_env, "--nodes-per-process", "3", freeze="robots_3-5")
     for name, other in (("loaded", loaded), ("packed", packed)):
         r, s, b = other
         diff = differences(res, r)
