@@ -32,7 +32,8 @@ def run_swarm(out: Path, scenario: str, robots: int, seed: int, bound: float, ro
     log and whether the launcher stopped at 3 let go."""
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", scenario, "--robots", str(robots),
            "--seed", str(seed), "--duration", str(bound), "--until-reached", "3",
-           "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "25", "--no-markers", "--no-plots"]
+           "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--progress", "25", "--no-markers", "--no-plots",
+           "--nodes-per-process", "3"]  # two processes: lockstep makes the packing no part of the run
     r = subprocess.run(cmd, check=False, env=ros_env, capture_output=True, text=True, timeout=500)
     res = json.loads((out / "result.json").read_text())
     assert r.returncode == 0 and not res["died"], r.stdout[-3000:]

@@ -1,11 +1,11 @@
 """The swarm across hosts: four network namespaces on a bridge (collabots_ros/netns.py) stand for four machines.
 
 The world host runs `swarm --world-only` with a discovery server it starts; robots 0-3 and 4-7 run on two
-other hosts (`swarm --robots-only --ids ...`); a recorder on a fourth host records the run. All over UDP
+other hosts (`swarm --robots-only --ids ...`, one process of four robot nodes each); a recorder on a fourth host records the run. All over UDP
 between the namespaces, one ROS_DOMAIN_ID, in lockstep at 1.5x, for 32 sim s of perimeter8's seed 1: past the
 first robot on the target area (27.8 s) and its call. Every robot's heard set agrees with the ground-truth
 neighbours, the robot hosts stop cleanly when the world does, and the bag opens in `collabots bag info` and
-in rosbags. Then the same seed on one host, as fast as the machine allows: the same run (result.json field by
+in rosbags. Then the same seed on one host in one robot process, as fast as the machine allows: the same run (result.json field by
 field, the bag's ground truth and poses message for message). That seed's run goes on to a perimeter at
 56.4 s (test_runtime_perimeter.py, the same seed on one host; lockstep makes host and packing no part of a
 run). Skipped where namespaces cannot be made.
@@ -61,7 +61,7 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
         env=ros_env)
     hosts = [procs.start(f"{h}_host", net.cmd(h, swarm_cmd(
         tmp_path / h, domain, "--network", "--robots-only", "--ids", ids, "--discovery-server", server,
-        "--world-timeout", "6", duration=2 * BOUND)),  # longer than the world's run: they stop as its clock does
+        "--world-timeout", "6", "--nodes-per-process", "4", duration=2 * BOUND)),  # longer than the world's run: they stop as its clock does
         env=ros_env) for h, ids in (("robots_a", "0-3"), ("robots_b", "4-7"))]
     assert world.proc.wait(timeout=480) == 0, world.log_tail(30)
     for h in hosts:  # they notice the world's clock has stopped and stop their robots
@@ -88,7 +88,7 @@ def test_world_robots_and_recorder_on_four_hosts(net, procs, ros_env, tmp_path):
     # the same seed on one host, unpaced: the same run
     one = tmp_path / "one_host"
     r = subprocess.run(swarm_cmd(one, domain, "--no-markers", "--record", str(one / "run.mcap"),
-                                 "--record-exclude", "/robot_*/sensors", rtf="0"),
+                                 "--record-exclude", "/robot_*/sensors", "--nodes-per-process", "8", rtf="0"),
                        env=ros_env, capture_output=True, text=True, timeout=400)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     diff = differences(comparable(tmp_path / "world" / "result.json"), comparable(one / "result.json"))

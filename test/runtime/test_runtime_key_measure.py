@@ -60,7 +60,7 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "12",
            "--seed", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-plots",
-           "--robot-param", f"swarm_key_file:={key}"]
+           "--robot-param", f"swarm_key_file:={key}", "--nodes-per-process", "2"]
     sent = {"unsigned": 0, "bad": 0}
     with probe_node(ros_env, "forger") as node:
         clock = [None]
@@ -108,7 +108,7 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
     def run(out, attack: bool):
         cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "8",
                "--seed", "3", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-markers", "--no-plots",
-               "--robot-param", f"swarm_key_file:={key}"]
+               "--robot-param", f"swarm_key_file:={key}", "--nodes-per-process", "2"]
         sent = 0
         with probe_node(ros_env, "forger") as node:
             steps = node.create_publisher(Step, STEP_TOPIC, STEP_QOS)

@@ -1,6 +1,6 @@
 """The paper's headline behaviour over real processes: 8 robots + the pybullet world search, a finder's
 ground sensor finds the target area, the call spreads by relayed chirps only, and the perimeter forms
-(Delta >= 0.8), with two robot nodes per process; the fault run, one robot per process, kills 2 of the 8
+(Delta >= 0.8), with four robot nodes per process; the fault run, one robot per process, kills 2 of the 8
 during the search and the other 6 still form it. In lockstep (docs/lockstep.md) a seed gives one run
 whatever the machine does, so each test runs one seed and asserts what it gives: the perimeter, and its
 time within SLACK (the bound allows for another CPU's floating point, not for chance).
@@ -41,7 +41,7 @@ def check_relay_only(r: dict) -> None:
 
 
 def test_perimeter_forms_and_the_call_spreads_by_relay_only(tmp_path, ros_env):
-    r = run_swarm(tmp_path / "seed1", 1, ros_env, "--nodes-per-process", "2")
+    r = run_swarm(tmp_path / "seed1", 1, ros_env, "--nodes-per-process", "4")
     check_relay_only(r)
     print(f"seed 1: formed at {r['formed_at']}, first on the target area at {r['first_on_target']}, "
           f"wall {r['wall_time']:.0f} s")
