@@ -193,9 +193,9 @@ def write_once(backend: str, path: Path, msgs) -> tuple[float, float]:
 
 def read_once(reader: str, path: Path) -> tuple[float, int]:
     t, n = time.perf_counter(), 0
-    if reader == "ours":
+    if reader in ("ours", "ours_plain"):  # ours_plain: the plain read, rosbags' Reader under BagReader
         from collabots_ros.bag.reader import BagReader
-        for m in BagReader(path).messages():
+        for m in BagReader(path).messages(publish_times=reader == "ours"):
             n += len(m.data) > 0
     elif reader == "mcap":
         from mcap.reader import make_reader
@@ -216,7 +216,7 @@ def offline(n: int, repeats: int, tmp: Path) -> dict[str, Any]:
     res: dict[str, Any] = {"n": n, "payload": payload, "write": {}, "read": {}}
     whole: dict[str, list[float]] = {b: [] for b in BACKENDS}
     loops: dict[str, list[float]] = {b: [] for b in BACKENDS}
-    reads: dict[str, list[float]] = {r: [] for r in ("ours", "mcap", "rosbags")}
+    reads: dict[str, list[float]] = {r: [] for r in ("ours", "ours_plain", "mcap", "rosbags")}
     for i in range(repeats):  # interleaved: a change of load hits every backend alike
         for backend in BACKENDS:
             w, loop = write_once(backend, tmp / f"w_{backend}_{i}.mcap", msgs)
@@ -326,7 +326,8 @@ def report(args, off: dict[str, Any], liv: dict[str, dict[str, float]] | None, l
         *[f"| {b} | {n / v['s']:.0f} | {r['ours']['s'] / v['s']:.2f} |" for b, v in r.items()],
         "",
         "Every reader checks chunk CRCs as it reads (mcap: validate_crcs=True); ours also checks the "
-        "trailing magic and the summary CRC at open.",
+        "trailing magic and the summary CRC at open. ours_plain: `BagReader.messages(publish_times=False)`, "
+        "the plain read of a directory (replay, render): our open and checks, then rosbags' Reader.",
         "",
     ]
     if liv:
