@@ -327,7 +327,7 @@ def report(args, off: dict[str, Any], liv: dict[str, dict[str, float]] | None, l
         "",
         "Every reader checks chunk CRCs as it reads (mcap: validate_crcs=True); ours also checks the "
         "trailing magic and the summary CRC at open. ours_plain: `BagReader.messages(publish_times=False)`, "
-        "the plain read of a directory (replay, render): our open and checks, then rosbags' Reader.",
+        "the plain read (replay, render): our open and checks, then rosbags' Reader per file.",
         "",
     ]
     if liv:

@@ -20,7 +20,7 @@ import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -49,8 +49,7 @@ class Topic:
     message_count: int = 0
 
 
-@dataclass(frozen=True)
-class BagMessage:
+class BagMessage(NamedTuple):  # a tuple: a frozen dataclass's __init__ cost a fifth of a plain read
     topic: str
     data: bytes
     log_time: int             # ns, receive time
@@ -86,8 +85,6 @@ class BagReader:
 
     def __init__(self, path: str | os.PathLike | Iterable[str | os.PathLike], *, recover: bool = False):
         self.files = [self._open(f, recover) for f in bag_files(path)]
-        self.directory = (Path(path) if isinstance(path, (str, os.PathLike)) and Path(path).is_dir()
-                          and (Path(path) / "metadata.yaml").is_file() else None)
         self.topics: dict[str, Topic] = {}
         for fs in self.files:
             for cid, ch in fs.channels.items():
@@ -132,38 +129,32 @@ class BagReader:
                  publish_times: bool = True) -> Iterator[BagMessage]:
         """Messages in log-time order (file order for equal times), optionally from start_time [ns] on.
 
-        publish_times=False, the plain read (replay, render): a rosbag2 directory whose files are intact and
-        follow each other in time is read by rosbags' reader (2.26x ours on our files, docs/recording.md;
-        it checks chunk CRCs as ours does), and its messages carry log times only (publish_time and
-        sequence None). A bare .mcap, a list of files, a recovered bag or files that overlap in time: ours."""
+        publish_times=False, the plain read (replay, render): once this reader has opened and checked the
+        files, rosbags' reader reads them (it checks chunk CRCs as ours does; 2.4x mcap's reader alone on
+        our files, docs/recording.md), and the messages carry log times only (publish_time and sequence
+        None: rosbags does not hand them out). A recovered bag is read by ours either way."""
         wanted = None if topics is None else set(topics)
-        if not publish_times and self._plain_ok():
-            yield from self._rosbags_messages(wanted, start_time)
-            return
-        streams = [self._file_messages(fs, wanted, start_time) for fs in self.files]
+        plain = not publish_times and not self.recovered
+        streams = [(self._rosbags_messages if plain else self._file_messages)(fs, wanted, start_time)
+                   for fs in self.files]
         if len(streams) == 1:
             yield from streams[0]
             return
         yield from heapq.merge(*streams, key=lambda m: m.log_time)
 
-    def _plain_ok(self) -> bool:
-        if self.directory is None or self.recovered:
-            return False
-        spans = [(f.start, f.end) for f in self.files if f.message_count]
-        return all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))  # the files of a split, in time order
-
-    def _rosbags_messages(self, wanted: set[str] | None, start_time: int | None) -> Iterator[BagMessage]:
+    @staticmethod
+    def _rosbags_messages(fs: FileSummary, wanted: set[str] | None, start_time: int | None
+                          ) -> Iterator[BagMessage]:
         from rosbags.rosbag2 import Reader
-        from rosbags.rosbag2.errors import ReaderError
         try:
-            with Reader(self.directory) as reader:
+            with Reader(fs.path) as reader:
                 conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
                 if not conns:
                     return
                 for conn, t, data in reader.messages(connections=conns, start=start_time):
-                    yield BagMessage(conn.topic, bytes(data), t, None, None)
-        except (ReaderError, Exception) as exc:  # noqa: BLE001 - a damaged chunk, whatever the library raised
-            raise BagError(f"{self.directory}: damaged chunk while reading messages ({_reason(exc)})") from None
+                    yield BagMessage(conn.topic, data, t, None, None)
+        except Exception as exc:  # noqa: BLE001 - a damaged chunk, whatever the library raised
+            raise BagError(f"{fs.path}: damaged chunk while reading messages ({_reason(exc)})") from None
 
     def _file_messages(self, fs: FileSummary, wanted: set[str] | None, start_time: int | None
                        ) -> Iterator[BagMessage]:
