@@ -12,7 +12,7 @@
     show_comm_range: false
     chirp_lifetime: 1.0
     map_spacing: 0.5
-    evaporation_period: 1.0
+    evaporation_period: 3.0
     pheromone_threshold: 0.02
     swarm_key_file: ''
     swarm_key_window: 5.0
