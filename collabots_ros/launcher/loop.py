@@ -194,7 +194,8 @@ class LoopFunctions:
         if node.step_period >= 0 or node.start_seen is None or self.config.free_running:
             return
         hello, ready, ids, since = node.start_seen
-        if time.monotonic() - since < START_STALL + START_STALL_PER_ROBOT * len(ids):
+        # nobody heard yet: not one process's fault (discovery, the world); the world's start_timeout says so
+        if not hello or time.monotonic() - since < START_STALL + START_STALL_PER_ROBOT * len(ids):
             return
         missing = [i for i in ids if i not in ready and i in ch.robot_children and i not in self.start_restarted]
         for child in {id(ch.robot_children[r]): ch.robot_children[r] for r in missing}.values():
