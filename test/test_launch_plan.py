@@ -86,7 +86,7 @@ def test_started_as_planned_the_run_is_the_same_as_swarms(tmp_path, ros_env):
 
     from collabots_ros.launch_plan import plan, swarm_argv
     from collabots_ros.processes import ProcessGroup
-    values = {"robots": "4", "scenario": "small", "seed": "4", "duration": "8"}
+    values = {"robots": "4", "scenario": "small", "seed": "4", "duration": "8", "nodes_per_process": "2"}
     domain = int(ros_env["ROS_DOMAIN_ID"])
     launched = tmp_path / "launched"
     group = ProcessGroup(log_dir=launched / "logs")
