@@ -15,6 +15,8 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+from collabots_msgs.msg import StepCommand
+from rclpy.serialization import deserialize_message, serialize_message
 
 from bench.common import ROOT, machine
 from collabots_ros.behaviour.perception import Action, Advertised, ChirpOut, Layer
@@ -42,6 +44,9 @@ def cases() -> dict:
     angles = np.linspace(-math.pi, math.pi, 8, endpoint=False)
     scan = world_convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582)
     lim = Limits()
+    angles16, ranges16 = np.linspace(-math.pi, math.pi, 16, endpoint=False), np.full(16, 0.3)
+    command = serialize_message(StepCommand(robot_id=3, period=12, phase=StepCommand.COMMAND, v=0.1, omega=-0.3,
+                                            states_sent=6, chirps_sent=1, deposits_sent=2))
     return {
         "robot: RobotState -> check + Neighbour": lambda: (plausibility.state_reject_reason(state, lim),
                                                           convert.neighbour_from_state(state, 12.5, 1023)),
@@ -56,6 +61,10 @@ def cases() -> dict:
         "world: LaserScan (8 rays)": lambda: world_convert.proximity_scan(3, stamp, angles, np.full(8, 0.3), 0.08, 0.582),
         "world: Illuminance + Range": lambda: (world_convert.illuminance(3, stamp, 0.4),
                                                world_convert.cliff_range(3, stamp, 0.0, 0.05)),
+        # lockstep: per robot and period, the world builds a frame and takes a command
+        "world: SensorFrame (16 rays)": lambda: world_convert.sensor_frame(
+            3, 12, stamp, 15, (1.0, 2.0, 0.7, 0.1, -0.2, 0.3), ranges16, angles16, 0.08, 0.4, 0.5, False, 0.05, 0.1, []),
+        "world: StepCommand bytes -> message": lambda: deserialize_message(command, StepCommand),
     }
 
 
