@@ -1,6 +1,6 @@
 """launch/swarm.launch.py without launch installed: its arguments are swarm's options (names, defaults, help),
 it declares no default of its own, every node it would start exists and is given only parameters that node
-declares; and started as the plan says (as launch would), a run is the same run as `swarm`'s."""
+declares, with values of their type and range; and started as the plan says (as launch would), a run is the same run as `swarm`'s."""
 import ast
 import os
 import subprocess
@@ -9,6 +9,9 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
+
+from collabots_ros.param_spec import check_value
 
 ROOT = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = ROOT / "launch" / "swarm.launch.py"
@@ -38,7 +41,7 @@ def test_launch_arguments_are_swarms_options_with_its_defaults():
     assert args["markers"].default == "true" and args["free_running"].default == "false"
 
 
-def _declared(cmd: list[str]) -> set[str]:
+def _specs(cmd: list[str]) -> dict:
     from collabots_ros.behaviour.plugin import load_plugin, specs_of
     from collabots_ros.specs.markers import MARKERS_PARAMS
     from collabots_ros.specs.robot import BEHAVIOUR_PARAMS, ROBOT_PARAMS
@@ -46,12 +49,13 @@ def _declared(cmd: list[str]) -> set[str]:
     exe = Path(cmd[0]).name if cmd[0] != sys.executable else cmd[2].rsplit(".", 1)[-1]
     specs = {"world": WORLD_NODE_PARAMS + PHYSICS_PARAMS, "markers": MARKERS_PARAMS,
              "robot": ROBOT_PARAMS + BEHAVIOUR_PARAMS + specs_of(load_plugin("paper"))}[exe]
-    return {s.name for s in specs}
+    return {s.name: s for s in specs}
 
 
 @pytest.mark.parametrize("values", [{}, {"robots": "20", "nodes_per_process": "5", "record": "x.mcap"},
-                                    {"free_running": "true", "markers": "false", "udp_only": "false"}],
-                         ids=["defaults", "packed_recorded", "free_no_markers"])
+                                    {"free_running": "true", "markers": "false", "udp_only": "false"},
+                                    {"robots": "600", "scenario": "large", "nodes_per_process": "50"}],
+                         ids=["defaults", "packed_recorded", "free_no_markers", "large_600"])
 def test_every_process_of_the_plan_exists_with_declared_parameters(values, tmp_path):
     from collabots_ros.launch_plan import plan
     procs = plan(dict(values, out=str(tmp_path / "out")), 77)
@@ -72,8 +76,11 @@ def test_every_process_of_the_plan_exists_with_declared_parameters(values, tmp_p
         for flag, arg in zip(ros, ros[1:]):
             if flag == "--params-file":
                 assert Path(arg).is_file(), arg
-            if flag == "-p":
-                assert arg.split(":=", 1)[0] in _declared(p.cmd), (p.name, arg)
+            if flag == "-p":  # declared, and a value the node takes (600 robots once gave the world 630.0 of
+                name, value = arg.split(":=", 1)  # wait_for_robots, past its range: it exited at start-up)
+                spec = _specs(p.cmd).get(name)
+                assert spec is not None, (p.name, arg)
+                check_value(spec, yaml.safe_load(value) if not isinstance(spec.default, str) else value, p.name)
     measure = procs[-1].cmd
     assert "--measure-only" in measure and "--record" not in measure
 

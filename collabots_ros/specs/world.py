@@ -27,7 +27,7 @@ NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("ground_rate", 5.0, 0.1, 200.0, "Hz (sim); ground (target area) sensor per robot"),
     ParamSpec("ground_truth_rate", 5.0, 0.1, 200.0, "Hz (sim); /world/ground_truth for the measurement"),
     ParamSpec("status_rate", 1.0, 0.1, 50.0, "Hz (sim); /world/status"),
-    ParamSpec("wait_for_robots", 0.0, 0.0, 600.0,
+    ParamSpec("wait_for_robots", 0.0, 0.0, 3600.0,
               "free-running: wall s to hold sim time at 0 until every robot has sent a cmd_vel; 0 = start at once"),
     ParamSpec("lockstep", True, None, None,
               "advance one control period only when every live robot has answered it (docs/lockstep.md): the same "
