@@ -53,6 +53,8 @@ class SwarmResult:
     pattern_png: str | None = None  # that metric beside the ordering factor, over time
     controller_errors: list[str] = field(default_factory=list)  # plug-in failures, one line each (robot stopped)
     measurement_rejected: dict = field(default_factory=dict)  # reason -> inputs the measurement refused
+    # lockstep: the swarm messages every robot published through the last period (the world's counts)
+    messages_sent: dict = field(default_factory=dict)  # states, chirps, deposits
 
 
 def finish(plan, loop, m, node, pattern, wall: float, died: list[str]) -> SwarmResult:
@@ -81,7 +83,8 @@ def finish(plan, loop, m, node, pattern, wall: float, died: list[str]) -> SwarmR
                                                          out / "pheromone.png") if plots else None,
                       reached={str(k): round(v, 2) for k, v in sorted(loop.reached.items())},
                       controller=plan.controller, controller_errors=controller_errors(out),
-                      measurement_rejected=dict(sorted(node.rejected.items())) if node else {})
+                      measurement_rejected=dict(sorted(node.rejected.items())) if node else {},
+                      messages_sent=dict(getattr(node, "sent", None) or {}))
     if pattern is not None:
         res.pattern = dict(pattern.summary(), line=pattern.line())
         if plots:

@@ -73,6 +73,7 @@ class MeasureNode(Node):
         self.step_period = -1  # the last period the world announced (lockstep)
         # lockstep start-up in the announces: (HELLOs held, READYs held, robot ids, wall time those last changed)
         self.start_seen: tuple[frozenset, frozenset, tuple, float] | None = None
+        self.sent: dict[str, int] = {}  # swarm messages published through the last period (the Step's counts)
         self.period = -1  # the last period this observer answered (lockstep)
         self.create_subscription(WorldStatus, "/world/status", g(self._on_status), 10)
         if lockstep:
@@ -114,6 +115,8 @@ class MeasureNode(Node):
         self.step_period = max(self.step_period, int(m.period))  # the launcher kills a leaver once it is past
         if m.stop or not m.observe or m.period < self.next_period:
             return
+        # at the sample's period, not the last Step heard: the run's end is a sample, so every repeat has these
+        self.sent = {"states": sum(m.states_sent), "chirps": sum(m.chirps_sent), "deposits": sum(m.deposits_sent)}
         k, t_ns = int(m.period), m.header.stamp.sec * NS + m.header.stamp.nanosec
         self.next_period = k + 1
         self.now = t_ns / NS

@@ -86,6 +86,39 @@ def plot_experiment(runs: Sequence[Sequence], study: Sequence[dict], path: Path)
     return save_figure(fig, path)
 
 
+def plot_size(runs: dict[int, Sequence[dict]], rows: Sequence, horizon: float, path: Path) -> Path:
+    """The swarm-size experiment (metrics/size_report.py): formation time per run against N (a run that did not
+    form drawn at the horizon, hollow), the highest ordering factor, and messages per robot per sim s."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from collabots_ros.metrics.size_report import per_robot_rates
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(13, 4.0))
+    for n, rs in sorted(runs.items()):
+        done = [r["formed_at"] for r in rs if r.get("formed_at") is not None]
+        ax1.plot([n] * len(done), done, "o", color="tab:blue", alpha=0.7)
+        missed = sum(r.get("formed_at") is None for r in rs)
+        if missed:
+            ax1.plot([n] * missed, [horizon] * missed, "o", mfc="none", color="tab:red", alpha=0.7)
+        ax2.plot([n] * len(rs), [r.get("max_delta", 0.0) for r in rs], "o", color="tab:green", alpha=0.7)
+        ax3.plot([n] * len(rs), [per_robot_rates(r)[0] for r in rs], "o", color="tab:purple", alpha=0.7)
+    ns = [r.robots for r in rows]
+    ax1.plot(ns, [r.formed_at for r in rows], "-", color="tab:blue", label="median (not formed: at the horizon)")
+    ax2.plot(ns, [r.max_delta for r in rows], "-", color="tab:green", label="median")
+    ax3.plot(ns, [r.messages for r in rows], "-", color="tab:purple", label="median")
+    for ax, label in ((ax1, "formation time [sim s]"), (ax2, "highest ordering factor Δ"),
+                      (ax3, "swarm messages per robot per sim s")):
+        ax.set_xscale("log")
+        ax.set_xlabel("robots")
+        ax.set_ylabel(label)
+        ax.legend(loc="best", fontsize=8)
+    ax1.axhline(horizon, color="tab:red", lw=0.8, ls=":")
+    ax2.axhline(0.8, color="grey", lw=0.8, ls=":")
+    fig.suptitle("swarm size (lockstep; one point per seed)")
+    return save_figure(fig, path)
+
+
 def plot_pattern(samples: Sequence, series: Sequence[tuple[float, float]], path: Path, label: str,
                  threshold: float | None = None, title: str = "") -> Path | None:
     """A plug-in's metric over time (metrics/patterns.py; decision: the fraction favouring the best area)

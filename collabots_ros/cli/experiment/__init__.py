@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from collabots_ros.cli import dispatch
 
-HELP = "experiments over several seeds: ordering (`collabots experiment --help`)"
+HELP = "experiments over several seeds: ordering, trails, size (`collabots experiment --help`)"
 
 
 def main(argv: list[str]) -> int:
