@@ -172,13 +172,14 @@ def verb_flags(module) -> list[str]:
 # what bounds a valid combination: nothing runs (--report-only), or very little
 TAILS = {("bag", "render"): ["--width", "64", "--end", "0.5", "--quiet"],
          ("experiment", "trails"): ["--report-only"], ("experiment", "ordering"): ["--report-only"],
+         ("experiment", "size"): ["--report-only"],
          ("sim",): ["--duration", "0.5", "--seeds", "1"]}
 VERBS = verb_table()
 
 
 def test_every_verb_is_fuzzed():
     assert {("params",), ("bag", "info"), ("bag", "check"), ("bag", "recover"), ("bag", "render"),
-            ("experiment", "trails"), ("experiment", "ordering")} <= set(VERBS)
+            ("experiment", "trails"), ("experiment", "ordering"), ("experiment", "size")} <= set(VERBS)
     assert all(verb_flags(m) for m in VERBS.values())
 
 
