@@ -15,6 +15,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap = VerbParser(prog="swarm", description="Run a collabots_ros swarm scenario headless.")
     ap.add_argument("--scenario", default=D["scenario"], help=f"scenario name or YAML path [{D['scenario']}]")
     ap.add_argument("--robots", type=int, default=D["robots"], help=f"robot count; 0 = the scenario's [{D['robots']}]")
+    ap.add_argument("--scale-arena", action="store_true",
+                    help="with --robots: the scenario's arena, obstacles, targets and start disc scaled by "
+                    "sqrt(robots / its count), so the swarm keeps the scenario's density (docs/scaling.md)")
     ap.add_argument("--duration", type=float, default=None,
                     help=f"sim seconds to run at most [{D['duration']:g}; {D['demo_duration']:g} with --demo]")
     ap.add_argument("--real-time-factor", type=float, default=D["real_time_factor"],

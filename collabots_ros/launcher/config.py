@@ -21,6 +21,7 @@ class UsageError(Exception):
 class RunConfig:
     scenario: str = D["scenario"]
     robots: int = D["robots"]
+    scale_arena: bool = False  # the scenario's lengths times sqrt(robots / its count): its density kept
     duration: float | None = None  # sim s at most; None: D["duration"] (D["demo_duration"] with demo)
     real_time_factor: float = D["real_time_factor"]
     seed: int = D["seed"]
@@ -66,6 +67,8 @@ class RunConfig:
         """The values one by one (the duration resolved first)."""
         if self.robots < 0 or self.robots > 1024:
             raise UsageError(f"--robots must be in 0..1024 (got {self.robots})")
+        if self.scale_arena and not self.robots:
+            raise UsageError("--scale-arena needs --robots N (the count the scenario is scaled to)")
         if self.duration is None:
             self.duration = D["demo_duration"] if self.demo else D["duration"]
         if not self.duration > 0:

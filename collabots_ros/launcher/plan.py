@@ -7,6 +7,9 @@ import os
 import sys
 from pathlib import Path
 
+import yaml
+
+from collabots_ros import atomic
 from collabots_ros.config_paths import PACKAGE, find_config, find_scenario
 from collabots_ros.launcher.config import RunConfig, UsageError, default_nodes_per_process
 from collabots_ros.processes import discovery_server_cmd
@@ -29,10 +32,14 @@ class RunPlan:
 
     def __init__(self, config: RunConfig):
         a = self.config = config
-        from collabots_ros.sim.scenario import load_scenario
+        from collabots_ros.sim.scenario import load_scenario, scaled_scenario_dict
         self.scenario_path = find_scenario(a.scenario)
         # the robot count against the scenario, before any process starts (ScenarioError: one line, exit 2)
         self.scenario = load_scenario(self.scenario_path).with_robots(a.robots)
+        scaled = None
+        if a.scale_arena and a.robots:  # every node reads the scaled file, written to out/ below
+            scaled = scaled_scenario_dict(yaml.safe_load(Path(self.scenario_path).read_text()),
+                                          Path(self.scenario_path).name, a.robots)
         self.n = self.scenario.robots.count
         if a.ids is not None and a.ids[-1] >= self.n:
             raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")
@@ -47,6 +54,10 @@ class RunPlan:
         self.out = Path(a.out)
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "logs").mkdir(parents=True, exist_ok=True)
+        if scaled is not None:
+            self.scenario_path = str(self.out / "scenario.yaml")
+            atomic.write_text(Path(self.scenario_path), yaml.safe_dump(scaled, sort_keys=False))
+            self.scenario = load_scenario(self.scenario_path)
         self._robots()
 
     def _robots(self) -> None:

@@ -6,6 +6,7 @@ robot start); it says nothing about how robots decide. Every error names the key
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
@@ -205,6 +206,42 @@ def load_scenario(path: str | Path) -> Scenario:
         where = f" at line {line + 1}" if line is not None else ""
         raise ScenarioError(f"scenario {source}: invalid YAML{where}") from None
     return Scenario.from_dict(data, source)
+
+
+def scaled_scenario_dict(data: dict, source: str, robots: int) -> dict:
+    """A scenario file's dict for `robots` robots at its own density: every length of the arena, its obstacles,
+    targets (and their lights' d0), start disc and closing events times sqrt(robots / its count). The robots'
+    bodies, spacing and sensors and the heights stay. A scenario with difficult zones (their widths and slopes
+    are the bodies') or fixed start positions cannot be scaled: ScenarioError."""
+    base = Scenario.from_dict(data, source)  # a valid file first: its errors are named as usual
+    if base.terrain.difficult_zones:
+        raise ScenarioError(f"scenario {source}: --scale-arena: its difficult zones are sized for the robots' bodies "
+                            "and cannot be scaled")
+    if base.robots.start is None:
+        raise ScenarioError(f"scenario {source}: --scale-arena: it lists fixed start positions (robots.positions)")
+    k = math.sqrt(robots / base.robots.count)
+    out = copy.deepcopy(data)
+
+    def shape(o: dict) -> None:
+        o["center"] = [k * float(c) for c in o["center"]]
+        for key in ("size", "radius"):
+            if key in o:
+                o[key] = [k * float(c) for c in o[key]] if key == "size" else k * float(o[key])
+
+    out["name"] = f"{base.name}-{robots}"
+    out["arena"] = {"width": k * base.arena.width, "height": k * base.arena.height}
+    for o in (out.get("terrain") or {}).get("obstacles") or []:
+        shape(o)
+    for t in out.get("targets") or []:
+        shape(t)
+        if isinstance(t.get("light"), dict) and "d0" in t["light"]:
+            t["light"]["d0"] = k * float(t["light"]["d0"])
+    out["robots"] = dict(out["robots"], count=robots)
+    shape(out["robots"]["start"])
+    for e in out.get("events") or []:
+        shape(e["close"])
+    Scenario.from_dict(out, source).start_positions()  # the bodies fit the scaled disc
+    return out
 
 
 _REQUIRED = object()

@@ -1,6 +1,7 @@
 """`collabots experiment size`: the swarm-size question, a run per robot count and seed (lockstep, until the
-perimeter forms or the horizon), then a table and a plot of formation, ordering factor and messages per
-robot against N (collabots_ros.metrics.size_report). `--report-only` re-reads the runs' result.json.
+perimeter forms or the horizon; by default in the scenario scaled to each count, so the density stays the
+scenario's), then a table and a plot of formation, ordering factor and messages per robot against N
+(collabots_ros.metrics.size_report). `--report-only` re-reads the runs' result.json.
 """
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ def parse(argv: list[str]):
     ap.add_argument("--scenario", default="large", help="scenario name or YAML path; it must hold the largest "
                     "count [large: 200 robots at the default scenario's density]")
     ap.add_argument("--robots", default="10,20,50,100,200", help="robot counts, comma-separated [10,20,50,100,200]")
+    ap.add_argument("--fixed-arena", action="store_true", help="every count in the scenario's own arena (the "
+                    "density grows with the count); default: the arena scaled to each count (swarm --scale-arena)")
     ap.add_argument("--seeds", type=int, default=5, help="runs per count, seeds first-seed.. [5]")
     ap.add_argument("--first-seed", type=int, default=1, help="seed of the first run [1]")
     ap.add_argument("--duration", type=float, default=150.0, help="horizon, sim s per run [150]")
@@ -69,6 +72,7 @@ def run_all(ap, a) -> dict[int, list[dict]]:
     configs = []
     for n, seed in jobs:
         config = RunConfig(scenario=a.scenario, seed=seed, duration=a.duration, robots=n, until_formed=True,
+                           scale_arena=not a.fixed_arena,
                            nodes_per_process=a.nodes_per_process, progress=a.progress, no_plots=True,
                            out=str(run_dir(a, n, seed)))
         try:
@@ -124,7 +128,7 @@ def main(argv: list[str]) -> int:
     png = plot_size(runs, rows, a.duration, out / "swarm_size.png")
     atomic.write_text(out / "swarm_size.md", table + "\n")
     trouble = [f"{n} robots, seed {r['seed']}: {d}" for n, rs in runs.items() for r in rs for d in r.get("died", [])]
-    summary = {"scenario": a.scenario, "robots": a.robots, "seeds": a.seeds, "first_seed": a.first_seed,
+    summary = {"scenario": a.scenario, "scaled_arena": not a.fixed_arena, "robots": a.robots, "seeds": a.seeds, "first_seed": a.first_seed,
                "duration": a.duration, "loadavg_start": load0, "loadavg_end": os.getloadavg(),
                "rows": [vars(r) for r in rows], "trouble": trouble}
     atomic.write_text(out / "swarm_size.json", json.dumps(summary, indent=2, allow_nan=True) + "\n")
