@@ -185,3 +185,48 @@ def test_zone_geometry() -> None:
     slope = SlopeZone(center=(2.0, 1.0), width=2.0, length=1.0, angle_deg=45.0, axis="y")
     assert slope.extent() == pytest.approx((1.0, 3.0, 0.5, 1.5))
     assert slope.rise == pytest.approx(1.0)  # h = length * tan(45 deg)
+
+
+def test_scaled_scenario_keeps_its_density_and_its_shape() -> None:
+    """swarm --scale-arena: every length times sqrt(n / count); bodies, heights and sensors as they were."""
+    import math
+
+    import yaml
+
+    from collabots_ros.sim.scenario import scaled_scenario_dict
+    path = SCENARIOS / "large.yaml"
+    raw = yaml.safe_load(path.read_text())
+    base = load_scenario(path)
+    for n in (10, 50, 200):
+        sc = Scenario.from_dict(scaled_scenario_dict(raw, path.name, n), path.name)
+        k = math.sqrt(n / base.robots.count)
+        assert sc.robots.count == n and sc.name == f"large-{n}"
+        assert math.isclose(sc.arena.width * sc.arena.height / n, base.arena.width * base.arena.height / 200)
+        t, t0 = sc.targets[0], base.targets[0]
+        assert math.isclose(t.radius, k * t0.radius) and math.isclose(t.light.d0, k * t0.light.d0)
+        assert all(math.isclose(a, k * b) for a, b in zip(t.center, t0.center))
+        assert t.light.intensity == t0.light.intensity and sc.robots.min_spacing == base.robots.min_spacing
+        for o, o0 in zip(sc.terrain.obstacles, base.terrain.obstacles):
+            assert o.height == o0.height and math.isclose(o.center[0], k * o0.center[0])
+        assert len(sc.start_positions()) == n
+    same = Scenario.from_dict(scaled_scenario_dict(raw, path.name, 200), path.name)  # its own count: itself
+    assert (same.arena, same.targets, same.robots, same.terrain) == (base.arena, base.targets, base.robots, base.terrain)
+    gap = SCENARIOS / "gap.yaml"
+    with pytest.raises(ScenarioError, match="difficult zones"):
+        scaled_scenario_dict(yaml.safe_load(gap.read_text()), gap.name, 10)
+    fixed = dict(raw, robots={"count": 2, "positions": [[1.0, 1.0], [2.0, 2.0]]})
+    with pytest.raises(ScenarioError, match="fixed start positions"):
+        scaled_scenario_dict(fixed, "fixed.yaml", 4)
+
+
+def test_scale_arena_gives_every_node_the_scaled_file(tmp_path: Path) -> None:
+    from collabots_ros.launcher.config import RunConfig, UsageError
+    from collabots_ros.launcher.plan import RunPlan
+    plan = RunPlan(RunConfig(scenario="large", robots=20, scale_arena=True, out=str(tmp_path / "o")).checked())
+    written = tmp_path / "o" / "scenario.yaml"
+    assert plan.scenario_path == str(written) and load_scenario(written).robots.count == 20
+    assert f"scenario:={written}" in plan.world_command() and plan.scenario.arena.width < 8.0
+    width = f"arena_width:={plan.scenario.arena.width}"
+    assert all(width in cmd for _, _, cmd in plan.robot_commands())  # the robots map the scaled arena
+    with pytest.raises(UsageError, match="needs --robots"):
+        RunConfig(scenario="large", scale_arena=True).checked()
