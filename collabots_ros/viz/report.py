@@ -110,6 +110,8 @@ def plot_size(runs: dict[int, Sequence[dict]], rows: Sequence, horizon: float, p
     for ax, label in ((ax1, "formation time [sim s]"), (ax2, "highest ordering factor Δ"),
                       (ax3, "swarm messages per robot per sim s")):
         ax.set_xscale("log")
+        ax.set_xticks(ns, [str(n) for n in ns])
+        ax.minorticks_off()
         ax.set_xlabel("robots")
         ax.set_ylabel(label)
         ax.legend(loc="best", fontsize=8)
