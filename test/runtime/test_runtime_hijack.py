@@ -188,7 +188,9 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
     robots = start_world_and_two_robots(procs, ros_env, "-p", f"swarm_key_file:={key}", "-p", "swarm_key_window:=2.0")
     status: dict[int, list[RobotStatus]] = {0: [], 1: []}
     targets: list[tuple[int, float, float]] = []
-    genuine: list[RobotState] = []  # the robots' own signed states, replayed later
+    # each robot's own signed states as they came (wall time, state), replayed 3 wall s later: about the robots'
+    # 2 s window past them (real_time_factor 1; slower under load), from near where the sender is now
+    genuine: dict[int, list[tuple[float, RobotState]]] = {0: [], 1: []}
     own_states = {0: 0, 1: 0}
 
     def on_state(m: RobotState) -> None:
@@ -196,8 +198,8 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         if m.robot_id not in own_states or not swarm_key.verifies(STATE, signing.state_signed(m), bytes(m.mac)):
             return
         own_states[m.robot_id] += 1
-        if len(genuine) < 20:
-            genuine.append(m)
+        genuine[m.robot_id].append((time.monotonic(), m))
+        del genuine[m.robot_id][:-100]
         if m.target_known:
             targets.append((m.robot_id, m.target_x, m.target_y))
 
@@ -217,7 +219,7 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         before = {i: s[-1] for i, s in status.items()}
         states_before = dict(own_states)
         t0, seq = time.monotonic(), 0
-        replayed = 0
+        replayed = {0: 0, 1: 0}
         acked = Acked([chirp_pub, dep_pub])
 
         def reliable(pub, m) -> None:
@@ -240,9 +242,11 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
             if seq % 10 == 0:
                 for topic, pub in (("pheromone", raw_pub), ("pose", pose_pub)):
                     pub.publish(raw[topic][(seq // 10) % len(raw[topic])])
-            if time.monotonic() - t0 > 4.0 and genuine:  # older than the 2 s window by now
-                pose_pub.publish(genuine[replayed % len(genuine)])
-                replayed += 1
+            for rid in (0, 1):  # each robot gets the other's old states (its own it skips unread)
+                old = [m for t, m in genuine[rid] if time.monotonic() - t >= 3.0]
+                if old:
+                    pose_pub.publish(old[-1])
+                    replayed[rid] += 1
             node.spin_until(lambda: False, 0.1)
         acked.settle()
         expected: dict[int, dict[str, int]] = {0: {}, 1: {}}  # robot -> reason -> messages it must count so
@@ -271,7 +275,10 @@ def test_keyed_swarm_drops_every_spoofed_forged_replayed_and_fuzzed_message(ros_
         assert sum(expected[i].values()) == sent[i], (expected[i], sent[i])
         for reason, n in expected[i].items():  # the raw garbage and the replays add other reasons
             assert counted[i].get(reason, 0) >= n, (i, reason, n, counted[i])
-    assert "stamp outside the replay window" in counted[1], counted[1]
+    assert min(replayed.values()) > 0, replayed
+    for i in (0, 1):  # robot i took the other's replays: refused (outside the window, or older than its last)
+        stale = counted[i].get("stamp outside the replay window", 0) + counted[i].get("replayed or reordered RobotState", 0)
+        assert stale > 0, (i, replayed, counted[i])
     print(f"keyed attack: {seq} rounds, reliable attack messages {sent}, expected {expected}, counted {counted}, "
           f"replayed {replayed}, load {os.getloadavg()[0]:.1f}")
 
