@@ -94,12 +94,18 @@ def shm_mappings(pgid: int) -> list[str]:
 
 
 def wait_running(env, n_status: int, timeout: float) -> dict[int, RobotStatus]:
+    """Until n_status robots have reported. Half way, a probe still missing some starts again as a new
+    participant: once in a clean-clone suite one robot's status never reached a probe in 120 s while the
+    other five did (a DDS match that never came, as the lockstep start-up's docs/lockstep.md describes)."""
     status: dict[int, RobotStatus] = {}
-    with probe_node(env, "up") as node:
-        for i in range(N):
-            node.create_subscription(RobotStatus, f"/robot_{i}/status", lambda m: status.__setitem__(m.robot_id, m), 10)
-        assert node.spin_until(lambda: len(status) >= n_status, timeout), f"robots reporting: {sorted(status)}"
-    return status
+    for attempt in (1, 2):
+        with probe_node(env, f"up{attempt}") as node:
+            for i in range(N):
+                node.create_subscription(RobotStatus, f"/robot_{i}/status",
+                                         lambda m: status.__setitem__(m.robot_id, m), 10)
+            if node.spin_until(lambda: len(status) >= n_status, timeout / 2):
+                return status
+    raise AssertionError(f"robots reporting: {sorted(status)}")
 
 
 def test_no_process_of_a_run_maps_fastdds_shared_memory(swarm6, procs, ros_env):
