@@ -64,6 +64,10 @@ class RunChildren:
                 self.robot_children[i] = child
             time.sleep(self.config.stagger)
 
+    def processes_of(self, ids) -> list:
+        """The distinct robot processes running these robots (one each, however many of its robots are named)."""
+        return list({id(self.robot_children[i]): self.robot_children[i] for i in ids if i in self.robot_children}.values())
+
     def group_of(self, child) -> list[int]:
         """The robots a process runs."""
         return sorted(i for i, c in self.robot_children.items() if c is child)

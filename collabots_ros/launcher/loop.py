@@ -139,7 +139,7 @@ class LoopFunctions:
                      f"the others go on. Last lines:\n{c.log_tail(5)}")
             if c is ch.world and (ids := not_ready(c.log_tail(5))):
                 # lockstep start-up: what the robots it named saw of the world and each other
-                for rc in {id(ch.robot_children[i]): ch.robot_children[i] for i in ids if i in ch.robot_children}.values():
+                for rc in ch.processes_of(ids):
                     self.say(f"  {rc.name}'s last lines:\n{rc.log_tail(3)}")
             if c is ch.world:
                 self.stop_reason = "the world exited"
@@ -175,7 +175,7 @@ class LoopFunctions:
                          f"{m.last_heard.get(rid, 0.0):.1f} s: wedged")
         if not a.restart_wedged:
             return
-        for child in {id(robot_children[r]): robot_children[r] for r in silent}.values():
+        for child in self.children.processes_of(silent):
             group = self.children.group_of(child)
             self.say(f"swarm: restarting {child.name} (pid {child.pid}, robots {ids_text(group)}); its log "
                      f"goes on in {child.log_path} after a restart line")
@@ -184,7 +184,6 @@ class LoopFunctions:
                 f"was alive but silent; exit {c.proc.returncode}; the new process follows"))
             for i in group:
                 self.restarted[i] = now
-
 
     def watch_start(self) -> None:
         """Lockstep, before the first period: when the world's announces have shown no new HELLO or READY for
@@ -198,7 +197,7 @@ class LoopFunctions:
         if not hello or time.monotonic() - since < START_STALL + START_STALL_PER_ROBOT * len(ids):
             return
         missing = [i for i in ids if i not in ready and i in ch.robot_children and i not in self.start_restarted]
-        for child in {id(ch.robot_children[r]): ch.robot_children[r] for r in missing}.values():
+        for child in ch.processes_of(missing):
             if not child.alive():
                 continue
             group = ch.group_of(child)
@@ -212,16 +211,19 @@ class LoopFunctions:
         node.start_seen = (hello, ready, ids, time.monotonic())  # the stall is counted again from now
 
 
+def _named(log: str, what: str) -> set[int]:
+    m = re.search(rf"robots \[([\d, ]*)\] {what}", log)
+    return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
+
+
 def unanswered(log: str) -> set[int]:
     """The robots a lockstep world named when it ended the run ("robots [3, 7] did not answer period ...")."""
-    m = re.search(r"robots \[([\d, ]*)\] did not answer", log)
-    return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
+    return _named(log, "did not answer")
 
 
 def not_ready(log: str) -> set[int]:
     """The robots a lockstep world named when no first period came ("robots [1] not ready within ...")."""
-    m = re.search(r"robots \[([\d, ]*)\] not ready within", log)
-    return {int(x) for x in m.group(1).split(",") if x.strip()} if m else set()
+    return _named(log, "not ready within")
 
 
 def ids_text(ids: list[int]) -> str:
