@@ -18,7 +18,7 @@ OPTIONS = {"robots": "--robots", "scenario": "--scenario", "seed": "--seed", "du
            "real_time_factor": "--real-time-factor", "nodes_per_process": "--nodes-per-process",
            "controller": "--controller", "record": "--record", "out": "--out", "domain_id": "--domain-id",
            "free_running": "--free-running", "until_formed": "--until-formed", "markers": "--no-markers",
-           "scale_arena": "--scale-arena"}
+           "scale_arena": "--scale-arena", "physics": "--physics"}
 FLAGS = {"free_running", "until_formed", "markers", "scale_arena"}
 # not a swarm option: the DDS profile (UDP on 127.0.0.1 only, as swarm runs) or the caller's environment
 UDP_ONLY = "udp_only"

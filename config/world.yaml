@@ -4,6 +4,7 @@
     scenario: 'default'
     robot_count: 0
     gui: false
+    physics: 'pybullet'
     real_time_factor: 0.0
     duration: 0.0
     seed: 0

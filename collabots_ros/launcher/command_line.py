@@ -24,6 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="world speed, sim s per wall s; 0 = as fast as the machine allows "
                     f"[{D['real_time_factor']:g}]")
     ap.add_argument("--seed", type=int, default=D["seed"], help=f"seed for the robots and sensor noise [{D['seed']}]")
+    ap.add_argument("--physics", default=D["physics"], choices=("pybullet", "kinematic"),
+                    help="the world's physics: pybullet (rigid bodies) or kinematic (level discs in numpy, for very "
+                    f"large swarms; no gaps, slopes or links: docs/simulation.md) [{D['physics']}]")
     ap.add_argument("--free-running", action="store_true",
                     help="robots on sim-time timers instead of lockstep with the world (docs/lockstep.md): runs "
                     "then depend on the machine's speed and load")

@@ -25,6 +25,7 @@ class RunConfig:
     duration: float | None = None  # sim s at most; None: D["duration"] (D["demo_duration"] with demo)
     real_time_factor: float = D["real_time_factor"]
     seed: int = D["seed"]
+    physics: str = D["physics"]  # the world's backend (sim/backends.py)
     free_running: bool = False
     params_file: str | None = None  # None: config/robot.yaml
     world_params_file: str | None = None  # None: config/world.yaml

@@ -36,6 +36,9 @@ class RunPlan:
         self.scenario_path = find_scenario(a.scenario)
         # the robot count against the scenario, before any process starts (ScenarioError: one line, exit 2)
         self.scenario = load_scenario(self.scenario_path).with_robots(a.robots)
+        from collabots_ros.sim.backends import refusal
+        if reason := refusal(a.physics, self.scenario):
+            raise UsageError(reason)
         scaled = None
         if a.scale_arena and a.robots:  # every node reads the scaled file, written to out/ below
             scaled = scaled_scenario_dict(yaml.safe_load(Path(self.scenario_path).read_text()),
@@ -130,7 +133,7 @@ class RunPlan:
         cmd = executable("world") + [
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
             "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
-            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}",
+            "-p", f"seed:={a.seed}", "-p", f"duration:={a.duration + 5.0}", "-p", f"physics:={a.physics}",
             "-p", f"wait_for_robots:={30.0 + 1.0 * self.n}",
             "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
             "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={180.0 + 1.0 * self.n}",

@@ -38,8 +38,10 @@ from collabots_ros.nodes.world_links import WorldLinks
 from collabots_ros.nodes.world_lockstep import WorldLockstep
 from collabots_ros.nodes.world_pace import Every
 from collabots_ros.nodes.world_robots import WorldRobots
-from collabots_ros.sim.physics import World, WorldParams
-from collabots_ros.sim.scenario import ScenarioError, load_scenario
+from collabots_ros.sim import SimError
+from collabots_ros.sim.backends import make_world
+from collabots_ros.sim.physics import WorldParams
+from collabots_ros.sim.scenario import load_scenario
 from collabots_ros.specs.world import PHYSICS_PARAMS, WORLD_NODE_PARAMS
 from collabots_ros.trust.swarm_key import KEYED_PARAMS_REFUSED
 
@@ -60,8 +62,8 @@ class WorldNode(WorldRobots, WorldLockstep, WorldLinks, Node):
             scenario = load_scenario(find_scenario(p["scenario"]))
             scenario = scenario.with_robots(int(p["robot_count"]))
             wp = WorldParams(**{f.name: p[f.name] for f in dataclasses.fields(WorldParams)})
-            self.world = World(scenario, wp, gui=bool(p["gui"]))
-        except (ScenarioError, FileNotFoundError, ValueError) as e:
+            self.world = make_world(str(p["physics"]), scenario, wp, gui=bool(p["gui"]))
+        except (SimError, FileNotFoundError, ValueError) as e:
             raise ParameterError(str(e)) from None
         self.scenario = scenario
         self.ids = self.world.spawn_robots()
@@ -101,7 +103,7 @@ class WorldNode(WorldRobots, WorldLockstep, WorldLinks, Node):
             g(self._on_set_parameters, default=SetParametersResult(successful=False, reason="internal error")))
         self.get_logger().info(
             f"world up: scenario {scenario.name} ({scenario.source}), {len(self.ids)} robots, "
-            f"time step {wp.time_step:.4f} s, real_time_factor {p['real_time_factor']}")
+            f"physics {p['physics']}, time step {wp.time_step:.4f} s, real_time_factor {p['real_time_factor']}")
 
     # --- inputs ----------------------------------------------------------------------------------
     def _on_set_parameters(self, params: list) -> SetParametersResult:

@@ -17,12 +17,12 @@ from typing import Self
 import numpy as np
 import pybullet as p
 
-from collabots_ros.behaviour.layers.steering import clamp
 from collabots_ros.sim import SimError, sensors, terrain
 from collabots_ros.sim.drive import GRAVITY, DriveLimits, drive
 from collabots_ros.sim.links import BodyLinks
 from collabots_ros.sim.scenario import Scenario
 from collabots_ros.sim.world_params import WorldParams
+from collabots_ros.sim.commands import WorldCommands
 from collabots_ros.sim.world_sensors import WorldSensors
 
 __all__ = ["GRAVITY", "World", "WorldParams"]
@@ -61,7 +61,7 @@ def _quat_to_matrices(q: np.ndarray) -> np.ndarray:
     return r
 
 
-class World(WorldSensors):
+class World(WorldCommands, WorldSensors):
     """One pybullet physics client holding one scenario's world and its robots (sensor reads: world_sensors.py)."""
 
     def __init__(self, scenario: Scenario, params: WorldParams | None = None, gui: bool = False) -> None:
@@ -85,14 +85,10 @@ class World(WorldSensors):
         built = terrain.build(scenario, c)
         self._static, self._wall_top = set(built.static), built.wall_top
         self.gates = built.gates  # the scenario's closings, raised at their time by the world node
-        self._steps = 0
         n = scenario.robots.count
+        self._init_commands(n)
         self._bodies = np.full(n, -1, dtype=int)
-        self._alive = np.zeros(n, dtype=bool)
         self._body_to_rid: dict[int, int] = {}
-        self._v_cmd = np.zeros(n)
-        self._w_cmd = np.zeros(n)
-        self._stamp = np.full(n, -np.inf)
         self._v_ref = np.zeros(n)
         self._w_ref = np.zeros(n)
         self._reaction = np.zeros((n, 3))  # static-contact reaction force per robot, last step
@@ -174,22 +170,7 @@ class World(WorldSensors):
         self._is_static[list(self._static)] = True
 
     def _check(self, robot_id: int) -> int:
-        if not (0 <= int(robot_id) < len(self._alive)) or not self._alive[int(robot_id)]:
-            raise SimError(f"robot_id {robot_id}: no such robot (alive: {self.robot_ids})")
-        return int(self._bodies[int(robot_id)])
-
-    @property
-    def robot_ids(self) -> list[int]:
-        return [int(i) for i in np.flatnonzero(self._alive)]
-
-    @property
-    def sim_time(self) -> float:
-        return self._steps * self.params.time_step
-
-    def commanded_ids(self) -> list[int]:
-        """Live robots whose last command is younger than cmd_timeout (the others are braking or stopped)."""
-        fresh = self._alive & ((self.sim_time - self._stamp) <= self.params.cmd_timeout)
-        return [int(i) for i in np.flatnonzero(fresh)]
+        return int(self._bodies[self._live(robot_id)])
 
     def remove_robot(self, robot_id: int) -> None:
         """The robot disappears (its node is gone for good); its links go with it."""
@@ -202,16 +183,6 @@ class World(WorldSensors):
         self._alive[robot_id] = False
         del self._body_to_rid[body]
         self._index_bodies()
-
-    def set_command(self, robot_id: int, v: float, omega: float, stamp: float | None = None) -> None:
-        """Commanded (v, omega), clipped to max_speed / max_omega; `stamp` = sim time it was sent [now]."""
-        self._check(robot_id)
-        if not (math.isfinite(v) and math.isfinite(omega)):
-            raise SimError(f"set_command: v and omega must be finite (got v={v!r}, omega={omega!r})")
-        pr = self.params
-        self._v_cmd[robot_id] = clamp(float(v), pr.max_speed)
-        self._w_cmd[robot_id] = clamp(float(omega), pr.max_omega)
-        self._stamp[robot_id] = self.sim_time if stamp is None else float(stamp)
 
     # -- stepping --------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
@@ -277,12 +248,11 @@ class World(WorldSensors):
         self._held = []
         if len(ids) == 0:
             return
-        pr = self.params
         st = self._states()
         # a robot whose commands stop coming stops: target (0, 0) after cmd_timeout
-        fresh = (self.sim_time - self._stamp[ids]) <= pr.cmd_timeout
+        v_target, w_target = self._fresh_targets(ids)
         rot = st.rot[ids]
-        out = drive(self._limits, np.where(fresh, self._v_cmd[ids], 0.0), np.where(fresh, self._w_cmd[ids], 0.0),
+        out = drive(self._limits, v_target, w_target,
                     self._v_ref[ids], self._w_ref[ids], self._integ[ids], rot, st.lin[ids], st.ang[ids],
                     self._reaction[ids])
         self._v_ref[ids], self._w_ref[ids], self._integ[ids] = out.v_ref, out.w_ref, out.integ

@@ -18,6 +18,7 @@ LAUNCHER_PARAMS: list[ParamSpec] = [
               "the run's speed: the world's real_time_factor, sim s per wall s at most; 0 = as fast as the machine "
               "allows (in lockstep the run is the same at any speed)"),
     ParamSpec("seed", 1, 0, 2**31 - 1, "seed of the robots and the sensor noise"),
+    ParamSpec("physics", WORLD["physics"], None, None, "the world's physics backend: pybullet or kinematic"),
     ParamSpec("nodes_per_process", 0, 0, 1024, "robot nodes sharing a process; 0 = chosen from the robot count"),
     ParamSpec("stagger", 0.15, 0.0, 1e6, "wall s between robot starts"),
     ParamSpec("until_reached", 0, 0, 1024, "stop once this many robots reached the target area; 0 = off"),

@@ -15,6 +15,9 @@ NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("scenario", "default", None, None, "scenario name (config/scenarios/<name>.yaml) or a path"),
     ParamSpec("robot_count", 0, 0, 1024, "robots to spawn; 0 = the scenario's count"),
     ParamSpec("gui", False, None, None, "open the pybullet GUI (needs a display)"),
+    ParamSpec("physics", "pybullet", None, None,
+              "physics backend: pybullet (rigid bodies, everything) or kinematic (level discs in numpy, for very "
+              "large swarms; no difficult zones or links: docs/simulation.md)"),
     ParamSpec("real_time_factor", 0.0, 0.0, 1000.0, "sim seconds per wall second at most; 0 = as fast as possible"),
     ParamSpec("duration", 0.0, 0.0, 1e7, "sim seconds to run, then exit; 0 = until stopped"),
     ParamSpec("seed", 0, 0, 2**31 - 1, "seed of the sensor noise"),
