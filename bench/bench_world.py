@@ -32,21 +32,26 @@ from bench.common import ROOT, machine
 BASELINE = "c55d288"  # the World before one state read per step and the held drive forces
 # (robots, arena side m, start disc radius m, sim seconds, repeats): about 1 robot per m^2 of start disc
 CASES = [(10, 8.0, 1.0, 10.0, 3), (100, 12.0, 3.5, 5.0, 3), (500, 24.0, 7.0, 2.0, 3), (1000, 34.0, 10.0, 1.0, 3)]
-# label: (on the baseline tree, batched sensor calls, drive_every; 0 = the default)
-VARIANTS = {"before": (True, False, 0), "after": (False, False, 0), "after, batched sensors": (False, True, 0),
-            "after, batched, drive_every 2": (False, True, 2)}
+ROUGH = 0.005  # m, the bench floor's roughness; the "flat floor" variants have none (a plane in pybullet)
+# label: (on the baseline tree, batched sensor calls, drive_every (0 = the default), physics backend, roughness)
+VARIANTS = {"before": (True, False, 0, "pybullet", ROUGH), "after": (False, False, 0, "pybullet", ROUGH),
+            "after, batched sensors": (False, True, 0, "pybullet", ROUGH),
+            "after, batched, drive_every 2": (False, True, 2, "pybullet", ROUGH),
+            "after, batched, flat floor": (False, True, 0, "pybullet", 0.0),
+            "kinematic": (False, True, 0, "kinematic", ROUGH),
+            "kinematic, flat floor": (False, True, 0, "kinematic", 0.0)}
 PROFILED = ("before", "after, batched sensors", "after, batched, drive_every 2")
 # the pybullet calls a sim second's CPU is split by in the profile
 TIMED_CALLS = ("stepSimulation", "getContactPoints", "getBasePositionAndOrientation", "getBaseVelocity",
                "applyExternalForce", "applyExternalTorque", "rayTestBatch")
 
 
-def scenario(n: int, side: float, start_r: float):
+def scenario(n: int, side: float, start_r: float, roughness: float = ROUGH):
     """The bench scenario; its robot count is set past scenario files' 500 limit (1000 robots here)."""
     from collabots_ros.sim.scenario import Scenario
     sc = Scenario.from_dict({
         "name": f"bench{n}", "seed": 7, "arena": {"width": side, "height": side},
-        "terrain": {"roughness": 0.005, "resolution": 64,
+        "terrain": {"roughness": roughness, "resolution": 64,
                     "obstacles": [{"shape": "box", "center": [side * 0.75, side * 0.3], "size": [0.6, 0.6]},
                                   {"shape": "cylinder", "center": [side * 0.3, side * 0.75], "radius": 0.3}]},
         "targets": [{"center": [side * 0.8, side * 0.8], "radius": 0.5}],
@@ -56,12 +61,18 @@ def scenario(n: int, side: float, start_r: float):
 
 
 def run_once(n: int, side: float, start_r: float, sim_seconds: float, batched: bool, drive_every: int = 0,
-             calls: dict[str, float] | None = None) -> dict:
+             calls: dict[str, float] | None = None, backend: str = "pybullet", roughness: float = ROUGH) -> dict:
     """One timed run on the collabots_ros importable now; `calls` collects CPU per pybullet call."""
     from collabots_ros.sim.physics import World, WorldParams
     params = WorldParams(drive_every=drive_every) if drive_every else WorldParams()
     rng = np.random.default_rng(0)
-    with World(scenario(n, side, start_r), params) as w:
+    sc = scenario(n, side, start_r, roughness)
+    if backend == "kinematic":  # the tree's other backend (sim/flat_world.py; not in the baseline)
+        from collabots_ros.sim.flat_world import FlatWorld
+        world = FlatWorld(sc, params)
+    else:
+        world = World(sc, params)
+    with world as w:
         ids = w.spawn_robots()
         w.step(round(0.2 / params.time_step))  # settle onto the terrain, not timed
         per_tick = max(1, round(0.1 / params.time_step))  # 10 Hz control + sensing
@@ -112,16 +123,18 @@ def worker(args: argparse.Namespace) -> None:
     assert Path(collabots_ros.__file__).resolve().is_relative_to(Path(args.tree).resolve()), collabots_ros.__file__
     n, side, start_r = args.robots, args.side, args.start_r
     calls: dict[str, float] | None = {} if args.profile else None
-    res = run_once(n, side, start_r, args.seconds, args.batched, args.drive_every, calls)
+    res = run_once(n, side, start_r, args.seconds, args.batched, args.drive_every, calls, args.backend, args.roughness)
     if calls is not None:
         res["calls"] = {k: v / res["sim"] for k, v in calls.items()}
     print(json.dumps(res), flush=True)
 
 
-def measure(tree: Path, case: tuple, batched: bool = False, drive_every: int = 0, profile: bool = False) -> dict:
+def measure(tree: Path, case: tuple, batched: bool = False, drive_every: int = 0, profile: bool = False,
+            backend: str = "pybullet", roughness: float = ROUGH) -> dict:
     n, side, start_r, secs, _ = case
     cmd = [sys.executable, "-m", "bench.bench_world", "--worker", "--tree", str(tree), "--robots", str(n), "--side", str(side),
-           "--start-r", str(start_r), "--seconds", str(secs), "--drive-every", str(drive_every)]
+           "--start-r", str(start_r), "--seconds", str(secs), "--drive-every", str(drive_every),
+           "--backend", backend, "--roughness", str(roughness)]
     cmd += ["--batched"] * batched + ["--profile"] * profile
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     out = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=tree, env=env)
@@ -202,6 +215,8 @@ def main() -> None:
     ap.add_argument("--batched", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--profile", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--drive-every", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--backend", default="pybullet", help=argparse.SUPPRESS)
+    ap.add_argument("--roughness", type=float, default=ROUGH, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         args.robots = args.robots[0]
@@ -221,8 +236,9 @@ def main() -> None:
             n, _, _, secs, reps = case
             got: dict[str, list[dict]] = {v: [] for v in VARIANTS}
             for rep in range(reps):  # alternate, so load changes hit all alike
-                for variant, (baseline, batched, every) in VARIANTS.items():
-                    got[variant].append(measure(before if baseline else ROOT, case, batched, every))
+                for variant, (baseline, batched, every, backend, rough) in VARIANTS.items():
+                    got[variant].append(measure(before if baseline else ROOT, case, batched, every,
+                                                backend=backend, roughness=rough))
                 print(f"  robots={n:4d} repeat {rep + 1}/{reps}: rtf "
                       + ", ".join(f"{v} {got[v][-1]['rtf']:.2f}x" for v in VARIANTS)
                       + f" (load {os.getloadavg()[0]:.1f})", flush=True)
@@ -235,7 +251,7 @@ def main() -> None:
         big = max(cases, key=lambda c: c[0])
         print(f"profile at {big[0]} robots ...", flush=True)
         prof = {v: measure(before if baseline else ROOT, big, batched, every, profile=True)
-                for v, (baseline, batched, every) in VARIANTS.items() if v in PROFILED}
+                for v, (baseline, batched, every, _, _) in VARIANTS.items() if v in PROFILED}
     load_after = os.getloadavg()
     write(args, rows, prof, big, load_before, load_after)
 
@@ -251,7 +267,9 @@ def write(args, rows, prof: dict | None, big: tuple | None, load_before, load_af
         f"\"before\" = `collabots_ros` at {args.baseline} (one body read per call, the drive law every step);",
         "\"after\" = this tree, the same calls; \"after, batched sensors\" = odometry_many / light_many /",
         "ground_many instead of one call per robot; \"drive_every 2\" = the drive law at 60 Hz, its forces held",
-        "over two physics steps (an option, not the default). Each measurement in its own process, variants",
+        "over two physics steps (an option, not the default); \"flat floor\" = roughness 0 (a plane, no heightfield);",
+        "\"kinematic\" = the kinematic backend (physics kinematic, sim/flat_world.py: level discs in numpy, the same",
+        "sensor calls, the rough floor as heights only). Each measurement in its own process, variants",
         "alternating, medians of the repeats; CPU = the process's CPU time in the timed loop.",
         f"Load average (1, 5, 15 min) {', '.join(f'{v:.1f}' for v in load_before)} before, "
         f"{', '.join(f'{v:.1f}' for v in load_after)} after the run, on {os.cpu_count()} cores"

@@ -36,10 +36,11 @@ def test_a_part_of_a_swarm_needs_a_domain_and_ids_need_robots_only():
         parse_args(["--world-only", "--robots-only", "--domain-id", "5"])
 
 
-def test_default_nodes_per_process_keeps_six_processes_per_core():
+def test_default_nodes_per_process_is_one_robot_per_process_then_one_process_per_core():
     from collabots_ros.launcher.config import default_nodes_per_process
-    assert [default_nodes_per_process(n, cores=2) for n in (1, 8, 12, 13, 20, 40, 80, 200)] == [1, 1, 1, 2, 2, 4, 7, 17]
+    assert [default_nodes_per_process(n, cores=2) for n in (1, 8, 12, 13, 20, 40, 80, 200)] == [1, 1, 1, 7, 10, 20, 40, 100]
     assert default_nodes_per_process(40, cores=8) == 1
+    assert default_nodes_per_process(49, cores=8) == 7
     assert parse_args(["--nodes-per-process", "0"]).nodes_per_process == 0  # auto, resolved per run
     with pytest.raises(UsageError, match="nodes-per-process"):
         parse_args(["--nodes-per-process", "-1"])

@@ -48,6 +48,16 @@ def test_world_invalid_scenario(ros_env, tmp_path):
     one_line_error(r, 2, "targets")
 
 
+def test_physics_backend_refusals_are_one_line(ros_env):
+    one_line_error(run(["collabots_ros.swarm", "--physics", "kinematic", "--scenario", "gap"]), 2,
+                   "difficult zones (gap)", "pybullet")
+    one_line_error(run(["collabots_ros.swarm", "--physics", "ode"]), 2, "--physics")
+    r = run(["collabots_ros.nodes.world", "--ros-args", "-p", "physics:=ode"], env=ros_env)
+    one_line_error(r, 2, "unknown backend 'ode'")
+    r = run(["collabots_ros.nodes.world", "--ros-args", "-p", "physics:=kinematic", "-p", "scenario:=slope"], env=ros_env)
+    one_line_error(r, 2, "difficult zones (slope)")
+
+
 def test_bag_info_on_corrupt_file(tmp_path):
     f = tmp_path / "x.mcap"
     f.write_bytes(b"\x89MCAP0\r\n" + b"\x00garbage" * 20)

@@ -130,10 +130,14 @@ class RunConfig:
 
 
 def default_nodes_per_process(robots: int, cores: int | None = None) -> int:
-    """One robot per process up to PROCESSES_PER_CORE x cores processes (12 on 2 cores), then as few
-    robots per process as keep the process count there (docs/benchmarks.md, swarm scaling)."""
-    budget = PROCESSES_PER_CORE * max(1, cores if cores is not None else (os.cpu_count() or 1))
-    return max(1, math.ceil(robots / budget))
+    """One robot per process up to PROCESSES_PER_CORE x cores robots (12 on 2 cores); a larger swarm gets one
+    process per core. Every process takes every swarm message and pays a UDP send for each other process
+    at every publish, so in lockstep fewer processes cost less: 200 robots ran at 0.45x in 2 processes against
+    0.20x in 12 (docs/scaling.md, "Packing")."""
+    n_cores = max(1, cores if cores is not None else (os.cpu_count() or 1))
+    if robots <= PROCESSES_PER_CORE * n_cores:
+        return 1
+    return math.ceil(robots / n_cores)
 
 
 def parse_ids(text: str) -> list[int]:

@@ -1,5 +1,5 @@
-"""The paper's headline behaviour over real processes: 8 robots + the pybullet world search, a finder's
-ground sensor finds the target area, the call spreads by relayed chirps only, and the perimeter forms
+"""The paper's headline behaviour over real processes: 8 robots + the pybullet world (once the kinematic one)
+search, a finder's ground sensor finds the target area, the call spreads by relayed chirps only, and the perimeter forms
 (Delta >= 0.8), with four robot nodes per process; the fault run, one robot per process, kills 2 of the 8
 during the search and the other 6 still form it. In lockstep (docs/lockstep.md) a seed gives one run
 whatever the machine does, so each test runs one seed and asserts what it gives: the perimeter, and its
@@ -16,6 +16,7 @@ HERE = Path(__file__).resolve().parent
 SCENARIO = HERE.parent / "data" / "perimeter8.yaml"
 BOUND = 120.0  # sim s
 SLACK = 2.0  # sim s around the formation time each seed gives
+KINEMATIC_FORMED_AT = 52.8  # sim s, seed 1 with --physics kinematic (56.4 with pybullet)
 pytestmark = pytest.mark.timeout(600)
 
 
@@ -61,3 +62,16 @@ def test_killing_2_of_8_still_ends_in_a_perimeter_of_the_rest(tmp_path, ros_env)
     assert r["formed"] and r["final_delta"] >= 0.8, r["stdout"][-3000:]
     assert abs(r["formed_at"] - 51.6) <= SLACK, r["formed_at"]
     assert set(r["final_positions"]) == {"0", "1", "3", "4", "6", "7"}
+
+
+def test_the_kinematic_backend_forms_the_perimeter_through_the_same_nodes(tmp_path, ros_env):
+    """`--physics kinematic` (sim/flat_world.py): the same world node, robots and measurement over DDS, the
+    bodies level discs in numpy; the call still spreads by relay only, and seed 1 forms the perimeter."""
+    r = run_swarm(tmp_path / "kinematic", 1, ros_env, "--physics", "kinematic", "--nodes-per-process", "4")
+    world_log = (tmp_path / "kinematic" / "logs" / "world.log").read_text()
+    assert "physics kinematic" in world_log, world_log[-2000:]
+    check_relay_only(r)
+    print(f"kinematic seed 1: formed at {r['formed_at']}, first on the target area at {r['first_on_target']}, "
+          f"wall {r['wall_time']:.0f} s")
+    assert r["formed"] and r["final_delta"] >= 0.8, r["stdout"][-3000:]
+    assert abs(r["formed_at"] - KINEMATIC_FORMED_AT) <= SLACK, r["formed_at"]
