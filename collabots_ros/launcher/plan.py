@@ -32,17 +32,22 @@ class RunPlan:
 
     def __init__(self, config: RunConfig):
         a = self.config = config
-        from collabots_ros.sim.scenario import load_scenario, scaled_scenario_dict
-        self.scenario_path = find_scenario(a.scenario)
-        # the robot count against the scenario, before any process starts (ScenarioError: one line, exit 2)
-        self.scenario = load_scenario(self.scenario_path).with_robots(a.robots)
         from collabots_ros.sim.backends import refusal
-        if reason := refusal(a.physics, self.scenario):
-            raise UsageError(reason)
+        from collabots_ros.sim.scenario import Scenario, load_scenario, scaled_scenario_dict
+        self.scenario_path = find_scenario(a.scenario)
+        # the robot count against the scenario (scaled first, with --scale-arena), before any process starts
+        # (ScenarioError: one line, exit 2)
+        self.scenario = load_scenario(self.scenario_path)
         scaled = None
         if a.scale_arena and a.robots:  # every node reads the scaled file, written to out/ below
             scaled = scaled_scenario_dict(yaml.safe_load(Path(self.scenario_path).read_text()),
                                           Path(self.scenario_path).name, a.robots)
+            self.scenario = Scenario.from_dict(scaled, Path(self.scenario_path).name)
+            self.scenario.start_positions()
+        else:
+            self.scenario = self.scenario.with_robots(a.robots)
+        if reason := refusal(a.physics, self.scenario):
+            raise UsageError(reason)
         self.n = self.scenario.robots.count
         if a.ids is not None and a.ids[-1] >= self.n:
             raise UsageError(f"--ids: robot {a.ids[-1]} does not exist (the run has {self.n} robots, 0..{self.n - 1})")

@@ -38,6 +38,9 @@ __all__ = [
 Vec2 = tuple[float, float]
 
 
+MAX_ROBOTS = 1024  # a scenario's robot count at most: the launcher's --robots and the world's robot_count allow as many
+
+
 class ScenarioError(SimError):
     """A scenario file or dict that does not match the schema; the message names the key path."""
 
@@ -421,7 +424,7 @@ class _Parser:
 
     def robots(self, v: Any, path: str, arena: Arena) -> Robots:
         m = self.mapping(v, path, ("count", "start", "positions", "min_spacing"))
-        count = self.integer(m, "count", path, lo=1, hi=500)
+        count = self.integer(m, "count", path, lo=1, hi=MAX_ROBOTS)
         min_spacing = self.number(m, "min_spacing", path, 0.25, gt=0)
         positions: tuple[Vec2, ...] | None = None
         if m.get("positions") is not None:

@@ -126,8 +126,8 @@ CASES = [
     (_set("targets.0.center", [1, 3.5]), "targets[0].center: must lie inside the arena [0, 4] x [0, 3] (got [1, 3.5])"),
     (_set("targets.0.light", {"d0": 0}), "targets[0].light.d0: must be > 0 (got 0)"),
     (_set("targets.0.light", {"colour": "red"}), "targets[0].light.colour: unknown key"),
-    (_set("robots.count", 0), "robots.count: must be in 1..500 (got 0)"),
-    (_set("robots.count", 501), "robots.count: must be in 1..500 (got 501)"),
+    (_set("robots.count", 0), "robots.count: must be in 1..1024 (got 0)"),
+    (_set("robots.count", 1025), "robots.count: must be in 1..1024 (got 1025)"),
     (_set("robots.start", _DEL), "robots.start: required key missing"),
     (_set("robots.start.radius", -2), "robots.start.radius: must be > 0 (got -2)"),
     (_set("robots.min_spacing", 0), "robots.min_spacing: must be > 0 (got 0)"),
@@ -230,3 +230,8 @@ def test_scale_arena_gives_every_node_the_scaled_file(tmp_path: Path) -> None:
     assert all(width in cmd for _, _, cmd in plan.robot_commands())  # the robots map the scaled arena
     with pytest.raises(UsageError, match="needs --robots"):
         RunConfig(scenario="large", scale_arena=True).checked()
+    # the count is checked against the scaled scenario: 1000 do not fit large's own start disc, its scaled one holds them
+    big = RunPlan(RunConfig(scenario="large", robots=1000, scale_arena=True, out=str(tmp_path / "big")).checked())
+    assert big.n == 1000 and load_scenario(tmp_path / "big" / "scenario.yaml").robots.count == 1000
+    with pytest.raises(ScenarioError, match="cannot place 1000 robots"):
+        RunPlan(RunConfig(scenario="large", robots=1000, out=str(tmp_path / "unscaled")).checked())
