@@ -101,6 +101,9 @@ class Link:
         return self.length * self.cost
 
 
+_SHARED_GRIDS: dict[tuple[float, float, float, float, float], TopologicalMap] = {}  # shared_grid's maps
+
+
 class TopologicalMap:
     """Graph of places and links; callable-based construction so any scenario can feed it."""
 
@@ -112,9 +115,15 @@ class TopologicalMap:
         self._xy_array: np.ndarray | None = None
         self._lattice: Lattice | None = None  # set by grid constructors: O(1) cell <-> place
         self._arrays: Adjacency | None = None  # cached padded neighbour arrays (the colony's hot path)
+        self._shared = False  # a shared_grid map: read-only
 
     # ---- construction -------------------------------------------------------------------------
+    def _writable(self) -> None:
+        if self._shared:
+            raise ValueError("this map is shared (TopologicalMap.shared_grid): it cannot change; build one with grid")
+
     def add_place(self, x: float, y: float) -> int:
+        self._writable()
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ValueError(f"place position must be finite, got ({x}, {y})")
         index = len(self._places)
@@ -127,6 +136,7 @@ class TopologicalMap:
         return index
 
     def add_link(self, i: int, j: int, cost: float = 1.0, length: float | None = None) -> Link:
+        self._writable()
         self._check_place(i)
         self._check_place(j)
         if i == j:
@@ -173,6 +183,20 @@ class TopologicalMap:
                 for gx in range(nx):
                     free[gy, gx] = not blocked(x_min + gx * spacing, y_min + gy * spacing)
         return cls._from_lattice(free, x_min, y_min, spacing, cost, diagonal)
+
+    @classmethod
+    def shared_grid(cls, x_min: float, y_min: float, x_max: float, y_max: float, spacing: float) -> TopologicalMap:
+        """grid(x_min, y_min, x_max, y_max, spacing), one read-only instance per process for the same
+        arguments: the robot nodes of a packed process share their arena's map (each keeps its own pheromone
+        table). Building it was half of a robot node's start-up in a 1000-robot run (docs/scaling.md)."""
+        key = (float(x_min), float(y_min), float(x_max), float(y_max), float(spacing))
+        got = _SHARED_GRIDS.get(key)
+        if got is None:
+            got = cls.grid(*key)
+            got.adjacency()  # the cached arrays too, before anyone reads them
+            got._shared = True
+            _SHARED_GRIDS[key] = got
+        return got
 
     @classmethod
     def from_occupancy(
@@ -311,10 +335,12 @@ class TopologicalMap:
         return self._arrays
 
     def block_link(self, i: int, j: int) -> None:
+        self._writable()
         self.link(i, j).blocked = True
         self._arrays = None
 
     def unblock_link(self, i: int, j: int) -> None:
+        self._writable()
         self.link(i, j).blocked = False
         self._arrays = None
 

@@ -90,9 +90,10 @@ class RobotNode(RobotSensors, RobotSwarm, RobotClock, RobotReport, Node):
         # every callback below runs guarded: an exception drops its input, counts as a rejection, the robot goes on
         self.guard = CallbackGuard(self._log_error, self.hood.reject, running=self.context.ok)
         g = self.guard.wrap
-        # the discrete topological map, this robot's own pheromone table and its way to the target
-        self.topomap = TopologicalMap.grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
-                                           float(p["map_spacing"]))
+        # the discrete topological map (read-only, shared by the nodes of a process), this robot's own
+        # pheromone table and its way to the target
+        self.topomap = TopologicalMap.shared_grid(0.0, 0.0, float(p["arena_width"]), float(p["arena_height"]),
+                                                  float(p["map_spacing"]))
         self.pheromone = PheromoneTable(dataclass_from(PheromoneParams, p), owner=str(self.robot_id))
         rng = np.random.default_rng([int(p["seed"]), self.robot_id])
         # the arena this robot knows (its map's extent): meeting points outside it are rejected, its own

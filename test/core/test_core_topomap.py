@@ -107,3 +107,18 @@ def test_adjacency_arrays_follow_links_and_blocks():
     adj2 = m.adjacency()
     assert adj2 is not adj and sorted(int(j) for j in adj2.nbr[1] if j >= 0) == [0]
     assert np.isinf(adj2.weight[2]).all()
+
+
+def test_shared_grid_is_one_read_only_map_per_arguments():
+    a = TopologicalMap.shared_grid(0.0, 0.0, 3.0, 2.0, 0.5)
+    assert a is TopologicalMap.shared_grid(0, 0, 3, 2, 0.5)  # the robot nodes of a process share it
+    assert a is not TopologicalMap.shared_grid(0.0, 0.0, 3.0, 2.0, 0.25)
+    fresh = TopologicalMap.grid(0.0, 0.0, 3.0, 2.0, 0.5)
+    assert a.n_places == fresh.n_places
+    assert len(a.links()) == len(fresh.links())
+    for change in (lambda: a.add_place(9.0, 9.0), lambda: a.add_link(0, 5), lambda: a.block_link(0, 1),
+                   lambda: a.unblock_link(0, 1)):
+        with pytest.raises(ValueError, match="shared"):
+            change()
+    fresh.block_link(0, 1)  # a map built with grid is the caller's own
+    assert not a.link(0, 1).blocked
