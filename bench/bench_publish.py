@@ -117,7 +117,7 @@ def main() -> None:
             print(row, flush=True)
     base = {r["reliable"]: r for r in rows if r["subs"] == counts[0]}
     lines = ["### One publish against the processes it reaches (bench/bench_publish.py)", "",
-             f"Machine: {machine()}. Code {commit()}. {WRITERS} writers on /swarm/pose in one process, {COUNT} "
+             f"Machine: {machine()}. Code at commit {commit()}. {WRITERS} writers on /swarm/pose in one process, {COUNT} "
              f"RobotStates at about 1,000 a second, UDP on 127.0.0.1; the publishing thread's CPU per publish, median "
              f"of {args.repeats}. Load average {load0:.1f} at the start, {load_average():.1f} at the end.", "",
              "| QoS | subscriber processes (matched) | µs per publish, message | µs per publish, bytes | "

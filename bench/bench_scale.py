@@ -106,11 +106,10 @@ def write(rows: list[dict], args, load0: float, path: str | None, png: str | Non
     lines = [
         "### Swarm size (bench/bench_scale.py)",
         "",
-        f"Machine: {machine()}. Code {commit()}. `swarm --scenario large --robots N --scale-arena --duration "
+        f"Machine: {machine()}. *code*: the commit a row measured. `swarm --scenario large --robots N --scale-arena --duration "
         f"{args.duration:g}` in lockstep, the default scenario's density (3 m^2 per robot), markers and measurement on; "
         f"CPU and the real-time factor between sim {args.window[0]:g} and {args.window[1]:g} s; RSS at sim "
-        f"{args.window[1]:g} s; *start-up* = wall s from the launch to sim time 0. Load average {load0:.1f} at the "
-        f"start of the last part; each row gives the 1-min load when it began (mostly the tail of the run before it: "
+        f"{args.window[1]:g} s; *start-up* = wall s from the launch to sim time 0. Each row gives the 1-min load when it began (mostly the tail of the run before it: "
         f"a run of many processes keeps the load of 2 cores above 2 by itself). One run per row.",
         "",
         "| robots | config | robot processes | start-up wall s | real-time factor | CPU s per sim s | per robot | "
@@ -119,7 +118,7 @@ def write(rows: list[dict], args, load0: float, path: str | None, png: str | Non
     ]
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['n']} | {r['config']} | | | failed: {r['error'][:120]} | | | | | | {r['load']:.1f} | "
+            lines.append(f"| {r['n']} | {r['config']} | | | failed: {r['error'][:300]} | | | | | | {r['load']:.1f} | "
                          f"{r.get('commit', '')} |")
             continue
         lines.append(f"| {r['n']} | {r['config']} | {r['processes']} | {r['start_s']:.0f} | {r['rtf']:.2f}x | "
@@ -167,6 +166,7 @@ def main() -> None:
     ap.add_argument("--write", default=str(ROOT / "docs" / "_bench_scale.md"))
     ap.add_argument("--png", default=str(ROOT / "docs" / "swarm_scale.png"))
     ap.add_argument("--merge", action="store_true", help="keep the earlier rows of docs/_bench_scale.json not re-measured")
+    ap.add_argument("--render", action="store_true", help="only rewrite the table and the PNG from docs/_bench_scale.json")
     args = ap.parse_args()
     try:
         counts = [int(x) for x in args.robots.split(",") if x.strip()]
@@ -177,8 +177,13 @@ def main() -> None:
         sys.exit(f"bench_scale: --configs of {', '.join(CONFIGS)}; --robots in 1..1024 (got {args.configs}, {counts})")
     if not args.duration > args.window[1] > args.window[0] >= 0:
         sys.exit("bench_scale: need 0 <= window start < window end < duration")
-    load0 = wait_for_idle()
     store = Path(args.write).with_suffix(".json")
+    if args.render:
+        if not store.exists():
+            sys.exit(f"bench_scale: no {store} to render")
+        write(json.loads(store.read_text()), args, float("nan"), args.write, args.png)
+        return
+    load0 = wait_for_idle()
     kept: list[dict] = json.loads(store.read_text()) if args.merge and store.exists() else []
     rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
