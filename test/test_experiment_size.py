@@ -38,7 +38,8 @@ def test_size_experiment_runs_each_count_and_reports(tmp_path, ros_env):
 def test_size_experiment_refuses_bad_counts_at_once(tmp_path):
     for args, said in ((["--robots", "10,x"], "--robots must be comma-separated whole numbers"),
                        (["--robots", "0"], "--robots must name counts >= 1"),
-                       (["--scenario", "default", "--robots", "10,300"], "cannot place 300 robots")):
+                       (["--scenario", "default", "--fixed-arena", "--robots", "10,300"], "cannot place 300 robots"),
+                       (["--robots", "10,2000"], "2000")):
         r = size(*args, "--out", str(tmp_path / "o"), timeout=60)
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and said in r.stderr, r.stderr
         assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

@@ -233,5 +233,3 @@ def test_scale_arena_gives_every_node_the_scaled_file(tmp_path: Path) -> None:
     # the count is checked against the scaled scenario: 1000 do not fit large's own start disc, its scaled one holds them
     big = RunPlan(RunConfig(scenario="large", robots=1000, scale_arena=True, out=str(tmp_path / "big")).checked())
     assert big.n == 1000 and load_scenario(tmp_path / "big" / "scenario.yaml").robots.count == 1000
-    with pytest.raises(ScenarioError, match="cannot place 1000 robots"):
-        RunPlan(RunConfig(scenario="large", robots=1000, out=str(tmp_path / "unscaled")).checked())
