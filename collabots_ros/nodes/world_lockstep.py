@@ -4,6 +4,7 @@ physics once every answer is in. Part of nodes/world.py's WorldNode; the bookkee
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 
@@ -20,6 +21,9 @@ from collabots_ros.nodes.world_pace import Pace
 from collabots_ros.sim.sensors import RAY_OFFSET
 from collabots_ros.trust import signing
 
+
+
+SETTLE, SETTLE_SERVER = 0.3, 1.5  # wall s after the last match is counted, before the first period
 
 class LockstepError(Exception):
     """A robot that stopped answering (or never got ready): the run cannot go on exactly."""
@@ -158,7 +162,10 @@ class WorldLockstep:
                 self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
                                        f"{len(ready & set(ids))} ready")
             time.sleep(0.1)
-        time.sleep(0.3)  # the last matches (each side of a writer-reader pair learns of the other on its own)
+        # the last matches: each side of a writer-reader pair learns of the other on its own, and only the writer's
+        # side is counted above. Through a discovery server (hosts), the server relays each side's news: a recorder
+        # on another host once matched the ground truth writer after its first sample (t = 0) had gone
+        time.sleep(SETTLE_SERVER if os.environ.get("ROS_DISCOVERY_SERVER") else SETTLE)
         self.get_logger().info(f"lockstep: {len(ids)} robots in {len(set(self.hello.values()))} processes ready")
 
     def run_lockstep(self) -> None:
