@@ -42,8 +42,7 @@ class RunPlan:
         if a.scale_arena and a.robots:  # every node reads the scaled file, written to out/ below
             scaled = scaled_scenario_dict(yaml.safe_load(Path(self.scenario_path).read_text()),
                                           Path(self.scenario_path).name, a.robots)
-            self.scenario = Scenario.from_dict(scaled, Path(self.scenario_path).name)
-            self.scenario.start_positions()
+            self.scenario = Scenario.from_dict(scaled, Path(self.scenario_path).name)  # placement checked in there
         else:
             self.scenario = self.scenario.with_robots(a.robots)
         if reason := refusal(a.physics, self.scenario):

@@ -21,9 +21,8 @@ from collabots_ros.nodes.world_pace import Pace
 from collabots_ros.sim.sensors import RAY_OFFSET
 from collabots_ros.trust import signing
 
-
-
 SETTLE, SETTLE_SERVER = 0.3, 1.5  # wall s after the last match is counted, before the first period
+
 
 class LockstepError(Exception):
     """A robot that stopped answering (or never got ready): the run cannot go on exactly."""

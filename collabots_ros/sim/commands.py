@@ -1,4 +1,5 @@
-"""The robots' commands as both physics backends hold them (sim.physics.World, sim.flat_world.FlatWorld):
+"""What both physics backends (sim.physics.World, sim.flat_world.FlatWorld) do alike with their robots: the
+scenario's spacing checked against the bodies and the start headings drawn (spawn), and the commands held:
 which robots live, their last (v, omega) clipped to the body's limits, its sim-time stamp, and sim time.
 Each backend keeps `_alive`, `_v_cmd`, `_w_cmd`, `_stamp`, `_steps` and `params` (WorldParams)."""
 from __future__ import annotations
@@ -9,6 +10,23 @@ import numpy as np
 
 from collabots_ros.behaviour.layers.steering import clamp
 from collabots_ros.sim import SimError
+
+
+def check_spacing(scenario, params) -> None:
+    """SimError when the scenario's robots could spawn overlapping bodies of params.robot_radius."""
+    if scenario.robots.min_spacing < 2 * params.robot_radius:
+        raise SimError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
+                       f"{2 * params.robot_radius:g} so bodies do not spawn overlapping "
+                       f"(got {scenario.robots.min_spacing:g})")
+
+
+def start_yaws(scenario, count: int, yaws=None) -> np.ndarray:
+    """The robots' start headings: `yaws` when given (one per robot), else drawn from the scenario's seed."""
+    if yaws is None:
+        return np.random.default_rng(scenario.seed + 1).uniform(-math.pi, math.pi, count)
+    if len(yaws) != count:
+        raise SimError(f"spawn_robots: yaws must have one entry per robot ({count}, got {len(yaws)})")
+    return np.asarray(yaws, dtype=float)
 
 
 class WorldCommands:

@@ -23,7 +23,8 @@ from typing import Self
 import numpy as np
 
 from collabots_ros.sim import SimError, sensors
-from collabots_ros.sim.commands import WorldCommands
+from collabots_ros.sim.backends import refusal
+from collabots_ros.sim.commands import WorldCommands, check_spacing, start_yaws
 from collabots_ros.sim.physics import _States
 from collabots_ros.sim.scenario import Obstacle, Scenario
 from collabots_ros.sim.terrain import heightfield
@@ -93,14 +94,11 @@ class FlatWorld(WorldCommands, WorldSensors):
     """The scenario's robots as level discs; the interface of sim.physics.World (what the world node calls)."""
 
     def __init__(self, scenario: Scenario, params: WorldParams | None = None) -> None:
-        if scenario.terrain.difficult_zones:
-            raise SimError(f"scenario {scenario.source}: the kinematic backend has no difficult zones")
+        if reason := refusal("kinematic", scenario):
+            raise SimError(reason)
         self.scenario = scenario
         self.params = pr = params if params is not None else WorldParams()
-        if scenario.robots.min_spacing < 2 * pr.robot_radius:
-            raise SimError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
-                           f"{2 * pr.robot_radius:g} so bodies do not spawn overlapping "
-                           f"(got {scenario.robots.min_spacing:g})")
+        check_spacing(scenario, pr)
         n = scenario.robots.count
         self._init_commands(n)
         self.ray_angles: np.ndarray = sensors.ray_angles(int(pr.proximity_rays))
@@ -146,12 +144,8 @@ class FlatWorld(WorldCommands, WorldSensors):
         if self._spawned:
             raise SimError("spawn_robots: robots already spawned")
         pts = self.scenario.start_positions()
-        if yaws is None:
-            yaws = np.random.default_rng(self.scenario.seed + 1).uniform(-math.pi, math.pi, len(pts))
-        elif len(yaws) != len(pts):
-            raise SimError(f"spawn_robots: yaws must have one entry per robot ({len(pts)}, got {len(yaws)})")
         self._pos[:] = np.asarray(pts, dtype=float).reshape(-1, 2)
-        self._yaw[:] = np.asarray(yaws, dtype=float)
+        self._yaw[:] = start_yaws(self.scenario, len(pts), yaws)
         self._alive[:] = True
         self._spawned = True
         self._cache = None

@@ -22,7 +22,7 @@ from collabots_ros.sim.drive import GRAVITY, DriveLimits, drive
 from collabots_ros.sim.links import BodyLinks
 from collabots_ros.sim.scenario import Scenario
 from collabots_ros.sim.world_params import WorldParams
-from collabots_ros.sim.commands import WorldCommands
+from collabots_ros.sim.commands import WorldCommands, check_spacing, start_yaws
 from collabots_ros.sim.world_sensors import WorldSensors
 
 __all__ = ["GRAVITY", "World", "WorldParams"]
@@ -68,10 +68,7 @@ class World(WorldCommands, WorldSensors):
         self.scenario = scenario
         self.params = params if params is not None else WorldParams()
         pr = self.params
-        if scenario.robots.min_spacing < 2 * pr.robot_radius:
-            raise SimError(f"scenario {scenario.source}: robots.min_spacing: must be >= 2*robot_radius = "
-                             f"{2 * pr.robot_radius:g} so bodies do not spawn overlapping "
-                             f"(got {scenario.robots.min_spacing:g})")
+        check_spacing(scenario, pr)
         self._cid = p.connect(p.GUI if gui else p.DIRECT)
         self._closed = False
         c = self._cid
@@ -118,10 +115,7 @@ class World(WorldCommands, WorldSensors):
             raise SimError("spawn_robots: robots already spawned")
         pr, c = self.params, self._cid
         pts = self.scenario.start_positions()
-        if yaws is None:
-            yaws = np.random.default_rng(self.scenario.seed + 1).uniform(-math.pi, math.pi, len(pts))
-        elif len(yaws) != len(pts):
-            raise SimError(f"spawn_robots: yaws must have one entry per robot ({len(pts)}, got {len(yaws)})")
+        yaws = start_yaws(self.scenario, len(pts), yaws)
         shape = self._robot_shape()
         body = -1
         for rid, ((x, y), yaw) in enumerate(zip(pts, yaws)):
