@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.common import ROOT, commit, emit, load_average, machine, wait_for_idle
+from bench.common import ROOT, baseline_tree, commit, emit, load_average, machine, rss_mb, wait_for_idle
 
 BASELINE = "b3bc763"  # the last commit before the nodes of a process shared their map
 ARENA = 54.8  # m, large.yaml scaled to 1000 robots
@@ -39,14 +39,11 @@ def start(tree: Path, nodes: int) -> tuple[float, float]:
             if up == nodes:
                 break
     took = time.monotonic() - t0
-    try:
-        rss = next(int(ln.split()[1]) for ln in Path(f"/proc/{p.pid}/status").read_text().splitlines()
-                   if ln.startswith("VmRSS")) / 1024
-    except (OSError, StopIteration):
+    rss = rss_mb(p.pid)
+    p.kill()
+    p.wait()
+    if rss is None or up < nodes:
         sys.exit(f"bench_node_start: the robot process of {tree} ended before its nodes were up: {tail}")
-    finally:
-        p.kill()
-        p.wait()
     return took, rss
 
 
@@ -61,19 +58,12 @@ def main() -> None:
         sys.exit(f"bench_node_start: --nodes must be in 1..1024 (got {args.nodes})")
     load0 = wait_for_idle()
     with tempfile.TemporaryDirectory() as tmp:
-        before = Path(tmp) / "before"
-        r = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(before), args.baseline],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            sys.exit(f"bench_node_start: cannot check out {args.baseline}: {r.stderr.strip()}")
-        try:
-            got: dict[str, list[tuple[float, float]]] = {"before": [], "after": []}
-            for _ in range(max(1, args.repeats)):  # alternate, so load changes hit both alike
-                got["before"].append(start(before, args.nodes))
-                got["after"].append(start(ROOT, args.nodes))
-                print({k: v[-1] for k, v in got.items()}, flush=True)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(before)], capture_output=True)
+        before = baseline_tree(args.baseline, Path(tmp), "bench_node_start")
+        got: dict[str, list[tuple[float, float]]] = {"before": [], "after": []}
+        for _ in range(max(1, args.repeats)):  # alternate, so load changes hit both alike
+            got["before"].append(start(before, args.nodes))
+            got["after"].append(start(ROOT, args.nodes))
+            print({k: v[-1] for k, v in got.items()}, flush=True)
     med = {k: (statistics.median(t for t, _ in v), statistics.median(m for _, m in v)) for k, v in got.items()}
     lines = ["### Robot nodes starting in one process (bench/bench_node_start.py)", "",
              f"Machine: {machine()}. {args.nodes} nodes in one `robot --ids` process, arena {ARENA} m square; before = "

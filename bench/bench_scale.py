@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import subprocess
 import sys
@@ -33,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.common import ROOT, commit, emit, load_average, machine, wait_for_idle
+from bench.common import ROOT, commit, cpu_seconds, emit, load_average, machine, rss_mb, wait_for_idle
 
 # label: (extra swarm options, the largest count it is run at)
 CONFIGS: dict[str, tuple[list[str], int]] = {
@@ -42,23 +41,6 @@ CONFIGS: dict[str, tuple[list[str], int]] = {
     "kinematic": (["--physics", "kinematic"], 1024),
 }
 PROGRESS = re.compile(r"sim\s+([\d.]+) s \| rtf")
-TICK = os.sysconf("SC_CLK_TCK")
-
-
-def _cpu(pid: int) -> float | None:
-    try:
-        f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(f[11]) + int(f[12])) / TICK
-    except (OSError, IndexError):
-        return None
-
-
-def _rss_mb(pid: int) -> float:
-    try:
-        line = next(ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("VmRSS:"))
-        return int(line.split()[1]) / 1024
-    except (OSError, StopIteration):
-        return 0.0
 
 
 def run_one(n: int, extra: list[str], duration: float, window: tuple[float, float], out: Path) -> dict:
@@ -85,9 +67,9 @@ def run_one(n: int, extra: list[str], duration: float, window: tuple[float, floa
             if mark not in snaps and t >= mark:
                 pids = json.loads((out / "pids.json").read_text())
                 pids["launcher"] = proc.pid
-                snaps[mark] = ({k: _cpu(v) for k, v in pids.items()}, t, time.monotonic())
+                snaps[mark] = ({k: cpu_seconds(v) for k, v in pids.items()}, t, time.monotonic())
                 if mark == window[1]:
-                    snaps[mark][0]["_rss"] = sum(_rss_mb(v) for v in pids.values())
+                    snaps[mark][0]["_rss"] = sum(rss_mb(v) or 0.0 for v in pids.values())
     proc.wait()
     if len(snaps) < 2:
         return {"error": f"exit {proc.returncode}: " + " / ".join(tail[-3:])}
@@ -102,7 +84,7 @@ def run_one(n: int, extra: list[str], duration: float, window: tuple[float, floa
             "processes": sum(1 for k in cpu if k.startswith("robot")), "rss_mb": b["_rss"] / n, "msgs": per_robot_msgs}
 
 
-def write(rows: list[dict], args, load0: float, path: str | None, png: str | None) -> None:
+def write(rows: list[dict], args, path: str | None, png: str | None) -> None:
     lines = [
         "### Swarm size (bench/bench_scale.py)",
         "",
@@ -181,9 +163,9 @@ def main() -> None:
     if args.render:
         if not store.exists():
             sys.exit(f"bench_scale: no {store} to render")
-        write(json.loads(store.read_text()), args, float("nan"), args.write, args.png)
+        write(json.loads(store.read_text()), args, args.write, args.png)
         return
-    load0 = wait_for_idle()
+    wait_for_idle()
     kept: list[dict] = json.loads(store.read_text()) if args.merge and store.exists() else []
     rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -197,10 +179,10 @@ def main() -> None:
                 r = run_one(n, extra, args.duration, tuple(args.window), Path(tmp) / f"{config}-{n}".replace(" ", "_").replace(",", ""))
                 rows.append({"n": n, "config": config, "load": load, "commit": commit(), **r})
                 print(f"  {rows[-1]}", flush=True)
-                write(_merged(kept, rows), args, load0, args.write, None)  # a stopped sweep keeps what it measured
+                write(_merged(kept, rows), args, args.write, None)  # a stopped sweep keeps what it measured
     every = _merged(kept, rows)
     atomic_json(store, every)
-    write(every, args, load0, args.write, args.png)
+    write(every, args, args.write, args.png)
 
 
 def _merged(kept: list[dict], rows: list[dict]) -> list[dict]:

@@ -30,20 +30,10 @@ import threading
 import time
 from pathlib import Path
 
-from bench.common import ROOT, machine
+from bench.common import ROOT, machine, rss_mb
 from collabots_ros.processes import DomainLease, apply_dds_env, isolated_env
 
 STATUS = re.compile(r"\[world\]: sim\s+([\d.]+) s\s+real-time factor\s+([\d.]+)\s+robots active (\d+)/(\d+)")
-
-
-def rss_mb(pid: int) -> float | None:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
 
 
 def last_status(log: Path) -> tuple[float, float, int, int] | None:

@@ -32,9 +32,8 @@ import threading
 import time
 from pathlib import Path
 
-from bench.common import ROOT, machine
+from bench.common import ROOT, cpu_seconds, machine
 
-TICK = os.sysconf("SC_CLK_TCK")
 # the configurations compared: robot parameters and world parameter overrides
 CONFIGS = {"before": (["content_filter:=true"], {"clock_rate": 1000.0}),  # /clock capped at the tick: every tick
            "after": ([], {}),
@@ -72,14 +71,6 @@ def world_params(overrides: dict, path: Path) -> Path:
             raise SystemExit(f"bench_swarm: {k} not found in config/world.yaml")
     path.write_text(text)
     return path
-
-
-def cpu_seconds(pid: int) -> float | None:
-    try:
-        f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(f[11]) + int(f[12])) / TICK
-    except (OSError, IndexError, ValueError):
-        return None
 
 
 def udp_overflows() -> int:

@@ -19,15 +19,13 @@ import os
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
-from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 
-from bench.common import ROOT, machine
+from bench.common import ROOT, baseline_tree, machine
 
 BASELINE = "c55d288"  # the World before one state read per step and the held drive forces
 # (robots, arena side m, start disc radius m, sim seconds, repeats): about 1 robot per m^2 of start disc
@@ -143,18 +141,6 @@ def measure(tree: Path, case: tuple, batched: bool = False, drive_every: int = 0
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def baseline_tree(rev: str, into: Path) -> Path:
-    """The collabots_ros package as of `rev`, unpacked under `into`."""
-    try:
-        blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "collabots_ros"], capture_output=True,
-                              check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as e:
-        sys.exit(f"bench_world: cannot read revision {rev!r} from git ({e}); pass --baseline REV")
-    with tarfile.open(fileobj=BytesIO(blob)) as tar:
-        tar.extractall(into, filter="data")
-    return into
-
-
 def crossing(kind: str, size: float, chain: int, params, seconds: float = 12.0) -> bool:
     """Drive `chain` robots (linked if > 1) at full speed in +x across one zone; True if all got past it."""
     from collabots_ros.sim.physics import World
@@ -231,7 +217,7 @@ def main() -> None:
     load_before = os.getloadavg()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        before = baseline_tree(args.baseline, Path(tmp))
+        before = baseline_tree(args.baseline, Path(tmp), "bench_world")
         for case in cases:
             n, _, _, secs, reps = case
             got: dict[str, list[dict]] = {v: [] for v in VARIANTS}

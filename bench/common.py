@@ -36,6 +36,44 @@ def commit(tree: Path = ROOT, code: tuple[str, ...] = ("collabots_ros", "config"
     return head + ("+" if dirty else "")
 
 
+TICK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """A process's user + system CPU s so far (/proc), None when it is gone."""
+    try:
+        f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(f[11]) + int(f[12])) / TICK
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def rss_mb(pid: int) -> float | None:
+    """A process's resident set (VmRSS, /proc) in MB, None when it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def baseline_tree(rev: str, into: Path, who: str) -> Path:
+    """The collabots_ros package as of git revision `rev`, unpacked under `into` (put `into` first on
+    PYTHONPATH to run it); `who` names the benchmark in the one-line error."""
+    import tarfile
+    from io import BytesIO
+    try:
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "collabots_ros"], capture_output=True,
+                              check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise SystemExit(f"{who}: cannot read revision {rev!r} from git ({e}); pass --baseline REV") from None
+    with tarfile.open(fileobj=BytesIO(blob)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
 def load_average() -> float:
     return os.getloadavg()[0]
 
