@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import struct
 
+TOPICS = ("/swarm/pose", "/swarm/chirp", "/swarm/pheromone")  # RobotState, Chirp, PheromoneDeposit
 MAX_FRAME_ID = 65  # Header.frame_id is string<=64, plus its NUL
 NS = 1_000_000_000
 

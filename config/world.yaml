@@ -21,6 +21,7 @@
     control_rate: 10.0
     observers: 0
     listeners: 0
+    truth_listeners: 0
     lockstep_timeout: 60.0
     start_timeout: 120.0
     swarm_key_file: ''

@@ -1,4 +1,5 @@
-"""The launcher's options for a swarm split over hosts (parsing only; the runs are in test/runtime)."""
+"""The launcher's options (parsing and the plan only; the runs are in test/runtime): a swarm split over hosts,
+the default packing, the listeners the world waits for."""
 import pytest
 
 from collabots_ros.launcher.command_line import parse_args
@@ -51,3 +52,21 @@ def test_until_reached_counts_robots_and_is_off_by_default():
     assert parse_args(["--until-reached", "3"]).until_reached == 3
     with pytest.raises(UsageError, match="until-reached"):
         parse_args(["--until-reached", "-1"])
+
+
+@pytest.mark.parametrize("exclude, want", [([], (2, 2)), (["/robot_*/sensors"], (2, 2)), (["/swarm/chirp"], (1, 2)),
+                                           (["/swarm/*"], (1, 2)), (["/world/ground_truth"], (2, 1)),
+                                           (["/robot_*", "/swarm/*", "/world/*"], (1, 1))])
+def test_the_world_waits_for_the_listeners_the_recorder_and_markers_are(exclude, want, tmp_path):
+    """The first period waits for each robot's swarm writers to match every listener that takes all swarm
+    topics, and for the ground truth writer to match those that take it: a recorder that leaves some out must
+    not be waited for there (it was: the run never started)."""
+    from collabots_ros.launcher.command_line import parse_args
+    from collabots_ros.launcher.plan import RunPlan
+    argv = ["--robots", "4", "--out", str(tmp_path), "--record", str(tmp_path / "r.mcap")]
+    plan = RunPlan(parse_args(argv + [x for p in exclude for x in ("--record-exclude", p)]))
+    assert plan.listeners() == want
+    world = plan.world_command()
+    assert f"listeners:={want[0]}" in world and f"truth_listeners:={want[1]}" in world
+    assert RunPlan(parse_args(argv[:4] + ["--no-markers"])).listeners() == (0, 0)
+

@@ -25,6 +25,9 @@ def test_swarm_unknown_scenario():
 def test_swarm_bad_option_values():
     one_line_error(run(["collabots_ros.swarm", "--robots", "-3"]), 2, "--robots")
     one_line_error(run(["collabots_ros.swarm", "--kill", "three"]), 2, "--kill")
+    # a pattern the recorder would refuse: said before any process starts (it once started the run, then the recorder died)
+    one_line_error(run(["collabots_ros.swarm", "--record", "x.mcap", "--record-exclude", "swarm"]), 2, "--record-exclude",
+                   "'swarm'")
 
 
 def test_swarm_scenario_with_errors(tmp_path):

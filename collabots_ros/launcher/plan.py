@@ -55,6 +55,13 @@ class RunPlan:
         for rid, _ in a.kills:
             if rid not in self.ids:
                 raise UsageError(f"--kill: robot {rid} is not run here (robots here: {self.ids})")
+        if a.record_exclude:  # a pattern the recorder would refuse, said before any process starts
+            from collabots_ros.bag import BagError
+            from collabots_ros.bag.topics import TopicFilter
+            try:
+                TopicFilter(exclude=tuple(a.record_exclude))
+            except BagError as e:
+                raise UsageError(f"--record-exclude: {e}") from None
         if a.ds_listen:
             discovery_server_cmd("127.0.0.1", 1)  # FileNotFoundError now, a usage error, not mid-run
         # the output folder and its logs/ first: an --out that cannot be written is said before the inputs are read
@@ -131,6 +138,18 @@ class RunPlan:
         a = self.config
         return executable("record") + ["-o", a.record, *(x for pat in a.record_exclude for x in ("--exclude", pat))]
 
+    def listeners(self) -> tuple[int, int]:
+        """The processes besides the robots that take every swarm topic, and those that take the ground truth:
+        the markers node takes all; the recorder those its --record-exclude leaves it (a recorder that leaves out
+        one swarm topic is not waited for on any: the robots' writers count one number of readers each)."""
+        from collabots_ros import wire
+        from collabots_ros.bag.topics import TopicFilter
+        a = self.config
+        rec = TopicFilter(exclude=tuple(a.record_exclude)) if a.record else None
+        markers = int(not a.no_markers)
+        return (markers + int(rec is not None and all(rec.matches(t) for t in wire.TOPICS)),
+                markers + int(rec is not None and rec.matches("/world/ground_truth")))
+
     def world_command(self) -> list[str]:
         a = self.config
         wparams = a.world_params_file or str(find_config("world.yaml"))
@@ -142,8 +161,8 @@ class RunPlan:
             "-p", f"lockstep:={'false' if a.free_running else 'true'}", "-p", f"observers:={0 if a.free_running else 1}",
             "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={180.0 + 1.0 * self.n}",
             "-p", f"lockstep_timeout:={a.lockstep_timeout}",
-            # the recorder and the markers node take every swarm topic: nothing recorded may be missed at the start
-            "-p", f"listeners:={int(bool(a.record)) + int(not a.no_markers)}"]
+            # nothing recorded or drawn may be missed at the start: the first period waits for the listeners
+            "-p", f"listeners:={self.listeners()[0]}", "-p", f"truth_listeners:={self.listeners()[1]}"]
         if self.swarm_key:  # a keyed swarm's world refuses run-time parameter changes too
             cmd += ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}"]
         return cmd

@@ -9,6 +9,7 @@ from collabots_msgs.srv import Link
 from geometry_msgs.msg import Twist
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from collabots_ros import wire
 from collabots_ros.behaviour.perception import ChirpHeard, Neighbour
 from collabots_ros.nodes import convert
 from collabots_ros.nodes.filtered import FanOut, Topic
@@ -16,7 +17,7 @@ from collabots_ros.nodes.moving_filter import MovingFilter
 from collabots_ros.trust import plausibility, signing
 from collabots_ros.trust.neighbourhood import SeenChirps
 
-SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = "/swarm/pose", "/swarm/chirp", "/swarm/pheromone"
+SWARM_POSE, SWARM_CHIRP, SWARM_PHEROMONE = wire.TOPICS
 # pose is a stream (latest wins); chirps and deposits are events, delivered reliably
 POSE_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)

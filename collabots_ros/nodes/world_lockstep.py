@@ -136,7 +136,7 @@ class WorldLockstep:
                 procs = len(set(self.hello.values())) if len(self.hello) >= len(ids) else 0
                 ready = set(self.ready)
             # the observer, the recorder and the markers node take ground truth from the first period on
-            watchers = min(observers, 1) + int(self.p["listeners"])
+            watchers = min(observers, 1) + int(self.p["truth_listeners"])
             if (all(r in ready for r in ids) and sum(1 for r in ready if r == OBSERVER) >= min(observers, 1)
                     and self.truth_pub.get_subscription_count() >= watchers):
                 break

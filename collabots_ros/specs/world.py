@@ -41,6 +41,9 @@ NODE_PARAMS: list[ParamSpec] = [
     ParamSpec("listeners", 0, 0, 64,
               "lockstep: processes besides the robots that subscribe to every swarm topic (a recorder, the markers "
               "node): the first period waits until every robot's writers have matched them too"),
+    ParamSpec("truth_listeners", 0, 0, 64,
+              "lockstep: processes besides the observer that subscribe to /world/ground_truth (a recorder, the markers "
+              "node): the first period waits until the ground truth writer has matched them"),
     ParamSpec("lockstep_timeout", 60.0, 1.0, 3600.0,
               "lockstep: wall s without an answer from a live robot after which the run ends with an error naming it"),
     ParamSpec("start_timeout", 120.0, 1.0, 3600.0,

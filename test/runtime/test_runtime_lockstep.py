@@ -75,3 +75,16 @@ def test_the_same_seed_gives_the_same_run_loaded_and_packed(tmp_path, ros_env):
         assert s == series, f"{name}: the ordering-factor series differs"
         for topic in COMPARED_TOPICS:
             assert b[topic] == bag[topic], f"{name}: {topic} differs ({len(b[topic])} against {len(bag[topic])})"
+
+
+def test_a_run_that_records_no_swarm_topic_starts_and_records_the_ground_truth(tmp_path, ros_env):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "collabots_ros.swarm", "--scenario", str(SCENARIO),
+                        "--duration", "2", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--no-plots",
+                        "--no-markers", "--nodes-per-process", "8", "--record", str(out / "t.mcap"),
+                        "--record-exclude", "/swarm/*", "--record-exclude", "/robot_*"],
+                       env=ros_env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    from collabots_ros.bag.reader import BagReader
+    topics = {m.topic for m in BagReader(out / "t.mcap").messages()}
+    assert "/world/ground_truth" in topics and not any(t.startswith(("/swarm/", "/robot_")) for t in topics), topics
