@@ -42,6 +42,8 @@ from collabots_ros.metrics.heard import judge, pair_bounds, tolerance
 
 PROGRESS = re.compile(r"sim\s+([\d.]+) s \| rtf")
 # a robot's closing summary: id, delivered, out of range, rejected, heard
+UP = re.compile(r"\[INFO\] \[([\d.]+)\] \[robot_(\d+)\.robot\]: robot \d+ up:")
+READY = re.compile(r"\[robot_(\d+)\.robot\]: lockstep: ready ([\d.]+) wall s after it was made")
 SUMMARY = re.compile(r"robot (\d+): delivered (\d+), out of range (\d+),.*? rejected (\d+) .*? heard \[([\d, ]*)\]")
 PORT = 11811
 NOT_RECORDED = ["/robot_*", "/swarm/*", "/clock", "/world/markers*", "/rosout", "/parameter_events"]
@@ -52,7 +54,7 @@ class Host:
 
     def __init__(self, name: str, argv: list[str], env: dict[str, str], out: Path, window: tuple[float, float]):
         self.name, self.out, self.window = name, out, window
-        self.t0 = time.monotonic()
+        self.t0, self.epoch = time.monotonic(), time.time()
         self.proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      text=True)
         self.started: float | None = None
@@ -124,14 +126,20 @@ def read_truth(path: Path) -> list[tuple[list[int], np.ndarray]]:
     return samples
 
 
-def robot_summaries(out: Path) -> dict[int, tuple[int, int, set[int]]]:
-    """Per robot of one host: (received, delivered, heard) from its closing summary."""
-    got = {}
+def robot_summaries(out: Path, epoch: float) -> dict[int, dict]:
+    """Per robot of one host, from its log: received, delivered, heard (its closing summary), made (wall s from
+    the host's launch to its node's "up") and discovery (wall s from then to its lockstep READY)."""
+    got: dict[int, dict] = {}
     for log in (out / "logs").glob("robot*.log"):
-        for rid, dlv, oor, rej, ids in SUMMARY.findall(log.read_text(errors="replace")):
-            got[int(rid)] = (int(dlv) + int(oor) + int(rej), int(dlv),
-                             {int(i) for i in ids.replace(" ", "").split(",") if i})
-    return got
+        text = log.read_text(errors="replace")
+        for rid, dlv, oor, rej, ids in SUMMARY.findall(text):
+            got.setdefault(int(rid), {}).update(received=int(dlv) + int(oor) + int(rej), delivered=int(dlv),
+                                                heard={int(i) for i in ids.replace(" ", "").split(",") if i})
+        for stamp, rid in UP.findall(text):
+            got.setdefault(int(rid), {})["made"] = float(stamp) - epoch
+        for rid, s in READY.findall(text):
+            got.setdefault(int(rid), {})["discovery"] = float(s)
+    return {r: v for r, v in got.items() if "heard" in v}
 
 
 def run_case(n: int, hosts: int, physics: str, a, tmp: Path) -> dict:
@@ -172,9 +180,9 @@ def run_case(n: int, hosts: int, physics: str, a, tmp: Path) -> dict:
     row["parts"] = {p.name: dict(p.figures(), rc=p.proc.returncode) for p in parts}
     failed = [f"{k}: {v['error']}" for k, v in row["parts"].items() if "error" in v]
     failed += [f"{k}: exit {v['rc']}" for k, v in row["parts"].items() if "error" not in v and v["rc"] != 0]
-    robots: dict[int, tuple[int, int, set[int]]] = {}
-    for h in robot_hosts:
-        got = robot_summaries(tmp / h)
+    robots: dict[int, dict] = {}
+    for h, p in zip(robot_hosts, parts[1:]):
+        got = robot_summaries(tmp / h, p.epoch)
         row["parts"][h]["robots"] = len(got)
         robots.update(got)
     if len(robots) < n:
@@ -188,14 +196,18 @@ def run_case(n: int, hosts: int, physics: str, a, tmp: Path) -> dict:
     sim = float(res["sim_time"])
     for h, (lo, hi) in zip(robot_hosts, shares(n, hosts)):
         got = [robots[i] for i in range(lo, hi + 1)]
-        row["parts"][h]["received"] = statistics.median(r[0] for r in got) / sim
-        row["parts"][h]["delivered"] = statistics.median(r[1] for r in got) / sim
+        for key in ("received", "delivered"):
+            row["parts"][h][key] = statistics.median(r[key] for r in got) / sim
+        for key in ("made", "discovery"):
+            vals = [r[key] for r in got if key in r]
+            row["parts"][h][key] = (statistics.median(vals), max(vals)) if vals else None
+    row["robots"] = {i: {k: v for k, v in r.items() if k != "heard"} for i, r in sorted(robots.items())}
     samples = read_truth(bag)
     tol = tolerance(a.max_speed, a.odom_noise, a.truth_rate, a.lag)
     must, may = pair_bounds(samples, a.comm_range, tol)
-    verdict = judge({i: r[2] for i, r in robots.items()}, must, may)
-    rec = [r[0] / sim for r in robots.values()]
-    dlv = [r[1] / sim for r in robots.values()]
+    verdict = judge({i: r["heard"] for i, r in robots.items()}, must, may)
+    rec = [r["received"] / sim for r in robots.values()]
+    dlv = [r["delivered"] / sim for r in robots.values()]
     row.update(sim=sim, samples=len(samples), tol=tol, received=statistics.median(rec), delivered=statistics.median(dlv),
                received_range=(min(rec), max(rec)), delivered_range=(min(dlv), max(dlv)),
                must_pairs=verdict["must_pairs"], heard_pairs=verdict["heard_pairs"], band_pairs=verdict["band_pairs"],
@@ -239,14 +251,18 @@ def write(rows: list[dict], path: str | None) -> None:
             f"{r['band_pairs']} | {missed} | {extra} | {'yes' if not missed and not extra else 'no'} | {r['load']:.1f} | "
             f"{r['commit']} |")
     lines += ["", "Per host (the same runs):", "",
-              "| robots | host | robots there | robot processes | start-up wall s | CPU s per sim s | RSS MB | "
-              "received /robot/sim s | delivered /robot/sim s |", "|---|---|---|---|---|---|---|---|---|"]
+              "| robots | host | robots there | robot processes | start-up wall s | nodes made, wall s (median / last) "
+              "| discovery wall s per robot (median / max) | CPU s per sim s | per robot | RSS MB | per robot | "
+              "received /robot/sim s | delivered /robot/sim s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         for name, p in r.get("parts", {}).items():
             if "error" in p:
                 continue
-            lines.append(f"| {r['n']} | {name} | {p.get('robots', '')} | {p['processes']} | {p['start_s']:.0f} | "
-                         f"{p['cpu']:.2f} | {p['rss_mb']:.0f} | "
+            k = p.get("robots") or 0
+            pair = lambda v: f"{v[0]:.1f} / {v[1]:.1f}" if v else ""  # noqa: E731
+            lines.append(f"| {r['n']} | {name} | {k or ''} | {p['processes']} | {p['start_s']:.0f} | "
+                         f"{pair(p.get('made'))} | {pair(p.get('discovery'))} | {p['cpu']:.2f} | "
+                         f"{p['cpu'] / k if k else 0:.4f} | {p['rss_mb']:.0f} | {p['rss_mb'] / k if k else 0:.1f} | "
                          + (f"{p['received']:.0f} | {p['delivered']:.1f} |" if "received" in p else " | |"))
     emit(lines, path)
 

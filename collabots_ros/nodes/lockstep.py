@@ -95,6 +95,8 @@ class LockstepDriver:
         self.announces = 0  # announce Steps heard before the first period
         self.hellos = 0
         self.last_announce: tuple[int, int] | None = None  # (robots, processes) the last announce counted
+        self.joined: dict[int, float] = {}  # robot id -> monotonic s its node joined (was made)
+        self.matched: set[int] = set()  # robots whose first READY has been logged
 
     def join(self, node, fanout) -> None:
         """A robot node of this process (the first one holds the driver's subscription and publisher)."""
@@ -111,6 +113,7 @@ class LockstepDriver:
                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.members.append(node)
         self.members.sort(key=lambda n: n.robot_id)
+        self.joined[node.robot_id] = time.monotonic()
 
     # --- before the first period ---------------------------------------------------------------
     def _log_start(self) -> None:
@@ -140,6 +143,10 @@ class LockstepDriver:
                     and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners))):
                 self.send(StepCommand(robot_id=n.robot_id, period=m.period, phase=StepCommand.READY,
                                       process_id=self.pid))
+                if n.robot_id not in self.matched:  # its discovery time (bench/bench_hosts.py reads it)
+                    self.matched.add(n.robot_id)
+                    n.get_logger().info(f"lockstep: ready {time.monotonic() - self.joined[n.robot_id]:.2f} wall s "
+                                        "after it was made (its frames, swarm readers and writers matched)")
 
     def ready(self, n, robots: int, processes: int) -> bool:
         """Node n can take part: its frames arrive, the process's swarm readers have matched every robot's
