@@ -65,17 +65,24 @@ class Host:
 
     def _read(self) -> None:
         assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.tail = (self.tail + [line.rstrip()])[-30:]
-            m = PROGRESS.search(line)
-            if not m:
-                continue
-            t = float(m.group(1))
-            if self.started is None:
-                self.started = time.monotonic() - self.t0
-            for mark in self.window:
-                if mark not in self.snaps and t >= mark:
-                    self.snaps[mark] = (self._measure(mark == self.window[1]), t, time.monotonic())
+        self.out.mkdir(parents=True, exist_ok=True)
+        with open(self.out.parent / f"{self.name}.out", "w") as keep:  # the launcher's own lines, whole
+            for line in self.proc.stdout:
+                keep.write(line)
+                keep.flush()
+                self._line(line)
+
+    def _line(self, line: str) -> None:
+        self.tail = (self.tail + [line.rstrip()])[-30:]
+        m = PROGRESS.search(line)
+        if not m:
+            return
+        t = float(m.group(1))
+        if self.started is None:
+            self.started = time.monotonic() - self.t0
+        for mark in self.window:
+            if mark not in self.snaps and t >= mark:
+                self.snaps[mark] = (self._measure(mark == self.window[1]), t, time.monotonic())
 
     def _measure(self, with_rss: bool) -> dict:
         try:

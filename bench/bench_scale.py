@@ -12,8 +12,10 @@ docs/swarm_scale.png:
 - messages each robot published per sim s (result.json's messages_sent).
 
 Configurations (--configs, each a label of CONFIGS): the pybullet world with the default packing (one process
-per core past 12 robots), the same with the earlier default (12 processes), and the kinematic world
-(`--physics kinematic`) with the default packing.
+per core past 12 robots), the same with the earlier default (12 processes), the kinematic world
+(`--physics kinematic`) with the default packing, and the pybullet world free-running at 1x (`--free-running
+--real-time-factor 1`: the world keeps its pace while the machine can, the robots tick on sim-time timers).
+The figure also draws bench_hosts.py's rows (docs/_bench_hosts.json: the swarm across network-namespace hosts).
 
     python -m bench.bench_scale [--robots 10,20,50,100,200,500,1000] [--configs ...] [--duration 8] [--merge]
 
@@ -39,7 +41,10 @@ CONFIGS: dict[str, tuple[list[str], int]] = {
     "pybullet": ([], 500),
     "pybullet, 12 processes": (["--nodes-per-process", "{old}"], 200),
     "kinematic": (["--physics", "kinematic"], 1024),
+    # free-running, paced at 1x: the world keeps its pace only while the machine can (robots on sim-time timers)
+    "pybullet, free-running at 1x": (["--free-running", "--real-time-factor", "1"], 200),
 }
+HOSTS = ROOT / "docs" / "_bench_hosts.json"  # bench_hosts.py's rows, drawn in the figure as their own configurations
 PROGRESS = re.compile(r"sim\s+([\d.]+) s \| rtf")
 
 
@@ -124,6 +129,14 @@ def plot(rows: list[dict], png: str) -> None:
         for ax, key, f in ((axes[0], "rtf", lambda r: r["rtf"]), (axes[1], "cpu", lambda r: r["cpu"] / r["n"]),
                            (axes[2], "rss", lambda r: r["rss_mb"]), (axes[3], "start", lambda r: r["start_s"])):
             ax.plot(ns, [f(r) for r in got], "o-", label=config)
+    hosts = json.loads(HOSTS.read_text()) if HOSTS.exists() else []
+    for label in dict.fromkeys(f"{r['physics']}, {r['hosts']} robot hosts" for r in hosts if "error" not in r):
+        got = sorted((r for r in hosts if "error" not in r and f"{r['physics']}, {r['hosts']} robot hosts" == label),
+                     key=lambda r: r["n"])
+        ns = [r["n"] for r in got]
+        for ax, vals in ((axes[0], [r["rtf"] for r in got]), (axes[1], [r["cpu"] / r["n"] for r in got]),
+                         (axes[2], [r["rss_mb"] / r["n"] for r in got]), (axes[3], [r["first_progress"] for r in got])):
+            ax.plot(ns, vals, "s--", label=label + " (bench_hosts)")
     titles = ("real-time factor", "CPU s per robot per sim s", "RSS MB per robot", "start-up wall s")
     for ax, title in zip(axes, titles):
         ax.set_xscale("log")
@@ -133,7 +146,7 @@ def plot(rows: list[dict], png: str) -> None:
         ax.grid(True, which="both", alpha=0.3)
     axes[0].axhline(1.0, color="grey", lw=0.8)
     axes[0].legend(fontsize=8)
-    fig.suptitle("whole swarm in lockstep against its size (large, scaled to each count; 2 cores)")
+    fig.suptitle("whole swarm against its size (large, scaled to each count; lockstep unless named; 2 cores)")
     fig.tight_layout()
     fig.savefig(png, dpi=90)
     plt.close(fig)

@@ -58,6 +58,7 @@ class Swarm:
         node = MeasureNode(topo, a.target_ordering, exclude=self.loop.killed, comm_range=values["comm_range"],
                            pheromone=dataclass_from(PheromoneParams, values), n_places=places,
                            limits=limits, lockstep=not a.free_running and not a.robots_only,
+                           watch_steps=a.robots_only and not a.free_running,
                            on_sample=self.loop.on_sample, swarm_key=plan.swarm_key,
                            key_window=float(values["swarm_key_window"]), context=ctx)
         self.loop.attach(node, topo, target)

@@ -36,6 +36,10 @@ COMMAND_QOS = QoSProfile(depth=4096, reliability=ReliabilityPolicy.RELIABLE, his
 FRAME_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 SWARM_DEPTH = 8192  # lockstep: a swarm subscription's history; a period's samples from every robot must fit
 START_LOG = 10.0  # wall s between a process's start-up reports while it waits for the first period
+# announces (0.1 wall s apart) a process hears while one of its nodes still has no frame, before that node's
+# frame reader is made anew; START_LOG checks with the world's Step writer matched and no announce heard,
+# before the Step reader is (a DDS match that came on one side only: docs/deployment.md)
+RENEW_ANNOUNCES, RENEW_SILENT_CHECKS = 100, 2
 POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
 
 
@@ -96,6 +100,9 @@ class LockstepDriver:
         self.hellos = 0
         self.last_announce: tuple[int, int] | None = None  # (robots, processes) the last announce counted
         self.joined: dict[int, float] = {}  # robot id -> monotonic s its node joined (was made)
+        self.frame_marks: dict[int, int] = {}  # robot id -> announces heard when its wait for a frame was last counted from
+        self.silent_checks = 0  # start-up checks in a row with the Step writer matched and no announce heard
+        self.renewed = 0  # readers made anew before the first period
         self.matched: set[int] = set()  # robots whose first READY has been logged
 
     def join(self, node, fanout) -> None:
@@ -120,12 +127,40 @@ class LockstepDriver:
         if self.started or self.stopped:
             self.node.destroy_timer(self.start_timer)
             return
+        self.renew_stalled()
         waits = [w for n in self.members if self.last_announce is not None
                  and (w := self.waiting_for(n, *self.last_announce))]
         self.node.get_logger().info(
             f"lockstep: waiting for the first period: {self.announces} announces heard, {self.hellos} hellos sent; "
             f"world Step writers matched {self.step_sub.get_publisher_count()}, StepCommand readers matched "
             f"{self.pub.get_subscription_count()}" + ("; " + "; ".join(waits) if waits else ""))
+
+    def renew_stalled(self) -> None:
+        """Make anew a reader whose writer is matched on the reader's side only: through a discovery server,
+        with hundreds of endpoints a participant, a reader can count the world's writer as matched while the
+        world never learns of the reader, and the start-up waits for it until start_timeout (seen at 200
+        robots over 4 hosts). A new reader is announced again; the run has not begun, so nothing of it changes."""
+        if self.announces == 0:
+            self.silent_checks = self.silent_checks + 1 if self.step_sub.get_publisher_count() >= 1 else 0
+            if self.silent_checks >= RENEW_SILENT_CHECKS:
+                old = self.step_sub
+                self.step_sub = self.node.create_subscription(Step, STEP_TOPIC,
+                                                              self.node.guard.wrap(self._on_step, "step"), STEP_QOS)
+                self.node.destroy_subscription(old)
+                self.silent_checks, self.renewed = 0, self.renewed + 1
+                self.node.get_logger().warning("lockstep: no announce heard from a matched world Step writer: "
+                                               "the Step reader made anew")
+            return
+        for n in self.members:
+            n.frames.take(None)
+            if n.frames.seen_any:
+                continue
+            mark = self.frame_marks.setdefault(n.robot_id, self.announces)
+            if self.announces - mark >= RENEW_ANNOUNCES:
+                n.renew_frames()
+                self.frame_marks[n.robot_id], self.renewed = self.announces, self.renewed + 1
+                n.get_logger().warning(f"lockstep: no sensor frame in {self.announces - mark} announces: the frame "
+                                       "reader made anew")
 
     def _announce(self, m: Step) -> None:
         self.announces += 1

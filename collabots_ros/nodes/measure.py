@@ -43,13 +43,16 @@ VELOCITY_TOPIC = "/swarm/measure/velocity"  # std_msgs/Float64: |V| / v_max
 class MeasureNode(Node):
     def __init__(self, topology: Topology, formed_delta: float, exclude: set[int] | None = None,
                  comm_range: float = ROBOT["comm_range"], pheromone: PheromoneParams | None = None, n_places: int = 0,
-                 limits: Limits | None = None, lockstep: bool = False,
+                 limits: Limits | None = None, lockstep: bool = False, watch_steps: bool = False,
                  on_sample: Callable[[Sample], tuple[list[int], bool]] | None = None,
                  swarm_key: SwarmKey | None = None, key_window: float = 5.0, **node_kwargs):
         """n_places: the robots' topological map's size (deposits naming other places are rejected; 0: any);
         limits: what a plausible RobotState or deposit is, as the robots check it. on_sample: called with every
         ground-truth sample once it is taken (the launcher's loop functions); returns the robots that leave the
-        run now and whether it ends. lockstep: this node is the world's observer (docs/lockstep.md): it takes
+        run now and whether it ends. watch_steps (a robot host's launcher in a lockstep run, not the observer):
+        it follows the world's announces and periods only (start_seen, step_period) and may send LEAVE, so that
+        the launcher there restarts a process that holds the start-up and lets a dead one's robots leave.
+        lockstep: this node is the world's observer (docs/lockstep.md): it takes
         each period's ground truth, and the RobotStates and deposits published before it, in their fixed order,
         then answers the world with on_sample's verdict. swarm_key: the robots' key (docs/security.md): a
         RobotState or deposit that does not verify, or is stamped outside key_window sim s of this node's
@@ -94,19 +97,35 @@ class MeasureNode(Node):
                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
             self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit),
                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+            if watch_steps:
+                self.answer = self.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+                self.create_subscription(Step, STEP_TOPIC, g(self._on_step_watched, "step"), STEP_QOS)
+        self.watch_steps = watch_steps
         # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
         self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
         self.v_pub = self.create_publisher(Float64, VELOCITY_TOPIC, 10)
 
     # --- lockstep: the world's observer ------------------------------------------------------------
+    def _seen(self, m: Step) -> None:
+        """An announce's HELLO and READY sets, and since when they have not changed (the start-up watch)."""
+        seen = (frozenset(m.hello_ids), frozenset(m.ready_ids))
+        if self.start_seen is None or seen != self.start_seen[:2]:
+            self.start_seen = (*seen, tuple(m.robot_ids), time.monotonic())
+
+    def _on_step_watched(self, m: Step) -> None:
+        if reason := lockstep_reject_reason(self.swarm_key, m):  # not the world's
+            self._reject(reason)
+        elif m.announce:
+            self._seen(m)
+        else:
+            self.step_period = max(self.step_period, int(m.period))
+
     def _on_step(self, m: Step) -> None:
         if reason := lockstep_reject_reason(self.swarm_key, m):  # not the world's
             self._reject(reason)
             return
         if m.announce:
-            seen = (frozenset(m.hello_ids), frozenset(m.ready_ids))
-            if self.start_seen is None or seen != self.start_seen[:2]:
-                self.start_seen = (*seen, tuple(m.robot_ids), time.monotonic())
+            self._seen(m)
             if (OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
                 self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, period=m.period,
@@ -155,7 +174,7 @@ class MeasureNode(Node):
         """Lockstep: robots that are gone (a process that died) leave the run now; the world waits for them no
         longer. Before the first period the world forgets their HELLO instead (a restarted process says it
         again). Without lockstep nothing waits for them anyway."""
-        if self.lockstep and ids:
+        if (self.lockstep or self.watch_steps) and ids:
             self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, phase=StepCommand.LEAVE,
                                                                  remove_ids=[int(i) for i in ids])))
 

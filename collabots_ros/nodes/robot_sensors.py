@@ -20,6 +20,13 @@ from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
 class RobotSensors:
     """The sensor side of RobotNode: its readings (odom, scan, light, on_target, cliff) and how they arrive."""
 
+    def renew_frames(self) -> None:
+        """Lockstep, before the first period: the SensorFrame reader made anew (a new reader, announced to the
+        world again), for one that never got a frame (nodes/lockstep.py, LockstepDriver.renew_stalled)."""
+        old = self.frames.sub
+        self.frames.sub = polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, self._sub_events)
+        self.destroy_subscription(old)
+
     def _open_sensors(self, poll: bool, sub_events) -> None:
         """The readings before the first one, and the subscriptions (poll: read at the control tick,
         odometry first as it moves the filter box, and while sim time stands at 0 by the wall-clock tick,
@@ -33,6 +40,7 @@ class RobotSensors:
         self.polled = Polled() if poll else None  # None: every sample wakes the executor
         self.sensors: list[Latest] = []
         # lockstep: one SensorFrame per period instead of the five sensor topics
+        self._sub_events = sub_events
         self.frames = (FrameReader(polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, sub_events))
                        if self.lockstep else None)
         for msg_type, topic, cb in (() if self.lockstep else (
