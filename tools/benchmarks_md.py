@@ -53,6 +53,7 @@ SECTIONS: list[tuple[str, list[str], str]] = [
     ("_bench_transport.md", ["-m bench.bench_transport"], ""),
     ("_bench_discovery.md", ["-m bench.bench_discovery"], ""),
     ("_bench_netfault.md", ["-m bench.bench_netfault"], "it needs root for its network namespaces (sudo)"),
+    ("_bench_hosts.md", ["-m bench.bench_hosts --robots 200,1000"], "it needs root for its network namespaces (sudo)"),
     ("_bench_convert.md", ["-m bench.bench_convert"], ""),
     ("_bench_auth.md", ["-m bench.bench_auth"], ""),
     ("_bench_faults.md", ["-m bench.bench_faults"], "a sweep of hours over real processes, resumed from "

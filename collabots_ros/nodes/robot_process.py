@@ -65,7 +65,8 @@ def run(args: list[str] | None, node_cls) -> int:
 
 
 def _close(nodes: list) -> None:
-    """Summaries, a stopped body, and shutdown, without a traceback whatever signal arrives meanwhile."""
+    """Every node's LEAVE, summary and stopped body, then their destruction and shutdown, without a traceback
+    whatever signal arrives meanwhile."""
     stopping()
     for node in nodes:
         try:
@@ -78,6 +79,9 @@ def _close(nodes: list) -> None:
             node.cmd_pub.publish(Twist())  # leave the body stopped
         except Exception:  # noqa: BLE001, S110 - the context may already be gone at shutdown
             pass
+    # every summary first: destroying a node takes a while in a large swarm (its endpoints are unannounced),
+    # and a process of 125 nodes told to stop got out 8 summaries before the launcher's SIGKILL
+    for node in nodes:
         try:
             node.destroy_node()
         except Exception:  # noqa: BLE001, S110
