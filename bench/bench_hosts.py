@@ -267,9 +267,10 @@ def write(rows: list[dict], path: str | None) -> None:
                 continue
             k = p.get("robots") or 0
             pair = lambda v: f"{v[0]:.1f} / {v[1]:.1f}" if v else ""  # noqa: E731
+            cpu_each, rss_each = (f"{p['cpu'] / k:.4f}", f"{p['rss_mb'] / k:.1f}") if k else ("", "")
             lines.append(f"| {r['n']} | {name} | {k or ''} | {p['processes']} | {p['start_s']:.0f} | "
                          f"{pair(p.get('made'))} | {pair(p.get('discovery'))} | {p['cpu']:.2f} | "
-                         f"{p['cpu'] / k if k else 0:.4f} | {p['rss_mb']:.0f} | {p['rss_mb'] / k if k else 0:.1f} | "
+                         f"{cpu_each} | {p['rss_mb']:.0f} | {rss_each} | "
                          + (f"{p['received']:.0f} | {p['delivered']:.1f} |" if "received" in p else " | |"))
     emit(lines, path)
 
@@ -289,7 +290,14 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "docs" / "_bench_hosts.md"))
     ap.add_argument("--keep", action="store_true", help="keep each run's directory (a failed run's is kept)")
     ap.add_argument("--merge", action="store_true", help="keep the rows of docs/_bench_hosts.json not run again")
+    ap.add_argument("--render", action="store_true", help="only rewrite the table from docs/_bench_hosts.json")
     a = ap.parse_args()
+    if a.render:
+        js = Path(a.out).with_suffix(".json")
+        if not js.exists():
+            ap.error(f"no {js} to render")
+        write(json.loads(js.read_text()), a.out)
+        return 0
     try:
         counts = [int(x) for x in a.robots.split(",")]
     except ValueError:

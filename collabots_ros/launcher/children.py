@@ -11,6 +11,7 @@ from collabots_ros import atomic
 from collabots_ros.launcher.plan import RunPlan
 from collabots_ros.processes import ProcessGroup, discovery_server_cmd, free_udp_port
 
+STOP_WAIT, STOP_WAIT_PER_NODE = 4.0, 0.08  # wall s from SIGINT to SIGTERM: a process, and per node in it
 RECORD_GRACE = 0.5  # wall s the recorder gets for the last messages in flight before their senders stop
 
 
@@ -97,11 +98,14 @@ class RunChildren:
         atomic.write_text(self.plan.out / "pids.json", json.dumps({c.name: c.pid for c in self.procs.children}))
 
     def stop_all(self) -> list:
-        """Stop every process, the recorder last; those left running."""
+        """Stop every process, the recorder last; those left running. A process of many nodes gets longer
+        before SIGTERM: it may be in the middle of a period, and it prints one summary per node (at 125 nodes
+        a process and 4 s, three processes of eight printed none)."""
+        wait = STOP_WAIT + STOP_WAIT_PER_NODE * self.plan.nodes_per_process
         if self.recorder is not None:
             # the last period's messages are reliable but still on their way to the recorder: give them
             # time before their senders stop, then stop the recorder last (nothing recorded is lost)
             time.sleep(RECORD_GRACE)
-            self.procs.stop_all_but(self.recorder)
-        self.procs.stop_all()
+            self.procs.stop_all_but(self.recorder, sigint_wait=wait)
+        self.procs.stop_all(sigint_wait=wait)
         return self.procs.alive()
