@@ -68,3 +68,24 @@ def test_a_reader_matched_on_one_side_only_is_made_anew(ros_env):
                 d.renew_stalled()
             assert d.step_sub is not step and d.renewed == 2 and d.silent_checks == 0
             assert [s.topic_name for s in n.subscriptions].count(STEP_TOPIC) == 1
+
+
+def test_a_hello_the_writer_cannot_take_is_counted_and_said_again(ros_env):
+    """At 1000 robots a HELLO once found the StepCommand writer's history full ("cannot publish data"): the
+    node goes on, and the next announce says it again."""
+    from rclpy._rclpy_pybind11 import RCLError
+
+    with robot_node(ros_env) as n:
+        d = n.driver
+
+        class Full:  # the writer's answer when its history is full of unacknowledged samples
+            def publish(self, _m):
+                raise RCLError("Failed to publish: cannot publish data")
+        real, d.pub = d.pub, Full()
+        announce = Step(period=ANNOUNCE, announce=True, robot_ids=[0], hello_ids=[], ready_ids=[])
+        d._announce(announce)
+        d._announce(announce)
+        assert d.start_send_failures == 2 and n.guard.total == 0
+        d.pub = real
+        d._announce(announce)
+        assert d.start_send_failures == 2 and d.hellos == 3

@@ -20,6 +20,7 @@ import time
 import zlib
 
 from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -103,6 +104,7 @@ class LockstepDriver:
         self.frame_marks: dict[int, int] = {}  # robot id -> announces heard when its wait for a frame was last counted from
         self.silent_checks = 0  # start-up checks in a row with the Step writer matched and no announce heard
         self.renewed = 0  # readers made anew before the first period
+        self.start_send_failures = 0  # HELLOs and READYs the writer could not take (said again)
         self.matched: set[int] = set()  # robots whose first READY has been logged
 
     def join(self, node, fanout) -> None:
@@ -170,14 +172,14 @@ class LockstepDriver:
             if n.robot_id not in ids:
                 continue
             if n.robot_id not in heard:
-                self.send(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
+                self.send_start(StepCommand(robot_id=n.robot_id, period=0, phase=StepCommand.HELLO, process_id=self.pid))
                 self.hellos += 1
             if m.robot_processes:
                 self.last_announce = (len(ids), int(m.robot_processes) + int(m.listeners))
             if (m.robot_processes and n.robot_id not in ready
                     and self.ready(n, len(ids), int(m.robot_processes) + int(m.listeners))):
-                self.send(StepCommand(robot_id=n.robot_id, period=m.period, phase=StepCommand.READY,
-                                      process_id=self.pid))
+                self.send_start(StepCommand(robot_id=n.robot_id, period=m.period, phase=StepCommand.READY,
+                                            process_id=self.pid))
                 if n.robot_id not in self.matched:  # its discovery time (bench/bench_hosts.py reads it)
                     self.matched.add(n.robot_id)
                     n.get_logger().info(f"lockstep: ready {time.monotonic() - self.joined[n.robot_id]:.2f} wall s "
@@ -204,6 +206,17 @@ class LockstepDriver:
     # --- a period -------------------------------------------------------------------------------
     def send(self, m: StepCommand) -> None:
         self.pub.publish(signing.sign(self.key, m))
+
+    def send_start(self, m: StepCommand) -> None:
+        """A HELLO or READY: one the writer cannot take now (its history full of samples the world has not
+        acknowledged yet: 1000 robots saying HELLO at once) is said again at the next announce."""
+        try:
+            self.send(m)
+        except RCLError:
+            self.start_send_failures += 1
+            if self.start_send_failures == 1:
+                self.node.get_logger().warning("lockstep: a HELLO or READY could not be sent now (the StepCommand "
+                                               "writer is full); it is said again at the next announce")
 
     def _on_step(self, m: Step) -> None:
         if reason := signing.lockstep_reject_reason(self.key, m):  # not the world's: no effect, counted
