@@ -94,7 +94,8 @@ def write(rows: list[dict], args, path: str | None, png: str | None) -> None:
         "### Swarm size (bench/bench_scale.py)",
         "",
         f"Machine: {machine()}. *code*: the commit a row measured. `swarm --scenario large --robots N --scale-arena --duration "
-        f"{args.duration:g}` in lockstep, the default scenario's density (3 m^2 per robot), markers and measurement on; "
+        f"{args.duration:g}` in lockstep (the free-running rows: `--free-running --real-time-factor 1`, the world paced at 1x while the machine keeps up, "
+        f"start-up there until the world's clock starts), the default scenario's density (3 m^2 per robot), markers and measurement on; "
         f"CPU and the real-time factor between sim {args.window[0]:g} and {args.window[1]:g} s; RSS at sim "
         f"{args.window[1]:g} s; *start-up* = wall s from the launch to sim time 0. Each row gives the 1-min load when it began (mostly the tail of the run before it: "
         f"a run of many processes keeps the load of 2 cores above 2 by itself). One run per row.",
