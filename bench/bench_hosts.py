@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import shutil
@@ -35,8 +34,8 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 
+from bench.bench_neighbours import read_bag
 from bench.common import ROOT, commit, cpu_seconds, emit, load_average, machine, rss_mb, wait_for_idle
 from collabots_ros.metrics.heard import judge, pair_bounds, tolerance
 
@@ -121,18 +120,6 @@ def shares(n: int, hosts: int) -> list[tuple[int, int]]:
     return [(edges[k], edges[k + 1] - 1) for k in range(hosts)]
 
 
-def read_truth(path: Path) -> list[tuple[list[int], np.ndarray]]:
-    from collabots_msgs.msg import SwarmGroundTruth
-    from rclpy.serialization import deserialize_message
-
-    from collabots_ros.bag.reader import BagReader
-    samples = []
-    for m in BagReader(path).messages(["/world/ground_truth"]):
-        gt = deserialize_message(m.data, SwarmGroundTruth)
-        samples.append((list(gt.robot_ids), np.column_stack([np.asarray(gt.x), np.asarray(gt.y)])))
-    return samples
-
-
 def robot_summaries(out: Path, epoch: float) -> dict[int, dict]:
     """Per robot of one host, from its log: received, delivered, heard (its closing summary), made (wall s from
     the host's launch to its node's "up") and discovery (wall s from then to its lockstep READY)."""
@@ -209,7 +196,7 @@ def run_case(n: int, hosts: int, physics: str, a, tmp: Path) -> dict:
             vals = [r[key] for r in got if key in r]
             row["parts"][h][key] = (statistics.median(vals), max(vals)) if vals else None
     row["robots"] = {i: {k: v for k, v in r.items() if k != "heard"} for i, r in sorted(robots.items())}
-    samples = read_truth(bag)
+    samples = read_bag(bag)
     tol = tolerance(a.max_speed, a.odom_noise, a.truth_rate, a.lag)
     must, may = pair_bounds(samples, a.comm_range, tol)
     verdict = judge({i: r["heard"] for i, r in robots.items()}, must, may)
