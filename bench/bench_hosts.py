@@ -34,7 +34,6 @@ import threading
 import time
 from pathlib import Path
 
-
 from bench.bench_neighbours import read_bag
 from bench.common import ROOT, commit, cpu_seconds, emit, load_average, machine, rss_mb, wait_for_idle
 from collabots_ros.metrics.heard import judge, pair_bounds, tolerance
