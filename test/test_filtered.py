@@ -163,3 +163,60 @@ def test_each_member_of_a_fanout_hears_what_its_own_box_holds_from_one_deseriali
         built.clear()
         take(serialize_message(RobotState(robot_id=9, x=50.0, y=0.0)))  # nobody's: never deserialised
         assert built == [] and out == {"a": 3, "b": 3, "c": 4}
+
+
+def test_screening_many_samples_at_once_does_what_screening_each_does():
+    """screen_all (lockstep's delivery: the range check over every member at once) against screen, sample by
+    sample, on the same members and samples: the same deliveries in the same order, the same rejections and
+    the same outside counts. Samples from members, from strangers near and far, with NaN positions, oversized,
+    malformed and unreadable (too short to hold a sender)."""
+    import math
+    import random
+
+    from rclpy.serialization import serialize_message
+
+    from collabots_ros.nodes.screen import MAX_SAMPLE_BYTES, Member, screen, screen_all
+
+    rng = random.Random(7)
+
+    def members(log: list) -> list[Member]:
+        out = []
+        for i in range(12):
+            counts = {"outside": 0}
+            m = Member(FilterBox(1.5, 0.5), {"/swarm/pose": lambda msg, i=i: log.append((i, msg.robot_id, repr(msg.x)))},
+                       on_reject=lambda why, i=i: log.append((i, "reject", why)),
+                       on_outside=lambda n=1, c=counts: c.__setitem__("outside", c["outside"] + n), own_id=i)
+            m.update(rng.uniform(0, 6), rng.uniform(0, 6)) if i != 5 else m.update(math.nan, 1.0)
+            m.counts = counts
+            out.append(m)
+        return out
+
+    samples = []
+    for k in range(300):
+        rid = rng.choice([*range(12), 40, 41, 4_000_000_000])
+        x, y = rng.uniform(-1, 7), rng.uniform(-1, 7)
+        if k % 37 == 0:
+            x = math.nan
+        data = serialize_message(RobotState(robot_id=rid, x=x, y=y))
+        if k % 53 == 0:
+            data = data[:30] + b"\xff" * 8  # a sender, then garbage: malformed
+        if k % 61 == 0:
+            data = data[:6]  # no sender to read: deserialised (and refused) for every member
+        if k % 71 == 0:
+            data = data + b"\0" * MAX_SAMPLE_BYTES
+        samples.append((data, RobotState, "/swarm/pose"))
+
+    state = rng.getstate()
+    one_log: list = []
+    each = members(one_log)
+    for data, t, name in samples:
+        screen(data, t, name, each)
+    rng.setstate(state)
+    all_log: list = []
+    together = members(all_log)
+    screen_all(samples, together)
+    assert all_log == one_log and len(one_log) > 100
+    assert [m.counts["outside"] for m in together] == [m.counts["outside"] for m in each]
+    assert sum(m.counts["outside"] for m in each) > 100
+    assert any(e[1] == "reject" and e[2] == "malformed sample" for e in one_log)
+    assert any(e[1] == "reject" and e[2] == "oversized sample" for e in one_log)

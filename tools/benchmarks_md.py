@@ -31,6 +31,7 @@ SECTIONS: list[tuple[str, list[str], str]] = [
     ("_bench_swarm.md", ["-m bench.bench_swarm"], ""),
     ("_bench_scale.md", ["-m bench.bench_scale"], ""),
     ("_bench_publish.md", ["-m bench.bench_publish"], ""),
+    ("_bench_screen.md", ["-m bench.bench_screen"], ""),
     ("_bench_node_start.md", ["-m bench.bench_node_start"], ""),
     ("_bench_packed.md", ["-m bench.bench_packed --before /tmp/before --specs 20x1 20x5 20x20 40x4 40x20 200x20"],
      "it needs a checkout of the baseline commit in --before"),

@@ -31,12 +31,14 @@ from collabots_ros.nodes.screen import (
     MAX_SAMPLE_BYTES,
     POLL_DEPTH_FACTOR,
     POLL_MAX,
+    SCREEN_ALL_FROM,
     Member,
     Topic,
     ignore,
     deeper,
     drain,
     screen,
+    screen_all,
 )
 from collabots_ros.trust.neighbourhood import FilterBox
 
@@ -123,6 +125,9 @@ class FanOut:
         """Lockstep: hand every held sample stamped before t_ns to the members, in the inbox's fixed order."""
         members = [m for m in self.members if m.started]
         due = self.inbox.due(t_ns)
+        if len(members) >= SCREEN_ALL_FROM:
+            screen_all([(h.data, self.topics[h.topic].msg_type, self.topics[h.topic].name) for h in due], members)
+            return len(due)
         for h in due:
             t = self.topics[h.topic]
             screen(h.data, t.msg_type, t.name, members)

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from rclpy.serialization import deserialize_message
 
 from collabots_ros.nodes.polled import take_raw
@@ -30,6 +31,10 @@ MAX_SAMPLE_BYTES = 32 * 1024
 DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, beyond the one it was called for
 POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples queue until it; a late tick more)
 POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
+# members from which lockstep's delivery checks the range of all at once (screen_all): below, numpy's overhead
+# costs more than the loop (bench/bench_screen.py: 0.8x at 12-25 members, 0.94x at 50, 1.2x at 100, 1.7x at
+# 125 of 1000 robots, 2.7x at 500)
+SCREEN_ALL_FROM = 64
 
 
 def sender_position(data: bytes) -> tuple[float, float] | None:
@@ -56,7 +61,7 @@ class Member:
     box: FilterBox
     callbacks: dict[str, Callable]  # topic name -> the node's callback
     on_reject: Callable[[str], None] = ignore
-    on_outside: Callable[[], None] = ignore
+    on_outside: Callable[..., None] = ignore  # called with the count (1 when omitted) of senders beyond range
     started: bool = False  # False until the first position: a node without one hears nothing
     fanout: Any = None  # the FanOut it shares (collabots_ros.nodes.filtered), None for a MovingFilter's
     own_id: int | None = None  # the node's own robot id: its own messages come back and are skipped unread
@@ -114,6 +119,48 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
             m.on_reject("malformed sample")
         else:
             m.callbacks[name](msg)
+
+
+def screen_all(samples: list[tuple[bytes, Any, str]], members: list[Member]) -> None:
+    """screen() for many samples (data, msg_type, topic name) at once, in their order: the same deliveries,
+    rejections and outside counts, with the range check over every member at once (numpy). The members'
+    positions are read once, so nothing delivered may move a member (lockstep: frames before delivery)."""
+    if not members:
+        return
+    here = np.array([m.here for m in members], dtype=float).reshape(-1, 2)
+    reach = np.array([m.box.comm_range for m in members], dtype=float)
+    own = np.array([-1 if m.own_id is None else m.own_id for m in members], dtype=np.int64)
+    outside = np.zeros(len(members), dtype=np.int64)
+    everyone = list(range(len(members)))
+    for data, msg_type, name in samples:
+        if len(data) > MAX_SAMPLE_BYTES:
+            for m in members:
+                m.on_reject("oversized sample")
+            continue
+        who = sender(data)
+        if who is None:
+            chosen = everyone
+        else:
+            rid, x, y = who
+            far = np.hypot(here[:, 0] - x, here[:, 1] - y) > reach  # NaN: not far (deserialised, then checked)
+            echo = own == rid
+            outside += far & ~echo
+            chosen = np.flatnonzero(~(far | echo)).tolist()
+        msg, malformed = None, False
+        for i in chosen:
+            m = members[i]
+            if msg is None and not malformed:
+                try:
+                    msg = deserialize_message(data, msg_type)
+                except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
+                    malformed = True
+            if malformed:
+                m.on_reject("malformed sample")
+            else:
+                m.callbacks[name](msg)
+    for m, n in zip(members, outside.tolist()):
+        if n:
+            m.on_outside(n)
 
 
 def drain(sub: Any, topic: Topic, members: list[Member], limit: int = POLL_MAX) -> int:

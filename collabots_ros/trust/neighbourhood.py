@@ -211,9 +211,9 @@ class Neighbourhood:
             self.last_heard[sender] = now
         return True
 
-    def outside(self) -> None:
-        """A sender dropped before deserialisation (outside the filter box, so beyond comm_range)."""
-        self.out_of_range += 1
+    def outside(self, n: int = 1) -> None:
+        """n senders dropped before deserialisation (outside the filter box, so beyond comm_range)."""
+        self.out_of_range += n
 
     def recent(self, now: float, window: float = 1.0) -> int:
         return sum(1 for t in self.last_heard.values() if now - t <= window)
