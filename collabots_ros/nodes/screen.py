@@ -32,8 +32,8 @@ DRAIN_MAX = 256  # samples a shared subscription takes per executor callback, be
 POLL_DEPTH_FACTOR = 4  # polled: histories this much deeper (a tick's samples queue until it; a late tick more)
 POLL_MAX = 4096  # samples one poll takes per subscription at most (more can arrive while it drains)
 # members from which lockstep's delivery checks the range of all at once (screen_all): below, numpy's overhead
-# costs more than the loop (bench/bench_screen.py: 0.8x at 12-25 members, 0.94x at 50, 1.2x at 100, 1.7x at
-# 125 of 1000 robots, 2.7x at 500)
+# costs more than the loop (bench/bench_screen.py: 0.75-0.8x at 12-25 members, 0.93x at 50, 1.13x at 100,
+# 1.66x at 125 of 1000 robots, 3.1x at 500)
 SCREEN_ALL_FROM = 64
 
 
