@@ -108,8 +108,14 @@ def screen(data: bytes, msg_type: Any, name: str, members: list[Member]) -> None
             m.on_reject("oversized sample")
         return
     who = sender(data)
+    hand(data, msg_type, name, [m for m in members if m.admits(who)])
+
+
+def hand(data: bytes, msg_type: Any, name: str, reached: list[Member]) -> None:
+    """A sample to the members it reaches, deserialised once (for none, never); refused as malformed at each
+    when it does not deserialise."""
     msg, malformed = None, False
-    for m in [m for m in members if m.admits(who)]:
+    for m in reached:
         if msg is None and not malformed:
             try:
                 msg = deserialize_message(data, msg_type)
@@ -131,7 +137,6 @@ def screen_all(samples: list[tuple[bytes, Any, str]], members: list[Member]) -> 
     reach = np.array([m.box.comm_range for m in members], dtype=float)
     own = np.array([-1 if m.own_id is None else m.own_id for m in members], dtype=np.int64)
     outside = np.zeros(len(members), dtype=np.int64)
-    everyone = list(range(len(members)))
     for data, msg_type, name in samples:
         if len(data) > MAX_SAMPLE_BYTES:
             for m in members:
@@ -139,25 +144,13 @@ def screen_all(samples: list[tuple[bytes, Any, str]], members: list[Member]) -> 
             continue
         who = sender(data)
         if who is None:
-            chosen = everyone
-        else:
-            rid, x, y = who
-            far = np.hypot(here[:, 0] - x, here[:, 1] - y) > reach  # NaN: not far (deserialised, then checked)
-            echo = own == rid
-            outside += far & ~echo
-            chosen = np.flatnonzero(~(far | echo)).tolist()
-        msg, malformed = None, False
-        for i in chosen:
-            m = members[i]
-            if msg is None and not malformed:
-                try:
-                    msg = deserialize_message(data, msg_type)
-                except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
-                    malformed = True
-            if malformed:
-                m.on_reject("malformed sample")
-            else:
-                m.callbacks[name](msg)
+            hand(data, msg_type, name, members)
+            continue
+        rid, x, y = who
+        far = np.hypot(here[:, 0] - x, here[:, 1] - y) > reach  # NaN: not far (deserialised, then checked)
+        echo = own == rid
+        outside += far & ~echo
+        hand(data, msg_type, name, [members[i] for i in np.flatnonzero(~(far | echo)).tolist()])
     for m, n in zip(members, outside.tolist()):
         if n:
             m.on_outside(n)
