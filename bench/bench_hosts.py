@@ -36,7 +36,7 @@ from pathlib import Path
 
 from bench.bench_neighbours import read_bag
 from bench.common import ROOT, commit, cpu_seconds, emit, load_average, machine, rss_mb, wait_for_idle
-from collabots_ros.metrics.heard import judge, pair_bounds, tolerance
+from collabots_ros.metrics.heard import judge, pair_bounds, tolerance, wrong_pairs
 
 PROGRESS = re.compile(r"sim\s+([\d.]+) s \| rtf")
 # a robot's closing summary: id, delivered, out of range, rejected, heard
@@ -234,8 +234,7 @@ def write(rows: list[dict], path: str | None) -> None:
             lines.append(f"| {r['n']} | {r['hosts']} | {r['physics']} | | | failed: {r['error'][:300]} | | | | | | | | | "
                          f"| {r['load']:.1f} | {r.get('commit', '')} |")
             continue
-        missed = sum(len(v) for v in r["missed"].values())
-        extra = sum(len(v) for v in r["extra"].values())
+        missed, extra = wrong_pairs(r)
         lines.append(
             f"| {r['n']} | {r['hosts']} | {r['physics']} | {r['sim']:.1f} | {r['first_progress']:.0f} | {r['rtf']:.3f}x | "
             f"{r['cpu']:.1f} | {r['cpu'] / r['n']:.4f} | {r['rss_mb'] / r['n']:.1f} | {r['received']:.0f} "
@@ -310,7 +309,7 @@ def main() -> int:
         else:
             shutil.rmtree(tmp, ignore_errors=True)
         rows.append(row)
-        print(f"   {row.get('error') or 'rtf %.3f, start-up %.0f s, missed %d, extra %d' % (row['rtf'], row['first_progress'], sum(map(len, row['missed'].values())), sum(map(len, row['extra'].values())))}",
+        print(f"   {row.get('error') or 'rtf %.3f, start-up %.0f s, missed %d, extra %d' % (row['rtf'], row['first_progress'], *wrong_pairs(row))}",
               flush=True)
     key = {(r["n"], r["hosts"], r["physics"]) for r in rows}
     allrows = [r for r in kept if (r["n"], r["hosts"], r["physics"]) not in key] + rows

@@ -38,7 +38,7 @@ import numpy as np
 
 from bench import bench_swarm
 from bench.common import ROOT, machine
-from collabots_ros.metrics.heard import SUMMARY, judge, pair_bounds, tolerance
+from collabots_ros.metrics.heard import SUMMARY, judge, pair_bounds, tolerance, wrong_pairs
 
 SLOW = 0.005  # m/s: every speed limit of the still robots
 MOTIONS = {"still": ([f"{p}:={SLOW}" for p in ("max_speed", "wander_speed", "congregate_speed", "pso_v_max")],
@@ -125,8 +125,7 @@ def write(rows: list[dict], a, load0: tuple[float, float, float]) -> str:
             lines.append(f"| {r['n']} | {r['k']} | {r['motion']} | {r['rtf_asked']:g} / — | — | — | — | — | — | — | — "
                          f"| run failed: {r['error'][:120]!r} | {r['load']:.0f} |")
             continue
-        missed = sum(len(v) for v in r["missed"].values())
-        extra = sum(len(v) for v in r["extra"].values())
+        missed, extra = wrong_pairs(r)
         lines.append(f"| {r['n']} | {r['k']} | {r['motion']} | {r['rtf_asked']:g} / {r['rtf']:.2f} | {r['tol']:.3f} "
                      f"| {r['must_pairs']} | {r['heard_pairs']} | {r['band_pairs']} | {missed} | {extra} "
                      f"| {r['delivered']:.1f} | {'yes' if not missed and not extra else 'no'} | {r['load']:.1f} |")
@@ -166,9 +165,10 @@ def main() -> int:
                 if "error" in row:
                     print(f"   failed: {row['error']}", flush=True)
                 else:
+                    missed, extra = wrong_pairs(row)
                     print(f"   {row['robots']} robots, {row['samples']} samples, tol {row['tol']:.3f} m: must "
                           f"{row['must_pairs']}, heard {row['heard_pairs']}, band {row['band_pairs']}, missed "
-                          f"{sum(map(len, row['missed'].values()))}, extra {sum(map(len, row['extra'].values()))} "
+                          f"{missed}, extra {extra} "
                           f"(rtf {row['rtf']:.2f}, wall {row['wall']:.0f} s, load {row['load']:.1f})", flush=True)
                 write(rows, a, load0)
     print(write(rows, a, load0))

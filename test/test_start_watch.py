@@ -24,14 +24,14 @@ def test_a_robot_hosts_measurement_follows_the_announces_and_can_send_leave(ros_
         steps = lambda n: [s for s in n.subscriptions if s.topic_name == STEP_TOPIC]  # noqa: E731
         assert not steps(plain) and len(steps(node)) == 1
         assert [p.topic_name for p in node.publishers if p.topic_name == COMMAND_TOPIC] == [COMMAND_TOPIC]
-        node._on_step_watched(Step(period=ANNOUNCE, announce=True, robot_ids=[0, 1, 2], hello_ids=[0, 1],
+        node._on_step(Step(period=ANNOUNCE, announce=True, robot_ids=[0, 1, 2], hello_ids=[0, 1],
                                    ready_ids=[0]))
         hello, ready, ids, since = node.start_seen
         assert (hello, ready, ids) == ({0, 1}, {0}, (0, 1, 2)) and since <= time.monotonic()
-        node._on_step_watched(Step(period=ANNOUNCE, announce=True, robot_ids=[0, 1, 2], hello_ids=[0, 1],
+        node._on_step(Step(period=ANNOUNCE, announce=True, robot_ids=[0, 1, 2], hello_ids=[0, 1],
                                    ready_ids=[0]))
         assert node.start_seen[3] == since  # no change: the stall is counted from the first
-        node._on_step_watched(Step(period=7, robot_ids=[0, 1, 2]))
+        node._on_step(Step(period=7, robot_ids=[0, 1, 2]))
         assert node.step_period == 7
         with probe_node(ros_env, "leave_probe") as probe:
             got: list[StepCommand] = []

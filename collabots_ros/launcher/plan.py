@@ -55,13 +55,13 @@ class RunPlan:
         for rid, _ in a.kills:
             if rid not in self.ids:
                 raise UsageError(f"--kill: robot {rid} is not run here (robots here: {self.ids})")
-        if a.record_exclude:  # a pattern the recorder would refuse, said before any process starts
-            from collabots_ros.bag import BagError
-            from collabots_ros.bag.topics import TopicFilter
-            try:
-                TopicFilter(exclude=tuple(a.record_exclude))
-            except BagError as e:
-                raise UsageError(f"--record-exclude: {e}") from None
+        # what the recorder will take: a pattern it would refuse is said before any process starts
+        from collabots_ros.bag import BagError
+        from collabots_ros.bag.topics import TopicFilter
+        try:
+            self.recorded = TopicFilter(exclude=tuple(a.record_exclude))
+        except BagError as e:
+            raise UsageError(f"--record-exclude: {e}") from None
         if a.ds_listen:
             discovery_server_cmd("127.0.0.1", 1)  # FileNotFoundError now, a usage error, not mid-run
         # the output folder and its logs/ first: an --out that cannot be written is said before the inputs are read
@@ -143,16 +143,15 @@ class RunPlan:
         the markers node takes all; the recorder those its --record-exclude leaves it (a recorder that leaves out
         one swarm topic is not waited for on any: the robots' writers count one number of readers each)."""
         from collabots_ros import wire
-        from collabots_ros.bag.topics import TopicFilter
         a = self.config
-        rec = TopicFilter(exclude=tuple(a.record_exclude)) if a.record else None
-        markers = int(not a.no_markers)
-        return (markers + int(rec is not None and all(rec.matches(t) for t in wire.TOPICS)),
-                markers + int(rec is not None and rec.matches("/world/ground_truth")))
+        markers, rec = int(not a.no_markers), self.recorded
+        return (markers + int(bool(a.record) and all(rec.matches(t) for t in wire.TOPICS)),
+                markers + int(bool(a.record) and rec.matches("/world/ground_truth")))
 
     def world_command(self) -> list[str]:
         a = self.config
         wparams = a.world_params_file or str(find_config("world.yaml"))
+        swarm_listeners, truth_listeners = self.listeners()
         cmd = executable("world") + [
             "--ros-args", "--params-file", wparams, "-p", f"scenario:={self.scenario_path}",
             "-p", f"robot_count:={self.n}", "-p", f"real_time_factor:={a.real_time_factor}",
@@ -162,7 +161,7 @@ class RunPlan:
             "-p", f"control_rate:={self.robot_values['control_rate']}", "-p", f"start_timeout:={180.0 + 1.0 * self.n}",
             "-p", f"lockstep_timeout:={a.lockstep_timeout}",
             # nothing recorded or drawn may be missed at the start: the first period waits for the listeners
-            "-p", f"listeners:={self.listeners()[0]}", "-p", f"truth_listeners:={self.listeners()[1]}"]
+            "-p", f"listeners:={swarm_listeners}", "-p", f"truth_listeners:={truth_listeners}"]
         if self.swarm_key:  # a keyed swarm's world refuses run-time parameter changes too
             cmd += ["-p", f"swarm_key_file:={self.robot_values['swarm_key_file']}"]
         return cmd

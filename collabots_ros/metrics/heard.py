@@ -31,6 +31,12 @@ def pair_bounds(samples: list[tuple[list[int], np.ndarray]], comm_range: float, 
     return must, may
 
 
+def wrong_pairs(verdict: dict) -> tuple[int, int]:
+    """How many (robot, sender) pairs a judge() verdict (or a row holding its missed and extra) found missed
+    and extra."""
+    return (sum(len(v) for v in verdict["missed"].values()), sum(len(v) for v in verdict["extra"].values()))
+
+
 def judge(heard: dict[int, set[int]], must: dict[int, set[int]], may: dict[int, set[int]]) -> dict:
     """The senders each robot missed (in must, not heard) and heard in excess (heard, not in may)."""
     missed = {r: sorted(must.get(r, set()) - h) for r, h in heard.items()}

@@ -115,14 +115,16 @@ class LockstepDriver:
             fanout.inbox = Inbox(round(self.period * NS))
             fanout.depth = SWARM_DEPTH
             self.pub = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
-            self.step_sub = node.create_subscription(Step, STEP_TOPIC, node.guard.wrap(self._on_step, "step"),
-                                                     STEP_QOS)
+            self.step_sub = self._step_subscription()
             # until the first period: what this process sees of the world, every START_LOG wall s
             self.start_timer = node.create_timer(START_LOG, node.guard.wrap(self._log_start, "start log"),
                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.members.append(node)
         self.members.sort(key=lambda n: n.robot_id)
         self.joined[node.robot_id] = time.monotonic()
+
+    def _step_subscription(self):
+        return self.node.create_subscription(Step, STEP_TOPIC, self.node.guard.wrap(self._on_step, "step"), STEP_QOS)
 
     # --- before the first period ---------------------------------------------------------------
     def _log_start(self) -> None:
@@ -145,9 +147,7 @@ class LockstepDriver:
         if self.announces == 0:
             self.silent_checks = self.silent_checks + 1 if self.step_sub.get_publisher_count() >= 1 else 0
             if self.silent_checks >= RENEW_SILENT_CHECKS:
-                old = self.step_sub
-                self.step_sub = self.node.create_subscription(Step, STEP_TOPIC,
-                                                              self.node.guard.wrap(self._on_step, "step"), STEP_QOS)
+                old, self.step_sub = self.step_sub, self._step_subscription()
                 self.node.destroy_subscription(old)
                 self.silent_checks, self.renewed = 0, self.renewed + 1
                 self.node.get_logger().warning("lockstep: no announce heard from a matched world Step writer: "

@@ -99,7 +99,7 @@ class MeasureNode(Node):
                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
             if watch_steps:
                 self.answer = self.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
-                self.create_subscription(Step, STEP_TOPIC, g(self._on_step_watched, "step"), STEP_QOS)
+                self.create_subscription(Step, STEP_TOPIC, g(self._on_step, "step"), STEP_QOS)
         self.watch_steps = watch_steps
         # Δ and |V|/v_max as topics, for Foxglove's plots and the bag (config/foxglove/swarm.json)
         self.delta_pub = self.create_publisher(Float64, ORDERING_TOPIC, 10)
@@ -112,27 +112,19 @@ class MeasureNode(Node):
         if self.start_seen is None or seen != self.start_seen[:2]:
             self.start_seen = (*seen, tuple(m.robot_ids), time.monotonic())
 
-    def _on_step_watched(self, m: Step) -> None:
-        if reason := lockstep_reject_reason(self.swarm_key, m):  # not the world's
-            self._reject(reason)
-        elif m.announce:
-            self._seen(m)
-        else:
-            self.step_period = max(self.step_period, int(m.period))
-
     def _on_step(self, m: Step) -> None:
         if reason := lockstep_reject_reason(self.swarm_key, m):  # not the world's
             self._reject(reason)
             return
         if m.announce:
             self._seen(m)
-            if (OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
+            if (self.lockstep and OBSERVER not in m.ready_ids and self.truth_sub.get_publisher_count() >= 1
                     and all(sub.get_publisher_count() >= len(m.robot_ids) for sub in self.swarm_subs)):
                 self.answer.publish(sign(self.swarm_key, StepCommand(robot_id=OBSERVER, period=m.period,
                                                                      phase=StepCommand.READY)))
             return
         self.step_period = max(self.step_period, int(m.period))  # the launcher kills a leaver once it is past
-        if m.stop or not m.observe or m.period < self.next_period:
+        if not self.lockstep or m.stop or not m.observe or m.period < self.next_period:  # watch_steps: no more
             return
         # at the sample's period, not the last Step heard: the run's end is a sample, so every repeat has these
         self.sent = {"states": sum(m.states_sent), "chirps": sum(m.chirps_sent), "deposits": sum(m.deposits_sent)}

@@ -23,9 +23,11 @@ class RobotSensors:
     def renew_frames(self) -> None:
         """Lockstep, before the first period: the SensorFrame reader made anew (a new reader, announced to the
         world again), for one that never got a frame (nodes/lockstep.py, LockstepDriver.renew_stalled)."""
-        old = self.frames.sub
-        self.frames.sub = polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, self._sub_events)
+        old, self.frames.sub = self.frames.sub, self._frame_subscription()
         self.destroy_subscription(old)
+
+    def _frame_subscription(self):
+        return polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, self._sub_events)
 
     def _open_sensors(self, poll: bool, sub_events) -> None:
         """The readings before the first one, and the subscriptions (poll: read at the control tick,
@@ -41,8 +43,7 @@ class RobotSensors:
         self.sensors: list[Latest] = []
         # lockstep: one SensorFrame per period instead of the five sensor topics
         self._sub_events = sub_events
-        self.frames = (FrameReader(polled_subscription(self, self.polled, SensorFrame, "sensors", FRAME_QOS, sub_events))
-                       if self.lockstep else None)
+        self.frames = FrameReader(self._frame_subscription()) if self.lockstep else None
         for msg_type, topic, cb in (() if self.lockstep else (
                 (Odometry, "odom", self._on_odom), (Range, "cliff", self._on_cliff),
                 (LaserScan, "proximity", self._on_scan), (Illuminance, "light", self._on_light),
