@@ -6,12 +6,13 @@ import rclpy
 from collabots_msgs.msg import RobotState
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Illuminance
 
 from collabots_ros.trust.neighbourhood import FilterBox
 from collabots_ros.nodes.filtered import FanOut
 from collabots_ros.nodes.screen import Topic
-from collabots_ros.nodes.polled import Latest, Polled, polled_subscription
+from collabots_ros.nodes.polled import Latest, Polled, SampleWait, polled_subscription, take_raw
 from ros_probe import robot_node
 
 
@@ -159,5 +160,28 @@ def test_a_polled_moving_filter_takes_from_its_current_and_retiring_sets(ros_env
         assert mf.poll() == 0 and mf.retiring == []  # the retired set goes at the next poll
     finally:
         executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_a_sample_wait_sleeps_until_a_polled_subscription_holds_a_sample_or_the_timeout(ros_env):
+    ctx = _context(ros_env)
+    node = rclpy.create_node("sample_wait_test", context=ctx)
+    try:
+        sub = polled_subscription(node, Polled(), RobotState, "/t/wait", 10)
+        waiter = SampleWait(node, [sub])
+        t0 = time.monotonic()
+        waiter.wait(0.3)  # nothing sent: the whole timeout
+        assert time.monotonic() - t0 >= 0.25 and take_raw(sub, RobotState) is None
+        pub = node.create_publisher(RobotState, "/t/wait", 10)
+        assert _until(lambda: pub.get_subscription_count() == 1)
+        pub.publish(RobotState(robot_id=7))
+        t0 = time.monotonic()
+        waiter.wait(5.0)  # woken by the sample, long before the timeout
+        assert time.monotonic() - t0 < 2.0
+        data = take_raw(sub, RobotState)
+        assert data is not None and deserialize_message(data, RobotState).robot_id == 7
+        waiter.destroy()
+    finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

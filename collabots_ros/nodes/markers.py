@@ -4,7 +4,8 @@ ground truth and what robots broadcast, and takes no part in any robot's decisio
     ros2 run collabots_ros markers --ros-args -p scenario:=default --params-file config/markers.yaml
 
 Publishes visualization_msgs/MarkerArray on /swarm/markers (frame `world`, throttled by sim time);
-listens to /world/ground_truth, /swarm/pose, /swarm/chirp, /swarm/pheromone. Drawing: collabots_ros.viz.
+listens to /world/ground_truth, and to /swarm/pose, /swarm/chirp, /swarm/pheromone, which it takes at each
+ground truth. Drawing: collabots_ros.viz.
 """
 from __future__ import annotations
 
@@ -15,11 +16,13 @@ from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, SwarmGroundT
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
 from collabots_ros.node_params import ParameterError, declare_all, swarm_key_param
 from collabots_ros.nodes.guard import CallbackGuard
+from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.specs.markers import MARKERS_PARAMS
 from collabots_ros.trust.signing import auth_reject_reason
@@ -30,6 +33,10 @@ from collabots_ros.viz.swarm_view import SwarmView
 MARKERS_TOPIC = "/swarm/markers"
 # best effort: compatible with the reliable and the best-effort publishers of every input
 INPUT_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+# the robots' messages are taken at each ground truth (polled): a wake of the executor for each of them cost
+# more than drawing (at 200 robots 0.5 ms of CPU a message, half the node's); the history holds what 1000
+# robots send between two ground truths
+SWARM_INPUT_QOS = QoSProfile(depth=8192, reliability=ReliabilityPolicy.BEST_EFFORT)
 MARKERS_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -60,9 +67,11 @@ class MarkersNode(Node):
                                    running=self.context.ok)
         g = self.guard.wrap
         self.create_subscription(SwarmGroundTruth, "/world/ground_truth", g(self._on_truth), INPUT_QOS)
-        self.create_subscription(RobotState, "/swarm/pose", g(self._on_pose), INPUT_QOS)
-        self.create_subscription(Chirp, "/swarm/chirp", g(self._on_chirp), INPUT_QOS)
-        self.create_subscription(PheromoneDeposit, "/swarm/pheromone", g(self._on_deposit), INPUT_QOS)
+        group = Polled()
+        self.inputs = [(polled_subscription(self, group, t, topic, SWARM_INPUT_QOS), t, g(cb))
+                       for t, topic, cb in ((RobotState, "/swarm/pose", self._on_pose),
+                                            (Chirp, "/swarm/chirp", self._on_chirp),
+                                            (PheromoneDeposit, "/swarm/pheromone", self._on_deposit))]
         self.published = 0
 
     def _verified(self, m) -> bool:
@@ -70,7 +79,19 @@ class MarkersNode(Node):
         self.unverified += bool(reason)
         return reason is None
 
+    def take_inputs(self) -> None:
+        """What the robots sent since the last ground truth, in arrival order per topic."""
+        for sub, msg_type, callback in self.inputs:
+            while (data := take_raw(sub, msg_type)) is not None:
+                try:
+                    msg = deserialize_message(data, msg_type)
+                except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
+                    self.view.rejected += 1
+                    continue
+                callback(msg)
+
     def _on_truth(self, m: SwarmGroundTruth) -> None:
+        self.take_inputs()  # checked against the time of the last ground truth, as they arrived after it
         self.now = max(self.now, _t(m.header))
         self.view.update_truth(_t(m.header), list(m.robot_ids), list(m.x), list(m.y), list(m.yaw))
         markers = self.drawing.frame(self.view)

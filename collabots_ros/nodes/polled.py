@@ -11,9 +11,11 @@ execute; its samples wait in the DDS reader's history until the node takes them.
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import ExitStack
 from typing import Any
 
 from rclpy.callback_groups import CallbackGroup
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -73,3 +75,27 @@ class Latest:
             return False
         self.callback(msg)
         return True
+
+
+class SampleWait:
+    """A wait set of polled subscriptions alone: a thread that takes from them itself sleeps until one of them
+    holds a sample (or a timeout), without the executor's pass over every entity of every node, which at 200
+    robots cost the world's spinner 0.35 ms of CPU for each StepCommand it woke for (docs/scaling.md)."""
+
+    def __init__(self, node: Node, subs: list) -> None:
+        self.context, self.subs = node.context, list(subs)
+        with self.context.handle:
+            self.ws = _rclpy.WaitSet(len(self.subs), 0, 0, 0, 0, 0, self.context.handle)
+
+    def wait(self, timeout: float) -> None:
+        """Return once a subscription holds a sample, or after `timeout` wall s."""
+        with ExitStack() as stack:
+            stack.enter_context(self.context.handle)
+            self.ws.clear_entities()
+            for sub in self.subs:
+                stack.enter_context(sub.handle)
+                self.ws.add_subscription(sub.handle)
+            self.ws.wait(max(0, int(timeout * 1e9)))
+
+    def destroy(self) -> None:
+        self.ws.destroy_when_not_in_use()

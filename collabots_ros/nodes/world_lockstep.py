@@ -5,18 +5,20 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 import time
 
 import numpy as np
 import rclpy
 from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
 from collabots_ros.nodes import world_convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
+from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_raw
 from collabots_ros.nodes.world_pace import Pace
 from collabots_ros.sim.sensors import RAY_OFFSET
 from collabots_ros.trust import signing
@@ -37,10 +39,14 @@ class WorldLockstep:
 
     def _open_lockstep(self) -> None:
         g = self.guard.wrap
-        self.cond = threading.Condition(self.lock)
         self.step_pub = self.create_publisher(Step, STEP_TOPIC, STEP_QOS)
-        self.command_sub = self.create_subscription(StepCommand, COMMAND_TOPIC,
-                                                    g(self._on_step_command, "step_command"), COMMAND_QOS)
+        # the answers are taken by the lockstep loop itself (polled), not by the spinner: woken for each of a
+        # period's answers, rclpy's executor passed over every entity of the node each time (0.35 ms of CPU an
+        # answer at 200 robots, 41% of the world's CPU; docs/scaling.md)
+        self.command_sub = polled_subscription(self, Polled(), StepCommand, COMMAND_TOPIC, COMMAND_QOS,
+                                               SubscriptionEventCallbacks(use_default_callbacks=False))
+        self.command_wait = SampleWait(self, [self.command_sub])
+        self.on_command = g(self._on_step_command, "step_command")
         self.hello: dict[int, int] = {}  # robot -> process id
         self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
         # start-up generation: one more whenever the set of processes heard changes (a new HELLO, a robot's
@@ -50,11 +56,28 @@ class WorldLockstep:
         self.barrier: Barrier | None = None
         self.last_answer = time.monotonic()
 
+    def take_commands(self, timeout: float) -> None:
+        """Handle every StepCommand queued, then those that come within `timeout` wall s (0: the queued ones);
+        returns early once a period's barrier is complete."""
+        end = time.monotonic() + timeout
+        while True:
+            while (data := take_raw(self.command_sub, StepCommand)) is not None:
+                try:
+                    m = deserialize_message(data, StepCommand)
+                except Exception:  # noqa: BLE001 - not a StepCommand any robot sent
+                    self.rejected_cmds += 1
+                    continue
+                self.on_command(m)
+            left = end - time.monotonic()
+            if left <= 0.0 or (self.barrier is not None and self.barrier.complete()) or not rclpy.ok():
+                return
+            self.command_wait.wait(left)
+
     def _on_step_command(self, m: StepCommand) -> None:
         if reason := signing.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
             self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
             return
-        with self.cond:
+        with self.lock:
             if m.phase == StepCommand.HELLO and m.robot_id in self.world.robot_ids:
                 if self.hello.get(int(m.robot_id)) != int(m.process_id):
                     self.hello[int(m.robot_id)] = int(m.process_id)
@@ -73,7 +96,6 @@ class WorldLockstep:
                 gone = [int(r) for r in m.remove_ids] if m.robot_id == OBSERVER else [int(m.robot_id)]
                 self.barrier.remove(gone)
                 self.get_logger().info(f"lockstep: robots {gone} leave the run at period {self.barrier.period}")
-                self.cond.notify_all()
             elif m.phase == StepCommand.COMMAND and self.barrier is not None:
                 v, w = float(m.v), float(m.omega)
                 if not (math.isfinite(v) and math.isfinite(w)):
@@ -84,9 +106,6 @@ class WorldLockstep:
                               links)
                 if self.barrier.offer(int(m.period), int(m.robot_id), cmd, list(m.remove_ids), bool(m.stop)):
                     self.last_answer = time.monotonic()
-                    self.cond.notify_all()
-            else:
-                return
 
     def _new_generation(self) -> None:
         """The processes heard changed: every READY is to be checked again (the caller holds the lock)."""
@@ -160,7 +179,7 @@ class WorldLockstep:
                 next_log += 5.0
                 self.get_logger().info(f"lockstep: waiting for robots: {len(self.hello)}/{len(ids)} said hello, "
                                        f"{len(ready & set(ids))} ready")
-            time.sleep(0.1)
+            self.take_commands(0.1)
         # the last matches: each side of a writer-reader pair learns of the other on its own, and only the writer's
         # side is counted above. Through a discovery server (hosts), the server relays each side's news: a recorder
         # on another host once matched the ground truth writer after its first sample (t = 0) had gone
@@ -209,12 +228,15 @@ class WorldLockstep:
                 time.sleep(0.2)
                 return
             w1 = time.perf_counter()
-            with self.cond:
-                while not b.complete() and rclpy.ok():
-                    self.cond.wait(0.05)
+            while rclpy.ok():
+                self.take_commands(0.05)
+                with self.lock:
+                    if b.complete():
+                        break
                     if time.monotonic() - self.last_answer > timeout:
                         raise LockstepError(f"robots {b.waiting_for()} did not answer period {k} (sim {t:.1f} s) "
                                             f"within {timeout:g} wall s")
+            with self.lock:
                 w2 = time.perf_counter()
                 commands = b.close()
                 for c in commands:  # in robot id order
