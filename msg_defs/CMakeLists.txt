@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SwarmGroundTruth.msg"
   "msg/Step.msg"
   "msg/StepCommand.msg"
+  "msg/StepCommands.msg"
   "msg/SensorFrame.msg"
   "srv/Link.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs

@@ -269,7 +269,7 @@ def test_sign_without_a_key_leaves_the_message_unsigned():
 
 
 def _lockstep_samples():
-    from collabots_msgs.msg import Step, StepCommand
+    from collabots_msgs.msg import Step, StepCommand, StepCommands
     step = Step(period=12, announce=False, stop=False, observe=True, robot_processes=3, listeners=1,
                 robot_ids=[0, 1, 2], counted_ids=[0, 1, 2, 3], states_sent=[4, 4, 4, 2], chirps_sent=[0, 1, 0, 0],
                 deposits_sent=[0, 0, 1, 0], hello_ids=[0, 1], ready_ids=[0])
@@ -277,10 +277,13 @@ def _lockstep_samples():
     cmd = StepCommand(robot_id=2, period=12, phase=StepCommand.COMMAND, process_id=77, v=0.1, omega=-0.3,
                       states_sent=5, chirps_sent=1, deposits_sent=0, link_other=[3], link_attach=[True],
                       link_hinge=[False], remove_ids=[4], stop=False)
-    return {"Step": step, "StepCommand": cmd}
+    batch = StepCommands(period=12, process_id=77, robot_ids=[2, 5], v=[0.1, 0.2], omega=[-0.3, 0.0],
+                         states_sent=[5, 4], chirps_sent=[1, 0], deposits_sent=[0, 2], link_count=[1, 0],
+                         link_other=[3], link_attach=[True], link_hinge=[False])
+    return {"Step": step, "StepCommand": cmd, "StepCommands": batch}
 
 
-@pytest.mark.parametrize("name", ["Step", "StepCommand"])
+@pytest.mark.parametrize("name", ["Step", "StepCommand", "StepCommands"])
 def test_lockstep_messages_signed_over_every_field(name):
     m = signing.sign(KEY, _lockstep_samples()[name])
     wire = serialize_message(m)
@@ -290,7 +293,7 @@ def test_lockstep_messages_signed_over_every_field(name):
         if field == "mac":
             continue
         forged = deserialize_message(wire, type(m))
-        if kind == "sequence<boolean, 16>":
+        if kind.startswith("sequence<boolean, "):
             setattr(forged, field, [*getattr(forged, field), True])
         else:
             _perturb(forged, field, kind)

@@ -19,18 +19,20 @@ import socket
 import time
 import zlib
 
-from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from collabots_msgs.msg import SensorFrame, Step, StepCommand, StepCommands
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from collabots_ros.lockstep import ANNOUNCE, Inbox
 from collabots_ros.trust import signing
-from collabots_ros.nodes.polled import take_raw
+from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_raw
 from collabots_ros.wire import NS
 
 STEP_TOPIC, COMMAND_TOPIC = "/world/step", "/world/step_command"
+BATCH_TOPIC = "/world/step_commands"  # a process's COMMAND answers of a period, one StepCommands
 STEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                       history=HistoryPolicy.KEEP_LAST)
 COMMAND_QOS = QoSProfile(depth=4096, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -42,6 +44,7 @@ START_LOG = 10.0  # wall s between a process's start-up reports while it waits f
 # before the Step reader is (a DDS match that came on one side only: docs/deployment.md)
 RENEW_ANNOUNCES, RENEW_SILENT_CHECKS = 100, 2
 POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
+EXECUTOR_PASS = 0.25  # wall s between the executor's passes in lockstep (a parameter set waits up to this long)
 
 
 def poll_until(ready, deadline: float) -> bool:
@@ -115,6 +118,7 @@ class LockstepDriver:
             fanout.inbox = Inbox(round(self.period * NS))
             fanout.depth = SWARM_DEPTH
             self.pub = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+            self.batch_pub = node.create_publisher(StepCommands, BATCH_TOPIC, COMMAND_QOS)
             self.step_sub = self._step_subscription()
             # until the first period: what this process sees of the world, every START_LOG wall s
             self.start_timer = node.create_timer(START_LOG, node.guard.wrap(self._log_start, "start log"),
@@ -124,7 +128,34 @@ class LockstepDriver:
         self.joined[node.robot_id] = time.monotonic()
 
     def _step_subscription(self):
-        return self.node.create_subscription(Step, STEP_TOPIC, self.node.guard.wrap(self._on_step, "step"), STEP_QOS)
+        return polled_subscription(self.node, Polled(), Step, STEP_TOPIC, STEP_QOS,
+                                   SubscriptionEventCallbacks(use_default_callbacks=False))
+
+    def spin(self, executor) -> None:
+        """The process's loop in lockstep: the Steps taken here as they come (a wait set of the Step reader alone),
+        the executor's pass over every entity of every node (parameter services, the start-up log's timer) every
+        EXECUTOR_PASS wall s. Woken by the executor for each Step, a process of 100 nodes spent 9 ms of CPU a wake
+        in that pass (docs/scaling.md). Until rclpy shuts down (a signal)."""
+        on_step = self.node.guard.wrap(self._on_step, "step")
+        waiter, next_pass = None, 0.0
+        while self.node.context.ok():
+            took = False
+            while (data := take_raw(self.step_sub, Step)) is not None:
+                took = True
+                try:
+                    m = deserialize_message(data, Step)
+                except Exception:  # noqa: BLE001 - not a Step the world sent: no effect, counted
+                    self.node.hood.reject("malformed lockstep Step")
+                    continue
+                on_step(m)
+            now = time.monotonic()
+            if now >= next_pass:
+                executor.spin_once(timeout_sec=0.0)
+                next_pass = now + EXECUTOR_PASS
+            if not took:
+                if waiter is None or waiter.subs[0] is not self.step_sub:  # a renewed reader
+                    waiter = SampleWait(self.node, [self.step_sub])
+                waiter.wait(max(0.0, min(next_pass - now, EXECUTOR_PASS)))
 
     # --- before the first period ---------------------------------------------------------------
     def _log_start(self) -> None:
@@ -201,6 +232,8 @@ class LockstepDriver:
             short.append("swarm readers not yet open")
         short += [f"{p.topic_name} readers {p.get_subscription_count()}/{processes}"
                   for p in (n.pose_pub, n.chirp_pub, n.deposit_pub) if p.get_subscription_count() < processes]
+        if self.batch_pub.get_subscription_count() < 1:  # the world's: a period's answers go there
+            short.append(f"{BATCH_TOPIC} readers 0/1")
         return f"robot {n.robot_id}: matched " + ", ".join(short) if short else ""
 
     # --- a period -------------------------------------------------------------------------------
@@ -265,5 +298,19 @@ class LockstepDriver:
         for n in mine:
             n.lockstep_frame(frames[n.robot_id], t)  # positions first: the screen reads them
         self.fanout.deliver(round(t * NS))
-        for n in mine:
-            self.send(n.lockstep_tick(k, t))
+        self.send_batch(k, [n.lockstep_tick(k, t) for n in mine])
+
+    def send_batch(self, k: int, cmds: list[StepCommand]) -> None:
+        """The period's COMMAND answers of this process's nodes, in one StepCommands (ascending robot id)."""
+        b = StepCommands(period=k, process_id=self.pid)
+        b.robot_ids = [c.robot_id for c in cmds]
+        b.v, b.omega = [c.v for c in cmds], [c.omega for c in cmds]
+        b.states_sent = [c.states_sent for c in cmds]
+        b.chirps_sent = [c.chirps_sent for c in cmds]
+        b.deposits_sent = [c.deposits_sent for c in cmds]
+        b.link_count = [len(c.link_other) for c in cmds]
+        if any(b.link_count):
+            b.link_other = [o for c in cmds for o in c.link_other]
+            b.link_attach = [bool(a) for c in cmds for a in c.link_attach]
+            b.link_hinge = [bool(h) for c in cmds for h in c.link_hinge]
+        self.batch_pub.publish(signing.sign(self.key, b))

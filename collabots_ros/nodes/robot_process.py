@@ -57,7 +57,10 @@ def run(args: list[str] | None, node_cls) -> int:
                     driver = nodes[-1].driver if nodes[-1].lockstep else None
             for n in nodes:
                 executor.add_node(n)
-            executor.spin()
+            if nodes[0].lockstep:  # the process's lockstep driver takes the world's Steps itself
+                nodes[0].driver.spin(executor)
+            else:
+                executor.spin()
         except ParameterError as e:
             print(f"robot: invalid parameter: {e}", file=sys.stderr)
             return 2

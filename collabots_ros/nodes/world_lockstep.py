@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import rclpy
-from collabots_msgs.msg import SensorFrame, Step, StepCommand
+from collabots_msgs.msg import SensorFrame, Step, StepCommand, StepCommands
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
 from collabots_ros.nodes import world_convert
 from collabots_ros.nodes.convert import to_time
-from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
+from collabots_ros.nodes.lockstep import BATCH_TOPIC, COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
 from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_raw
 from collabots_ros.nodes.world_pace import Pace
 from collabots_ros.sim.sensors import RAY_OFFSET
@@ -45,8 +45,11 @@ class WorldLockstep:
         # answer at 200 robots, 41% of the world's CPU; docs/scaling.md)
         self.command_sub = polled_subscription(self, Polled(), StepCommand, COMMAND_TOPIC, COMMAND_QOS,
                                                SubscriptionEventCallbacks(use_default_callbacks=False))
-        self.command_wait = SampleWait(self, [self.command_sub])
+        self.batch_sub = polled_subscription(self, Polled(), StepCommands, BATCH_TOPIC, COMMAND_QOS,
+                                             SubscriptionEventCallbacks(use_default_callbacks=False))
+        self.command_wait = SampleWait(self, [self.command_sub, self.batch_sub])
         self.on_command = g(self._on_step_command, "step_command")
+        self.on_commands = g(self._on_step_commands, "step_commands")
         self.hello: dict[int, int] = {}  # robot -> process id
         self.ready: set[int] = set()  # robots (and OBSERVER) ready for the first period
         # start-up generation: one more whenever the set of processes heard changes (a new HELLO, a robot's
@@ -61,13 +64,15 @@ class WorldLockstep:
         returns early once a period's barrier is complete."""
         end = time.monotonic() + timeout
         while True:
-            while (data := take_raw(self.command_sub, StepCommand)) is not None:
-                try:
-                    m = deserialize_message(data, StepCommand)
-                except Exception:  # noqa: BLE001 - not a StepCommand any robot sent
-                    self.rejected_cmds += 1
-                    continue
-                self.on_command(m)
+            for sub, msg_type, handle in ((self.batch_sub, StepCommands, self.on_commands),
+                                          (self.command_sub, StepCommand, self.on_command)):
+                while (data := take_raw(sub, msg_type)) is not None:
+                    try:
+                        m = deserialize_message(data, msg_type)
+                    except Exception:  # noqa: BLE001 - not one any robot sent
+                        self.rejected_cmds += 1
+                        continue
+                    handle(m)
             left = end - time.monotonic()
             if left <= 0.0 or (self.barrier is not None and self.barrier.complete()) or not rclpy.ok():
                 return
@@ -105,6 +110,38 @@ class WorldLockstep:
                 cmd = Command(int(m.robot_id), v, w, (int(m.states_sent), int(m.chirps_sent), int(m.deposits_sent)),
                               links)
                 if self.barrier.offer(int(m.period), int(m.robot_id), cmd, list(m.remove_ids), bool(m.stop)):
+                    self.last_answer = time.monotonic()
+
+    def _on_step_commands(self, m: StepCommands) -> None:
+        """A robot process's COMMAND answers of a period, each offered as its own StepCommand would be."""
+        if reason := signing.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
+            self.refused_by_key[reason] = self.refused_by_key.get(reason, 0) + 1
+            return
+        n, counts = len(m.robot_ids), list(m.link_count)
+        if (any(len(a) != n for a in (m.v, m.omega, m.states_sent, m.chirps_sent, m.deposits_sent, counts))
+                or max(counts, default=0) > 16
+                or not sum(counts) == len(m.link_other) == len(m.link_attach) == len(m.link_hinge)):
+            self.rejected_cmds += 1  # the arrays do not line up: none of it is used
+            return
+        period, j = int(m.period), 0
+        with self.lock:
+            if self.barrier is None:
+                return
+            for i, rid in enumerate(m.robot_ids):
+                if rid == OBSERVER:  # the observer answers for itself, in a StepCommand
+                    self.rejected_cmds += 1
+                    continue
+                v, w = float(m.v[i]), float(m.omega[i])
+                if not (math.isfinite(v) and math.isfinite(w)):
+                    self.rejected_cmds += 1
+                    v = w = 0.0
+                c = counts[i]
+                links = [(int(o), bool(a), bool(h)) for o, a, h in zip(m.link_other[j:j + c], m.link_attach[j:j + c],
+                                                                         m.link_hinge[j:j + c])]
+                j += c
+                cmd = Command(int(rid), v, w, (int(m.states_sent[i]), int(m.chirps_sent[i]), int(m.deposits_sent[i])),
+                              links)
+                if self.barrier.offer(period, int(rid), cmd, [], False):
                     self.last_answer = time.monotonic()
 
     def _new_generation(self) -> None:

@@ -62,6 +62,9 @@ def _close(node, executor, spinner) -> None:
                 print(f"world: lockstep {len(waits)} periods, wall ms per period: waiting for answers median "
                       f"{1e3 * waits[len(waits) // 2]:.2f}, stepping and publishing median {1e3 * rest[len(rest) // 2]:.2f}",
                       file=sys.stderr, flush=True)
+            if getattr(node, "rejected_cmds", 0):
+                print(f"world: {node.rejected_cmds} drive commands rejected (not finite, malformed or not lining up)",
+                      file=sys.stderr, flush=True)
             if getattr(node, "refused_by_key", None):
                 print("world: step commands and link requests refused by the swarm key: "
                       + ", ".join(f"{r} {n}" for r, n in sorted(node.refused_by_key.items())), file=sys.stderr, flush=True)

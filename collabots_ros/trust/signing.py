@@ -10,9 +10,9 @@ import struct
 import sys
 from array import array
 
-from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, Step, StepCommand
+from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, Step, StepCommand, StepCommands
 
-from collabots_ros.trust.swarm_key import CHIRP, COMMAND, DEPOSIT, LINK, STATE, STEP, Freshness, SwarmKey
+from collabots_ros.trust.swarm_key import CHIRP, COMMAND, COMMANDS, DEPOSIT, LINK, STATE, STEP, Freshness, SwarmKey
 
 # every field a receiver reads, little-endian, fixed part first, then the bounded arrays and strings
 _STATE_FIXED = struct.Struct("<iIIdd7d6dB4d??4dd")
@@ -76,8 +76,15 @@ def command_signed(m: StepCommand) -> bytes:
             + _packed("B", [int(b) for b in m.link_hinge]) + _packed("I", m.remove_ids))
 
 
+def commands_signed(m: StepCommands) -> bytes:
+    return (struct.pack("<IQ", m.period, m.process_id)
+            + b"".join(_packed("I", a) for a in (m.robot_ids, m.states_sent, m.chirps_sent, m.deposits_sent))
+            + _packed("d", m.v) + _packed("d", m.omega) + _packed("B", m.link_count) + _packed("I", m.link_other)
+            + _packed("B", [int(b) for b in m.link_attach]) + _packed("B", [int(b) for b in m.link_hinge]))
+
+
 _SIGNED = {RobotState: (STATE, state_signed), Chirp: (CHIRP, chirp_signed), PheromoneDeposit: (DEPOSIT, deposit_signed),
-           Step: (STEP, step_signed), StepCommand: (COMMAND, command_signed)}
+           Step: (STEP, step_signed), StepCommand: (COMMAND, command_signed), StepCommands: (COMMANDS, commands_signed)}
 
 
 def sign(key: SwarmKey | None, m):
@@ -126,7 +133,7 @@ def link_reject_reason(key: SwarmKey | None, req, last: dict[int, float], now: f
 
 
 def lockstep_reject_reason(key: SwarmKey | None, m) -> str | None:
-    """Why a Step or StepCommand fails the swarm key, or None (without a key: None). No replay window: a
+    """Why a Step, StepCommand or StepCommands fails the swarm key, or None (without a key: None). No replay window: a
     period already stepped is ignored by its receiver anyway, and a repeat of one in progress changes nothing."""
     if key is None:
         return None

@@ -26,6 +26,7 @@ KEYED_PARAMS_REFUSED = ("swarm key on: run-time parameter changes are refused (t
 # one byte per message kind, first in what is signed: a RobotState's tag cannot pass as a chirp's
 STATE, CHIRP, DEPOSIT = b"S", b"C", b"D"
 STEP, COMMAND = b"T", b"K"  # lockstep's channel: the world's Step, the robots' and the observer's StepCommand
+COMMANDS = b"B"  # lockstep: a robot process's StepCommands, the COMMAND answers of its nodes in one sample
 LINK = b"L"  # a /world/link request (free-running)
 
 

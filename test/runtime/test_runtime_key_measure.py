@@ -94,14 +94,15 @@ def test_keyed_measurement_refuses_forged_states_of_a_real_robot(ros_env, tmp_pa
 
 def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path):
     """The lockstep channel under the key: an attacker without it sends the world StepCommands under every
-    robot's id and the observer's (full speed ahead, a stop, a LEAVE) and sends the robots and the observer
+    robot's id and the observer's (full speed ahead, a stop, a LEAVE), a process's StepCommands for all the
+    robots, and sends the robots and the observer
     Steps (a stop, a period far ahead), unsigned and mis-tagged, through the whole run. None has any effect:
     the run is the same as without the attacker (result.json field by field, but for what the measurement
     counted as refused), and the world counts the StepCommands it refused."""
-    from collabots_msgs.msg import Step, StepCommand
+    from collabots_msgs.msg import Step, StepCommand, StepCommands
     from runs import comparable, differences
 
-    from collabots_ros.nodes.lockstep import COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC
+    from collabots_ros.nodes.lockstep import BATCH_TOPIC, COMMAND_QOS, COMMAND_TOPIC, STEP_QOS, STEP_TOPIC
     key = tmp_path / "swarm.key"
     key.write_text("the swarm key of this test, 40 characters\n")
 
@@ -113,6 +114,7 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
         with probe_node(ros_env, "forger") as node:
             steps = node.create_publisher(Step, STEP_TOPIC, STEP_QOS)
             commands = node.create_publisher(StepCommand, COMMAND_TOPIC, COMMAND_QOS)
+            batches = node.create_publisher(StepCommands, BATCH_TOPIC, COMMAND_QOS)
             with launched(cmd, ros_env) as proc:
                 k = 0
                 while attack and proc.poll() is None:
@@ -125,9 +127,12 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
                                                      phase=StepCommand.COMMAND, mac=list(mac)))
                         commands.publish(StepCommand(robot_id=StepCommand.OBSERVER, phase=StepCommand.LEAVE,
                                                      remove_ids=[1], mac=list(mac)))
+                        batches.publish(StepCommands(period=k % 120, robot_ids=[0, 1, 2, 3], v=[0.25] * 4,
+                                                     omega=[2.0] * 4, states_sent=[0] * 4, chirps_sent=[0] * 4,
+                                                     deposits_sent=[0] * 4, link_count=[0] * 4, mac=list(mac)))
                         steps.publish(Step(period=k % 120, stop=True, mac=list(mac)))
                         steps.publish(Step(period=100000, robot_ids=[0], mac=list(mac)))
-                        sent += 8
+                        sent += 9
                     node.spin_until(lambda: False, 0.02)
         robot_logs = "".join(f.read_text() for f in sorted((out / "logs").glob("robot*.log")))
         return comparable(out / "result.json"), (out / "logs" / "world.log").read_text(), sent, robot_logs
@@ -144,3 +149,38 @@ def test_keyed_lockstep_ignores_forged_steps_and_step_commands(ros_env, tmp_path
     assert refused and int(refused.group(1)) > 0 and int(refused.group(2)) > 0, world_log[-1500:]
     # the robots took the forged Steps and refused them (their summaries count them by reason)
     assert "unsigned message" in robot_logs and "bad MAC" in robot_logs, robot_logs[-1500:]
+
+
+def test_misshaped_step_commands_batches_are_rejected_whole_and_counted(ros_env, tmp_path):
+    """Without a key, a process's StepCommands whose arrays do not line up (a v short, link counts that do
+    not add up, 17 links for one robot) are used not at all, and an entry under the observer's id or with a
+    speed that is not finite is dropped: the run ends normally and the world's summary counts each."""
+    from collabots_msgs.msg import StepCommands
+
+    from collabots_ros.nodes.lockstep import BATCH_TOPIC, COMMAND_QOS
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "small", "--robots", "4", "--duration", "6",
+           "--seed", "3", "--out", str(out), "--domain-id", ros_env["ROS_DOMAIN_ID"], "--quiet", "--no-markers",
+           "--no-plots", "--nodes-per-process", "2"]
+    four = dict(states_sent=[0] * 4, chirps_sent=[0] * 4, deposits_sent=[0] * 4)
+    bad = [StepCommands(period=3, robot_ids=[0, 1, 2, 3], v=[0.25] * 3, omega=[2.0] * 4, link_count=[0] * 4, **four),
+           StepCommands(period=3, robot_ids=[0, 1, 2, 3], v=[0.25] * 4, omega=[2.0] * 4, link_count=[1, 0, 0, 0],
+                        **four),
+           StepCommands(period=3, robot_ids=[0], v=[0.25], omega=[2.0], link_count=[17], link_other=[1] * 17,
+                        link_attach=[True] * 17, link_hinge=[False] * 17, states_sent=[0], chirps_sent=[0],
+                        deposits_sent=[0]),
+           StepCommands(period=10 ** 6, robot_ids=[0xFFFFFFFF, 900], v=[0.1, math.nan], omega=[0.0, math.inf],
+                        link_count=[0, 0], states_sent=[0, 0], chirps_sent=[0, 0], deposits_sent=[0, 0])]
+    with probe_node(ros_env, "misshaper") as node:
+        pub = node.create_publisher(StepCommands, BATCH_TOPIC, COMMAND_QOS)
+        with launched(cmd, ros_env) as proc:
+            while proc.poll() is None:
+                for m in bad:
+                    pub.publish(m)
+                node.spin_until(lambda: False, 0.05)
+    res = json.loads((out / "result.json").read_text())
+    assert res["sim_time"] >= 5.5 and not res["died"], res
+    world_log = (out / "logs" / "world.log").read_text()
+    rejected = re.search(r"world: (\d+) drive commands rejected", world_log)
+    assert rejected and int(rejected.group(1)) >= 5, world_log[-1500:]
+    assert "step_commands raised" not in world_log, world_log[-3000:]  # refused by the checks, not by an error
