@@ -37,7 +37,7 @@ class Layer(IntEnum):
     ASSEMBLY = 5
 
 
-@dataclass
+@dataclass(frozen=True)
 class Neighbour:
     """The latest RobotState heard from one robot within communication range."""
 

@@ -28,6 +28,10 @@ LOCKSTEP_POSE_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
+# the last RobotState checked in this process: [message, (now, limits), reject reason, Neighbour or None]
+_STATE_MEMO: list = [None, None, None, None]
+
+
 class RobotSwarm:
     """The swarm side of RobotNode: its publishers, its filtered swarm subscriptions and their callbacks."""
 
@@ -88,8 +92,16 @@ class RobotSwarm:
         now = self._now()
         if (auth := signing.auth_reject_reason(self.swarm_key, self.freshness, m, now)) == "":
             return  # the same RobotState through the old and the new filter
-        if self._heard(m.robot_id, auth or plausibility.state_reject_reason(m, self.limits), m.x, m.y, now, state=True):
-            self.neighbours[m.robot_id] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
+        # the nodes of a process are handed one message object in turn: its check and its Neighbour (frozen)
+        # are made once for all of them (at 200 robots each state reaches about 9 nodes of its process)
+        key = (now, self.limits)
+        memo = _STATE_MEMO
+        if memo[0] is not m or memo[1] != key:
+            memo[:] = [m, key, plausibility.state_reject_reason(m, self.limits), None]
+        if self._heard(m.robot_id, auth or memo[2], m.x, m.y, now, state=True):
+            if memo[3] is None:
+                memo[3] = convert.neighbour_from_state(m, now, self.limits.max_robot_id)
+            self.neighbours[m.robot_id] = memo[3]
 
     def _on_chirp(self, m: Chirp) -> None:
         if m.sender_id == self.robot_id:

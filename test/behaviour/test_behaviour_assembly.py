@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -183,12 +184,10 @@ def test_chain_sets_off_at_chain_length_and_releases_past_the_line():
     w = a.propose(perc(0.2, 2.0, 1.0), m)
     assert a.phase is Phase.CROSS and w.v == pytest.approx(prm.chain_speed)
     line = 2.0 + prm.meet_back + prm.pass_margin  # the rear-most member must pass this
-    for nb in m.neighbours:
-        nb.x += line - 1.66 - 0.01
+    m.neighbours = [replace(nb, x=nb.x + line - 1.66 - 0.01) for nb in m.neighbours]  # Neighbours are frozen
     a.propose(perc(0.3, 2.0 + line - 1.66 - 0.01, 1.0), m)
     assert a.phase is Phase.CROSS
-    for nb in m.neighbours:
-        nb.x += 0.02
+    m.neighbours = [replace(nb, x=nb.x + 0.02) for nb in m.neighbours]  # Neighbours are frozen
     a.propose(perc(0.4, 2.0 + line - 1.66 + 0.01, 1.0), m)
     assert a.phase is Phase.RELEASE
     a.propose(perc(0.5, 3.0, 1.0), m)
@@ -412,7 +411,7 @@ def test_a_stalled_chain_backs_off_and_a_chain_that_gives_up_detaches_off_the_tr
     t, x, speeds = 0.1, 2.0, []
     while t < 4.0:  # driving, then stuck at x = 2.5 (the lead against the far lip)
         x = min(2.5, x + 0.02)
-        nb.x, nb.stamp = x - 0.17, t
+        m.neighbours = [replace(nb, x=x - 0.17, stamp=t)]
         w = a.propose(perc(t, x, 1.0), m)
         speeds.append(w.v)
         t += 0.1
@@ -447,7 +446,7 @@ def test_a_chain_that_backed_off_drives_on_before_it_can_stall_again():
     t, x, v, lowest, reversals = 0.1, 2.0, 0.0, math.inf, 0
     while t < 30.0:  # the chain moves as commanded, the far lip holds it at x = 2.5
         x = min(2.5, x + v * 0.1)
-        nb.x, nb.stamp = x - 0.17, t
+        m.neighbours = [replace(nb, x=x - 0.17, stamp=t)]
         w = a.propose(perc(t, x, 1.0), m)
         reversals += v >= 0 > w.v
         v = w.v
@@ -609,12 +608,10 @@ def test_a_hinged_chain_waits_for_ramp_chain_length_and_lets_go_past_ramp_pass()
     assert a.phase is Phase.CROSS
     line = 2.0 + prm.ramp_meet_back + prm.ramp_pass  # the rear-most member must pass this
     shift = line - 1.49 - 0.01
-    for nb in m.neighbours:
-        nb.x += shift
+    m.neighbours = [replace(nb, x=nb.x + shift) for nb in m.neighbours]  # Neighbours are frozen
     a.propose(perc(0.4, 2.0 + shift, 1.0), m)
     assert a.phase is Phase.CROSS  # 1 cm short of ramp_meet_back + ramp_pass past M
-    for nb in m.neighbours:
-        nb.x += 0.02
+    m.neighbours = [replace(nb, x=nb.x + 0.02) for nb in m.neighbours]  # Neighbours are frozen
     a.propose(perc(0.5, 2.0 + shift + 0.02, 1.0), m)
     assert a.phase is Phase.RELEASE
 

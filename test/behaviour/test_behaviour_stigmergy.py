@@ -1,5 +1,6 @@
 """Stigmergic navigation (behaviour/layers/guided.py): the choice along a trail, the arbitration rule, relays."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -140,7 +141,7 @@ def test_a_crowd_of_heard_robots_ahead_is_not_a_blocked_straight_line():
     t = 0.0
     while t < 2 * prm.trail_blocked:
         t += 0.1
-        m.neighbours[0].stamp = t
+        m.neighbours = [replace(m.neighbours[0], stamp=t)]  # Neighbours are frozen
         assert s.propose(percept(2.5, 1.0, t=t, ranges=wall_ahead()), m, int(Layer.CONGREGATE)) is None
     assert s.counters.blocked == 0
     # the same ray hit with nobody heard there is an obstacle: handed over after trail_blocked s
