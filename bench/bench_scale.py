@@ -20,7 +20,9 @@ The figure also draws bench_hosts.py's rows (docs/_bench_hosts.json: the swarm a
     python -m bench.bench_scale [--robots 10,20,50,100,200,500,1000] [--configs ...] [--duration 8] [--merge]
 
 The rows also go to docs/_bench_scale.json; --merge keeps the rows there that this run does not measure
-again (a sweep in parts).
+again (a sweep in parts). --before DIR runs every row a second time, right after, from another checkout (an
+earlier commit with its own .venv, `make setup` there) as '<config>, before', and prints the ratios: before and
+after side by side in one sweep.
 """
 from __future__ import annotations
 
@@ -48,14 +50,16 @@ HOSTS = ROOT / "docs" / "_bench_hosts.json"  # bench_hosts.py's rows, drawn in t
 PROGRESS = re.compile(r"sim\s+([\d.]+) s \| rtf")
 
 
-def run_one(n: int, extra: list[str], duration: float, window: tuple[float, float], out: Path) -> dict:
-    """One run; its figures, or {'error': ...}."""
+def run_one(n: int, extra: list[str], duration: float, window: tuple[float, float], out: Path,
+            tree: Path = ROOT) -> dict:
+    """One run of the swarm in checkout `tree` (its own .venv; this one by default); its figures, or {'error': ...}."""
     old = math.ceil(n / 12)  # the earlier default packing: at most 12 robot processes on 2 cores
     extra = [x.replace("{old}", str(old)) for x in extra]
-    cmd = [sys.executable, "-m", "collabots_ros.swarm", "--scenario", "large", "--robots", str(n), "--scale-arena",
+    python = sys.executable if tree == ROOT else str(tree / ".venv" / "bin" / "python")
+    cmd = [python, "-m", "collabots_ros.swarm", "--scenario", "large", "--robots", str(n), "--scale-arena",
            "--duration", str(duration), "--progress", "1", "--no-plots", "--out", str(out), *extra]
     t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     snaps: dict[float, tuple[dict, float, float]] = {}
     started = None
     tail: list[str] = []
@@ -163,6 +167,8 @@ def main() -> None:
     ap.add_argument("--png", default=str(ROOT / "docs" / "swarm_scale.png"))
     ap.add_argument("--merge", action="store_true", help="keep the earlier rows of docs/_bench_scale.json not re-measured")
     ap.add_argument("--render", action="store_true", help="only rewrite the table and the PNG from docs/_bench_scale.json")
+    ap.add_argument("--before", metavar="DIR", help="a checkout of an earlier commit, set up (its .venv): each row "
+                    "run there too, right after this tree's, as '<config>, before'; the ratios are printed")
     args = ap.parse_args()
     try:
         counts = [int(x) for x in args.robots.split(",") if x.strip()]
@@ -179,6 +185,9 @@ def main() -> None:
             sys.exit(f"bench_scale: no {store} to render")
         write(json.loads(store.read_text()), args, args.write, args.png)
         return
+    before = Path(args.before).resolve() if args.before else None
+    if before and not (before / ".venv" / "bin" / "python").exists():
+        sys.exit(f"bench_scale: --before {before}: no .venv there (run make setup in it)")
     wait_for_idle()
     kept: list[dict] = json.loads(store.read_text()) if args.merge and store.exists() else []
     rows: list[dict] = []
@@ -188,12 +197,21 @@ def main() -> None:
                 extra, most = CONFIGS[config]
                 if n > most:
                     continue
-                load = load_average()
-                print(f"robots {n}, {config} (load {load:.1f}) ...", flush=True)
-                r = run_one(n, extra, args.duration, tuple(args.window), Path(tmp) / f"{config}-{n}".replace(" ", "_").replace(",", ""))
-                rows.append({"n": n, "config": config, "load": load, "commit": commit(), **r})
-                print(f"  {rows[-1]}", flush=True)
-                write(_merged(kept, rows), args, args.write, None)  # a stopped sweep keeps what it measured
+                for tree, label in ((ROOT, config), *(((before, f"{config}, before"),) if before else ())):
+                    load = load_average()
+                    print(f"robots {n}, {label} (load {load:.1f}) ...", flush=True)
+                    r = run_one(n, extra, args.duration, tuple(args.window),
+                                Path(tmp) / f"{label}-{n}".replace(" ", "_").replace(",", ""), tree)
+                    rows.append({"n": n, "config": label, "load": load, "commit": commit(tree), **r})
+                    print(f"  {rows[-1]}", flush=True)
+                    write(_merged(kept, rows), args, args.write, None)  # a stopped sweep keeps what it measured
+                if before:
+                    now, then = rows[-2], rows[-1]
+                    if "error" not in now and "error" not in then:
+                        print(f"  {n} robots, {config}: real-time factor {now['rtf']:.3f}x against {then['rtf']:.3f}x "
+                              f"before ({now['rtf'] / then['rtf']:.2f}x); CPU s per sim s {now['cpu']:.2f} against "
+                              f"{then['cpu']:.2f} ({now['cpu'] / then['cpu']:.2f}), the world's {now['world']:.2f} "
+                              f"against {then['world']:.2f}", flush=True)
     every = _merged(kept, rows)
     atomic_json(store, every)
     write(every, args, args.write, args.png)
