@@ -89,3 +89,14 @@ def test_a_hello_the_writer_cannot_take_is_counted_and_said_again(ros_env):
         d.pub = real
         d._announce(announce)
         assert d.start_send_failures == 2 and d.hellos == 3
+
+
+def test_a_periods_wait_for_inputs_ends_at_once_when_the_process_is_told_to_stop():
+    """A robot process waits up to lockstep_wait (10 wall s) for a period's inputs; a signal (rclpy's context shut
+    down) ends that wait at once, so that it prints its summary before the launcher's SIGKILL."""
+    from collabots_ros.nodes.lockstep import poll_until
+    t0 = time.monotonic()
+    assert not poll_until(lambda: False, t0 + 10.0, alive=lambda: time.monotonic() < t0 + 0.2)
+    assert time.monotonic() - t0 < 2.0
+    assert poll_until(lambda: True, t0 + 10.0, alive=lambda: False)  # what has come is still taken
+    assert not poll_until(lambda: False, time.monotonic() + 0.1)  # and the deadline holds as before

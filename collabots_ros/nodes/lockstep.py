@@ -47,11 +47,12 @@ POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on
 EXECUTOR_PASS = 0.25  # wall s between the executor's passes in lockstep (a parameter set waits up to this long)
 
 
-def poll_until(ready, deadline: float) -> bool:
-    """Call ready() every POLL_SLEEP wall s until it is true (True) or the monotonic deadline passes (False):
-    a period's inputs are on their way through DDS's own threads, into histories nothing needs to spin for."""
+def poll_until(ready, deadline: float, alive=lambda: True) -> bool:
+    """Call ready() every POLL_SLEEP wall s until it is true (True), or the monotonic deadline passes or alive()
+    turns false (False): a period's inputs are on their way through DDS's own threads, into histories nothing
+    needs to spin for."""
     while not ready():
-        if time.monotonic() >= deadline:
+        if time.monotonic() >= deadline or not alive():
             return False
         time.sleep(POLL_SLEEP)
     return True
@@ -277,8 +278,12 @@ class LockstepDriver:
         t = k * self.period
         deadline = time.monotonic() + self.wait
         frames = {}
+        # a signal ends the wait at once: a process told to stop while its neighbours' last messages are
+        # still missing (their host stopped first) would otherwise wait out lockstep_wait, past the launcher's
+        # SIGKILL, and lose its summary
+        alive = self.node.context.ok
         for n in mine:
-            poll_until(lambda n=n: n.frames.take(k) is not None, deadline)
+            poll_until(lambda n=n: n.frames.take(k) is not None, deadline, alive)
             frames[n.robot_id] = n.frames.take(k)  # the frame it holds, if it came
         ids = list(m.counted_ids)
         totals = list(zip(m.states_sent, m.chirps_sent, m.deposits_sent))
@@ -286,7 +291,9 @@ class LockstepDriver:
         def complete() -> bool:
             self.fanout.collect()
             return not self.fanout.inbox.missing(ids, totals)
-        poll_until(complete, deadline)
+        poll_until(complete, deadline, alive)
+        if not alive():
+            return  # stopped by a signal: no answer is needed any more
         missing = self.fanout.inbox.missing(ids, totals)
         lost_frames = [rid for rid, f in frames.items() if f is None]
         if missing or lost_frames:
