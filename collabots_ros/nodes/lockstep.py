@@ -44,7 +44,11 @@ START_LOG = 10.0  # wall s between a process's start-up reports while it waits f
 # before the Step reader is (a DDS match that came on one side only: docs/deployment.md)
 RENEW_ANNOUNCES, RENEW_SILENT_CHECKS = 100, 2
 POLL_SLEEP = 0.0002  # wall s between looks while a period's inputs are still on their way
-EXECUTOR_PASS = 0.25  # wall s between the executor's passes in lockstep (a parameter set waits up to this long)
+# lockstep: the executor's pass over every entity (parameter services, the start-up log's timer) comes after a
+# Step, at most every EXECUTOR_PASS wall s, and every IDLE_PASS wall s while no Step comes. A pass costs a
+# process of 125 nodes about 15 ms: on a wall-clock cadence alone, a run slower than real time paid for
+# passes it never needed (1000 robots across hosts at 0.026x: 4 a wall s, 150 a sim s)
+EXECUTOR_PASS, IDLE_PASS = 0.25, 5.0
 
 
 def poll_until(ready, deadline: float, alive=lambda: True) -> bool:
@@ -134,15 +138,16 @@ class LockstepDriver:
 
     def spin(self, executor) -> None:
         """The process's loop in lockstep: the Steps taken here as they come (a wait set of the Step reader alone),
-        the executor's pass over every entity of every node (parameter services, the start-up log's timer) every
-        EXECUTOR_PASS wall s. Woken by the executor for each Step, a process of 100 nodes spent 9 ms of CPU a wake
-        in that pass (docs/scaling.md). Until rclpy shuts down (a signal)."""
+        the executor's pass over every entity of every node (parameter services, the start-up log's timer) after a
+        Step at most every EXECUTOR_PASS wall s, and every IDLE_PASS wall s while none comes. Woken by the executor
+        for each Step, a process of 100 nodes spent 9 ms of CPU a wake in that pass (docs/scaling.md). Until
+        rclpy shuts down (a signal)."""
         on_step = self.node.guard.wrap(self._on_step, "step")
-        waiter, next_pass = None, 0.0
+        waiter, last_pass, stepped = None, 0.0, False
         while self.node.context.ok():
             took = False
             while (data := take_raw(self.step_sub, Step)) is not None:
-                took = True
+                took = stepped = True
                 try:
                     m = deserialize_message(data, Step)
                 except Exception:  # noqa: BLE001 - not a Step the world sent: no effect, counted
@@ -150,13 +155,15 @@ class LockstepDriver:
                     continue
                 on_step(m)
             now = time.monotonic()
-            if now >= next_pass:
+            due = last_pass + (EXECUTOR_PASS if stepped else IDLE_PASS)
+            if now >= due:
                 executor.spin_once(timeout_sec=0.0)
-                next_pass = now + EXECUTOR_PASS
+                last_pass, stepped = now, False
+                due = now + IDLE_PASS
             if not took:
                 if waiter is None or waiter.subs[0] is not self.step_sub:  # a renewed reader
                     waiter = SampleWait(self.node, [self.step_sub])
-                waiter.wait(max(0.0, min(next_pass - now, EXECUTOR_PASS)))
+                waiter.wait(max(0.0, min(due - now, EXECUTOR_PASS)))
 
     # --- before the first period ---------------------------------------------------------------
     def _log_start(self) -> None:
