@@ -28,7 +28,7 @@ from rclpy.serialization import deserialize_message
 
 from collabots_ros.lockstep import ANNOUNCE, Inbox
 from collabots_ros.trust import signing
-from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_raw
+from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_each, take_raw
 from collabots_ros.wire import NS
 
 STEP_TOPIC, COMMAND_TOPIC = "/world/step", "/world/step_command"
@@ -145,15 +145,8 @@ class LockstepDriver:
         on_step = self.node.guard.wrap(self._on_step, "step")
         waiter, last_pass, stepped = None, 0.0, False
         while self.node.context.ok():
-            took = False
-            while (data := take_raw(self.step_sub, Step)) is not None:
-                took = stepped = True
-                try:
-                    m = deserialize_message(data, Step)
-                except Exception:  # noqa: BLE001 - not a Step the world sent: no effect, counted
-                    self.node.hood.reject("malformed lockstep Step")
-                    continue
-                on_step(m)
+            took = take_each(self.step_sub, Step, on_step, lambda: self.node.hood.reject("malformed lockstep Step")) > 0
+            stepped = stepped or took
             now = time.monotonic()
             due = last_pass + (EXECUTOR_PASS if stepped else IDLE_PASS)
             if now >= due:

@@ -16,13 +16,12 @@ from collabots_msgs.msg import Chirp, PheromoneDeposit, RobotState, SwarmGroundT
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import MarkerArray
 
 from collabots_ros.config_paths import find_scenario
 from collabots_ros.node_params import ParameterError, declare_all, swarm_key_param
 from collabots_ros.nodes.guard import CallbackGuard
-from collabots_ros.nodes.polled import Polled, polled_subscription, take_raw
+from collabots_ros.nodes.polled import Polled, polled_subscription, take_each
 from collabots_ros.sim.scenario import ScenarioError, load_scenario
 from collabots_ros.specs.markers import MARKERS_PARAMS
 from collabots_ros.trust.signing import auth_reject_reason
@@ -82,13 +81,10 @@ class MarkersNode(Node):
     def take_inputs(self) -> None:
         """What the robots sent since the last ground truth, in arrival order per topic."""
         for sub, msg_type, callback in self.inputs:
-            while (data := take_raw(sub, msg_type)) is not None:
-                try:
-                    msg = deserialize_message(data, msg_type)
-                except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
-                    self.view.rejected += 1
-                    continue
-                callback(msg)
+            take_each(sub, msg_type, callback, self._malformed)
+
+    def _malformed(self) -> None:
+        self.view.rejected += 1
 
     def _on_truth(self, m: SwarmGroundTruth) -> None:
         self.take_inputs()  # checked against the time of the last ground truth, as they arrived after it

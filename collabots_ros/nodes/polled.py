@@ -51,6 +51,21 @@ def take_raw(sub: Any, msg_type: Any) -> bytes | None:
     return None if got is None else got[0]
 
 
+def take_each(sub: Any, msg_type: Any, callback: Callable[[Any], None], on_malformed: Callable[[], None]) -> int:
+    """Every sample queued on a raw subscription, deserialised and handed to callback in arrival order; one
+    that does not deserialise is counted by on_malformed() and skipped. How many were taken."""
+    taken = 0
+    while (data := take_raw(sub, msg_type)) is not None:
+        taken += 1
+        try:
+            msg = deserialize_message(data, msg_type)
+        except Exception:  # noqa: BLE001 - whatever rmw says, the sample is malformed
+            on_malformed()
+            continue
+        callback(msg)
+    return taken
+
+
 class Latest:
     """A sensor read at the tick: every queued sample is taken, the newest deserialised and handed on."""
 

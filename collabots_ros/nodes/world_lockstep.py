@@ -11,14 +11,13 @@ import numpy as np
 import rclpy
 from collabots_msgs.msg import SensorFrame, Step, StepCommand, StepCommands
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from collabots_ros.lockstep import ANNOUNCE, OBSERVER, Barrier, Command
 from collabots_ros.nodes import world_convert
 from collabots_ros.nodes.convert import to_time
 from collabots_ros.nodes.lockstep import BATCH_TOPIC, COMMAND_QOS, COMMAND_TOPIC, FRAME_QOS, STEP_QOS, STEP_TOPIC
-from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_raw
+from collabots_ros.nodes.polled import Polled, SampleWait, polled_subscription, take_each
 from collabots_ros.nodes.world_pace import Pace
 from collabots_ros.sim.sensors import RAY_OFFSET
 from collabots_ros.trust import signing
@@ -64,19 +63,15 @@ class WorldLockstep:
         returns early once a period's barrier is complete."""
         end = time.monotonic() + timeout
         while True:
-            for sub, msg_type, handle in ((self.batch_sub, StepCommands, self.on_commands),
-                                          (self.command_sub, StepCommand, self.on_command)):
-                while (data := take_raw(sub, msg_type)) is not None:
-                    try:
-                        m = deserialize_message(data, msg_type)
-                    except Exception:  # noqa: BLE001 - not one any robot sent
-                        self.rejected_cmds += 1
-                        continue
-                    handle(m)
+            take_each(self.batch_sub, StepCommands, self.on_commands, self._malformed_command)
+            take_each(self.command_sub, StepCommand, self.on_command, self._malformed_command)
             left = end - time.monotonic()
             if left <= 0.0 or (self.barrier is not None and self.barrier.complete()) or not rclpy.ok():
                 return
             self.command_wait.wait(left)
+
+    def _malformed_command(self) -> None:
+        self.rejected_cmds += 1  # not one any robot sent
 
     def _on_step_command(self, m: StepCommand) -> None:
         if reason := signing.lockstep_reject_reason(self.swarm_key, m):  # not from a key holder: no effect
@@ -102,15 +97,20 @@ class WorldLockstep:
                 self.barrier.remove(gone)
                 self.get_logger().info(f"lockstep: robots {gone} leave the run at period {self.barrier.period}")
             elif m.phase == StepCommand.COMMAND and self.barrier is not None:
-                v, w = float(m.v), float(m.omega)
-                if not (math.isfinite(v) and math.isfinite(w)):
-                    self.rejected_cmds += 1
-                    v = w = 0.0
-                links = [(int(o), bool(a), bool(h)) for o, a, h in zip(m.link_other, m.link_attach, m.link_hinge)]
-                cmd = Command(int(m.robot_id), v, w, (int(m.states_sent), int(m.chirps_sent), int(m.deposits_sent)),
-                              links)
+                cmd = self._command(m.robot_id, m.v, m.omega, (m.states_sent, m.chirps_sent, m.deposits_sent),
+                                    zip(m.link_other, m.link_attach, m.link_hinge))
                 if self.barrier.offer(int(m.period), int(m.robot_id), cmd, list(m.remove_ids), bool(m.stop)):
                     self.last_answer = time.monotonic()
+
+    def _command(self, rid, v, w, sent, links) -> Command:
+        """A robot's answer as the barrier holds it; a speed that is not finite is counted and taken as a stop.
+        The caller holds the lock."""
+        v, w = float(v), float(w)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self.rejected_cmds += 1
+            v = w = 0.0
+        return Command(int(rid), v, w, tuple(int(c) for c in sent),
+                       [(int(o), bool(a), bool(h)) for o, a, h in links])
 
     def _on_step_commands(self, m: StepCommands) -> None:
         """A robot process's COMMAND answers of a period, each offered as its own StepCommand would be."""
@@ -131,16 +131,10 @@ class WorldLockstep:
                 if rid == OBSERVER:  # the observer answers for itself, in a StepCommand
                     self.rejected_cmds += 1
                     continue
-                v, w = float(m.v[i]), float(m.omega[i])
-                if not (math.isfinite(v) and math.isfinite(w)):
-                    self.rejected_cmds += 1
-                    v = w = 0.0
                 c = counts[i]
-                links = [(int(o), bool(a), bool(h)) for o, a, h in zip(m.link_other[j:j + c], m.link_attach[j:j + c],
-                                                                         m.link_hinge[j:j + c])]
+                cmd = self._command(rid, m.v[i], m.omega[i], (m.states_sent[i], m.chirps_sent[i], m.deposits_sent[i]),
+                                    zip(m.link_other[j:j + c], m.link_attach[j:j + c], m.link_hinge[j:j + c]))
                 j += c
-                cmd = Command(int(rid), v, w, (int(m.states_sent[i]), int(m.chirps_sent[i]), int(m.deposits_sent[i])),
-                              links)
                 if self.barrier.offer(period, int(rid), cmd, [], False):
                     self.last_answer = time.monotonic()
 
